@@ -1,0 +1,37 @@
+# posebench: one build for the whole project. See README.md and ../shared/DESIGN.md.
+cmake_minimum_required(VERSION 3.25)
+project(posebench VERSION 0.1.0 LANGUAGES CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+include(cmake/posebench.cmake)
+
+# Every dependency is a Debian 12 package; nothing is vendored or downloaded.
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs features2d)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(assimp 5.2 REQUIRED)
+find_package(TinyGLTF REQUIRED)
+find_package(embree 3 REQUIRED)
+find_package(Threads REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(GTest REQUIRED)
+find_package(benchmark REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet)
+# PCL is only needed for its headers so far (version string); its libraries are linked where used.
+find_package(PCL 1.13 REQUIRED COMPONENTS common)
+
+enable_testing()
+
+add_subdirectory(core)
+add_subdirectory(sim)
+add_subdirectory(tools)
+add_subdirectory(tests)

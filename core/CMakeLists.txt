@@ -1,0 +1,25 @@
+# posebench::core: poses, cameras, frames, meshes and their I/O, errors. No simulator code here.
+posebench_add_library(core
+  SOURCES
+    error.cc
+    pose.cc
+    camera.cc
+    mesh.cc
+    mesh_io.cc
+    gltf_loader.cc
+    assimp_loader.cc
+  PUBLIC_LIBS
+    Eigen3::Eigen
+    opencv_core
+    spdlog::spdlog
+  PRIVATE_LIBS
+    opencv_imgcodecs
+    opencv_imgproc
+    nlohmann_json::nlohmann_json
+    TinyGLTF::TinyGLTF
+    assimp::assimp
+)
+
+posebench_add_test(core/pose_test SOURCES pose_test.cc LIBS posebench::core)
+posebench_add_test(core/mesh_test SOURCES mesh_test.cc LIBS posebench::core)
+posebench_add_test(core/mesh_io_test SOURCES mesh_io_test.cc LIBS posebench::core)

@@ -1,0 +1,24 @@
+#pragma once
+// RgbdFrame: what a depth camera delivers, real or simulated. The recognizer consumes only this.
+
+#include <optional>
+
+#include <opencv2/core.hpp>
+
+#include "core/camera.h"
+#include "core/pose.h"
+
+namespace posebench {
+
+// Depth value meaning "no return" (no surface, out of range, shadowed, dropped by noise).
+inline constexpr float kNoDepth = 0.0f;
+inline bool HasDepth(float depth_m) { return depth_m > kNoDepth; }
+
+struct RgbdFrame {
+  cv::Mat color_bgr;  // CV_8UC3, BGR, height_px x width_px
+  cv::Mat depth_m;    // CV_32F, Z along the optical axis in meters, kNoDepth = no return
+  CameraIntrinsics intrinsics;
+  std::optional<Pose> world_from_cam;  // when the camera pose is known (rig, SLAM, SfM)
+};
+
+}  // namespace posebench

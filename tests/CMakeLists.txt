@@ -1,0 +1,9 @@
+# Shared test support and the end-to-end / CLI tests.
+add_library(posebench_test_support STATIC support/test_support.cc support/test_main.cc)
+add_library(posebench::test_support ALIAS posebench_test_support)
+target_include_directories(posebench_test_support PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(posebench_test_support PUBLIC posebench::core GTest::gtest GTest::gmock)
+target_compile_definitions(posebench_test_support PRIVATE
+  POSEBENCH_DEFAULT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  POSEBENCH_DEFAULT_BINARY_DIR="${PROJECT_BINARY_DIR}")
+target_compile_options(posebench_test_support PRIVATE ${POSEBENCH_WARNINGS})

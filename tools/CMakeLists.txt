@@ -1,0 +1,23 @@
+# The posebench executable: main.cc only parses arguments; every job is a typed function in
+# posebench::tools (or core/sim), so tests call those functions directly.
+posebench_add_library(tools
+  SOURCES
+    mesh_info.cc
+    version.cc
+  PUBLIC_LIBS
+    posebench::core
+    posebench::sim
+  PRIVATE_LIBS
+    nlohmann_json::nlohmann_json
+    assimp::assimp
+    opencv_core
+)
+
+
+add_executable(posebench main.cc)
+target_link_libraries(posebench PRIVATE posebench::tools CLI11::CLI11)
+target_compile_options(posebench PRIVATE ${POSEBENCH_WARNINGS})
+target_compile_definitions(posebench_tools PRIVATE
+  POSEBENCH_VERSION="${PROJECT_VERSION}"
+  POSEBENCH_EMBREE_VERSION="${embree_VERSION}"
+  POSEBENCH_PCL_VERSION="${PCL_VERSION}")
