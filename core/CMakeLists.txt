@@ -8,6 +8,9 @@ posebench_add_library(core
     mesh_io.cc
     gltf_loader.cc
     assimp_loader.cc
+    glb_writer.cc
+    atomic_file.cc
+    bop_dataset.cc
   PUBLIC_LIBS
     Eigen3::Eigen
     opencv_core
@@ -23,3 +26,6 @@ posebench_add_library(core
 posebench_add_test(core/pose_test SOURCES pose_test.cc LIBS posebench::core)
 posebench_add_test(core/mesh_test SOURCES mesh_test.cc LIBS posebench::core)
 posebench_add_test(core/mesh_io_test SOURCES mesh_io_test.cc LIBS posebench::core)
+posebench_add_test(core/glb_writer_test SOURCES glb_writer_test.cc
+  LIBS posebench::core nlohmann_json::nlohmann_json)
+posebench_add_test(core/bop_dataset_test SOURCES bop_dataset_test.cc LIBS posebench::core)

@@ -3,6 +3,7 @@
 posebench_add_library(sim
   SOURCES
     # objects/: the procedural household object set (make-objects)
+    objects/procedural_objects.cc
     # sensor/: the Embree ray caster, shading and noise models
     # physics/: Bullet settling
     physics/bullet_world.cc
@@ -19,3 +20,5 @@ posebench_add_library(sim
 )
 
 # Tests (one per source, beside it)
+posebench_add_test(sim/procedural_objects_test SOURCES objects/procedural_objects_test.cc
+  LIBS posebench::sim opencv_features2d opencv_imgproc nlohmann_json::nlohmann_json)

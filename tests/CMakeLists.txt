@@ -7,3 +7,6 @@ target_compile_definitions(posebench_test_support PRIVATE
   POSEBENCH_DEFAULT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   POSEBENCH_DEFAULT_BINARY_DIR="${PROJECT_BINARY_DIR}")
 target_compile_options(posebench_test_support PRIVATE ${POSEBENCH_WARNINGS})
+
+posebench_add_test(tests/cli_test SOURCES cli_test.cc LIBS posebench::core)
+add_dependencies(tests_cli_test posebench)

@@ -3,6 +3,7 @@
 posebench_add_library(tools
   SOURCES
     mesh_info.cc
+    bench_load.cc
     version.cc
   PUBLIC_LIBS
     posebench::core

@@ -1,0 +1,258 @@
+#pragma once
+// BOP datasets: writing and reading exactly the layout bop_toolkit reads
+// (bop_toolkit docs/bop_datasets_format.md, bop_toolkit_lib/inout.py):
+//
+//   {root}/camera.json                        fx, fy, cx, cy, width, height, depth_scale
+//   {root}/models/obj_{obj_id:06d}.ply        mm, normals, texture_u/v + "comment TextureFile"
+//   {root}/models/obj_{obj_id:06d}.png        the texture, when the model is textured
+//   {root}/models/models_info.json            diameter, min_x/y/z, size_x/y/z, symmetries
+//   {root}/{split}/{scene_id:06d}/rgb/{im_id:06d}.png           8-bit color
+//   {root}/{split}/{scene_id:06d}/depth/{im_id:06d}.png         uint16, Z in mm = value * depth_scale
+//   {root}/{split}/{scene_id:06d}/mask/{im_id:06d}_{gt_id:06d}.png         full silhouette, 0/255
+//   {root}/{split}/{scene_id:06d}/mask_visib/{im_id:06d}_{gt_id:06d}.png   visible part, 0/255
+//   {root}/{split}/{scene_id:06d}/scene_camera.json, scene_gt.json, scene_gt_info.json
+//   {root}/posebench.json                     our additions (never inside BOP files)
+//
+// Units and frames: inside the program lengths are meters and poses are Pose; only the files are
+// in millimeters. The model frame is BOP's: the source mesh translated so that the center of its
+// bounding box is the origin (many meshes, the YCB ones among them, are not centered). Every
+// cam_from_model refers to that frame; posebench.json records each model's model_from_source.
+//
+// Image ids of a scene are the keys of scene_camera.json: the writer renames it last, so a run
+// killed between the renames leaves scene_gt*.json with a few extra frames that are ignored.
+
+#include <array>
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "core/camera.h"
+#include "core/mesh.h"
+#include "core/pose.h"
+
+namespace posebench {
+
+// BOP's depth unit: depth PNG value 1 = 0.1 mm, so the range is 6.5535 m.
+inline constexpr double kBopDepthScaleMm = 0.1;
+// bop_toolkit's visibility tolerance (calc_gt_info.py / calc_gt_masks.py, delta = 15 mm).
+inline constexpr double kBopVisibilityDeltaM = 0.015;
+
+// One annotated object instance of an image (scene_gt.json).
+struct BopGroundTruth {
+  int obj_id = 0;
+  Pose cam_from_model;  // model frame = BOP's (bounding-box center at the origin)
+};
+
+// Visibility statistics of one instance (scene_gt_info.json), as bop_toolkit's calc_gt_info.py.
+struct BopGroundTruthInfo {
+  std::array<int, 4> bbox_obj{-1, -1, -1, -1};    // x, y, w, h of the full silhouette, may lie
+                                                  // partly outside the image; -1s when none
+  std::array<int, 4> bbox_visib{-1, -1, -1, -1};  // x, y, w, h of the visible part; -1s when none
+  int px_count_all = 0;    // silhouette pixels, including those outside the image
+  int px_count_valid = 0;  // silhouette pixels inside the image where the scene has depth
+  int px_count_visib = 0;  // visible silhouette pixels
+  double visib_fract = 0;  // px_count_visib / px_count_all, 0 when px_count_all is 0
+  bool operator==(const BopGroundTruthInfo&) const = default;
+};
+
+// One image of a scene with its annotations: what the writer takes and the reader returns.
+struct BopFrame {
+  int im_id = -1;               // -1: the writer picks the next free id
+  cv::Mat color_bgr;            // CV_8UC3, or empty (no rgb/ file)
+  cv::Mat depth_m;              // CV_32F, Z in meters, kNoDepth (0) = no return; or empty
+  CameraIntrinsics intrinsics;  // width_px x height_px is the size of every image of the frame
+  std::optional<Pose> cam_from_world;  // cam_R_w2c, cam_t_w2c when the camera pose is known
+  std::vector<BopGroundTruth> gt;
+  std::vector<cv::Mat> masks;        // CV_8U 0/255 full silhouettes, one per gt, or none
+  std::vector<cv::Mat> masks_visib;  // CV_8U 0/255 visible parts, one per gt, or none
+  std::vector<BopGroundTruthInfo> gt_info;  // one per gt
+};
+
+// A continuous rotational symmetry: rotation about axis (unit) through the point offset_m.
+struct BopContinuousSymmetry {
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();
+  Eigen::Vector3d offset_m = Eigen::Vector3d::Zero();
+};
+
+struct BopSymmetries {
+  std::vector<Pose> discrete;  // model_from_model transforms that leave the model unchanged
+  std::vector<BopContinuousSymmetry> continuous;
+};
+
+// One entry of models_info.json, in the model frame.
+struct BopModelInfo {
+  double diameter_m = 0;  // largest distance between two vertices (misc.calc_pts_diameter)
+  Eigen::Vector3d min_m = Eigen::Vector3d::Zero();   // min_x, min_y, min_z
+  Eigen::Vector3d size_m = Eigen::Vector3d::Zero();  // size_x, size_y, size_z
+  BopSymmetries symmetries;
+};
+
+// posebench.json's record of a model: where it came from and the recentring applied.
+struct BopModelSource {
+  std::string source;       // the source mesh file, as given
+  Pose model_from_source;   // x_in_model = model_from_source * x_in_source
+};
+
+// scene_camera.json of one image. width/height come from the image files (BOP stores no size).
+struct BopSceneCamera {
+  CameraIntrinsics intrinsics;
+  double depth_scale_mm = kBopDepthScaleMm;
+  std::optional<Pose> cam_from_world;
+};
+
+// The three JSON files of a scene.
+struct BopScene {
+  int scene_id = 0;
+  std::map<int, BopSceneCamera> cameras;                     // by im_id
+  std::map<int, std::vector<BopGroundTruth>> gt;             // by im_id
+  std::map<int, std::vector<BopGroundTruthInfo>> gt_info;    // by im_id, may be absent
+  std::vector<int> ImageIds() const;
+};
+
+// The recentring BOP asks for: a pure translation moving the bounding-box center to the origin.
+Pose BopModelFromSource(const Mesh& mesh_in_source);
+
+// Masks and scene_gt_info values of one instance, computed as bop_toolkit does
+// (scripts/calc_gt_info.py, calc_gt_masks.py, bop_toolkit_lib/visibility.py, visib_mode 'bop19'):
+// both depth maps are turned into distances from the camera center (misc.depth_im_to_dist_im);
+// an object pixel is visible where the scene has no depth or dist_object - dist_scene <= delta.
+//  - scene_depth_m: CV_32F frame-sized scene depth, 0 = none. It is first rounded to the stored
+//    depth PNG unit (depth_scale_mm; 0 = no rounding) so that the result equals what bop_toolkit
+//    computes from the written files.
+//  - object_depth_m: CV_32F depth of the object rendered alone, 0 where it is not, over a canvas
+//    that holds the frame with its top-left pixel at frame_origin_px. bop_toolkit renders a 3x
+//    canvas (frame at (width, height)) so that px_count_all and bbox_obj include the silhouette
+//    outside the image; a frame-sized render with origin (0, 0) counts only what is inside.
+//  - mask, mask_visib (optional): frame-sized CV_8U 0/255 outputs.
+// As in calc_gt_info.py, bbox_obj stays -1s when no pixel is visible, and w = max_x - min_x.
+BopGroundTruthInfo ComputeGroundTruthInfo(const cv::Mat& scene_depth_m,
+                                          const cv::Mat& object_depth_m,
+                                          const CameraIntrinsics& intrinsics, cv::Mat* mask,
+                                          cv::Mat* mask_visib, cv::Point frame_origin_px = {0, 0},
+                                          double delta_m = kBopVisibilityDeltaM,
+                                          double depth_scale_mm = kBopDepthScaleMm);
+
+struct BopWriterOptions {
+  int frames_per_flush = 20;  // frames between rewrites of the scene JSONs (>= 1)
+  double depth_scale_mm = kBopDepthScaleMm;  // mm per depth PNG unit (BOP's depth_scale, > 0)
+  // Throws InputError naming the field when a value is impossible.
+  void Check() const;
+};
+
+// Writes a BOP dataset: models, then scenes of one split frame by frame.
+//
+// Every file is written under a temporary name and renamed. Images are written when a frame is
+// added; the scene JSONs are rewritten after every frames_per_flush frames, on BeginScene, Flush
+// and destruction. A killed run thus leaves a consistent dataset of the frames flushed (images of
+// later frames may exist but no JSON claims them). A writer opened on an existing scene resumes
+// it: it reads the JSONs, removes images no JSON claims, and continues after the last image id.
+// Not thread-safe. Several processes may write different scenes of one dataset (shards), but
+// models and posebench.json should then be written by one of them.
+class BopWriter {
+ public:
+  // Opens (creating if needed) the dataset root; split is "test", "train_pbr", ...
+  // Throws InputError when an existing models_info.json or posebench.json is malformed.
+  BopWriter(std::filesystem::path root, std::string split, BopWriterOptions options = {});
+  // Flushes; an error is logged, not thrown.
+  ~BopWriter();
+  BopWriter(const BopWriter&) = delete;
+  BopWriter& operator=(const BopWriter&) = delete;
+
+  // Writes models/obj_{obj_id:06d}.ply (+ texture) recentred at its bounding-box center, in mm,
+  // updates models_info.json and posebench.json, and returns model_from_source. Symmetries are
+  // given in the source frame and stored in the model frame. Texture handling: all textured
+  // materials (base color factor baked in, tiled where UVs leave [0, 1]) and a color patch for
+  // each untextured material are stacked into one image, BOP's one texture per model; untextured
+  // meshes get per-vertex colors (vertex colors times the material's base color factor).
+  Pose WriteModel(int obj_id, const Mesh& mesh_in_source,
+                  const BopSymmetries& symmetries_in_source = {});
+  // The offset of a model written by this writer or recorded in posebench.json.
+  std::optional<Pose> ModelFromSource(int obj_id) const;
+
+  // Sets a top-level field of posebench.json (generator version, seed, trajectories...) from JSON
+  // text; "models" is reserved. Throws InputError naming the key when the text is not JSON.
+  void SetPosebenchField(const std::string& key, const std::string& json_text);
+
+  // Flushes the current scene and opens {split}/{scene_id:06d}, resuming it when it exists.
+  void BeginScene(int scene_id);
+  // The id AddFrame gives to a frame with im_id -1: one more than the last recorded id, or 0.
+  int NextImageId() const;
+  // Number of frames of the current scene (flushed or not).
+  int FrameCount() const;
+  // Writes the frame's images, records it, and flushes every frames_per_flush frames. Returns its
+  // im_id. Throws CheckError when no scene is open, the id is taken, or the sizes disagree.
+  int AddFrame(const BopFrame& frame);
+  // Rewrites scene_camera.json, scene_gt.json and scene_gt_info.json of the current scene.
+  void Flush();
+
+  const std::filesystem::path& root() const { return root_; }
+  std::filesystem::path SceneDir() const;
+
+ private:
+  void WriteModelsInfo() const;
+  void WritePosebenchJson() const;
+
+  std::filesystem::path root_;
+  std::string split_;
+  BopWriterOptions options_;
+  std::map<int, BopModelInfo> models_info_;
+  std::map<int, BopModelSource> model_sources_;
+  std::map<std::string, std::string> posebench_fields_;  // key -> JSON text
+  std::optional<BopScene> scene_;
+  int unflushed_frames_ = 0;    // frames added since the last flush
+  bool resumed_dirty_ = false;  // a resumed scene whose JSONs are to be rewritten
+};
+
+// Which parts of a frame to read.
+struct BopFrameParts {
+  bool color = true;
+  bool depth = true;
+  bool masks = true;
+};
+
+// Reads a BOP dataset (ours or any other). Malformed or missing files and keys throw InputError
+// naming the file and the key path, e.g. "…/scene_gt.json: key '3'[0].cam_R_m2c: expected 9
+// numbers".
+class BopReader {
+ public:
+  // Throws InputError when root is not a folder.
+  explicit BopReader(std::filesystem::path root);
+
+  std::map<int, BopModelInfo> ReadModelsInfo() const;
+  std::vector<int> ObjectIds() const;  // the keys of models_info.json
+  // models/obj_{obj_id:06d}.ply as a Mesh in meters in the model frame (see ReadBopPly).
+  Mesh ReadModel(int obj_id) const;
+  std::filesystem::path ModelPath(int obj_id) const;
+  // posebench.json's model records; empty when the file is absent (not our dataset).
+  std::map<int, BopModelSource> ReadModelSources() const;
+  // posebench.json's text, or "" when absent.
+  std::string ReadPosebenchJson() const;
+
+  // Scene folders of a split (numeric folder names), sorted; empty when the split is absent.
+  std::vector<int> SceneIds(const std::string& split) const;
+  // The scene JSONs. Image sizes come from the rgb (else depth) PNG headers, else camera.json.
+  BopScene ReadScene(const std::string& split, int scene_id) const;
+  // One frame: images (depth back to meters) and the scene's annotations for it.
+  BopFrame ReadFrame(const std::string& split, const BopScene& scene, int im_id,
+                     const BopFrameParts& parts = {}) const;
+
+  const std::filesystem::path& root() const { return root_; }
+  std::filesystem::path SceneDir(const std::string& split, int scene_id) const;
+
+ private:
+  std::filesystem::path root_;
+};
+
+// Reads a PLY mesh (ascii or binary, the properties bop_toolkit's load_ply knows: x y z, nx ny
+// nz, red green blue, texture_u texture_v, "comment TextureFile") into a Mesh with positions in
+// meters (meters_per_unit = 0.001 for BOP's mm). v is flipped to the Mesh convention (top-left
+// origin). Normals are computed when absent. Throws InputError naming the file.
+// posebench::LoadMesh (assimp) reads the same files too.
+Mesh ReadBopPly(const std::filesystem::path& path, double meters_per_unit = 0.001);
+
+}  // namespace posebench

@@ -1,0 +1,135 @@
+// The posebench executable as users meet it: help, version, exit codes and one-line errors.
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "tests/support/test_support.h"
+
+namespace posebench {
+namespace {
+
+using testing::ReadFile;
+using testing::TempDir;
+using testing::WriteFile;
+
+struct CommandResult {
+  int exit_code;
+  std::string out, err;
+};
+
+CommandResult RunPosebench(const std::string& arguments) {
+  static TempDir dir("posebench_cli");
+  const auto binary = testing::BinaryDir() / "tools" / "posebench";
+  // A stream, not a chain of operator+ (GCC 12 warns falsely on long chains, -Wrestrict).
+  std::ostringstream command_stream;
+  command_stream << "'" << binary.string() << "' " << arguments << " > '" << (dir / "out").string()
+                 << "' 2> '" << (dir / "err").string() << "'";
+  const std::string command = command_stream.str();
+  const int status = std::system(command.c_str());
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ReadFile(dir / "out"), ReadFile(dir / "err")};
+}
+
+// Bad input: exit code 2 and exactly one line on stderr that contains `needle`.
+void ExpectUsageError(const std::string& arguments, const std::string& needle) {
+  const CommandResult r = RunPosebench(arguments);
+  EXPECT_EQ(r.exit_code, 2) << arguments << "\nstderr: " << r.err;
+  ASSERT_FALSE(r.err.empty()) << arguments;
+  EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << "not one line: " << r.err;
+  EXPECT_NE(r.err.find(needle), std::string::npos) << "stderr: " << r.err;
+  EXPECT_EQ(r.err.find("terminate"), std::string::npos) << r.err;
+}
+
+TEST(CliTest, HelpForTheProgramAndEverySubcommand) {
+  const CommandResult top = RunPosebench("--help");
+  EXPECT_EQ(top.exit_code, 0);
+  EXPECT_NE(top.out.find("mesh-info"), std::string::npos) << top.out;
+  for (const char* sub : {"mesh-info", "make-objects"}) {
+    const CommandResult r = RunPosebench(std::string(sub) + " --help");
+    EXPECT_EQ(r.exit_code, 0) << sub;
+    EXPECT_NE(r.out.find(sub), std::string::npos) << r.out;
+  }
+}
+
+TEST(CliTest, VersionNamesTheLibraries) {
+  const CommandResult r = RunPosebench("--version");
+  EXPECT_EQ(r.exit_code, 0);
+  for (const char* library : {"posebench", "Embree 3.", "Bullet ", "OpenCV 4.", "PCL 1.", "assimp 5."})
+    EXPECT_NE(r.out.find(library), std::string::npos) << library << " missing in " << r.out;
+}
+
+TEST(CliTest, UsageErrorsExitWithTwo) {
+  ExpectUsageError("", "subcommand");
+  ExpectUsageError("no-such-command", "no-such-command");
+  ExpectUsageError("mesh-info", "files");
+  ExpectUsageError("mesh-info --scale abc x.glb", "--scale");
+}
+
+TEST(CliTest, MeshInfoBadInputNamesTheFile) {
+  TempDir dir;
+  ExpectUsageError("mesh-info '" + (dir / "missing.glb").string() + "'", "missing.glb: no such file");
+  WriteFile(dir / "empty.obj", "");
+  ExpectUsageError("mesh-info '" + (dir / "empty.obj").string() + "'", "empty.obj: file is empty");
+  ExpectUsageError("mesh-info --scale 0 '" + (dir / "empty.obj").string() + "'", "--scale");
+  ExpectUsageError("mesh-info --scale -2 '" + (dir / "empty.obj").string() + "'", "--scale");
+  ExpectUsageError("mesh-info --scale nan '" + (dir / "empty.obj").string() + "'", "--scale");
+}
+
+TEST(CliTest, MeshInfoPrintsCountsAndSizes) {
+  TempDir dir;
+  WriteFile(dir / "t.stl",
+            "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 0.3 0 0\nvertex 0 0.4 0\n"
+            "endloop\nendfacet\nendsolid t\n");
+  const CommandResult text = RunPosebench("mesh-info '" + (dir / "t.stl").string() + "'");
+  EXPECT_EQ(text.exit_code, 0) << text.err;
+  EXPECT_NE(text.out.find("triangles   1"), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("diameter    0.5000 m"), std::string::npos) << text.out;
+  const CommandResult json = RunPosebench("mesh-info --json '" + (dir / "t.stl").string() + "'");
+  EXPECT_EQ(json.exit_code, 0);
+  EXPECT_NE(json.out.find("\"diameter_m\": 0.5"), std::string::npos) << json.out;
+}
+
+TEST(CliTest, MeshInfoReadsEverySharedModel) {
+  POSEBENCH_REQUIRE_SHARED_MESHES(dir);
+  std::string files;
+  for (const auto& entry : std::filesystem::recursive_directory_iterator(dir)) {
+    const auto ext = entry.path().extension();
+    if (ext == ".glb" || ext == ".gltf" || ext == ".obj") files += " '" + entry.path().string() + "'";
+  }
+  const CommandResult r = RunPosebench("mesh-info" + files);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  size_t reports = 0;
+  for (size_t at = r.out.find("diameter"); at != std::string::npos; at = r.out.find("diameter", at + 1))
+    ++reports;
+  EXPECT_EQ(reports, 13u) << r.out;
+}
+
+TEST(CliTest, MakeObjectsWritesReadableMeshesAndRejectsBadInput) {
+  TempDir dir;
+  const auto out = dir / "objects";
+  const CommandResult r = RunPosebench("make-objects --count 2 --seed 3 --texture-size 256 --out '" + out.string() + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(std::filesystem::exists(out / "objects.json"));
+  std::string files;
+  int count = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(out))
+    if (entry.path().extension() == ".glb") files += " '" + entry.path().string() + "'", ++count;
+  EXPECT_EQ(count, 2);
+  const CommandResult info = RunPosebench("mesh-info" + files);
+  EXPECT_EQ(info.exit_code, 0) << info.err;
+  EXPECT_NE(info.out.find("textured    yes"), std::string::npos) << info.out;
+
+  // A non-empty folder without --overwrite, a zero or negative count: exit 2, nothing written.
+  const auto before = testing::ReadFile(out / "objects.json");
+  ExpectUsageError("make-objects --count 2 --out '" + out.string() + "'", out.string());
+  EXPECT_EQ(testing::ReadFile(out / "objects.json"), before);
+  ExpectUsageError("make-objects --count 0 --out '" + (dir / "zero").string() + "'", "--count");
+  ExpectUsageError("make-objects --count -3 --out '" + (dir / "neg").string() + "'", "--count");
+  EXPECT_FALSE(std::filesystem::exists(dir / "zero"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "neg"));
+}
+
+}  // namespace
+}  // namespace posebench

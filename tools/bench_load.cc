@@ -1,0 +1,160 @@
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <iomanip>
+#include <random>
+#include <vector>
+
+#include <assimp/Exporter.hpp>
+#include <assimp/scene.h>
+
+#include "core/error.h"
+#include "core/glb_writer.h"
+#include "core/mesh_io.h"
+#include "tools/bench.h"
+
+namespace posebench::tools {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// A UV sphere of about `triangles` triangles, radius 0.1 m, with a 512x512 texture.
+Mesh MakeSphere(int triangles) {
+  const int rings = std::max(4, static_cast<int>(std::sqrt(triangles / 2.0)));
+  const int segments = std::max(4, triangles / (2 * rings));
+  Mesh mesh;
+  for (int r = 0; r <= rings; ++r) {
+    const double theta = M_PI * r / rings;
+    for (int s = 0; s <= segments; ++s) {
+      const double phi = 2 * M_PI * s / segments;
+      const Eigen::Vector3f n(float(std::sin(theta) * std::cos(phi)),
+                              float(std::sin(theta) * std::sin(phi)), float(std::cos(theta)));
+      mesh.positions_m.push_back(0.1f * n);
+      mesh.normals.push_back(n);
+      mesh.uvs.emplace_back(float(s) / segments, float(r) / rings);
+    }
+  }
+  for (int r = 0; r < rings; ++r)
+    for (int s = 0; s < segments; ++s) {
+      const std::uint32_t a = r * (segments + 1) + s, b = a + segments + 1;
+      mesh.triangles.push_back({a, b, a + 1});
+      mesh.triangles.push_back({a + 1, b, b + 1});
+    }
+  mesh.triangle_materials.assign(mesh.triangles.size(), 0);
+  Material material;
+  material.name = "checker";
+  material.base_color_bgr = cv::Mat(512, 512, CV_8UC3);
+  for (int y = 0; y < 512; ++y)
+    for (int x = 0; x < 512; ++x)
+      material.base_color_bgr.at<cv::Vec3b>(y, x) =
+          ((x / 32 + y / 32) % 2) ? cv::Vec3b(200, 120, 40) : cv::Vec3b(30, 60, 220);
+  mesh.materials.push_back(material);
+  return mesh;
+}
+
+// The same mesh as an assimp scene, to write the formats assimp exports.
+void ExportWithAssimp(const Mesh& mesh, const std::string& format_id, const std::filesystem::path& path) {
+  aiScene scene;
+  scene.mRootNode = new aiNode();
+  scene.mMaterials = new aiMaterial*[1]{new aiMaterial()};
+  scene.mNumMaterials = 1;
+  scene.mMeshes = new aiMesh*[1]{new aiMesh()};
+  scene.mNumMeshes = 1;
+  scene.mRootNode->mMeshes = new unsigned[1]{0};
+  scene.mRootNode->mNumMeshes = 1;
+  aiMesh& out = *scene.mMeshes[0];
+  out.mMaterialIndex = 0;
+  out.mPrimitiveTypes = aiPrimitiveType_TRIANGLE;
+  out.mNumVertices = static_cast<unsigned>(mesh.positions_m.size());
+  out.mVertices = new aiVector3D[out.mNumVertices];
+  out.mNormals = new aiVector3D[out.mNumVertices];
+  out.mTextureCoords[0] = new aiVector3D[out.mNumVertices];
+  out.mNumUVComponents[0] = 2;
+  for (unsigned i = 0; i < out.mNumVertices; ++i) {
+    const auto& p = mesh.positions_m[i];
+    const auto& n = mesh.normals[i];
+    out.mVertices[i] = aiVector3D(p.x(), p.y(), p.z());
+    out.mNormals[i] = aiVector3D(n.x(), n.y(), n.z());
+    out.mTextureCoords[0][i] = aiVector3D(mesh.uvs[i].x(), 1.0f - mesh.uvs[i].y(), 0);
+  }
+  out.mNumFaces = static_cast<unsigned>(mesh.triangles.size());
+  out.mFaces = new aiFace[out.mNumFaces];
+  for (unsigned f = 0; f < out.mNumFaces; ++f) {
+    out.mFaces[f].mNumIndices = 3;
+    out.mFaces[f].mIndices = new unsigned[3]{mesh.triangles[f][0], mesh.triangles[f][1], mesh.triangles[f][2]};
+  }
+  Assimp::Exporter exporter;
+  if (exporter.Export(&scene, format_id, path.string()) != AI_SUCCESS)
+    throw std::runtime_error("assimp cannot export " + format_id + ": " + exporter.GetErrorString());
+}
+
+double ReadBytesSeconds(const std::filesystem::path& path) {
+  const auto start = Clock::now();
+  std::ifstream in(path, std::ios::binary);
+  std::vector<char> bytes(std::filesystem::file_size(path));
+  in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  return Seconds(start);
+}
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+}  // namespace
+
+void LoadBenchmarkOptions::Check() const {
+  if (triangles < 2 || triangles > 50'000'000)
+    throw InputError("--triangles: must be in 2..50000000, got " + std::to_string(triangles));
+  if (repetitions < 1 || repetitions > 100)
+    throw InputError("--repetitions: must be in 1..100, got " + std::to_string(repetitions));
+}
+
+int RunLoadBenchmark(const LoadBenchmarkOptions& options, std::ostream& out) {
+  options.Check();
+  const Mesh mesh = MakeSphere(options.triangles);
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("posebench_bench_load_" + std::to_string(std::random_device{}()));
+  std::filesystem::create_directories(dir);
+  struct Entry {
+    const char* name;
+    std::filesystem::path path;
+  };
+  std::vector<Entry> entries = {{"GLB (tinygltf)", dir / "mesh.glb"},
+                                {"PLY binary (assimp)", dir / "mesh.ply"},
+                                {"OBJ (assimp)", dir / "mesh.obj"},
+                                {"STL binary (assimp)", dir / "mesh.stl"}};
+  SaveGlb(mesh, entries[0].path);
+  ExportWithAssimp(mesh, "plyb", entries[1].path);
+  ExportWithAssimp(mesh, "obj", entries[2].path);
+  ExportWithAssimp(mesh, "stlb", entries[3].path);
+
+  out << "mesh load benchmark: " << mesh.triangles.size() << " triangles, "
+      << mesh.positions_m.size() << " vertices, median of " << options.repetitions << "\n";
+  out << std::fixed << std::setprecision(3);
+  for (const Entry& e : entries) {
+    std::vector<double> load, read;
+    size_t loaded_triangles = 0;
+    for (int i = 0; i < options.repetitions; ++i) {
+      read.push_back(ReadBytesSeconds(e.path));
+      const auto start = Clock::now();
+      loaded_triangles = LoadMesh(e.path).triangles.size();
+      load.push_back(Seconds(start));
+    }
+    const double mb = std::filesystem::file_size(e.path) / 1e6;
+    out << "  " << std::left << std::setw(22) << e.name << std::right << std::setw(8) << mb
+        << " MB  load " << Median(load) << " s  (" << loaded_triangles << " triangles)  read bytes "
+        << Median(read) << " s  ratio load/read " << std::setprecision(1)
+        << Median(load) / std::max(Median(read), 1e-9) << std::setprecision(3) << "\n";
+  }
+  std::error_code ec;
+  std::filesystem::remove_all(dir, ec);
+  return 0;
+}
+
+}  // namespace posebench::tools

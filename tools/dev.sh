@@ -1,0 +1,56 @@
+#!/usr/bin/env bash
+# posebench set-up and entry point for a fresh Debian 12 machine.
+#   bash tools/dev.sh demo   install what is missing, build, run the demo
+#   bash tools/dev.sh test   install what is missing, build, run the whole test suite
+#   bash tools/dev.sh build  install what is missing, build
+# Environment: BUILD_DIR (default build), JOBS (default: all cores).
+set -euo pipefail
+
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$root"
+mode=${1:-}
+case "$mode" in
+  demo|test|build) ;;
+  *) echo "usage: bash tools/dev.sh demo|test|build" >&2; exit 2 ;;
+esac
+
+# Every dependency is a Debian 12 package (see CMakeLists.txt).
+packages=(
+  cmake ninja-build g++ pkg-config
+  libeigen3-dev libopencv-dev libopencv-contrib-dev libpcl-dev
+  libembree-dev libbullet-dev libassimp-dev libtinygltf-dev
+  nlohmann-json3-dev libcli11-dev libspdlog-dev libtbb-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "posebench: installing ${#missing[@]} missing packages: ${missing[*]}"
+  sudo=()
+  if [ "$(id -u)" -ne 0 ]; then
+    command -v sudo >/dev/null || { echo "posebench: run as root or install sudo to install: ${missing[*]}" >&2; exit 1; }
+    sudo=(sudo)
+  fi
+  export DEBIAN_FRONTEND=noninteractive
+  "${sudo[@]}" apt-get update -qq
+  "${sudo[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+build_dir=${BUILD_DIR:-build}
+jobs=${JOBS:-$(nproc)}
+cmake -S . -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build "$build_dir" -j "$jobs"
+
+case "$mode" in
+  build) ;;
+  test)
+    ctest --test-dir "$build_dir" --output-on-failure -j "$jobs"
+    ;;
+  demo)
+    posebench="$build_dir/tools/posebench"
+    "$posebench" --version
+    "$posebench" mesh-info meshes/*.glb
+    ;;
+esac
