@@ -2,6 +2,7 @@
 posebench_add_library(core
   SOURCES
     error.cc
+    json_field.cc
     pose.cc
     camera.cc
     mesh.cc
@@ -15,6 +16,7 @@ posebench_add_library(core
     Eigen3::Eigen
     opencv_core
     spdlog::spdlog
+    nlohmann_json::nlohmann_json
   PRIVATE_LIBS
     opencv_imgcodecs
     opencv_imgproc
@@ -29,3 +31,4 @@ posebench_add_test(core/mesh_io_test SOURCES mesh_io_test.cc LIBS posebench::cor
 posebench_add_test(core/glb_writer_test SOURCES glb_writer_test.cc
   LIBS posebench::core nlohmann_json::nlohmann_json)
 posebench_add_test(core/bop_dataset_test SOURCES bop_dataset_test.cc LIBS posebench::core)
+posebench_add_test(core/json_field_test SOURCES json_field_test.cc LIBS posebench::core)

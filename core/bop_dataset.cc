@@ -21,6 +21,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/json_field.h"
 #include "core/rgbd_frame.h"
 
 namespace posebench {
@@ -165,99 +166,6 @@ json RotationJson(const Eigen::Matrix3d& rotation) {
 json TranslationMmJson(const Eigen::Vector3d& translation_m) {
   const Eigen::Vector3d translation_mm = translation_m * kMmPerM;
   return Floats(translation_mm.data(), 3);
-}
-
-// ---------------------------------------------------------------------------------------------
-// JSON reading: a value with its file and key path, so every error names both.
-
-class JsonField {
- public:
-  JsonField(const json& value, const fs::path& file, std::string key_path)
-      : value_(value), file_(file), key_path_(std::move(key_path)) {}
-
-  [[noreturn]] void Fail(const std::string& reason) const {
-    throw InputError(file_, key_path_.empty() ? reason : key_path_ + ": " + reason);
-  }
-
-  const json& value() const { return value_; }
-  bool Has(const std::string& key) const { return value_.is_object() && value_.contains(key); }
-
-  JsonField Get(const std::string& key) const {
-    if (!value_.is_object()) Fail("expected an object");
-    const auto it = value_.find(key);
-    if (it == value_.end()) Fail("missing key '" + key + "'");
-    return JsonField(*it, file_, key_path_.empty() ? key : key_path_ + "." + key);
-  }
-
-  size_t ArraySize() const {
-    if (!value_.is_array()) Fail("expected an array");
-    return value_.size();
-  }
-
-  JsonField At(size_t index) const {
-    return JsonField(value_.at(index), file_, key_path_ + "[" + std::to_string(index) + "]");
-  }
-
-  double Number() const {
-    if (!value_.is_number()) Fail("expected a number");
-    const double number = value_.get<double>();
-    if (!std::isfinite(number)) Fail("expected a finite number");
-    return number;
-  }
-
-  int Int() const {
-    const double number = Number();
-    if (number != std::floor(number) || std::abs(number) > 2147483647.0)
-      Fail("expected an integer");
-    return static_cast<int>(number);
-  }
-
-  std::vector<double> Numbers(size_t count) const {
-    const std::string expected = "expected " + std::to_string(count) + " numbers";
-    if (!value_.is_array() || value_.size() != count) Fail(expected);
-    std::vector<double> numbers;
-    for (const auto& element : value_) {
-      if (!element.is_number() || !std::isfinite(element.get<double>())) Fail(expected);
-      numbers.push_back(element.get<double>());
-    }
-    return numbers;
-  }
-
-  // A rotation matrix saved row-wise. Datasets round their matrices, so one within 1e-3 of a
-  // rotation is projected onto the nearest rotation; anything farther is an error.
-  Eigen::Matrix3d Rotation() const {
-    const std::vector<double> numbers = Numbers(9);
-    const Eigen::Matrix3d matrix =
-        Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(numbers.data());
-    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(matrix, Eigen::ComputeFullU | Eigen::ComputeFullV);
-    const Eigen::Matrix3d nearest = svd.matrixU() * svd.matrixV().transpose();
-    if (nearest.determinant() < 0 || (nearest - matrix).cwiseAbs().maxCoeff() > 1e-3)
-      Fail("not a rotation matrix");
-    return nearest;
-  }
-
-  const fs::path& file() const { return file_; }
-  const std::string& key_path() const { return key_path_; }
-
- private:
-  const json& value_;
-  const fs::path& file_;
-  std::string key_path_;
-};
-
-json ParseJsonFile(const fs::path& path) {
-  if (!fs::exists(path)) throw InputError(path, "missing");
-  const std::string text = ReadFileContents(path);
-  json content = json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (content.is_discarded()) {
-    // Parse again with exceptions for nlohmann's line and column.
-    try {
-      content = json::parse(text);
-    } catch (const json::parse_error& error) {
-      throw InputError(path, std::string("not valid JSON: ") + error.what());
-    }
-  }
-  return content;
 }
 
 int ParseIntKey(const std::string& key, const fs::path& file) {
