@@ -12,6 +12,7 @@ posebench_add_library(core
     glb_writer.cc
     atomic_file.cc
     bop_dataset.cc
+    progress.cc
   PUBLIC_LIBS
     Eigen3::Eigen
     opencv_core

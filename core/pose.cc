@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/random.h"
 
 namespace posebench {
 namespace {
@@ -39,10 +40,6 @@ Eigen::Matrix3d InverseLeftJacobianSo3(const Eigen::Vector3d& phi) {
   }
   return Eigen::Matrix3d::Identity() - 0.5 * k + c * k * k;
 }
-
-// Uniform in [0, 1) from the raw 64 bits, so results do not depend on the standard library's
-// distribution implementations (determinism across toolchains).
-double Uniform01(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
 
 }  // namespace
 

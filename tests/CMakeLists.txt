@@ -10,3 +10,5 @@ target_compile_options(posebench_test_support PRIVATE ${POSEBENCH_WARNINGS})
 
 posebench_add_test(tests/cli_test SOURCES cli_test.cc LIBS posebench::core)
 add_dependencies(tests_cli_test posebench)
+posebench_add_test(tests/turntable_cli_test SOURCES turntable_cli_test.cc LIBS posebench::core)
+add_dependencies(tests_turntable_cli_test posebench)

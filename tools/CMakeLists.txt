@@ -4,6 +4,7 @@ posebench_add_library(tools
   SOURCES
     mesh_info.cc
     bench_load.cc
+    preview.cc
     version.cc
   PUBLIC_LIBS
     posebench::core
@@ -12,6 +13,8 @@ posebench_add_library(tools
     nlohmann_json::nlohmann_json
     assimp::assimp
     opencv_core
+    opencv_imgproc
+    opencv_imgcodecs
 )
 
 

@@ -49,8 +49,16 @@ case "$mode" in
     ctest --test-dir "$build_dir" --output-on-failure -j "$jobs"
     ;;
   demo)
+    # Until the recognizer and evaluation land (issues 5, 6): settle and render the demo scene
+    # into a BOP dataset, record one default object on the turntable, and picture a frame.
     posebench="$build_dir/tools/posebench"
+    out="$build_dir/demo"
     "$posebench" --version
-    "$posebench" mesh-info meshes/*.glb
+    "$posebench" scene --config scenes/demo.json --out "$out/scene" --scenes 1 --overwrite
+    "$posebench" turntable --mesh meshes/obj_02_can.glb --elevations 30 --frames-per-rev 12 \
+      --out "$out/turntable" --overwrite
+    "$posebench" preview --data "$out/scene" --out "$out/scene_preview.png"
+    "$posebench" preview --data "$out/turntable" --split train --out "$out/turntable_preview.png"
+    echo "demo datasets (BOP format) in $out; pictures: $out/scene_preview.png $out/turntable_preview.png"
     ;;
 esac

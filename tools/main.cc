@@ -2,6 +2,7 @@
 // a library (posebench::tools, core, sim), so tests call those functions directly.
 // Exit codes: 0 success, 1 runtime failure, 2 bad usage or bad input (one line on stderr).
 
+#include <cmath>
 #include <cstdio>
 #include <functional>
 #include <iostream>
@@ -10,8 +11,13 @@
 
 #include "core/error.h"
 #include "sim/objects/procedural_objects.h"
+#include "sim/physics/settle_benchmark.h"
+#include "sim/rigs/scene_generator.h"
+#include "sim/sensor/render_benchmark.h"
+#include "sim/rigs/turntable.h"
 #include "tools/bench.h"
 #include "tools/mesh_info.h"
+#include "tools/preview.h"
 #include "tools/version.h"
 
 namespace {
@@ -62,6 +68,118 @@ int main(int argc, char** argv) {
     };
   });
 
+  // turntable and render: shared camera flags; cx, cy default to the image center.
+  std::string command_line;
+  for (int i = 0; i < argc; ++i) command_line.append(i ? " " : "").append(argv[i]);
+  struct CameraFlags {
+    int width_px = 640, height_px = 480;
+    double fx = 525, fy = 525, cx = std::nan(""), cy = std::nan("");
+    posebench::CameraIntrinsics Intrinsics() const {
+      posebench::CameraIntrinsics k{fx, fy, cx, cy, width_px, height_px};
+      if (std::isnan(k.cx)) k.cx = (width_px - 1) / 2.0;
+      if (std::isnan(k.cy)) k.cy = (height_px - 1) / 2.0;
+      return k;
+    }
+  };
+  auto add_camera_flags = [](CLI::App* cmd, CameraFlags& flags) {
+    cmd->add_option("--width", flags.width_px, "image width, pixels (default 640)");
+    cmd->add_option("--height", flags.height_px, "image height, pixels (default 480)");
+    cmd->add_option("--fx", flags.fx, "focal length x, pixels (default 525)");
+    cmd->add_option("--fy", flags.fy, "focal length y, pixels (default 525)");
+    cmd->add_option("--cx", flags.cx, "principal point x, pixels (default (width-1)/2)");
+    cmd->add_option("--cy", flags.cy, "principal point y, pixels (default (height-1)/2)");
+  };
+
+  // preview
+  posebench::tools::PreviewOptions preview;
+  auto* preview_cmd = app.add_subcommand("preview", "one PNG of a dataset frame: RGB, depth and visible masks side by side");
+  preview_cmd->add_option("--data", preview.data_dir, "BOP dataset root")->required();
+  preview_cmd->add_option("--split", preview.split, "split folder (default test)");
+  preview_cmd->add_option("--scene", preview.scene_id, "scene id (default: the first)");
+  preview_cmd->add_option("--im", preview.im_id, "image id (default: the first)");
+  preview_cmd->add_option("--out", preview.out_png, "output PNG")->required();
+  preview_cmd->callback([&] { run = [&] { return posebench::tools::RunPreview(preview, std::cout); }; });
+
+  // scene
+  posebench::sim::SceneGenerationOptions scene;
+  std::string scene_shard = "0/1";
+  std::uint64_t scene_seed = 0;
+  auto* scene_cmd = app.add_subcommand("scene", "settle cluttered arrangements of a scene file with Bullet and render them into a BOP test split");
+  scene_cmd->add_option("--config", scene.config_path, "scene file (see scenes/README.md)")->required();
+  scene_cmd->add_option("--out", scene.out_dir, "output BOP dataset folder")->required();
+  scene_cmd->add_option("--scenes", scene.scenes, "arrangements to generate, scene ids 0..N-1 (default 1)");
+  auto* scene_seed_opt = scene_cmd->add_option("--seed", scene_seed, "seed (default: the scene file's); arrangement i depends only on (seed, i)");
+  scene_cmd->add_option("--shard", scene_shard, "I/K: write only arrangements i with i % K == I (default 0/1)");
+  scene_cmd->add_option("--threads", scene.threads, "renderer threads, 0 = one per core; output is the same for any value");
+  scene_cmd->add_flag("--overwrite", scene.overwrite, "replace a dataset of other settings in --out");
+  scene_cmd->add_flag("--quiet", scene.quiet, "no progress bar");
+  scene_cmd->callback([&] {
+    run = [&] {
+      posebench::sim::ParseShard(scene_shard, scene);
+      if (*scene_seed_opt) scene.seed = scene_seed;
+      posebench::sim::GenerateScenes(scene, &std::cout);
+      return 0;
+    };
+  });
+
+  // turntable
+  posebench::sim::TurntableOptions turntable;
+  CameraFlags turntable_camera;
+  auto* turntable_cmd = app.add_subcommand("turntable", "record each object on a turntable: one labeled BOP sequence per object and camera elevation");
+  turntable_cmd->add_option("--mesh", turntable.mesh_paths, "mesh file (repeat for several objects)")->required();
+  turntable_cmd->add_option("--out", turntable.out_dir, "output BOP dataset folder (must be empty unless --overwrite or --resume)")->required();
+  turntable_cmd->add_option("--scale", turntable.mesh_scale, "meters per mesh unit (default 1)");
+  turntable_cmd->add_option("--elevations", turntable.elevations_deg, "camera elevations, degrees in (0, 90) (default 30,45,60)")->delimiter(',');
+  turntable_cmd->add_option("--distance", turntable.distance_m, "camera to turntable center, meters (default 0.8)");
+  turntable_cmd->add_option("--frames-per-rev", turntable.frames_per_rev, "frames per revolution (default 72)");
+  turntable_cmd->add_option("--sensor", turntable.sensor, "sensor profile: kinect_v1 or ideal (default kinect_v1)");
+  turntable_cmd->add_option("--seed", turntable.seed, "seed of every random draw (default 0)");
+  turntable_cmd->add_option("--background", turntable.background, "none, wall or clutter (default none)");
+  turntable_cmd->add_option("--pose-noise-trans-m", turntable.pose_noise_trans_m, "perturbed trajectory: translation drift after one revolution, m (default 0)");
+  turntable_cmd->add_option("--pose-noise-rot-deg", turntable.pose_noise_rot_deg, "perturbed trajectory: rotation drift after one revolution, deg (default 0)");
+  turntable_cmd->add_option("--split", turntable.split, "BOP split folder (default train)");
+  turntable_cmd->add_option("--threads", turntable.threads, "renderer threads, 0 = one per core; output is the same for any value");
+  turntable_cmd->add_option("--max-frames", turntable.max_frames, "stop after this many frames (for testing --resume)");
+  turntable_cmd->add_flag("--write-clouds", turntable.write_clouds, "also write cloud/{im_id}.pcd (XYZRGB + normals, camera frame)");
+  turntable_cmd->add_flag("--overwrite", turntable.overwrite, "replace our files in a non-empty output folder");
+  turntable_cmd->add_flag("--resume", turntable.resume, "continue an interrupted run with the same settings");
+  turntable_cmd->add_flag("--quiet", turntable.quiet, "no progress bar");
+  add_camera_flags(turntable_cmd, turntable_camera);
+  turntable_cmd->callback([&] {
+    run = [&] {
+      turntable.intrinsics = turntable_camera.Intrinsics();
+      turntable.command_line = command_line;
+      turntable.generator_version = posebench::tools::VersionText().substr(0, posebench::tools::VersionText().find('\n'));
+      posebench::sim::RunTurntable(turntable, &std::cout);
+      return 0;
+    };
+  });
+
+  // render
+  posebench::sim::RenderFrameOptions render_frame;
+  CameraFlags render_camera;
+  std::string cam_from_object_text;
+  auto* render_cmd = app.add_subcommand("render", "render one frame of one mesh as a one-scene BOP dataset");
+  render_cmd->add_option("--mesh", render_frame.mesh_path, "mesh file")->required();
+  render_cmd->add_option("--cam-from-object", cam_from_object_text, "camera pose \"tx ty tz rx ry rz\": meters, rotation vector in degrees")->required();
+  render_cmd->add_option("--out", render_frame.out_dir, "output BOP dataset folder (must be empty unless --overwrite)")->required();
+  render_cmd->add_option("--scale", render_frame.mesh_scale, "meters per mesh unit (default 1)");
+  render_cmd->add_option("--sensor", render_frame.sensor, "sensor profile: kinect_v1 or ideal (default kinect_v1)");
+  render_cmd->add_option("--seed", render_frame.seed, "noise seed (default 0)");
+  render_cmd->add_option("--threads", render_frame.threads, "renderer threads, 0 = one per core");
+  render_cmd->add_flag("--write-clouds", render_frame.write_clouds, "also write the PCD point cloud");
+  render_cmd->add_flag("--overwrite", render_frame.overwrite, "replace our files in a non-empty output folder");
+  add_camera_flags(render_cmd, render_camera);
+  render_cmd->callback([&] {
+    run = [&] {
+      render_frame.intrinsics = render_camera.Intrinsics();
+      render_frame.cam_from_object = posebench::sim::ParseCamFromObject(cam_from_object_text);
+      render_frame.command_line = command_line;
+      posebench::sim::RenderSingleFrame(render_frame, &std::cout);
+      return 0;
+    };
+  });
+
   // bench
   auto* bench_cmd = app.add_subcommand("bench", "benchmarks that print figures and ratios");
   bench_cmd->require_subcommand(1);
@@ -70,6 +188,20 @@ int main(int argc, char** argv) {
   bench_load_cmd->add_option("--triangles", bench_load.triangles, "triangles of the generated mesh (default 1000000)");
   bench_load_cmd->add_option("--repetitions", bench_load.repetitions, "loads per format; the median is printed (default 3)");
   bench_load_cmd->callback([&] { run = [&] { return posebench::tools::RunLoadBenchmark(bench_load, std::cout); }; });
+  posebench::sim::RenderBenchmarkOptions bench_render;
+  auto* bench_render_cmd = bench_cmd->add_subcommand("render", "full sensor frame vs a bare depth-only packet pass over a ~200k-triangle scene");
+  bench_render_cmd->add_option("--width", bench_render.width_px, "image width, pixels (default 640)");
+  bench_render_cmd->add_option("--height", bench_render.height_px, "image height, pixels (default 480)");
+  bench_render_cmd->add_option("--triangles", bench_render.target_triangles, "scene size (default 200000)");
+  bench_render_cmd->add_option("--frames", bench_render.frames, "timed frames per pass (default 40)");
+  bench_render_cmd->add_option("--threads", bench_render.threads, "render threads, 0 = one per core");
+  bench_render_cmd->callback([&] { run = [&] { return posebench::sim::RunRenderBenchmark(bench_render, std::cout); }; });
+  posebench::sim::SettleBenchmarkOptions bench_settle;
+  auto* bench_settle_cmd = bench_cmd->add_subcommand("settle", "CPU time to settle 20 objects with Bullet, over several seeds");
+  bench_settle_cmd->add_option("--objects", bench_settle.object_count, "objects per scene (default 20)");
+  bench_settle_cmd->add_option("--seeds", bench_settle.seed_count, "scenes (seeds) to time (default 5)");
+  bench_settle_cmd->add_flag("--random-orientation", bench_settle.random_orientation, "drop with random rotations instead of upright");
+  bench_settle_cmd->callback([&] { run = [&] { return posebench::sim::RunSettleBenchmark(bench_settle, std::cout); }; });
 
   // CLI11 would report a mistyped subcommand as "a subcommand is required"; say what is wrong.
   const auto known = app.get_subcommands(

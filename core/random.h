@@ -1,0 +1,44 @@
+#pragma once
+// Random numbers that are the same on every platform and standard library: seeds derived with
+// SplitMix64's finalizer, draws made from std::mt19937_64's raw output by our own functions (the
+// std:: distributions differ between standard library implementations). Every random choice of
+// the project goes through these, seeded from (global seed, scene index, frame index, purpose).
+
+#include <cmath>
+#include <cstdint>
+#include <numbers>
+#include <random>
+
+namespace posebench {
+
+// SplitMix64's finalizer: a bijection of 64-bit words with full avalanche.
+constexpr std::uint64_t Mix64(std::uint64_t x) {
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+
+// An independent seed for (seed, a, b): neighbouring inputs give unrelated outputs.
+constexpr std::uint64_t DeriveSeed(std::uint64_t seed, std::uint64_t a, std::uint64_t b = 0) {
+  return Mix64(Mix64(Mix64(seed) ^ a) ^ b);
+}
+
+// Uniform in [0, 1) from the top 53 bits of one draw.
+inline double Uniform01(std::mt19937_64& rng) {
+  return static_cast<double>(rng() >> 11) * 0x1.0p-53;
+}
+
+// Uniform in [low, high).
+inline double UniformIn(std::mt19937_64& rng, double low, double high) {
+  return low + (high - low) * Uniform01(rng);
+}
+
+// Standard normal (Box-Muller, one of the pair).
+inline double StandardNormal(std::mt19937_64& rng) {
+  const double u1 = 1.0 - Uniform01(rng);  // (0, 1], so the log is finite
+  const double u2 = Uniform01(rng);
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
+}
+
+}  // namespace posebench

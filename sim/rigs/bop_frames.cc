@@ -1,0 +1,37 @@
+#include "sim/rigs/bop_frames.h"
+
+#include "core/error.h"
+
+namespace posebench::sim {
+
+BopFrame MakeBopFrame(const RenderedFrame& rendered, int im_id, const Pose& cam_from_world,
+                      const std::vector<GroundTruthInstance>& instances) {
+  BopFrame frame;
+  frame.im_id = im_id;
+  frame.color_bgr = rendered.frame.color_bgr;
+  frame.depth_m = rendered.frame.depth_m;
+  frame.intrinsics = rendered.frame.intrinsics;
+  frame.cam_from_world = cam_from_world;
+  const CameraIntrinsics& k = frame.intrinsics;
+  for (const GroundTruthInstance& instance : instances) {
+    frame.gt.push_back({instance.obj_id, instance.cam_from_model});
+    // The object alone, pasted into a frame-sized depth map (0 outside its silhouette).
+    cv::Mat object_depth_m = cv::Mat::zeros(k.height_px, k.width_px, CV_32F);
+    bool found = false;
+    for (const ObjectRender& object : rendered.objects) {
+      if (object.instance_id != instance.instance_id) continue;
+      found = true;
+      if (object.bbox_alone.area() > 0) object.depth_alone_m.copyTo(object_depth_m(object.bbox_alone));
+    }
+    POSEBENCH_CHECK(found) << "instance " << instance.instance_id
+                           << " has no render alone (render_alone = false?)";
+    cv::Mat mask, mask_visib;
+    frame.gt_info.push_back(
+        ComputeGroundTruthInfo(frame.depth_m, object_depth_m, k, &mask, &mask_visib));
+    frame.masks.push_back(mask);
+    frame.masks_visib.push_back(mask_visib);
+  }
+  return frame;
+}
+
+}  // namespace posebench::sim

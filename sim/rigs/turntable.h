@@ -1,0 +1,110 @@
+#pragma once
+// The turntable rig (`posebench turntable`), after the RGB-D Object Dataset: each object stands
+// on a textured turntable that turns by 360 / frames_per_rev degrees per frame, seen by a camera
+// at a fixed elevation and distance; one labeled BOP scene per (object, elevation).
+//
+// Frames:
+//  - room: fixed, z up, origin at the center of the turntable's top surface. The camera and the
+//    background (wall, clutter) are fixed in it; lights are too.
+//  - turntable (BOP's "world", scene_camera's cam_from_world): turns with the table,
+//    room_from_turntable = Rz(2 pi * frame / frames_per_rev); equal to room at frame 0.
+//  - source: the mesh file's frame. The object stands at the turntable center with its bounding
+//    box bottom on the table surface: turntable_from_source is a translation.
+//  - model: BOP's model frame (bbox center at the origin), cam_from_model = cam_from_source *
+//    model_from_source^-1.
+// The camera sits at (0, -distance cos(elevation), distance sin(elevation)) in the room, looking
+// at the object's bounding-box center with the room's z up in the image.
+//
+// Output is written through BopWriter: an interrupted run leaves a consistent dataset of the
+// frames done, and `resume` continues it, ending with the same bytes as an uninterrupted run.
+// Everything written is a function of the options (not of threads or resumption).
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "core/camera.h"
+#include "core/pose.h"
+
+namespace posebench::sim {
+
+struct TurntableOptions {
+  std::vector<std::filesystem::path> mesh_paths;  // the objects, one set of sequences each
+  double mesh_scale = 1.0;                        // meters per mesh unit, > 0
+  std::filesystem::path out_dir;                  // the BOP dataset root
+  std::vector<double> elevations_deg = {30, 45, 60};  // camera heights, degrees in (0, 90)
+  double distance_m = 0.8;     // camera to turntable center, meters
+  int frames_per_rev = 72;     // frames per revolution (5 degrees apart by default), >= 1
+  std::string sensor = "kinect_v1";  // sensor profile (MakeSensorModel)
+  std::uint64_t seed = 0;            // the seed of every random draw (noise, clutter, textures)
+  std::string background = "none";   // none | wall | clutter
+  double pose_noise_trans_m = 0;     // perturbed trajectory: translation drift, std per axis
+                                     // after one revolution, meters (0 = exact)
+  double pose_noise_rot_deg = 0;     // perturbed trajectory: rotation drift, std per axis after
+                                     // one revolution, degrees
+  CameraIntrinsics intrinsics = CameraIntrinsics::KinectV1();  // the camera (Kinect v1 default)
+  std::string split = "train";  // BOP split folder
+  bool write_clouds = false;    // also write cloud/{im_id:06d}.pcd (XYZRGB + normals, camera frame)
+  bool overwrite = false;       // allow a non-empty out_dir: replace our files in it
+  bool resume = false;          // continue a dataset written with the same settings
+  bool quiet = false;           // no progress bar
+  int threads = 0;              // renderer threads, 0 = one per core; never changes the output
+  int max_frames = -1;          // stop after writing this many frames (-1 = all); a test hook
+                                // that simulates an interrupted run
+  std::string command_line;     // recorded in posebench.json
+  std::string generator_version = "posebench";  // recorded in posebench.json
+
+  // Throws InputError naming the flag (--elevations, --distance, --sensor, ...) when a value is
+  // impossible. Does not look at files.
+  void Check() const;
+};
+
+struct TurntableSummary {
+  int scenes = 0;             // BOP scenes of the dataset
+  int frames_total = 0;       // frames of the dataset when complete
+  int frames_written = 0;     // frames this run wrote
+  int frames_resumed = 0;     // frames found done (resume)
+  double seconds = 0;         // wall time of the frame loop
+  double FramesPerSecond() const { return seconds > 0 ? frames_written / seconds : 0; }
+};
+
+// room_from_cam of the rig's camera at an elevation and distance, looking at target_in_room.
+Pose TurntableRoomFromCam(double elevation_deg, double distance_m,
+                          const Eigen::Vector3d& target_in_room);
+// room_from_turntable at a frame: a rotation about z by 360 * frame / frames_per_rev degrees.
+Pose TurntableRoomFromTurntable(int frame_index, int frames_per_rev);
+
+// Writes the dataset (see the file comment). Progress bar on a terminal unless quiet; a summary
+// line goes to log when not null. Throws InputError, having written nothing, for bad options,
+// unreadable meshes, a camera inside an object, an unusable out_dir, or resume settings that
+// differ (naming them).
+TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log);
+
+// `posebench render`: one frame of one object (no table) seen from cam_from_object (object =
+// the mesh's source frame), written as a one-scene BOP dataset.
+struct RenderFrameOptions {
+  std::filesystem::path mesh_path;
+  double mesh_scale = 1.0;             // meters per mesh unit, > 0
+  Pose cam_from_object;                // camera pose relative to the mesh's frame
+  std::filesystem::path out_dir;       // the BOP dataset root
+  std::string sensor = "kinect_v1";    // sensor profile
+  std::uint64_t seed = 0;              // noise seed
+  CameraIntrinsics intrinsics = CameraIntrinsics::KinectV1();
+  bool overwrite = false;              // allow a non-empty out_dir
+  bool write_clouds = false;           // also write the PCD cloud
+  int threads = 0;                     // renderer threads
+  std::string command_line;
+  std::string generator_version = "posebench";
+  void Check() const;
+};
+
+// Parses "tx ty tz rx ry rz": translation in meters, rotation vector (axis * angle) in degrees.
+// Throws InputError("--cam-from-object: ...").
+Pose ParseCamFromObject(const std::string& text);
+
+void RenderSingleFrame(const RenderFrameOptions& options, std::ostream* log);
+
+}  // namespace posebench::sim

@@ -1,0 +1,845 @@
+// The ray caster behind RenderWorld: the only file that includes Embree.
+#include <embree3/rtcore.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <string>
+
+#include "core/error.h"
+#include "sim/sensor/parallel.h"
+#include "sim/sensor/render_world.h"
+#include "sim/sensor/sensor_model.h"
+#include "sim/sensor/shading.h"
+
+namespace posebench::sim {
+namespace {
+
+constexpr int kPacketSide = 4;  // rays go in 4 x 4 pixel packets (rtcIntersect16)
+constexpr int kTileSide = 32;   // a thread takes 32 x 32 pixel tiles (64 packets) at a time
+constexpr int kSensorRowsPerTask = 8;
+constexpr int kAloneRowsPerTask = 16;
+// Projector rays stop this fraction of the way short of the hit, so the hit's own surface does
+// not count as an occluder (0.1 mm at 1 m).
+constexpr float kShadowRayShortening = 1e-4f;
+constexpr std::uint16_t kMaxObjects = std::numeric_limits<std::uint16_t>::max();
+
+void ThrowOnDeviceError(RTCDevice device, const char* what) {
+  const RTCError error = rtcGetDeviceError(device);
+  if (error != RTC_ERROR_NONE)
+    throw CheckError(std::string("Embree failed in ") + what + " (RTCError " +
+                     std::to_string(static_cast<int>(error)) + ")");
+}
+
+// Embree's 3x4 column-major float layout of world_from_object.
+std::array<float, 12> ToEmbreeTransform(const Pose& world_from_object) {
+  const Eigen::Matrix<double, 3, 4> m = world_from_object.ToMatrix3x4();
+  std::array<float, 12> out;
+  for (int col = 0; col < 4; ++col)
+    for (int row = 0; row < 3; ++row) out[col * 3 + row] = static_cast<float>(m(row, col));
+  return out;
+}
+
+struct MaterialRecord {
+  cv::Vec3f factor_bgr;                  // base_color_factor's RGB, reordered
+  const cv::Mat* texture_bgr = nullptr;  // null when untextured (or the mesh has no UVs)
+};
+
+// A mesh's vertex attributes side by side in 16 bytes, so that a hit reads one cache line per
+// vertex and the meshes of a scene stay in cache. Normals as 16-bit fixed point (1/32767 steps:
+// exact for axis-aligned normals, within 2e-5 otherwise).
+struct PackedVertex {
+  std::int16_t normal[3];
+  std::int16_t unused = 0;
+  float uv[2];
+};
+
+struct PackedTriangle {
+  std::uint32_t vertex[3];
+  std::uint32_t material;
+};
+
+struct MeshRecord {
+  std::shared_ptr<const Mesh> mesh;
+  RTCScene scene = nullptr;
+  Eigen::AlignedBox3f box;
+  std::vector<PackedVertex> vertices;
+  std::vector<cv::Vec3f> vertex_bgr;  // vertex colors, reordered; empty when the mesh has none
+  std::vector<PackedTriangle> triangles;
+  std::vector<MaterialRecord> materials;
+  bool vertex_colors = false;
+};
+
+struct ObjectRecord {
+  int mesh_id = 0;
+  Pose world_from_object;
+  bool render_alone = true;
+  RTCGeometry instance = nullptr;
+};
+
+// What a frame needs of one object, in float for the inner loops.
+struct FrameObject {
+  const MeshRecord* mesh = nullptr;
+  Eigen::Matrix3f cam_from_object_rotation;
+  Eigen::Matrix3f object_from_cam_rotation;
+  Eigen::Vector3f cam_center_in_object;
+};
+
+struct FrameSetup {
+  int width = 0, height = 0;
+  float inv_fx = 0, inv_fy = 0, cx = 0, cy = 0;
+  Eigen::Vector3f cam_center_in_world;
+  Eigen::Matrix3f world_from_cam_rotation;
+  int tiles_x = 0, tiles_y = 0;
+
+  FrameSetup(const Pose& world_from_cam, const CameraIntrinsics& k)
+      : width(k.width_px),
+        height(k.height_px),
+        inv_fx(static_cast<float>(1 / k.fx)),
+        inv_fy(static_cast<float>(1 / k.fy)),
+        cx(static_cast<float>(k.cx)),
+        cy(static_cast<float>(k.cy)),
+        cam_center_in_world(world_from_cam.translation().cast<float>()),
+        world_from_cam_rotation(world_from_cam.RotationMatrix().cast<float>()),
+        tiles_x((k.width_px + kTileSide - 1) / kTileSide),
+        tiles_y((k.height_px + kTileSide - 1) / kTileSide) {}
+
+  // The camera-frame direction of a pixel's ray, with Z = 1 so that the ray parameter is depth.
+  Eigen::Vector3f DirectionInCam(int x, int y) const {
+    return {(static_cast<float>(x) - cx) * inv_fx, (static_cast<float>(y) - cy) * inv_fy, 1.0f};
+  }
+  cv::Rect Tile(int tile) const {
+    const int x0 = (tile % tiles_x) * kTileSide, y0 = (tile / tiles_x) * kTileSide;
+    return {x0, y0, std::min(kTileSide, width - x0), std::min(kTileSide, height - y0)};
+  }
+};
+
+// Fills a packet of primary rays for the 4 x 4 block at (block_x, block_y); lanes outside the
+// image are inactive. Lane i is pixel (block_x + i % 4, block_y + i / 4).
+void FillPrimaryPacket(const FrameSetup& f, int block_x, int block_y, int valid[16],
+                       RTCRayHit16& packet) {
+  const Eigen::Matrix3f& r = f.world_from_cam_rotation;
+  const float r00 = r(0, 0), r01 = r(0, 1), r02 = r(0, 2), r10 = r(1, 0), r11 = r(1, 1),
+              r12 = r(1, 2), r20 = r(2, 0), r21 = r(2, 1), r22 = r(2, 2);
+  // Plain loops over the lanes, so that they compile to vector code.
+  for (int lane = 0; lane < 16; ++lane) {
+    const int x = block_x + (lane & 3), y = block_y + (lane >> 2);
+    valid[lane] = (x < f.width && y < f.height) ? -1 : 0;
+    const float dx = (static_cast<float>(x) - f.cx) * f.inv_fx;
+    const float dy = (static_cast<float>(y) - f.cy) * f.inv_fy;
+    packet.ray.dir_x[lane] = r00 * dx + r01 * dy + r02;
+    packet.ray.dir_y[lane] = r10 * dx + r11 * dy + r12;
+    packet.ray.dir_z[lane] = r20 * dx + r21 * dy + r22;
+  }
+  for (int lane = 0; lane < 16; ++lane) {
+    packet.ray.org_x[lane] = f.cam_center_in_world.x();
+    packet.ray.org_y[lane] = f.cam_center_in_world.y();
+    packet.ray.org_z[lane] = f.cam_center_in_world.z();
+    packet.ray.tnear[lane] = 0.0f;
+    packet.ray.tfar[lane] = std::numeric_limits<float>::infinity();
+    packet.ray.time[lane] = 0.0f;
+    packet.ray.mask[lane] = 0xffffffffu;
+    packet.ray.id[lane] = static_cast<unsigned>(lane);
+    packet.ray.flags[lane] = 0;
+    packet.hit.geomID[lane] = RTC_INVALID_GEOMETRY_ID;
+    packet.hit.instID[0][lane] = RTC_INVALID_GEOMETRY_ID;
+  }
+}
+
+// Gives every lane of a projector packet harmless finite values: Embree's packet traversal
+// reads the inactive lanes too.
+void InitInactiveRays(const Eigen::Vector3f& origin, RTCRay16& rays) {
+  for (int lane = 0; lane < 16; ++lane) {
+    rays.org_x[lane] = origin.x();
+    rays.org_y[lane] = origin.y();
+    rays.org_z[lane] = origin.z();
+    rays.dir_x[lane] = 0.0f;
+    rays.dir_y[lane] = 0.0f;
+    rays.dir_z[lane] = 1.0f;
+    rays.tnear[lane] = 0.0f;
+    rays.tfar[lane] = 0.0f;
+    rays.time[lane] = 0.0f;
+    rays.mask[lane] = 0xffffffffu;
+    rays.id[lane] = static_cast<unsigned>(lane);
+    rays.flags[lane] = 0;
+  }
+}
+
+// Allocates m unless it already has this size and type and nobody else holds its data.
+void Reuse(cv::Mat& m, const cv::Size& size, int type) {
+  if (m.u != nullptr && m.u->refcount > 1) m.release();
+  m.create(size, type);
+}
+
+RTCIntersectContext CoherentContext() {
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  return context;
+}
+
+// The images of one frame that the tracing passes write.
+struct FrameImages {
+  cv::Mat depth_m, instance_ids, normals_in_cam, cos_incidence, color_bgr, projector_visible;
+};
+
+struct ShadingSetup {
+  std::vector<Eigen::Vector3f> light_in_cam;  // unit, pointing from the surface to the light
+  std::vector<float> light_intensity;
+  float ambient = 0;
+  cv::Vec3b background_bgr;
+  bool projector_rays = false;
+  Eigen::Vector3f projector_in_cam;
+  Eigen::Vector3f projector_in_world;
+};
+
+}  // namespace
+
+std::vector<Light> DefaultLights() {
+  return {Light{Eigen::Vector3d(0.4, 0.3, -1.0), 0.6},
+          Light{Eigen::Vector3d(-0.7, -0.2, -0.3), 0.25}};
+}
+
+void RenderOptions::Check() const {
+  if (threads < 0)
+    throw InputError("threads: must be >= 0 (0 = one per core), got " + std::to_string(threads));
+  if (!std::isfinite(ambient) || ambient < 0)
+    throw InputError("ambient: must be finite and >= 0, got " + std::to_string(ambient));
+  for (size_t i = 0; i < lights.size(); ++i) {
+    const std::string name = "lights[" + std::to_string(i) + "]";
+    if (!lights[i].direction_in_world.allFinite() || lights[i].direction_in_world.norm() == 0)
+      throw InputError(name + ".direction_in_world: must be finite and nonzero");
+    if (!std::isfinite(lights[i].intensity) || lights[i].intensity < 0)
+      throw InputError(name + ".intensity: must be finite and >= 0, got " +
+                       std::to_string(lights[i].intensity));
+  }
+}
+
+std::string EmbreeVersionString() { return RTC_VERSION_STRING; }
+
+class RenderWorld::Impl {
+ public:
+  Impl() {
+    device_ = rtcNewDevice(nullptr);
+    if (device_ == nullptr) throw CheckError("Embree: rtcNewDevice failed");
+    scene_ = rtcNewScene(device_);
+    // Objects move between frames: a fast rebuild of the top level is worth more than its
+    // quality (it holds only instance boxes).
+    rtcSetSceneBuildQuality(scene_, RTC_BUILD_QUALITY_LOW);
+    rtcSetSceneFlags(scene_, RTC_SCENE_FLAG_DYNAMIC);
+    rtcCommitScene(scene_);  // an empty world is ready to render
+    ThrowOnDeviceError(device_, "creating the scene");
+  }
+  ~Impl() {
+    for (auto& object : objects_) rtcReleaseGeometry(object.instance);
+    rtcReleaseScene(scene_);
+    for (auto& mesh : meshes_) rtcReleaseScene(mesh.scene);
+    rtcReleaseDevice(device_);
+  }
+
+  int AddMesh(std::shared_ptr<const Mesh> mesh_ptr) {
+    POSEBENCH_CHECK(mesh_ptr != nullptr);
+    const Mesh& mesh = *mesh_ptr;
+    mesh.CheckConsistent();
+    POSEBENCH_CHECK(!mesh.triangles.empty()) << "a mesh to render needs triangles";
+    MeshRecord record;
+    record.mesh = mesh_ptr;
+    record.box = mesh.BoundingBox();
+    record.vertex_colors = !mesh.vertex_colors.empty();
+    record.vertices.resize(mesh.positions_m.size());
+    for (size_t i = 0; i < mesh.positions_m.size(); ++i) {
+      PackedVertex& v = record.vertices[i];
+      for (int c = 0; c < 3; ++c)
+        v.normal[c] = static_cast<std::int16_t>(
+            std::lround(std::clamp(mesh.normals[i][c], -1.0f, 1.0f) * 32767.0f));
+      v.uv[0] = mesh.uvs.empty() ? 0.0f : mesh.uvs[i].x();
+      v.uv[1] = mesh.uvs.empty() ? 0.0f : mesh.uvs[i].y();
+      if (record.vertex_colors) {
+        const Eigen::Vector3f& rgb = mesh.vertex_colors[i];
+        record.vertex_bgr.emplace_back(rgb.z(), rgb.y(), rgb.x());
+      }
+    }
+    record.triangles.resize(mesh.triangles.size());
+    for (size_t i = 0; i < mesh.triangles.size(); ++i) {
+      for (int c = 0; c < 3; ++c) record.triangles[i].vertex[c] = mesh.triangles[i][c];
+      record.triangles[i].material = mesh.triangle_materials[i];
+    }
+    for (const Material& material : mesh.materials) {
+      MaterialRecord m;
+      m.factor_bgr = cv::Vec3f(material.base_color_factor[2], material.base_color_factor[1],
+                               material.base_color_factor[0]);
+      if (!mesh.uvs.empty() && !material.base_color_bgr.empty()) {
+        POSEBENCH_CHECK(material.base_color_bgr.type() == CV_8UC3)
+            << "material '" << material.name << "': textures must be CV_8UC3";
+        m.texture_bgr = &material.base_color_bgr;
+      }
+      record.materials.push_back(m);
+    }
+
+    RTCGeometry geometry = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
+    // Embree's own buffers: it pads them for its vector loads, which Mesh's arrays are not.
+    auto* vertices = static_cast<float*>(
+        rtcSetNewGeometryBuffer(geometry, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                                3 * sizeof(float), mesh.positions_m.size()));
+    for (size_t i = 0; i < mesh.positions_m.size(); ++i)
+      for (int c = 0; c < 3; ++c) vertices[3 * i + c] = mesh.positions_m[i][c];
+    auto* indices = static_cast<unsigned*>(
+        rtcSetNewGeometryBuffer(geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                3 * sizeof(unsigned), mesh.triangles.size()));
+    for (size_t i = 0; i < mesh.triangles.size(); ++i)
+      for (int c = 0; c < 3; ++c) indices[3 * i + c] = mesh.triangles[i][c];
+    rtcCommitGeometry(geometry);
+    record.scene = rtcNewScene(device_);
+    // Robust traversal is watertight: no ray slips between two triangles sharing an edge.
+    rtcSetSceneFlags(record.scene, RTC_SCENE_FLAG_ROBUST);
+    rtcSetSceneBuildQuality(record.scene, RTC_BUILD_QUALITY_HIGH);
+    rtcAttachGeometry(record.scene, geometry);
+    rtcReleaseGeometry(geometry);
+    rtcCommitScene(record.scene);
+    ThrowOnDeviceError(device_, "building a mesh");
+    meshes_.push_back(std::move(record));
+    return static_cast<int>(meshes_.size()) - 1;
+  }
+
+  int AddObject(int mesh_id, const Pose& world_from_object, bool render_alone) {
+    POSEBENCH_CHECK(mesh_id >= 0 && mesh_id < static_cast<int>(meshes_.size()))
+        << "no mesh " << mesh_id;
+    POSEBENCH_CHECK(objects_.size() < kMaxObjects) << "at most " << kMaxObjects << " objects";
+    ObjectRecord object;
+    object.mesh_id = mesh_id;
+    object.world_from_object = world_from_object;
+    object.render_alone = render_alone;
+    object.instance = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_INSTANCE);
+    rtcSetGeometryInstancedScene(object.instance, meshes_[mesh_id].scene);
+    rtcSetGeometryTimeStepCount(object.instance, 1);
+    const auto transform = ToEmbreeTransform(world_from_object);
+    rtcSetGeometryTransform(object.instance, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, transform.data());
+    rtcCommitGeometry(object.instance);
+    // The geometry id in the world's scene is the object's index: instance id - 1.
+    rtcAttachGeometryByID(scene_, object.instance, static_cast<unsigned>(objects_.size()));
+    ThrowOnDeviceError(device_, "adding an object");
+    objects_.push_back(object);
+    committed_ = false;
+    return static_cast<int>(objects_.size());
+  }
+
+  void SetObjectPose(int instance_id, const Pose& world_from_object) {
+    ObjectRecord& object = objects_.at(CheckedIndex(instance_id));
+    object.world_from_object = world_from_object;
+    const auto transform = ToEmbreeTransform(world_from_object);
+    rtcSetGeometryTransform(object.instance, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, transform.data());
+    rtcCommitGeometry(object.instance);
+    committed_ = false;
+  }
+
+  void Commit() {
+    rtcCommitScene(scene_);
+    ThrowOnDeviceError(device_, "committing the scene");
+    committed_ = true;
+  }
+
+  size_t CheckedIndex(int instance_id) const {
+    POSEBENCH_CHECK(instance_id >= 1 && instance_id <= static_cast<int>(objects_.size()))
+        << "no object with instance id " << instance_id;
+    return static_cast<size_t>(instance_id - 1);
+  }
+
+  std::vector<FrameObject> SetUpObjects(const Pose& world_from_cam) const {
+    std::vector<FrameObject> frame_objects(objects_.size());
+    const Pose cam_from_world = world_from_cam.Inverse();
+    for (size_t i = 0; i < objects_.size(); ++i) {
+      const Pose cam_from_object = cam_from_world * objects_[i].world_from_object;
+      const Pose object_from_cam = cam_from_object.Inverse();
+      frame_objects[i].mesh = &meshes_[objects_[i].mesh_id];
+      frame_objects[i].cam_from_object_rotation = cam_from_object.RotationMatrix().cast<float>();
+      frame_objects[i].object_from_cam_rotation = object_from_cam.RotationMatrix().cast<float>();
+      frame_objects[i].cam_center_in_object = object_from_cam.translation().cast<float>();
+    }
+    return frame_objects;
+  }
+
+  // The bare pass: primary packets, Z only.
+  void TraceDepthTile(const FrameSetup& f, int tile, cv::Mat& depth_m) const {
+    RTCIntersectContext context = CoherentContext();
+    const cv::Rect r = f.Tile(tile);
+    alignas(64) int valid[16];
+    RTCRayHit16 packet;
+    for (int by = r.y; by < r.y + r.height; by += kPacketSide)
+      for (int bx = r.x; bx < r.x + r.width; bx += kPacketSide) {
+        FillPrimaryPacket(f, bx, by, valid, packet);
+        rtcIntersect16(valid, scene_, &context, &packet);
+        for (int lane = 0; lane < 16; ++lane) {
+          if (!valid[lane]) continue;
+          const bool hit = packet.hit.geomID[lane] != RTC_INVALID_GEOMETRY_ID;
+          depth_m.ptr<float>(by + lane / kPacketSide)[bx + lane % kPacketSide] =
+              hit ? packet.ray.tfar[lane] : kNoDepth;
+        }
+      }
+  }
+
+  // The full pass: primary packets, then per hit its instance, normal and shaded color, then
+  // (when asked) a packet of occlusion rays from the projector to the hits. Per packet, the
+  // lookups go lane by lane and the arithmetic after them in loops over the 16 lanes, which the
+  // compiler turns into vector code.
+  void TraceFullTile(const FrameSetup& f, const std::vector<FrameObject>& frame_objects,
+                     const ShadingSetup& s, int tile, FrameImages& out) const {
+    RTCIntersectContext context = CoherentContext();
+    // Projector rays get the default context: in Embree 3.13.5 a coherent rtcOccluded16 after a
+    // coherent rtcIntersect16 on the same thread never returns (and the flag buys these rays
+    // nothing measurable).
+    RTCIntersectContext shadow_context;
+    rtcInitIntersectContext(&shadow_context);
+    const cv::Rect r = f.Tile(tile);
+    alignas(64) int valid[16];
+    alignas(64) int shadow_valid[16];
+    RTCRayHit16 packet;
+    RTCRay16 shadow;
+    // Per lane: the camera-frame direction (x, y; z = 1), the smoothed and the geometric normal
+    // in the camera frame (not yet normalized or turned toward the camera), the base color.
+    alignas(64) float dir_x[16], dir_y[16], hit[16];
+    alignas(64) float n_x[16], n_y[16], n_z[16], g_x[16], g_y[16], g_z[16];
+    alignas(64) float base_b[16], base_g[16], base_r[16];
+    alignas(64) float cos_out[16], light[16], color_b[16], color_g[16], color_r[16];
+    alignas(64) float facing[16];
+    const int num_lights = static_cast<int>(s.light_in_cam.size());
+    for (int by = r.y; by < r.y + r.height; by += kPacketSide)
+      for (int bx = r.x; bx < r.x + r.width; bx += kPacketSide) {
+        FillPrimaryPacket(f, bx, by, valid, packet);
+        rtcIntersect16(valid, scene_, &context, &packet);
+
+        for (int lane = 0; lane < 16; ++lane) {
+          const int x = bx + lane % kPacketSide, y = by + lane / kPacketSide;
+          dir_x[lane] = (static_cast<float>(x) - f.cx) * f.inv_fx;
+          dir_y[lane] = (static_cast<float>(y) - f.cy) * f.inv_fy;
+          const unsigned object_index = packet.hit.instID[0][lane];
+          if (!valid[lane] || packet.hit.geomID[lane] == RTC_INVALID_GEOMETRY_ID ||
+              object_index == RTC_INVALID_GEOMETRY_ID) {
+            hit[lane] = 0;
+            n_x[lane] = n_y[lane] = g_x[lane] = g_y[lane] = 0;
+            n_z[lane] = g_z[lane] = -1;
+            base_b[lane] = base_g[lane] = base_r[lane] = 0;
+            continue;
+          }
+          hit[lane] = 1;
+          const FrameObject& object = frame_objects[object_index];
+          const MeshRecord& m = *object.mesh;
+          const unsigned prim = packet.hit.primID[lane];
+          const PackedTriangle& t = m.triangles[prim];
+          const float u = packet.hit.u[lane], v = packet.hit.v[lane], w = 1.0f - u - v;
+          const PackedVertex& a = m.vertices[t.vertex[0]];
+          const PackedVertex& b = m.vertices[t.vertex[1]];
+          const PackedVertex& c = m.vertices[t.vertex[2]];
+          // In units of 1/32767 and not unit length: normalized after the rotation.
+          const Eigen::Vector3f normal_in_object(
+              w * a.normal[0] + u * b.normal[0] + v * c.normal[0],
+              w * a.normal[1] + u * b.normal[1] + v * c.normal[1],
+              w * a.normal[2] + u * b.normal[2] + v * c.normal[2]);
+          const Eigen::Vector3f n = object.cam_from_object_rotation * normal_in_object;
+          // Embree's geometric normal of an instance hit is in the object frame, unnormalized,
+          // on the counter-clockwise side: (v1 - v0) x (v2 - v0).
+          const Eigen::Vector3f g =
+              object.cam_from_object_rotation *
+              Eigen::Vector3f(packet.hit.Ng_x[lane], packet.hit.Ng_y[lane], packet.hit.Ng_z[lane]);
+          n_x[lane] = n.x();
+          n_y[lane] = n.y();
+          n_z[lane] = n.z();
+          g_x[lane] = g.x();
+          g_y[lane] = g.y();
+          g_z[lane] = g.z();
+          const MaterialRecord& material = m.materials[t.material];
+          cv::Vec3f base = material.factor_bgr;
+          if (material.texture_bgr != nullptr) {
+            const cv::Vec3f texel =
+                SampleBilinearRepeat(*material.texture_bgr, w * a.uv[0] + u * b.uv[0] + v * c.uv[0],
+                                     w * a.uv[1] + u * b.uv[1] + v * c.uv[1]);
+            base = base.mul(texel);
+          } else if (m.vertex_colors) {
+            base = base.mul(w * m.vertex_bgr[t.vertex[0]] + u * m.vertex_bgr[t.vertex[1]] +
+                            v * m.vertex_bgr[t.vertex[2]]);
+          }
+          base_b[lane] = base[0];
+          base_g[lane] = base[1];
+          base_r[lane] = base[2];
+        }
+
+        // Two-sided: a back face seen from the camera shades as its front. A smoothed normal
+        // of (near) zero length falls back to the geometric one.
+        for (int i = 0; i < 16; ++i) {
+          const float flip = g_x[i] * dir_x[i] + g_y[i] * dir_y[i] + g_z[i] > 0 ? -1.0f : 1.0f;
+          const float g_length2 = g_x[i] * g_x[i] + g_y[i] * g_y[i] + g_z[i] * g_z[i];
+          const float n_length2 = n_x[i] * n_x[i] + n_y[i] * n_y[i] + n_z[i] * n_z[i];
+          const bool smooth = n_length2 > 1e-12f;
+          const float scale = flip / std::sqrt(std::max(smooth ? n_length2 : g_length2, 1e-30f));
+          n_x[i] = (smooth ? n_x[i] : g_x[i]) * scale;
+          n_y[i] = (smooth ? n_y[i] : g_y[i]) * scale;
+          n_z[i] = (smooth ? n_z[i] : g_z[i]) * scale;
+          g_x[i] *= flip;
+          g_y[i] *= flip;
+          g_z[i] *= flip;
+          const float dir_length2 = dir_x[i] * dir_x[i] + dir_y[i] * dir_y[i] + 1.0f;
+          cos_out[i] = -(n_x[i] * dir_x[i] + n_y[i] * dir_y[i] + n_z[i]) / std::sqrt(dir_length2);
+          light[i] = s.ambient;
+        }
+        for (int l = 0; l < num_lights; ++l) {
+          const Eigen::Vector3f& to_light = s.light_in_cam[l];
+          const float intensity = s.light_intensity[l];
+          for (int i = 0; i < 16; ++i)
+            light[i] += intensity * std::max(0.0f, n_x[i] * to_light.x() + n_y[i] * to_light.y() +
+                                                       n_z[i] * to_light.z());
+        }
+        for (int i = 0; i < 16; ++i) {
+          color_b[i] = std::min(std::max(base_b[i] * light[i] * 255.0f + 0.5f, 0.0f), 255.0f);
+          color_g[i] = std::min(std::max(base_g[i] * light[i] * 255.0f + 0.5f, 0.0f), 255.0f);
+          color_r[i] = std::min(std::max(base_r[i] * light[i] * 255.0f + 0.5f, 0.0f), 255.0f);
+        }
+        if (s.projector_rays) {
+          // The projector lights only the side of the surface it faces; the occlusion ray
+          // decides whether something stands between them.
+          const Eigen::Vector3f& p = s.projector_in_cam;
+          for (int i = 0; i < 16; ++i) {
+            const float z = packet.ray.tfar[i], is_hit = hit[i];
+            const float toward = g_x[i] * (p.x() - z * dir_x[i]) + g_y[i] * (p.y() - z * dir_y[i]) +
+                                 g_z[i] * (p.z() - z);
+            facing[i] = (is_hit > 0) & (toward > 0) ? 1.0f : 0.0f;
+          }
+        }
+
+        bool any_shadow_ray = false;
+        if (s.projector_rays) InitInactiveRays(s.projector_in_world, shadow);
+        for (int lane = 0; lane < 16; ++lane) {
+          shadow_valid[lane] = 0;
+          if (!valid[lane]) continue;
+          const int x = bx + lane % kPacketSide, y = by + lane / kPacketSide;
+          const bool is_hit = hit[lane] > 0;
+          out.depth_m.ptr<float>(y)[x] = is_hit ? packet.ray.tfar[lane] : kNoDepth;
+          out.instance_ids.ptr<std::uint16_t>(y)[x] =
+              is_hit ? static_cast<std::uint16_t>(packet.hit.instID[0][lane] + 1) : 0;
+          out.normals_in_cam.ptr<cv::Vec3f>(y)[x] =
+              is_hit ? cv::Vec3f(n_x[lane], n_y[lane], n_z[lane]) : cv::Vec3f(0, 0, 0);
+          out.cos_incidence.ptr<float>(y)[x] = is_hit ? cos_out[lane] : 0.0f;
+          out.color_bgr.ptr<cv::Vec3b>(y)[x] =
+              is_hit ? cv::Vec3b(static_cast<std::uint8_t>(color_b[lane]),
+                                 static_cast<std::uint8_t>(color_g[lane]),
+                                 static_cast<std::uint8_t>(color_r[lane]))
+                     : s.background_bgr;
+          if (!s.projector_rays) continue;
+          out.projector_visible.ptr<std::uint8_t>(y)[x] = facing[lane] > 0 ? 1 : 0;
+          if (facing[lane] > 0) {
+            shadow_valid[lane] = -1;
+            any_shadow_ray = true;
+            const float z = packet.ray.tfar[lane];
+            // From the projector to the hit: the hit is origin + z * direction.
+            shadow.dir_x[lane] =
+                packet.ray.org_x[lane] + z * packet.ray.dir_x[lane] - s.projector_in_world.x();
+            shadow.dir_y[lane] =
+                packet.ray.org_y[lane] + z * packet.ray.dir_y[lane] - s.projector_in_world.y();
+            shadow.dir_z[lane] =
+                packet.ray.org_z[lane] + z * packet.ray.dir_z[lane] - s.projector_in_world.z();
+            shadow.tfar[lane] = 1.0f - kShadowRayShortening;
+          }
+        }
+        if (any_shadow_ray) {
+          rtcOccluded16(shadow_valid, scene_, &shadow_context, &shadow);
+          for (int lane = 0; lane < 16; ++lane) {
+            // An occluded ray comes back with tfar = -inf.
+            if (shadow_valid[lane] && shadow.tfar[lane] < 0)
+              out.projector_visible.ptr<std::uint8_t>(by + lane / kPacketSide)[bx + lane % 4] = 0;
+          }
+        }
+      }
+  }
+
+  // The conservative image box of an object's bounding box (the whole image when the box
+  // reaches behind the camera); empty when it is wholly behind the camera or off the image.
+  cv::Rect ProjectedBox(const FrameSetup& f, const CameraIntrinsics& k, const Pose& cam_from_object,
+                        const Eigen::AlignedBox3f& box) const {
+    double u_min = 1e30, u_max = -1e30, v_min = 1e30, v_max = -1e30;
+    int behind = 0;
+    for (int corner = 0; corner < 8; ++corner) {
+      const Eigen::Vector3d p =
+          cam_from_object *
+          box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(corner)).cast<double>();
+      if (p.z() <= 1e-6) {
+        ++behind;
+        continue;
+      }
+      const Eigen::Vector2d uv = k.Project(p);
+      u_min = std::min(u_min, uv.x());
+      u_max = std::max(u_max, uv.x());
+      v_min = std::min(v_min, uv.y());
+      v_max = std::max(v_max, uv.y());
+    }
+    const cv::Rect image(0, 0, f.width, f.height);
+    if (behind == 8) return {};
+    if (behind > 0) return image;
+    // Pixel (u, v) covers [u - 0.5, u + 0.5); one pixel more on each side for rounding.
+    const double x0 = std::max(0.0, std::floor(u_min - 1.5));
+    const double y0 = std::max(0.0, std::floor(v_min - 1.5));
+    const double x1 = std::min(double(f.width), std::ceil(u_max + 1.5));
+    const double y1 = std::min(double(f.height), std::ceil(v_max + 1.5));
+    if (x1 <= x0 || y1 <= y0) return {};
+    return cv::Rect(int(x0), int(y0), int(x1 - x0), int(y1 - y0)) & image;
+  }
+
+  // Rows [row_begin, row_end) (frame rows) of one object rendered alone, into `alone` (the size
+  // of `box`). Where the frame sees this object, alone depth is the frame's; where it sees
+  // nothing, there is nothing behind either; elsewhere a ray is traced against the object only.
+  void TraceAloneRows(const FrameSetup& f, const FrameObject& object, std::uint16_t instance_id,
+                      const cv::Rect& box, int row_begin, int row_end, const FrameImages& images,
+                      cv::Mat& alone) const {
+    RTCIntersectContext context = CoherentContext();
+    alignas(64) int valid[16];
+    RTCRayHit16 packet;
+    for (int by = row_begin; by < row_end; by += kPacketSide)
+      for (int bx = box.x; bx < box.x + box.width; bx += kPacketSide) {
+        bool any = false;
+        for (int lane = 0; lane < 16; ++lane) {
+          const int x = bx + lane % kPacketSide, y = by + lane / kPacketSide;
+          valid[lane] = 0;
+          if (x >= box.x + box.width || y >= row_end) continue;
+          const std::uint16_t seen = images.instance_ids.ptr<std::uint16_t>(y)[x];
+          float& out = alone.ptr<float>(y - box.y)[x - box.x];
+          if (seen == instance_id) {
+            out = images.depth_m.ptr<float>(y)[x];
+          } else if (seen == 0) {
+            out = kNoDepth;
+          } else {
+            valid[lane] = -1;
+            any = true;
+            const Eigen::Vector3f dir = object.object_from_cam_rotation * f.DirectionInCam(x, y);
+            packet.ray.org_x[lane] = object.cam_center_in_object.x();
+            packet.ray.org_y[lane] = object.cam_center_in_object.y();
+            packet.ray.org_z[lane] = object.cam_center_in_object.z();
+            packet.ray.dir_x[lane] = dir.x();
+            packet.ray.dir_y[lane] = dir.y();
+            packet.ray.dir_z[lane] = dir.z();
+            packet.ray.tnear[lane] = 0.0f;
+            packet.ray.tfar[lane] = std::numeric_limits<float>::infinity();
+            packet.ray.time[lane] = 0.0f;
+            packet.ray.mask[lane] = 0xffffffffu;
+            packet.ray.id[lane] = static_cast<unsigned>(lane);
+            packet.ray.flags[lane] = 0;
+            packet.hit.geomID[lane] = RTC_INVALID_GEOMETRY_ID;
+          }
+        }
+        if (!any) continue;
+        // Rays in the object's frame against its mesh's own scene: the ray parameter is still Z.
+        rtcIntersect16(valid, object.mesh->scene, &context, &packet);
+        for (int lane = 0; lane < 16; ++lane) {
+          if (!valid[lane]) continue;
+          const int x = bx + lane % kPacketSide, y = by + lane / kPacketSide;
+          alone.ptr<float>(y - box.y)[x - box.x] =
+              packet.hit.geomID[lane] != RTC_INVALID_GEOMETRY_ID ? packet.ray.tfar[lane] : kNoDepth;
+        }
+      }
+  }
+
+  void Render(const Pose& world_from_cam, const CameraIntrinsics& intrinsics,
+              const SensorModel& sensor, const RenderOptions& options, std::uint64_t seed,
+              std::uint64_t frame_index, RenderedFrame& result) const {
+    POSEBENCH_CHECK(committed_) << "RenderWorld::Commit() must follow AddObject/SetObjectPose";
+    intrinsics.Check();
+    options.Check();
+    const int threads = ResolveThreadCount(options.threads);
+    const FrameSetup f(world_from_cam, intrinsics);
+    const std::vector<FrameObject> frame_objects = SetUpObjects(world_from_cam);
+
+    ShadingSetup s;
+    const Eigen::Matrix3d cam_from_world_rotation = world_from_cam.RotationMatrix().transpose();
+    for (const Light& light : options.lights) {
+      // Toward the light, in the camera frame.
+      s.light_in_cam.push_back(
+          (-(cam_from_world_rotation * light.direction_in_world.normalized())).cast<float>());
+      s.light_intensity.push_back(static_cast<float>(light.intensity));
+    }
+    s.ambient = static_cast<float>(options.ambient);
+    s.background_bgr = options.background_bgr;
+    s.projector_rays = sensor.NeedsProjectorRays();
+    s.projector_in_cam = sensor.ProjectorInCam().cast<float>();
+    s.projector_in_world = (world_from_cam * sensor.ProjectorInCam()).cast<float>();
+
+    const cv::Size size(f.width, f.height);
+    Reuse(result.depth_exact_m, size, CV_32F);
+    Reuse(result.instance_ids, size, CV_16U);
+    Reuse(result.normals_in_cam, size, CV_32FC3);
+    Reuse(result.color_exact_bgr, size, CV_8UC3);
+    FrameImages images;
+    images.depth_m = result.depth_exact_m;
+    images.instance_ids = result.instance_ids;
+    images.normals_in_cam = result.normals_in_cam;
+    images.color_bgr = result.color_exact_bgr;
+    // Scratch images, reused from frame to frame.
+    thread_local cv::Mat cos_incidence, projector_visible;
+    Reuse(cos_incidence, size, CV_32F);
+    images.cos_incidence = cos_incidence;
+    if (s.projector_rays) {
+      Reuse(projector_visible, size, CV_8U);
+      images.projector_visible = projector_visible;
+    }
+    ParallelFor(f.tiles_x * f.tiles_y, threads,
+                [&](int tile) { TraceFullTile(f, frame_objects, s, tile, images); });
+
+    result.frame.intrinsics = intrinsics;
+    result.frame.world_from_cam = world_from_cam;
+    Reuse(result.frame.depth_m, size, CV_32F);
+    Reuse(result.frame.color_bgr, size, CV_8UC3);
+    SensorInput input;
+    input.intrinsics = intrinsics;
+    input.depth_exact_m = images.depth_m;
+    input.normals_in_cam = images.normals_in_cam;
+    input.cos_incidence = images.cos_incidence;
+    input.color_exact_bgr = images.color_bgr;
+    input.projector_visible = images.projector_visible;
+    input.seed = seed;
+    input.frame_index = frame_index;
+
+    // The objects rendered alone: one full-box buffer each, filled in bands of rows.
+    struct AloneJob {
+      int object_index;
+      cv::Rect box;
+      cv::Mat alone_m;
+    };
+    std::vector<AloneJob> jobs;
+    struct AloneTask {
+      int job, row_begin, row_end;
+    };
+    std::vector<AloneTask> alone_tasks;
+    if (options.compute_object_renders) {
+      const Pose cam_from_world = world_from_cam.Inverse();
+      for (size_t i = 0; i < objects_.size(); ++i) {
+        if (!objects_[i].render_alone) continue;
+        AloneJob job;
+        job.object_index = static_cast<int>(i);
+        job.box = ProjectedBox(f, intrinsics, cam_from_world * objects_[i].world_from_object,
+                               meshes_[objects_[i].mesh_id].box);
+        if (!job.box.empty()) job.alone_m.create(job.box.size(), CV_32F);
+        const int job_index = static_cast<int>(jobs.size());
+        for (int y = job.box.y; y < job.box.y + job.box.height; y += kAloneRowsPerTask)
+          alone_tasks.push_back(
+              {job_index, y, std::min(y + kAloneRowsPerTask, job.box.y + job.box.height)});
+        jobs.push_back(std::move(job));
+      }
+    }
+
+    // The sensor model and the alone renders read only the traced images: one parallel pass.
+    const int sensor_tasks = (f.height + kSensorRowsPerTask - 1) / kSensorRowsPerTask;
+    ParallelFor(sensor_tasks + static_cast<int>(alone_tasks.size()), threads, [&](int task) {
+      if (task < sensor_tasks) {
+        const int row_begin = task * kSensorRowsPerTask;
+        sensor.Apply(input, row_begin, std::min(row_begin + kSensorRowsPerTask, f.height),
+                     result.frame.depth_m, result.frame.color_bgr);
+        return;
+      }
+      const AloneTask& a = alone_tasks[task - sensor_tasks];
+      AloneJob& job = jobs[a.job];
+      TraceAloneRows(f, frame_objects[job.object_index],
+                     static_cast<std::uint16_t>(job.object_index + 1), job.box, a.row_begin,
+                     a.row_end, images, job.alone_m);
+    });
+
+    result.objects.assign(jobs.size(), ObjectRender());
+    ParallelFor(static_cast<int>(jobs.size()), threads, [&](int j) {
+      const AloneJob& job = jobs[j];
+      ObjectRender& o = result.objects[j];
+      o.instance_id = job.object_index + 1;
+      if (job.box.empty()) return;
+      int x_min = job.box.width, x_max = -1, y_min = job.box.height, y_max = -1;
+      for (int y = 0; y < job.box.height; ++y) {
+        const float* alone = job.alone_m.ptr<float>(y);
+        const std::uint16_t* ids =
+            images.instance_ids.ptr<std::uint16_t>(y + job.box.y) + job.box.x;
+        for (int x = 0; x < job.box.width; ++x) {
+          if (ids[x] == o.instance_id) ++o.px_count_visib;
+          if (!HasDepth(alone[x])) continue;
+          ++o.px_count_all;
+          x_min = std::min(x_min, x);
+          x_max = std::max(x_max, x);
+          y_min = std::min(y_min, y);
+          y_max = std::max(y_max, y);
+        }
+      }
+      if (o.px_count_all == 0) return;
+      const cv::Rect tight(x_min, y_min, x_max - x_min + 1, y_max - y_min + 1);
+      o.bbox_alone = tight + job.box.tl();
+      o.depth_alone_m = job.alone_m(tight).clone();
+    });
+  }
+
+  void RenderDepthOnly(const Pose& world_from_cam, const CameraIntrinsics& intrinsics, int threads,
+                       cv::Mat& depth_m) const {
+    POSEBENCH_CHECK(committed_) << "RenderWorld::Commit() must follow AddObject/SetObjectPose";
+    POSEBENCH_CHECK(threads >= 0);
+    intrinsics.Check();
+    const FrameSetup f(world_from_cam, intrinsics);
+    Reuse(depth_m, cv::Size(f.width, f.height), CV_32F);
+    ParallelFor(f.tiles_x * f.tiles_y, ResolveThreadCount(threads),
+                [&](int tile) { TraceDepthTile(f, tile, depth_m); });
+  }
+
+  RTCDevice device_ = nullptr;
+  RTCScene scene_ = nullptr;
+  std::vector<MeshRecord> meshes_;
+  std::vector<ObjectRecord> objects_;
+  bool committed_ = true;
+};
+
+RenderWorld::RenderWorld() : impl_(std::make_unique<Impl>()) {}
+RenderWorld::~RenderWorld() = default;
+RenderWorld::RenderWorld(RenderWorld&&) noexcept = default;
+RenderWorld& RenderWorld::operator=(RenderWorld&&) noexcept = default;
+
+int RenderWorld::AddMesh(std::shared_ptr<const Mesh> mesh) {
+  return impl_->AddMesh(std::move(mesh));
+}
+int RenderWorld::AddObject(int mesh_id, const Pose& world_from_object, bool render_alone) {
+  return impl_->AddObject(mesh_id, world_from_object, render_alone);
+}
+void RenderWorld::SetObjectPose(int instance_id, const Pose& world_from_object) {
+  impl_->SetObjectPose(instance_id, world_from_object);
+}
+void RenderWorld::Commit() { impl_->Commit(); }
+int RenderWorld::num_meshes() const { return static_cast<int>(impl_->meshes_.size()); }
+int RenderWorld::num_objects() const { return static_cast<int>(impl_->objects_.size()); }
+const Pose& RenderWorld::object_pose(int instance_id) const {
+  return impl_->objects_[impl_->CheckedIndex(instance_id)].world_from_object;
+}
+int RenderWorld::object_mesh(int instance_id) const {
+  return impl_->objects_[impl_->CheckedIndex(instance_id)].mesh_id;
+}
+std::size_t RenderWorld::NumSceneTriangles() const {
+  std::size_t count = 0;
+  for (const auto& object : impl_->objects_)
+    count += impl_->meshes_[object.mesh_id].mesh->triangles.size();
+  return count;
+}
+
+RenderedFrame RenderWorld::Render(const Pose& world_from_cam, const CameraIntrinsics& intrinsics,
+                                  const SensorModel& sensor, const RenderOptions& options,
+                                  std::uint64_t seed, std::uint64_t frame_index) const {
+  RenderedFrame frame;
+  impl_->Render(world_from_cam, intrinsics, sensor, options, seed, frame_index, frame);
+  return frame;
+}
+
+void RenderWorld::Render(const Pose& world_from_cam, const CameraIntrinsics& intrinsics,
+                         const SensorModel& sensor, const RenderOptions& options,
+                         std::uint64_t seed, std::uint64_t frame_index,
+                         RenderedFrame& frame) const {
+  impl_->Render(world_from_cam, intrinsics, sensor, options, seed, frame_index, frame);
+}
+
+cv::Mat RenderWorld::RenderDepthOnly(const Pose& world_from_cam, const CameraIntrinsics& intrinsics,
+                                     int threads) const {
+  cv::Mat depth_m;
+  impl_->RenderDepthOnly(world_from_cam, intrinsics, threads, depth_m);
+  return depth_m;
+}
+
+void RenderWorld::RenderDepthOnly(const Pose& world_from_cam, const CameraIntrinsics& intrinsics,
+                                  int threads, cv::Mat& depth_m) const {
+  impl_->RenderDepthOnly(world_from_cam, intrinsics, threads, depth_m);
+}
+
+}  // namespace posebench::sim

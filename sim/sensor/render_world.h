@@ -1,0 +1,143 @@
+#pragma once
+// The synthetic RGB-D sensor's ray caster. A RenderWorld holds meshes and objects (instances of
+// a mesh at a pose); Render traces one pinhole frame from it and hands the exact images to a
+// SensorModel for the noisy ones. Embree 3 is hidden behind the implementation class (its only
+// includer is ray_caster.cc): each mesh is one Embree geometry in a scene of its own, each object
+// an instance of it in the world's scene, and rays go in 4 x 4 packets (rtcIntersect16) over
+// 32 x 32 pixel tiles shared out to std::threads.
+//
+// Pixel (u, v) is traced through its center: the ray of camera direction ((u - cx) / fx,
+// (v - cy) / fy, 1) (core/camera.h). Everything a frame holds is a function of the world, the
+// camera, the options, the seed and the frame index: never of the thread count.
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "core/camera.h"
+#include "core/mesh.h"
+#include "core/pose.h"
+#include "core/rgbd_frame.h"
+
+namespace posebench::sim {
+
+class SensorModel;
+
+// A directional light: parallel light travelling along direction_in_world.
+struct Light {
+  Eigen::Vector3d direction_in_world = -Eigen::Vector3d::UnitZ();  // need not be unit, not zero
+  double intensity = 1.0;  // brightness on a surface that faces the light squarely, >= 0
+};
+
+// A key light from above and in front of the scene and a weaker fill from the side, for a world
+// whose z axis points up (as the physics settles objects along -z).
+std::vector<Light> DefaultLights();
+
+struct RenderOptions {
+  int threads = 0;  // worker threads; 0 = one per core (std::thread::hardware_concurrency)
+  std::vector<Light> lights = DefaultLights();  // directional lights for Lambertian shading
+  double ambient = 0.3;                // light every surface gets whatever its orientation, >= 0
+  cv::Vec3b background_bgr{0, 0, 0};   // color of pixels where no surface is hit, 8-bit BGR
+  bool compute_object_renders = true;  // fill RenderedFrame::objects (each object alone)
+
+  // Throws InputError naming the field when a value is impossible.
+  void Check() const;
+};
+
+// One object of a frame, for masks and visibility (BOP's scene_gt_info).
+struct ObjectRender {
+  int instance_id = 0;
+  int px_count_visib = 0;  // pixels whose instance id is this object (exact, noise-free)
+  int px_count_all = 0;    // pixels of the full silhouette: the object rendered alone
+  // Tight box of the full silhouette within the image; empty (0, 0, 0, 0) when it has no pixel.
+  cv::Rect bbox_alone;
+  // The object rendered alone: exact Z in meters (kNoDepth outside the silhouette), CV_32F,
+  // cropped to bbox_alone: pixel (u, v) of the frame is depth_alone_m(v - bbox.y, u - bbox.x).
+  cv::Mat depth_alone_m;
+};
+
+struct RenderedFrame {
+  RgbdFrame frame;          // noisy depth and color, as the sensor delivers them
+  cv::Mat depth_exact_m;    // CV_32F, exact Z in meters, kNoDepth where no surface was hit
+  cv::Mat color_exact_bgr;  // CV_8UC3, shaded color before the sensor's color noise
+  cv::Mat instance_ids;     // CV_16U, the instance id of the surface seen, 0 = background
+  cv::Mat normals_in_cam;   // CV_32FC3, unit surface normal on the camera's side; 0 at misses
+  // One entry per object added with render_alone, in instance id order; empty unless
+  // RenderOptions::compute_object_renders.
+  std::vector<ObjectRender> objects;
+};
+
+class RenderWorld {
+ public:
+  RenderWorld();
+  ~RenderWorld();
+  RenderWorld(RenderWorld&&) noexcept;
+  RenderWorld& operator=(RenderWorld&&) noexcept;
+  RenderWorld(const RenderWorld&) = delete;
+  RenderWorld& operator=(const RenderWorld&) = delete;
+
+  // Adds a mesh (checked with Mesh::CheckConsistent) and returns its id, 0, 1, 2, ...
+  int AddMesh(std::shared_ptr<const Mesh> mesh);
+  // Adds an object and returns its instance id, 1, 2, 3, ... (0 is the background). Scenery
+  // whose masks nobody needs (a table, a bin) passes render_alone = false: it occludes and has an
+  // instance id, but RenderedFrame::objects has no entry for it.
+  int AddObject(int mesh_id, const Pose& world_from_object, bool render_alone = true);
+  void SetObjectPose(int instance_id, const Pose& world_from_object);
+  // Builds the acceleration structures; required after AddObject / SetObjectPose and before
+  // rendering (Render throws CheckError otherwise).
+  void Commit();
+
+  int num_meshes() const;
+  int num_objects() const;
+  const Pose& object_pose(int instance_id) const;
+  int object_mesh(int instance_id) const;
+  // Triangles in the scene, counting each instance's mesh once per instance.
+  std::size_t NumSceneTriangles() const;
+
+  // See the free function Render below. Safe to call from several threads at once.
+  RenderedFrame Render(const Pose& world_from_cam, const CameraIntrinsics& intrinsics,
+                       const SensorModel& sensor, const RenderOptions& options, std::uint64_t seed,
+                       std::uint64_t frame_index) const;
+
+  // As above, into `frame`: its images are reused where they have the right size and type and
+  // nothing else holds them, which saves allocating and first touching them in a sequence.
+  void Render(const Pose& world_from_cam, const CameraIntrinsics& intrinsics,
+              const SensorModel& sensor, const RenderOptions& options, std::uint64_t seed,
+              std::uint64_t frame_index, RenderedFrame& frame) const;
+
+  // The speed ceiling of this machine for the benchmark: the same packets of primary rays as
+  // Render, keeping only Z (CV_32F, kNoDepth at misses). depth_m is reused as by Render.
+  cv::Mat RenderDepthOnly(const Pose& world_from_cam, const CameraIntrinsics& intrinsics,
+                          int threads = 0) const;
+  void RenderDepthOnly(const Pose& world_from_cam, const CameraIntrinsics& intrinsics, int threads,
+                       cv::Mat& depth_m) const;
+
+ private:
+  class Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Renders one frame of the committed world seen from world_from_cam through the pinhole
+// intrinsics (up to CameraIntrinsics::kMaxSizePx on a side), with the sensor model's noise
+// drawn from (seed, frame_index). Throws InputError for bad intrinsics or options.
+inline RenderedFrame Render(const RenderWorld& world, const Pose& world_from_cam,
+                            const CameraIntrinsics& intrinsics, const SensorModel& sensor,
+                            const RenderOptions& options, std::uint64_t seed,
+                            std::uint64_t frame_index) {
+  return world.Render(world_from_cam, intrinsics, sensor, options, seed, frame_index);
+}
+
+inline void Render(const RenderWorld& world, const Pose& world_from_cam,
+                   const CameraIntrinsics& intrinsics, const SensorModel& sensor,
+                   const RenderOptions& options, std::uint64_t seed, std::uint64_t frame_index,
+                   RenderedFrame& frame) {
+  world.Render(world_from_cam, intrinsics, sensor, options, seed, frame_index, frame);
+}
+
+// The Embree version this build was compiled against, e.g. "3.13.5".
+std::string EmbreeVersionString();
+
+}  // namespace posebench::sim

@@ -1,0 +1,266 @@
+#include "sim/sensor/sensor_model.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "core/error.h"
+#include "core/rgbd_frame.h"
+#include "sim/sensor/counter_rng.h"
+
+namespace posebench::sim {
+namespace {
+
+void CheckInputs(const SensorInput& input, int row_begin, int row_end, const cv::Mat& depth_m,
+                 const cv::Mat& color_bgr) {
+  const cv::Size size(input.intrinsics.width_px, input.intrinsics.height_px);
+  POSEBENCH_CHECK(input.depth_exact_m.type() == CV_32F && input.depth_exact_m.size() == size);
+  POSEBENCH_CHECK(input.normals_in_cam.type() == CV_32FC3 && input.normals_in_cam.size() == size);
+  POSEBENCH_CHECK(input.cos_incidence.type() == CV_32F && input.cos_incidence.size() == size);
+  POSEBENCH_CHECK(input.color_exact_bgr.type() == CV_8UC3 && input.color_exact_bgr.size() == size);
+  POSEBENCH_CHECK(input.projector_visible.empty() || (input.projector_visible.type() == CV_8U &&
+                                                      input.projector_visible.size() == size));
+  POSEBENCH_CHECK(depth_m.type() == CV_32F && depth_m.size() == size);
+  POSEBENCH_CHECK(color_bgr.type() == CV_8UC3 && color_bgr.size() == size);
+  POSEBENCH_CHECK(0 <= row_begin && row_begin <= row_end && row_end <= size.height);
+}
+
+void RequireFinite(double value, const char* name) {
+  if (!std::isfinite(value))
+    throw InputError(std::string("kinect_v1.") + name + ": must be finite");
+}
+
+}  // namespace
+
+void IdealSensor::Apply(const SensorInput& input, int row_begin, int row_end, cv::Mat& depth_m,
+                        cv::Mat& color_bgr) const {
+  CheckInputs(input, row_begin, row_end, depth_m, color_bgr);
+  for (int y = row_begin; y < row_end; ++y) {
+    input.depth_exact_m.row(y).copyTo(depth_m.row(y));
+    input.color_exact_bgr.row(y).copyTo(color_bgr.row(y));
+  }
+}
+
+void KinectV1Options::Check() const {
+  RequireFinite(baseline_m, "baseline_m");
+  if (baseline_m == 0 || std::abs(baseline_m) > 1)
+    throw InputError("kinect_v1.baseline_m: must be nonzero and at most 1 m in magnitude, got " +
+                     std::to_string(baseline_m));
+  RequireFinite(min_range_m, "min_range_m");
+  RequireFinite(max_range_m, "max_range_m");
+  if (min_range_m < 0 || max_range_m <= min_range_m)
+    throw InputError("kinect_v1.min_range_m/max_range_m: need 0 <= min < max, got " +
+                     std::to_string(min_range_m) + " and " + std::to_string(max_range_m));
+  RequireFinite(max_incidence_deg, "max_incidence_deg");
+  if (max_incidence_deg <= 0 || max_incidence_deg > 90)
+    throw InputError("kinect_v1.max_incidence_deg: must be in (0, 90], got " +
+                     std::to_string(max_incidence_deg));
+  RequireFinite(grazing_dropout_start_deg, "grazing_dropout_start_deg");
+  if (grazing_dropout_start_deg < 0 || grazing_dropout_start_deg > max_incidence_deg)
+    throw InputError(
+        "kinect_v1.grazing_dropout_start_deg: must be in [0, max_incidence_deg], got " +
+        std::to_string(grazing_dropout_start_deg));
+  for (auto [value, name] : {std::pair{disparity_step_px, "disparity_step_px"},
+                             std::pair{axial_noise_scale, "axial_noise_scale"},
+                             std::pair{lateral_noise_scale, "lateral_noise_scale"},
+                             std::pair{edge_jump_fraction, "edge_jump_fraction"},
+                             std::pair{color_noise_sigma, "color_noise_sigma"}}) {
+    RequireFinite(value, name);
+    if (value < 0)
+      throw InputError(std::string("kinect_v1.") + name + ": must be >= 0, got " +
+                       std::to_string(value));
+  }
+  RequireFinite(edge_dropout_probability, "edge_dropout_probability");
+  if (edge_dropout_probability < 0 || edge_dropout_probability > 1)
+    throw InputError("kinect_v1.edge_dropout_probability: must be in [0, 1], got " +
+                     std::to_string(edge_dropout_probability));
+}
+
+double NguyenAxialSigmaM(double z_m, double theta_rad) {
+  const double base = 0.0012 + 0.0019 * (z_m - 0.4) * (z_m - 0.4);
+  constexpr double kSixtyDeg = std::numbers::pi / 3;
+  if (theta_rad <= kSixtyDeg) return base;
+  const double rest = std::numbers::pi / 2 - theta_rad;
+  return base + 0.0001 / std::sqrt(z_m) * theta_rad * theta_rad / (rest * rest);
+}
+
+double NguyenLateralSigmaPx(double theta_rad) {
+  return 0.8 + 0.035 * theta_rad / (std::numbers::pi / 2 - theta_rad);
+}
+
+KinectV1Sensor::KinectV1Sensor(const KinectV1Options& options) : options_(options) {
+  options_.Check();
+}
+
+namespace {
+
+// acos on [0, 1] within 7e-5 rad (Abramowitz & Stegun 4.4.45), without libm.
+inline float AcosUnit(float x) {
+  return std::sqrt(1.0f - x) *
+         (1.5707288f + x * (-0.2121144f + x * (0.0742610f + x * -0.0187293f)));
+}
+
+constexpr int kChunkPx = 64;  // pixels of a row handled together
+
+}  // namespace
+
+// Per pixel, a chunk of a row at a time: the random draws and everything that looks up other
+// pixels go pixel by pixel; the arithmetic goes in plain loops over the chunk that the compiler
+// turns into vector code. Each output pixel depends only on the inputs and its own two draws.
+void KinectV1Sensor::Apply(const SensorInput& input, int row_begin, int row_end, cv::Mat& depth_m,
+                           cv::Mat& color_bgr) const {
+  CheckInputs(input, row_begin, row_end, depth_m, color_bgr);
+  const KinectV1Options& o = options_;
+  const CameraIntrinsics& k = input.intrinsics;
+  const int width = k.width_px, height = k.height_px;
+  // Disparity in pixels is focal_baseline / Z; in quantization steps, steps_z / Z.
+  const float focal_baseline = static_cast<float>(k.fx * std::abs(o.baseline_m));
+  const bool quantize = o.disparity_step_px > 0;
+  const float steps_z =
+      quantize ? static_cast<float>(k.fx * std::abs(o.baseline_m) / o.disparity_step_px) : 1;
+  const float step_px = static_cast<float>(o.disparity_step_px);
+  // The same as floats, which the vectorized loop below can mix with its comparisons.
+  const float quantize_flag = quantize ? 1.0f : 0.0f, min_steps = quantize ? 1.0f : -1.0f;
+  const float deg = std::numbers::pi_v<float> / 180;
+  const float half_pi = std::numbers::pi_v<float> / 2;
+  const float cos_max = std::cos(static_cast<float>(o.max_incidence_deg) * deg);
+  const float cos_start = std::cos(static_cast<float>(o.grazing_dropout_start_deg) * deg);
+  const float start_rad = static_cast<float>(o.grazing_dropout_start_deg) * deg;
+  const float ramp_rad =
+      static_cast<float>(o.max_incidence_deg - o.grazing_dropout_start_deg) * deg;
+  const float inv_ramp = ramp_rad > 0 ? 1 / ramp_rad : 0;
+  const float min_range = static_cast<float>(o.min_range_m);
+  const float max_range = static_cast<float>(o.max_range_m);
+  const float edge_jump = static_cast<float>(o.edge_jump_fraction);
+  const float edge_p = static_cast<float>(o.edge_dropout_probability);
+  const float color_sigma = static_cast<float>(o.color_noise_sigma);
+  const float lateral_scale = static_cast<float>(o.lateral_noise_scale);
+  const float axial_scale = static_cast<float>(o.axial_noise_scale);
+  const bool use_projector = !input.projector_visible.empty();
+  const std::uint64_t key = FrameKey(input.seed, input.frame_index);
+  const float max_x = static_cast<float>(width - 1), max_y = static_cast<float>(height - 1);
+  const float* gaussian = GaussianTable();
+  const cv::Mat& depth = input.depth_exact_m;
+  const float* depth_data = depth.ptr<float>(0);
+  const size_t depth_stride = depth.step1();
+  const auto z_at = [&](int x, int y) { return depth_data[y * depth_stride + x]; };
+  const float* cos_data = input.cos_incidence.ptr<float>(0);
+  const size_t cos_stride = input.cos_incidence.step1();
+  const std::uint8_t* lit_data =
+      use_projector ? input.projector_visible.ptr<std::uint8_t>(0) : nullptr;
+  const size_t lit_stride = use_projector ? input.projector_visible.step1() : 0;
+
+  alignas(64) float g_x[kChunkPx], g_y[kChunkPx], g_z[kChunkPx], u_edge[kChunkPx],
+      u_grazing[kChunkPx], g_color[3 * kChunkPx];
+  alignas(64) float q_x[kChunkPx], q_y[kChunkPx], z_sample[kChunkPx], cos_sample[kChunkPx],
+      keep[kChunkPx];
+  alignas(64) int s_x[kChunkPx], s_y[kChunkPx];
+
+  for (int y = row_begin; y < row_end; ++y) {
+    const float* depth_row = depth.ptr<float>(y);
+    const float* cos_row = input.cos_incidence.ptr<float>(y);
+    for (int x0 = 0; x0 < width; x0 += kChunkPx) {
+      const int n = std::min(kChunkPx, width - x0);
+
+      // Two draws per pixel, 12 bits a field: d0 the lateral shift (x, y), the axial noise,
+      // the edge and the grazing dropout; d1 the color noise (b, g, r).
+      for (int i = 0; i < n; ++i) {
+        const std::uint64_t pixel = static_cast<std::uint64_t>(y) * width + (x0 + i);
+        const std::uint64_t d0 = FrameDraw(key, 2 * pixel), d1 = FrameDraw(key, 2 * pixel + 1);
+        g_x[i] = TableGaussian(gaussian, d0, 0);
+        g_y[i] = TableGaussian(gaussian, d0, 1);
+        g_z[i] = TableGaussian(gaussian, d0, 2);
+        u_edge[i] = FieldUniform(d0, 3);
+        u_grazing[i] = FieldUniform(d0, 4);
+        for (int c = 0; c < 3; ++c) g_color[3 * i + c] = TableGaussian(gaussian, d1, c);
+      }
+
+      const std::uint8_t* color_in = input.color_exact_bgr.ptr<std::uint8_t>(y) + 3 * x0;
+      std::uint8_t* color_out = color_bgr.ptr<std::uint8_t>(y) + 3 * x0;
+      for (int j = 0; j < 3 * n; ++j) {
+        const float v = static_cast<float>(color_in[j]) + color_sigma * g_color[j] + 0.5f;
+        color_out[j] =
+            static_cast<std::uint8_t>(static_cast<int>(std::min(std::max(v, 0.0f), 255.0f)));
+      }
+
+      // Lateral noise: the pattern correlation finds the surface around a shifted spot, with
+      // Nguyen's spread sigma_L at this pixel's incidence (0 deg where nothing is hit).
+      // (Loads go first in these loops, so that nothing is loaded under a condition and the
+      // compiler can vectorize them.)
+      for (int i = 0; i < n; ++i) {
+        const float z0 = depth_row[x0 + i];
+        const float c0 = std::min(std::max(cos_row[x0 + i], 0.0f), 1.0f);
+        const float c = HasDepth(z0) ? c0 : 1.0f;
+        const float theta = std::min(AcosUnit(c), 1.5f);
+        const float sigma_px =
+            std::min(3.0f, lateral_scale * (0.8f + 0.035f * theta / (half_pi - theta)));
+        q_x[i] = std::min(std::max(static_cast<float>(x0 + i) + sigma_px * g_x[i], 0.0f), max_x);
+        q_y[i] = std::min(std::max(static_cast<float>(y) + sigma_px * g_y[i], 0.0f), max_y);
+        s_x[i] = static_cast<int>(q_x[i] + 0.5f);
+        s_y[i] = static_cast<int>(q_y[i] + 0.5f);
+      }
+
+      // The surface at the shifted spot: the nearest pixel's, or bilinear between the four
+      // around the spot where they lie on one surface (on a plane Z is bilinear over a pixel
+      // within microns). Where they do not, the spot is on a depth edge. No return where there
+      // is no surface, where the projector does not reach, and (by chance) on edges.
+      // (Bitwise logic here: these outcomes are random, so branches would mispredict.)
+      for (int i = 0; i < n; ++i) {
+        const int sx = s_x[i], sy = s_y[i];
+        const float zs = z_at(sx, sy);
+        const float tolerance = edge_jump * zs;
+        const auto differs = [&](float zn) {
+          return !HasDepth(zn) | (std::abs(zn - zs) > tolerance);
+        };
+        const int xa = static_cast<int>(q_x[i]), ya = static_cast<int>(q_y[i]);
+        const int xb = std::min(xa + 1, width - 1), yb = std::min(ya + 1, height - 1);
+        const float z00 = z_at(xa, ya), z10 = z_at(xb, ya), z01 = z_at(xa, yb), z11 = z_at(xb, yb);
+        const bool edge = differs(z00) | differs(z10) | differs(z01) | differs(z11);
+        const bool lit = !use_projector || lit_data[sy * lit_stride + sx] != 0;
+        keep[i] = HasDepth(zs) & lit & !(edge & (u_edge[i] < edge_p)) ? 1.0f : 0.0f;
+        cos_sample[i] = cos_data[sy * cos_stride + sx];
+        const float ax = q_x[i] - static_cast<float>(xa), ay = q_y[i] - static_cast<float>(ya);
+        z_sample[i] =
+            edge ? zs : (1 - ay) * ((1 - ax) * z00 + ax * z10) + ay * ((1 - ax) * z01 + ax * z11);
+      }
+
+      float* depth_out = depth_m.ptr<float>(y) + x0;
+      for (int i = 0; i < n; ++i) {
+        const float c = std::min(cos_sample[i], 1.0f);
+        const float u = u_grazing[i], noise = g_z[i], kept = keep[i];
+        // Invalid samples get a harmless depth so the arithmetic stays finite; dropped below.
+        float z = kept > 0 ? z_sample[i] : 1.0f;
+        // No return beyond max_incidence_deg, and on the ramp before it by chance.
+        const float theta = std::min(AcosUnit(std::max(c, 0.0f)), 1.5f);
+        const bool grazing_drop = (c < cos_start) & (u < (theta - start_rad) * inv_ramp);
+        // Axial noise with Nguyen's spread (the angle term from 60 deg on), less what
+        // quantization will add (rounding to a step adds step^2 / 12 of variance), so that the
+        // delivered spread is Nguyen's.
+        const float rest = half_pi - theta;
+        const float angle_term = 0.0001f / std::sqrt(z) * theta * theta / (rest * rest);
+        const float sigma_m = axial_scale * (0.0012f + 0.0019f * (z - 0.4f) * (z - 0.4f) +
+                                             (c < 0.5f ? angle_term : 0.0f));
+        const float step_m = step_px * z * z / focal_baseline;
+        const float pre_var = sigma_m * sigma_m - step_m * step_m * (1.0f / 12);
+        z += std::sqrt(std::max(pre_var, 0.0f)) * noise;
+        bool ok = (kept > 0) & (c >= cos_max) & !grazing_drop & (z > 0);
+        // Round the disparity to whole steps; zero steps is no disparity, no return.
+        const float steps = std::min(std::max(steps_z / z + 0.5f, 0.0f), 1e9f);
+        const float z_quantized =
+            steps_z / std::max(static_cast<float>(static_cast<int>(steps)), 1.0f);
+        ok = ok & (steps >= min_steps);
+        z = quantize_flag > 0 ? z_quantized : z;
+        ok = ok & (z >= min_range) & (z <= max_range);
+        depth_out[i] = ok ? z : kNoDepth;
+      }
+    }
+  }
+}
+
+std::unique_ptr<SensorModel> MakeSensorModel(const std::string& name) {
+  if (name == "ideal") return std::make_unique<IdealSensor>();
+  if (name == "kinect_v1") return std::make_unique<KinectV1Sensor>();
+  throw InputError("unknown sensor profile '" + name + "' (known: ideal, kinect_v1)");
+}
+
+}  // namespace posebench::sim

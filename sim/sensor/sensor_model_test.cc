@@ -1,0 +1,372 @@
+#include "sim/sensor/sensor_model.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <memory>
+#include <numbers>
+
+#include "core/error.h"
+#include "core/rgbd_frame.h"
+#include "sim/sensor/counter_rng.h"
+#include "sim/sensor/render_world.h"
+#include "sim/sensor/shapes.h"
+#include "tests/support/test_support.h"
+
+namespace posebench::sim {
+namespace {
+
+bool SameBytes(const cv::Mat& a, const cv::Mat& b) {
+  if (a.size() != b.size() || a.type() != b.type()) return false;
+  for (int y = 0; y < a.rows; ++y)
+    if (std::memcmp(a.ptr(y), b.ptr(y), a.cols * a.elemSize()) != 0) return false;
+  return true;
+}
+
+// A quad facing a camera at the origin, rotated by tilt_rad about the camera's y axis.
+Pose PlaneInFront(double distance_m, double tilt_rad = 0) {
+  return Pose(Eigen::Quaterniond(Eigen::AngleAxisd(tilt_rad, Eigen::Vector3d::UnitY()) *
+                                 Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX())),
+              Eigen::Vector3d(0, 0, distance_m));
+}
+
+struct Moments {
+  double mean = 0, stddev = 0;
+  int count = 0;
+};
+
+// Of noisy - exact over pixels where both have depth.
+Moments DepthErrorMoments(const RenderedFrame& r) {
+  double sum = 0, sum2 = 0;
+  int n = 0;
+  for (int v = 0; v < r.depth_exact_m.rows; ++v)
+    for (int u = 0; u < r.depth_exact_m.cols; ++u) {
+      const float noisy = r.frame.depth_m.at<float>(v, u), exact = r.depth_exact_m.at<float>(v, u);
+      if (!HasDepth(noisy) || !HasDepth(exact)) continue;
+      const double e = double(noisy) - exact;
+      sum += e;
+      sum2 += e * e;
+      ++n;
+    }
+  Moments m;
+  m.count = n;
+  if (n == 0) return m;
+  m.mean = sum / n;
+  m.stddev = std::sqrt(std::max(0.0, sum2 / n - m.mean * m.mean));
+  return m;
+}
+
+RenderedFrame RenderPlane(const SensorModel& sensor, double distance_m, double tilt_rad = 0,
+                          const CameraIntrinsics& k = CameraIntrinsics::KinectV1(),
+                          std::uint64_t seed = 1) {
+  RenderWorld world;
+  world.AddObject(world.AddMesh(std::make_shared<const Mesh>(MakeQuadMesh(40, 40))),
+                  PlaneInFront(distance_m, tilt_rad));
+  world.Commit();
+  RenderOptions options;
+  options.compute_object_renders = false;
+  return Render(world, Pose(), k, sensor, options, seed, 0);
+}
+
+TEST(CounterRngTest, UniformAndGaussianMoments) {
+  const std::uint64_t key = FrameKey(testing::TestSeed(), 3);
+  const int n = 400000;
+  double su = 0, su2 = 0, sg = 0, sg2 = 0, sg4 = 0;
+  int beyond_two_sigma = 0;
+  float max_abs = 0;
+  for (int i = 0; i < n; ++i) {
+    CounterRng rng(key, static_cast<std::uint64_t>(i));
+    const double u = rng.Uniform();
+    ASSERT_GE(u, 0.0);
+    ASSERT_LT(u, 1.0);
+    su += u;
+    su2 += u * u;
+    float a, b;
+    rng.Gaussian2f(&a, &b);
+    for (float g : {a, b}) {
+      sg += g;
+      sg2 += double(g) * g;
+      sg4 += double(g) * g * g * g;
+      beyond_two_sigma += std::abs(g) > 2;
+      max_abs = std::max(max_abs, std::abs(g));
+    }
+  }
+  EXPECT_NEAR(su / n, 0.5, 0.002);
+  EXPECT_NEAR(su2 / n - 0.25, 1.0 / 12, 0.001);
+  EXPECT_NEAR(sg / (2 * n), 0.0, 0.005);
+  EXPECT_NEAR(sg2 / (2 * n), 1.0, 0.01);
+  EXPECT_NEAR(sg4 / (2 * n), 3.0, 0.06);  // Gaussian kurtosis
+  EXPECT_NEAR(beyond_two_sigma / (2.0 * n), 0.0455, 0.002);
+  EXPECT_GT(max_abs, 4.0f);  // real tails
+  EXPECT_LT(max_abs, 6.0f);
+}
+
+TEST(CounterRngTest, GaussianTableIsStandardNormal) {
+  const float* table = GaussianTable();
+  const int n = 1 << kGaussianTableBits;
+  double sum = 0, sum2 = 0, sum4 = 0;
+  int beyond_two_sigma = 0;
+  for (int i = 0; i < n; ++i) {
+    if (i > 0) {
+      EXPECT_LE(table[i - 1], table[i]);  // sorted slices
+    }
+    sum += table[i];
+    sum2 += double(table[i]) * table[i];
+    sum4 += std::pow(double(table[i]), 4);
+    beyond_two_sigma += std::abs(table[i]) > 2;
+  }
+  EXPECT_NEAR(sum / n, 0.0, 1e-6);
+  EXPECT_NEAR(sum2 / n, 1.0, 1e-5);
+  EXPECT_NEAR(sum4 / n, 3.0, 0.1);
+  EXPECT_NEAR(beyond_two_sigma / double(n), 0.0455, 0.003);
+  EXPECT_NEAR(table[0], -table[n - 1], 0.2);  // symmetric tails (the last slices are noisy)
+  EXPECT_LT(table[0], -3.2f);
+  // Draws through the table: fields of one draw are independent (no correlation).
+  const std::uint64_t key = FrameKey(testing::TestSeed(), 1);
+  double cross = 0, squares = 0;
+  for (int i = 0; i < 200000; ++i) {
+    const std::uint64_t d = FrameDraw(key, static_cast<std::uint64_t>(i));
+    cross += TableGaussian(table, d, 0) * TableGaussian(table, d, 4);
+    squares += TableGaussian(table, d, 2) * TableGaussian(table, d, 2);
+  }
+  EXPECT_NEAR(cross / 200000, 0.0, 0.01);
+  EXPECT_NEAR(squares / 200000, 1.0, 0.01);
+}
+
+TEST(CounterRngTest, StreamsAreFunctionsOfTheirCounters) {
+  CounterRng a(FrameKey(1, 2), 3), b(FrameKey(1, 2), 3), c(FrameKey(1, 2), 4), d(FrameKey(1, 3), 3),
+      e(FrameKey(2, 2), 3);
+  const std::uint64_t first = a.NextU64();
+  EXPECT_EQ(first, b.NextU64());
+  EXPECT_NE(first, c.NextU64());
+  EXPECT_NE(first, d.NextU64());
+  EXPECT_NE(first, e.NextU64());
+  EXPECT_NE(a.NextU64(), first);
+}
+
+TEST(CounterRngTest, LogMatchesTheLibrary) {
+  for (float x : {1.0f, 0.999f, 0.75f, 0.70710677f, 0.5f, 0.3f, 1e-3f, 6e-8f})
+    EXPECT_NEAR(LogUnit(x), std::log(x), 2e-6 * std::max(1.0f, std::abs(std::log(x)))) << x;
+}
+
+TEST(NguyenTest, FormulaValues) {
+  // The design notes' examples: about 1.9 mm at 1 m, 14 mm at 3 m, 33 mm at 4.5 m.
+  EXPECT_NEAR(NguyenAxialSigmaM(1.0, 0.3), 0.0019, 0.0001);
+  EXPECT_NEAR(NguyenAxialSigmaM(3.0, 0.3), 0.0140, 0.0005);
+  EXPECT_NEAR(NguyenAxialSigmaM(4.5, 0.3), 0.0331, 0.0005);
+  // Beyond 60 deg the angle term adds: 0.0001 / sqrt(z) * theta^2 / (pi/2 - theta)^2.
+  const double theta = 70 * std::numbers::pi / 180;
+  EXPECT_NEAR(NguyenAxialSigmaM(1.0, theta) - NguyenAxialSigmaM(1.0, 0.0),
+              0.0001 * theta * theta / std::pow(std::numbers::pi / 2 - theta, 2), 1e-12);
+  EXPECT_NEAR(NguyenLateralSigmaPx(0.0), 0.8, 1e-12);
+  EXPECT_GT(NguyenLateralSigmaPx(1.2), 0.8);
+}
+
+// The spread of depth on a fronto-parallel plane is Nguyen's, quantization included. (On a
+// plane every pixel has the same exact Z, so how the rounding falls depends on where Z sits
+// between two disparity steps: the spread is within 9 % of Nguyen's at any distance.)
+TEST(KinectV1Test, PlaneDepthSpreadMatchesNguyen) {
+  const KinectV1Sensor kinect;
+  for (double distance_m : {1.0, 1.5, 2.0, 2.5, 3.0, 3.7}) {
+    const RenderedFrame r = RenderPlane(kinect, distance_m);
+    const Moments m = DepthErrorMoments(r);
+    // The incidence stays under 40 deg at the corners: Nguyen's angle term is zero.
+    const double expected = NguyenAxialSigmaM(distance_m, 0.0);
+    EXPECT_GT(m.count, 0.95 * 640 * 480) << distance_m;
+    EXPECT_NEAR(m.stddev, expected, 0.2 * expected) << "at " << distance_m << " m";
+    EXPECT_LT(std::abs(m.mean), 0.1 * expected) << distance_m;
+    // Delivered depth is quantized in disparity: Z = fx b / (k / 8) for whole k.
+    const float z = r.frame.depth_m.at<float>(240, 320);
+    const double steps = 525.0 * 0.075 / z / 0.125;
+    EXPECT_NEAR(steps, std::round(steps), 1e-3);
+  }
+}
+
+TEST(KinectV1Test, NoReturnOutsideTheRange) {
+  const KinectV1Sensor kinect;
+  EXPECT_EQ(cv::countNonZero(RenderPlane(kinect, 0.45).frame.depth_m), 0);
+  EXPECT_EQ(cv::countNonZero(RenderPlane(kinect, 4.8).frame.depth_m), 0);
+  EXPECT_GT(cv::countNonZero(RenderPlane(kinect, 0.6).frame.depth_m), 0.95 * 640 * 480);
+  EXPECT_GT(cv::countNonZero(RenderPlane(kinect, 4.3).frame.depth_m), 0.9 * 640 * 480);
+}
+
+// Nearly uniform incidence (a narrow view): none beyond max_incidence_deg, partial dropout on
+// the ramp, none below it.
+TEST(KinectV1Test, GrazingAnglesLoseTheirReturn) {
+  CameraIntrinsics k;
+  k.width_px = k.height_px = 64;
+  k.fx = k.fy = 3000;
+  k.cx = k.cy = 31.5;
+  KinectV1Options options;
+  options.edge_dropout_probability = 0;
+  const KinectV1Sensor kinect(options);
+  const auto valid_fraction = [&](double tilt_deg) {
+    const RenderedFrame r = RenderPlane(kinect, 1.5, tilt_deg * std::numbers::pi / 180, k);
+    EXPECT_EQ(cv::countNonZero(r.depth_exact_m), 64 * 64);
+    return cv::countNonZero(r.frame.depth_m) / (64.0 * 64.0);
+  };
+  EXPECT_EQ(valid_fraction(84), 0.0);
+  // At 72.5 deg the dropout chance is (72.5 - 65) / (80 - 65) = 0.5.
+  EXPECT_NEAR(valid_fraction(72.5), 0.5, 0.06);
+  EXPECT_GT(valid_fraction(50), 0.99);
+}
+
+// A board 1 m in front of a wall 2 m away: with the projector 7.5 cm to the camera's right, the
+// wall just left of the board is shadowed, over fx b (1/1 - 1/2) = 19.7 px.
+TEST(KinectV1Test, ShadowsFallOnTheSideAwayFromTheProjector) {
+  RenderWorld world;
+  world.AddObject(world.AddMesh(std::make_shared<const Mesh>(MakeQuadMesh(6, 6))),
+                  PlaneInFront(2.0), false);
+  world.AddObject(world.AddMesh(std::make_shared<const Mesh>(MakeQuadMesh(0.3f, 0.3f))),
+                  PlaneInFront(1.0));
+  world.Commit();
+  const CameraIntrinsics k = CameraIntrinsics::KinectV1();
+  const auto band_valid_fraction = [&](const KinectV1Options& options, bool left) {
+    const RenderedFrame r =
+        Render(world, Pose(), k, KinectV1Sensor(options), RenderOptions(), 3, 0);
+    int valid = 0, total = 0;
+    // Rows through the board's middle; the board spans u = 319.5 -+ 78.75 px.
+    for (int v = 200; v < 280; ++v) {
+      const cv::Mat ids = r.instance_ids.row(v);
+      int first = -1, last = -1;
+      for (int u = 0; u < k.width_px; ++u)
+        if (ids.at<std::uint16_t>(u) == 2) {
+          if (first < 0) first = u;
+          last = u;
+        }
+      EXPECT_NEAR(first, 241, 1);
+      EXPECT_NEAR(last, 398, 1);
+      const int begin = left ? first - 16 : last + 4, end = left ? first - 4 : last + 16;
+      for (int u = begin; u <= end; ++u) {
+        EXPECT_EQ(ids.at<std::uint16_t>(u), 1);  // the wall
+        valid += HasDepth(r.frame.depth_m.at<float>(v, u));
+        ++total;
+      }
+    }
+    return double(valid) / total;
+  };
+  KinectV1Options shipped;
+  EXPECT_LT(band_valid_fraction(shipped, /*left=*/true), 0.02);
+  EXPECT_GT(band_valid_fraction(shipped, /*left=*/false), 0.95);
+  // Without projector rays the band is lit; with the projector on the left, the shadow moves.
+  KinectV1Options no_rays;
+  no_rays.projector_shadows = false;
+  EXPECT_GT(band_valid_fraction(no_rays, true), 0.95);
+  KinectV1Options mirrored;
+  mirrored.baseline_m = -0.075;
+  EXPECT_GT(band_valid_fraction(mirrored, true), 0.95);
+  EXPECT_LT(band_valid_fraction(mirrored, false), 0.02);
+}
+
+TEST(KinectV1Test, ColorNoiseHasItsSigma) {
+  Mesh quad = MakeQuadMesh(40, 40);
+  quad.materials[0].base_color_factor = Eigen::Vector4f(0.5f, 0.5f, 0.5f, 1);
+  RenderWorld world;
+  world.AddObject(world.AddMesh(std::make_shared<const Mesh>(quad)), PlaneInFront(1.5));
+  world.Commit();
+  RenderOptions unlit;
+  unlit.lights.clear();
+  unlit.ambient = 1;
+  KinectV1Options options;
+  options.color_noise_sigma = 4.0;
+  const RenderedFrame r =
+      Render(world, Pose(), CameraIntrinsics::KinectV1(), KinectV1Sensor(options), unlit, 1, 0);
+  cv::Mat difference;
+  cv::subtract(r.frame.color_bgr, r.color_exact_bgr, difference, cv::noArray(), CV_32FC3);
+  cv::Scalar mean, stddev;
+  cv::meanStdDev(difference, mean, stddev);
+  for (int c = 0; c < 3; ++c) {
+    // Rounding to 8 bits adds 1/12 of a level squared.
+    EXPECT_NEAR(stddev[c], std::sqrt(16 + 1.0 / 12), 0.1) << c;
+    EXPECT_NEAR(mean[c], 0, 0.05);
+  }
+  options.color_noise_sigma = 0;
+  const RenderedFrame quiet =
+      Render(world, Pose(), CameraIntrinsics::KinectV1(), KinectV1Sensor(options), unlit, 1, 0);
+  EXPECT_TRUE(SameBytes(quiet.frame.color_bgr, quiet.color_exact_bgr));
+}
+
+// The same seed and frame index give byte-identical frames on 1 and 2 threads; the exact depth
+// is kept beside the noisy one.
+TEST(KinectV1Test, DeterministicOnAnyThreadCount) {
+  RenderWorld world;
+  const int ball = world.AddMesh(std::make_shared<const Mesh>(
+      MakeIcosphereMesh(0.06f, 3, MakeCheckerTexture(32, 4, {0, 0, 200}, {200, 200, 0}))));
+  const int table = world.AddMesh(std::make_shared<const Mesh>(MakeBoxMesh({1, 1, 0.02f}, 2)));
+  world.AddObject(table, Pose(Eigen::Quaterniond::Identity(), {0, 0, -0.01}), false);
+  for (int i = 0; i < 9; ++i)
+    world.AddObject(ball, Pose(Eigen::Quaterniond::Identity(),
+                               {0.13 * (i % 3) - 0.13, 0.13 * (i / 3) - 0.13, 0.06}));
+  world.Commit();
+  const Pose world_from_cam = WorldFromCamLookingAt({0, -0.7, 0.8}, {0, 0, 0});
+  const KinectV1Sensor kinect;
+  RenderOptions one, two;
+  one.threads = 1;
+  two.threads = 2;
+  const CameraIntrinsics k = CameraIntrinsics::KinectV1();
+  const RenderedFrame a = Render(world, world_from_cam, k, kinect, one, 42, 7);
+  const RenderedFrame b = Render(world, world_from_cam, k, kinect, two, 42, 7);
+  EXPECT_TRUE(SameBytes(a.frame.depth_m, b.frame.depth_m));
+  EXPECT_TRUE(SameBytes(a.frame.color_bgr, b.frame.color_bgr));
+  EXPECT_TRUE(SameBytes(a.depth_exact_m, b.depth_exact_m));
+  EXPECT_FALSE(SameBytes(a.frame.depth_m, a.depth_exact_m));
+  EXPECT_GT(cv::countNonZero(a.frame.depth_m), 0.5 * 640 * 480);
+  // Another frame index draws other noise over the same exact depth.
+  const RenderedFrame c = Render(world, world_from_cam, k, kinect, two, 42, 8);
+  EXPECT_TRUE(SameBytes(a.depth_exact_m, c.depth_exact_m));
+  EXPECT_FALSE(SameBytes(a.frame.depth_m, c.frame.depth_m));
+  EXPECT_FALSE(SameBytes(a.frame.color_bgr, c.frame.color_bgr));
+}
+
+TEST(SensorModelTest, MakeByName) {
+  EXPECT_EQ(MakeSensorModel("ideal")->name(), "ideal");
+  EXPECT_FALSE(MakeSensorModel("ideal")->NeedsProjectorRays());
+  const auto kinect = MakeSensorModel("kinect_v1");
+  EXPECT_EQ(kinect->name(), "kinect_v1");
+  EXPECT_TRUE(kinect->NeedsProjectorRays());
+  EXPECT_EQ(kinect->ProjectorInCam(), Eigen::Vector3d(0.075, 0, 0));
+  try {
+    MakeSensorModel("kinect_v9");
+    ADD_FAILURE() << "unknown profile accepted";
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(), "unknown sensor profile 'kinect_v9' (known: ideal, kinect_v1)");
+  }
+}
+
+TEST(SensorModelTest, KinectOptionsCheckNamesTheField) {
+  const auto message = [](KinectV1Options options) -> std::string {
+    try {
+      options.Check();
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  EXPECT_EQ(message(KinectV1Options()), "");
+  KinectV1Options o;
+  o.baseline_m = 0;
+  EXPECT_NE(message(o).find("baseline_m"), std::string::npos);
+  o = KinectV1Options();
+  o.max_range_m = 0.4;
+  EXPECT_NE(message(o).find("max_range_m"), std::string::npos);
+  o = KinectV1Options();
+  o.max_incidence_deg = 95;
+  EXPECT_NE(message(o).find("max_incidence_deg"), std::string::npos);
+  o = KinectV1Options();
+  o.grazing_dropout_start_deg = 85;
+  EXPECT_NE(message(o).find("grazing_dropout_start_deg"), std::string::npos);
+  o = KinectV1Options();
+  o.color_noise_sigma = -1;
+  EXPECT_NE(message(o).find("color_noise_sigma"), std::string::npos);
+  o = KinectV1Options();
+  o.edge_dropout_probability = 1.5;
+  EXPECT_NE(message(o).find("edge_dropout_probability"), std::string::npos);
+  o = KinectV1Options();
+  o.disparity_step_px = std::nan("");
+  EXPECT_NE(message(o).find("disparity_step_px"), std::string::npos);
+  EXPECT_THROW(KinectV1Sensor{o}, InputError);
+}
+
+}  // namespace
+}  // namespace posebench::sim

@@ -1,0 +1,106 @@
+// `posebench turntable` and `posebench render` as users meet them: exit codes, one-line errors,
+// nothing written on bad input, and a small dataset written end to end.
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "tests/support/test_support.h"
+
+namespace posebench {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::TempDir;
+
+struct CommandResult {
+  int exit_code;
+  std::string out, err;
+};
+
+CommandResult RunPosebench(const std::string& arguments) {
+  static TempDir dir("posebench_turntable_cli");
+  const auto binary = testing::BinaryDir() / "tools" / "posebench";
+  std::ostringstream command;
+  command << "'" << binary.string() << "' " << arguments << " > '" << (dir / "out").string()
+          << "' 2> '" << (dir / "err").string() << "'";
+  const int status = std::system(command.str().c_str());
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, testing::ReadFile(dir / "out"),
+          testing::ReadFile(dir / "err")};
+}
+
+std::string Quoted(const fs::path& path) {
+  std::string text = "'";
+  text.append(path.string()).append("'");
+  return text;
+}
+
+std::string Box() { return Quoted(testing::SourceDir() / "meshes" / "obj_01_box.glb"); }
+
+// A small, fast turntable command writing to out.
+std::string SmallTurntable(const fs::path& out) {
+  std::ostringstream text;
+  text << "turntable --mesh " << Box() << " --out " << Quoted(out)
+       << " --width 160 --height 120 --fx 131.25 --fy 131.25 --frames-per-rev 2 --elevations 45";
+  return text.str();
+}
+
+void ExpectUsageError(const std::string& arguments, const std::string& needle) {
+  const CommandResult r = RunPosebench(arguments);
+  EXPECT_EQ(r.exit_code, 2) << arguments << "\nstderr: " << r.err;
+  ASSERT_FALSE(r.err.empty()) << arguments;
+  EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << "not one line: " << r.err;
+  EXPECT_NE(r.err.find(needle), std::string::npos) << "stderr: " << r.err;
+}
+
+TEST(TurntableCliTest, WritesADatasetQuietlyWhenNotATerminal) {
+  TempDir dir;
+  const CommandResult r = RunPosebench(SmallTurntable(dir / "out"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.err, "");  // no progress bar into a file
+  EXPECT_NE(r.out.find("wrote 2 frames"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("frames/s"), std::string::npos) << r.out;
+  EXPECT_TRUE(fs::exists(dir / "out" / "train" / "000001" / "rgb" / "000001.png"));
+  EXPECT_TRUE(fs::exists(dir / "out" / "models" / "obj_000001.ply"));
+  // A second run into the same folder needs --overwrite or --resume.
+  ExpectUsageError(SmallTurntable(dir / "out"), "not empty");
+  EXPECT_EQ(RunPosebench(SmallTurntable(dir / "out") + " --resume").exit_code, 0);
+  ExpectUsageError(SmallTurntable(dir / "out") + " --resume --seed 3", "--seed 0 (now 3)");
+}
+
+TEST(TurntableCliTest, BadInputExitsWithTwoAndWritesNothing) {
+  TempDir dir;
+  const fs::path out = dir / "out";
+  ExpectUsageError(SmallTurntable(out) + " --sensor kinect_v9", "--sensor");
+  ExpectUsageError(SmallTurntable(out) + " --fx 0", "--fx");
+  ExpectUsageError(SmallTurntable(out) + " --fy -1", "--fy");
+  ExpectUsageError(SmallTurntable(out) + " --width 0", "--width");
+  ExpectUsageError(SmallTurntable(out) + " --height 5000", "--height");
+  ExpectUsageError(SmallTurntable(out) + " --distance 0.03", "inside");
+  ExpectUsageError(SmallTurntable(out) + " --elevations 30,90", "--elevations");
+  ExpectUsageError(SmallTurntable(out) + " --elevations 0", "--elevations");
+  ExpectUsageError(SmallTurntable(out) + " --frames-per-rev 0", "--frames-per-rev");
+  ExpectUsageError(SmallTurntable(out) + " --background forest", "--background");
+  EXPECT_FALSE(fs::exists(out));
+  testing::WriteFile(dir / "file", "x");
+  ExpectUsageError(SmallTurntable(dir / "file" / "sub"), "not a folder");
+  ExpectUsageError("render --mesh " + Box() + " --cam-from-object '0 0 1' --out " + Quoted(out),
+                   "--cam-from-object");
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST(TurntableCliTest, RenderWritesOneFrame) {
+  TempDir dir;
+  const CommandResult r =
+      RunPosebench("render --mesh " + Box() + " --cam-from-object '0 0 0.7 0 0 0' --width 160 " +
+                   "--height 120 --fx 131.25 --fy 131.25 --out " + Quoted(dir / "out"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(dir / "out" / "test" / "000001" / "scene_gt.json"));
+  EXPECT_TRUE(fs::exists(dir / "out" / "test" / "000001" / "mask" / "000000_000000.png"));
+}
+
+}  // namespace
+}  // namespace posebench
