@@ -135,14 +135,9 @@ Eigen::Matrix4d Pose::ToMatrix() const {
 Eigen::Matrix<double, 3, 4> Pose::ToMatrix3x4() const { return ToMatrix().topRows<3>(); }
 
 Pose Pose::Random(std::mt19937_64& rng, double max_translation_m) {
-  // Shoemake's uniform quaternion.
-  const double u1 = Uniform01(rng), u2 = Uniform01(rng), u3 = Uniform01(rng);
-  const double a = std::sqrt(1.0 - u1), b = std::sqrt(u1);
-  const double two_pi = 2.0 * M_PI;
-  Eigen::Quaterniond q(a * std::sin(two_pi * u2), a * std::cos(two_pi * u2),
-                       b * std::sin(two_pi * u3), b * std::cos(two_pi * u3));
+  const Eigen::Quaterniond q = RandomRotation(rng);
   Eigen::Vector3d t;
-  for (int i = 0; i < 3; ++i) t[i] = (2.0 * Uniform01(rng) - 1.0) * max_translation_m;
+  for (int i = 0; i < 3; ++i) t[i] = UniformIn(rng, -max_translation_m, max_translation_m);
   return Pose(q, t);
 }
 

@@ -9,6 +9,8 @@
 #include <numbers>
 #include <random>
 
+#include <Eigen/Geometry>
+
 namespace posebench {
 
 // SplitMix64's finalizer: a bijection of 64-bit words with full avalanche.
@@ -39,6 +41,15 @@ inline double StandardNormal(std::mt19937_64& rng) {
   const double u1 = 1.0 - Uniform01(rng);  // (0, 1], so the log is finite
   const double u2 = Uniform01(rng);
   return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
+}
+
+// Uniformly random rotation (Shoemake's subgroup algorithm), three draws.
+inline Eigen::Quaterniond RandomRotation(std::mt19937_64& rng) {
+  const double u1 = Uniform01(rng), u2 = Uniform01(rng), u3 = Uniform01(rng);
+  const double a = std::sqrt(1 - u1), b = std::sqrt(u1);
+  constexpr double kTwoPi = 2 * std::numbers::pi;
+  return Eigen::Quaterniond(b * std::cos(kTwoPi * u3), a * std::sin(kTwoPi * u2),
+                            a * std::cos(kTwoPi * u2), b * std::sin(kTwoPi * u3));
 }
 
 }  // namespace posebench

@@ -17,6 +17,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/random.h"
 #include "core/glb_writer.h"
 
 namespace posebench::sim {
@@ -35,15 +36,9 @@ constexpr char kObjectsJson[] = "objects.json";
 // Randomness: raw mt19937_64 output only, turned into numbers here, so every standard library
 // gives the same objects.
 
-std::uint64_t SplitMix64(std::uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
 
 std::uint64_t ObjectSeed(std::uint64_t set_seed, int index) {
-  return SplitMix64(SplitMix64(set_seed) ^
+  return Mix64(Mix64(set_seed) ^
                     (0xD1B54A32D192ED03ull * (static_cast<std::uint64_t>(index) + 1)));
 }
 
@@ -886,7 +881,7 @@ ObjectSpec MakeObjectSpec(std::uint64_t set_seed, int index) {
   std::snprintf(name, sizeof(name), "obj_%02d_%s", index + 1, ObjectKindName(spec.kind).c_str());
   spec.name = name;
   spec.file = spec.name + ".glb";
-  Random rng(SplitMix64(spec.seed ^ 0x5348415045ull));  // the shape stream ("SHAPE")
+  Random rng(Mix64(spec.seed ^ 0x5348415045ull));  // the shape stream ("SHAPE")
   // The first round through the kinds takes the first variant, the second the other one, and so
   // on, so that ten objects hold every variant.
   const bool first_variant = (index / 5) % 2 == 0;
@@ -976,7 +971,7 @@ Mesh MakeObjectMesh(const ObjectSpec& spec, int texture_size_px) {
   }
 
   const Atlas atlas = LayoutAtlas(parts, texture_size_px);
-  Random rng(SplitMix64(spec.seed ^ 0x5445585455ull));  // the texture stream ("TEXTU")
+  Random rng(Mix64(spec.seed ^ 0x5445585455ull));  // the texture stream ("TEXTU")
   const std::vector<cv::Scalar> palette = MakePalette(rng);
   std::string brand = MadeUpWord(rng);
   for (char& c : brand) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));

@@ -20,6 +20,7 @@
 #include <opencv2/core.hpp>
 
 #include "core/error.h"
+#include "core/random.h"
 
 namespace posebench::sim {
 
@@ -50,19 +51,7 @@ void CheckPositive(const std::string& field, double value) {
 // ---------------------------------------------------------------------------------------------
 // Randomness from raw std::mt19937_64 output (the standard distributions differ by library).
 
-double Uniform01(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
-
-double Uniform(std::mt19937_64& rng, double lo, double hi) {
-  return lo + (hi - lo) * Uniform01(rng);
-}
-
-// Uniformly random rotation (Shoemake's subgroup algorithm).
-Eigen::Quaterniond RandomRotation(std::mt19937_64& rng) {
-  const double u1 = Uniform01(rng), u2 = Uniform01(rng), u3 = Uniform01(rng);
-  const double a = std::sqrt(1 - u1), b = std::sqrt(u1);
-  return Eigen::Quaterniond(b * std::cos(2 * kPi * u3), a * std::sin(2 * kPi * u2),
-                            a * std::cos(2 * kPi * u2), b * std::sin(2 * kPi * u3));
-}
+// Uniform01, UniformIn and RandomRotation come from core/random.h.
 
 // ---------------------------------------------------------------------------------------------
 // Convex hulls (Bullet's hull computer) and their volumes.
@@ -1086,10 +1075,10 @@ Pose DropPose(const PhysicsObject& object, const BodyShape& shape, const Support
     const Eigen::Quaterniond rotation =
         region.random_orientation
             ? RandomRotation(rng)
-            : Eigen::Quaterniond(Eigen::AngleAxisd(Uniform(rng, 0, 2 * kPi), Eigen::Vector3d::UnitZ()));
-    const double x = Uniform(rng, region.xy_m.min().x(), region.xy_m.max().x());
-    const double y = Uniform(rng, region.xy_m.min().y(), region.xy_m.max().y());
-    const double height = Uniform(rng, region.min_height_m, region.max_height_m);
+            : Eigen::Quaterniond(Eigen::AngleAxisd(UniformIn(rng, 0, 2 * kPi), Eigen::Vector3d::UnitZ()));
+    const double x = UniformIn(rng, region.xy_m.min().x(), region.xy_m.max().x());
+    const double y = UniformIn(rng, region.xy_m.min().y(), region.xy_m.max().y());
+    const double height = UniformIn(rng, region.min_height_m, region.max_height_m);
     const Pose rotated(rotation, Eigen::Vector3d::Zero());
     const double min_z = WorldBox(shape, rotated).min().z();
     world_from_object = Pose(rotation, Eigen::Vector3d(x, y, SupportSurfaceHeightM(support) + height - min_z));
