@@ -15,22 +15,8 @@ using testing::ReadFile;
 using testing::TempDir;
 using testing::WriteFile;
 
-struct CommandResult {
-  int exit_code;
-  std::string out, err;
-};
-
-CommandResult RunPosebench(const std::string& arguments) {
-  static TempDir dir("posebench_cli");
-  const auto binary = testing::BinaryDir() / "tools" / "posebench";
-  // A stream, not a chain of operator+ (GCC 12 warns falsely on long chains, -Wrestrict).
-  std::ostringstream command_stream;
-  command_stream << "'" << binary.string() << "' " << arguments << " > '" << (dir / "out").string()
-                 << "' 2> '" << (dir / "err").string() << "'";
-  const std::string command = command_stream.str();
-  const int status = std::system(command.c_str());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ReadFile(dir / "out"), ReadFile(dir / "err")};
-}
+using testing::CommandResult;
+using testing::RunPosebench;
 
 // Bad input: exit code 2 and exactly one line on stderr that contains `needle`.
 void ExpectUsageError(const std::string& arguments, const std::string& needle) {

@@ -16,21 +16,8 @@ namespace {
 namespace fs = std::filesystem;
 using testing::TempDir;
 
-struct CommandResult {
-  int exit_code;
-  std::string out, err;
-};
-
-CommandResult RunPosebench(const std::string& arguments) {
-  static TempDir dir("posebench_turntable_cli");
-  const auto binary = testing::BinaryDir() / "tools" / "posebench";
-  std::ostringstream command;
-  command << "'" << binary.string() << "' " << arguments << " > '" << (dir / "out").string()
-          << "' 2> '" << (dir / "err").string() << "'";
-  const int status = std::system(command.str().c_str());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, testing::ReadFile(dir / "out"),
-          testing::ReadFile(dir / "err")};
-}
+using testing::CommandResult;
+using testing::RunPosebench;
 
 std::string Quoted(const fs::path& path) {
   std::string text = "'";

@@ -1,5 +1,7 @@
 #include "tests/support/test_support.h"
 
+#include <sys/wait.h>
+
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -67,6 +69,18 @@ std::string ReadFile(const std::filesystem::path& path) {
   std::ostringstream s;
   s << in.rdbuf();
   return s.str();
+}
+
+CommandResult RunPosebench(const std::string& arguments) {
+  static TempDir dir("posebench_cli");
+  const auto binary = BinaryDir() / "tools" / "posebench";
+  // A stream, not a chain of operator+ (GCC 12 warns falsely on long chains, -Wrestrict).
+  std::ostringstream command;
+  command << "'" << binary.string() << "' " << arguments << " > '" << (dir / "out").string()
+          << "' 2> '" << (dir / "err").string() << "'";
+  const int status = std::system(command.str().c_str());
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ReadFile(dir / "out"),
+          ReadFile(dir / "err")};
 }
 
 ::testing::AssertionResult PosesNear(const Pose& a, const Pose& b, double max_angle_rad,

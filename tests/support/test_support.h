@@ -49,6 +49,13 @@ class TempDir {
 void WriteFile(const std::filesystem::path& path, const std::string& contents);
 std::string ReadFile(const std::filesystem::path& path);
 
+// The posebench executable run with `arguments` (shell words), its exit code and output.
+struct CommandResult {
+  int exit_code;
+  std::string out, err;
+};
+CommandResult RunPosebench(const std::string& arguments);
+
 // Pose comparison: rotation angle (rad) and translation distance (m) within tolerances.
 ::testing::AssertionResult PosesNear(const Pose& a, const Pose& b, double max_angle_rad,
                                      double max_translation_m);
