@@ -20,6 +20,7 @@ posebench_add_library(sim
     rigs/scene_generator.cc
     # scene files (scenes/README.md)
     scene_file.cc
+    make_scene.cc
     rigs/turntable.cc
   PUBLIC_LIBS
     posebench::core
@@ -52,3 +53,4 @@ posebench_add_test(sim/camera_rig_test SOURCES rigs/camera_rig_test.cc LIBS pose
 posebench_add_test(sim/scene_file_test SOURCES scene_file_test.cc LIBS posebench::sim)
 posebench_add_test(sim/bullet_world_test SOURCES physics/bullet_world_test.cc LIBS posebench::sim)
 posebench_add_test(sim/scene_generator_test SOURCES rigs/scene_generator_test.cc LIBS posebench::sim)
+posebench_add_test(sim/make_scene_test SOURCES make_scene_test.cc LIBS posebench::sim)

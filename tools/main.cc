@@ -10,6 +10,7 @@
 #include <CLI/CLI.hpp>
 
 #include "core/error.h"
+#include "sim/make_scene.h"
 #include "sim/objects/procedural_objects.h"
 #include "sim/physics/settle_benchmark.h"
 #include "sim/rigs/scene_generator.h"
@@ -99,6 +100,19 @@ int main(int argc, char** argv) {
   preview_cmd->add_option("--im", preview.im_id, "image id (default: the first)");
   preview_cmd->add_option("--out", preview.out_png, "output PNG")->required();
   preview_cmd->callback([&] { run = [&] { return posebench::tools::RunPreview(preview, std::cout); }; });
+
+  // make-scene
+  posebench::sim::MakeSceneOptions make_scene;
+  make_scene.out = "scene.json";
+  auto* make_scene_cmd = app.add_subcommand("make-scene", "write a scene file (for posebench scene) from your own mesh files");
+  make_scene_cmd->add_option("--mesh", make_scene.meshes, "mesh file (repeat for several)")->required();
+  make_scene_cmd->add_option("--count", make_scene.count, "total objects, spread over the meshes (default: one per mesh)");
+  make_scene_cmd->add_flag("--bin", make_scene.bin, "drop into a bin sized to hold them");
+  make_scene_cmd->add_option("--density", make_scene.density_kg_m3, "kg/m^3 for the masses (default 400)");
+  make_scene_cmd->add_option("--scale", make_scene.scale, "meters per mesh unit (default 1)");
+  make_scene_cmd->add_option("--out", make_scene.out, "scene file to write (default scene.json)");
+  make_scene_cmd->add_flag("--overwrite", make_scene.overwrite, "replace an existing file");
+  make_scene_cmd->callback([&] { run = [&] { posebench::sim::MakeScene(make_scene, &std::cout); return 0; }; });
 
   // scene
   posebench::sim::SceneGenerationOptions scene;
