@@ -18,6 +18,7 @@ posebench_add_library(sim
     rigs/camera_rig.cc
     rigs/bop_frames.cc
     rigs/scene_generator.cc
+    rigs/occlusion_sweep.cc
     # scene files (scenes/README.md)
     scene_file.cc
     make_scene.cc
@@ -54,3 +55,4 @@ posebench_add_test(sim/scene_file_test SOURCES scene_file_test.cc LIBS posebench
 posebench_add_test(sim/bullet_world_test SOURCES physics/bullet_world_test.cc LIBS posebench::sim)
 posebench_add_test(sim/scene_generator_test SOURCES rigs/scene_generator_test.cc LIBS posebench::sim)
 posebench_add_test(sim/make_scene_test SOURCES make_scene_test.cc LIBS posebench::sim)
+posebench_add_test(sim/occlusion_sweep_test SOURCES rigs/occlusion_sweep_test.cc LIBS posebench::sim)

@@ -32,7 +32,7 @@ TEST(CliTest, HelpForTheProgramAndEverySubcommand) {
   const CommandResult top = RunPosebench("--help");
   EXPECT_EQ(top.exit_code, 0);
   EXPECT_NE(top.out.find("mesh-info"), std::string::npos) << top.out;
-  for (const char* sub : {"mesh-info", "make-objects", "turntable", "render", "scene", "make-scene", "preview", "bench"}) {
+  for (const char* sub : {"mesh-info", "make-objects", "turntable", "render", "scene", "make-scene", "occlusion", "preview", "bench"}) {
     const CommandResult r = RunPosebench(std::string(sub) + " --help");
     EXPECT_EQ(r.exit_code, 0) << sub;
     EXPECT_NE(r.out.find(sub), std::string::npos) << r.out;

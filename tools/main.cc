@@ -13,6 +13,7 @@
 #include "sim/make_scene.h"
 #include "sim/objects/procedural_objects.h"
 #include "sim/physics/settle_benchmark.h"
+#include "sim/rigs/occlusion_sweep.h"
 #include "sim/rigs/scene_generator.h"
 #include "sim/sensor/render_benchmark.h"
 #include "sim/rigs/turntable.h"
@@ -113,6 +114,20 @@ int main(int argc, char** argv) {
   make_scene_cmd->add_option("--out", make_scene.out, "scene file to write (default scene.json)");
   make_scene_cmd->add_flag("--overwrite", make_scene.overwrite, "replace an existing file");
   make_scene_cmd->callback([&] { run = [&] { posebench::sim::MakeScene(make_scene, &std::cout); return 0; }; });
+
+  // occlusion
+  posebench::sim::OcclusionSweepOptions occlusion;
+  auto* occlusion_cmd = app.add_subcommand("occlusion", "frames in which a target is hidden by controlled amounts: every 10 % bin of visib_fract");
+  occlusion_cmd->add_option("--config", occlusion.config_path, "scene file (its objects are the target and the occluders)")->required();
+  occlusion_cmd->add_option("--target", occlusion.target, "object to hide (default: the scene file's \"target\")");
+  occlusion_cmd->add_option("--out", occlusion.out_dir, "output BOP dataset folder")->required();
+  occlusion_cmd->add_option("--per-bin", occlusion.per_bin, "frames per 10 % visib_fract bin (default 10)");
+  occlusion_cmd->add_option("--max-candidates", occlusion.max_candidates, "give up after rendering this many frames (default 4000)");
+  occlusion_cmd->add_option("--threads", occlusion.threads, "renderer threads, 0 = one per core");
+  occlusion_cmd->add_flag("--overwrite", occlusion.overwrite, "replace a non-empty output folder");
+  occlusion_cmd->callback([&] {
+    run = [&] { return posebench::sim::RunOcclusionSweep(occlusion, &std::cout).complete ? 0 : 1; };
+  });
 
   // scene
   posebench::sim::SceneGenerationOptions scene;
