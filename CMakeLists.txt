@@ -18,6 +18,14 @@ find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs features2d)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(assimp 5.2 REQUIRED)
+# Debian's libdraco (which assimp's CMake target links directly) exports its own, different copy
+# of tinygltf. When it precedes libtinygltf on a link line, our glTF loader binds to draco's copy
+# and fails ("FS callback not set"). Linking only the assimp library keeps draco an indirect
+# dependency, found after every direct one, so tinygltf's own symbols always win.
+add_library(posebench_assimp INTERFACE)
+target_link_libraries(posebench_assimp INTERFACE $<TARGET_FILE:assimp::assimp>)
+target_include_directories(posebench_assimp INTERFACE
+  $<TARGET_PROPERTY:assimp::assimp,INTERFACE_INCLUDE_DIRECTORIES>)
 find_package(TinyGLTF REQUIRED)
 find_package(embree 3 REQUIRED)
 find_package(Threads REQUIRED)

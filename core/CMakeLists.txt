@@ -23,12 +23,12 @@ posebench_add_library(core
     opencv_imgproc
     nlohmann_json::nlohmann_json
     TinyGLTF::TinyGLTF
-    assimp::assimp
+    posebench_assimp
 )
 
 posebench_add_test(core/pose_test SOURCES pose_test.cc LIBS posebench::core)
 posebench_add_test(core/mesh_test SOURCES mesh_test.cc LIBS posebench::core)
-posebench_add_test(core/mesh_io_test SOURCES mesh_io_test.cc LIBS posebench::core)
+posebench_add_test(core/mesh_io_test SOURCES mesh_io_test.cc LIBS posebench::core posebench_assimp)
 posebench_add_test(core/glb_writer_test SOURCES glb_writer_test.cc
   LIBS posebench::core nlohmann_json::nlohmann_json)
 posebench_add_test(core/bop_dataset_test SOURCES bop_dataset_test.cc LIBS posebench::core)

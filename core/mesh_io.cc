@@ -40,6 +40,7 @@ std::string SniffContent(const std::string& head, std::uintmax_t file_size) {
   if (StartsWith(text, "{")) return "glTF";
   if (StartsWith(text, "<?xml") || StartsWith(text, "<COLLADA")) return "DAE";
   if (StartsWith(text, "solid")) return "STL";
+  if (StartsWith(text, "; FBX")) return "FBX";  // ASCII FBX opens with a comment naming itself
   const bool binary = std::any_of(head.begin(), head.end(), [](char c) { return c == '\0'; });
   // Binary STL: an 80-byte header, a triangle count, 50 bytes per triangle.
   if (binary && head.size() >= 84) {

@@ -4,6 +4,8 @@
 #include <fstream>
 #include <limits>
 
+#include <assimp/Exporter.hpp>
+#include <assimp/scene.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -198,6 +200,40 @@ TEST(MeshIoTest, Collada) {
   EXPECT_EQ(mesh.format, "DAE");
   EXPECT_EQ(mesh.triangles.size(), 1u);
   EXPECT_NEAR(mesh.DiameterM(), std::sqrt(8.0), 1e-5);
+}
+
+TEST(MeshIoTest, FbxWrittenByAssimpLoadsBack) {
+  // No FBX file ships with the project, so assimp's own exporter makes one (ASCII FBX: its
+  // binary FBX does not read back in assimp 5.2.4, "block offset is out of range"): a 2 x 1 quad.
+  aiScene scene;
+  scene.mRootNode = new aiNode();
+  scene.mMaterials = new aiMaterial*[1]{new aiMaterial()};
+  scene.mNumMaterials = 1;
+  scene.mMeshes = new aiMesh*[1]{new aiMesh()};
+  scene.mNumMeshes = 1;
+  scene.mRootNode->mMeshes = new unsigned[1]{0};
+  scene.mRootNode->mNumMeshes = 1;
+  aiMesh& quad = *scene.mMeshes[0];
+  quad.mPrimitiveTypes = aiPrimitiveType_TRIANGLE;
+  quad.mNumVertices = 4;
+  quad.mVertices = new aiVector3D[4]{{0, 0, 0}, {2, 0, 0}, {2, 1, 0}, {0, 1, 0}};
+  quad.mNumFaces = 2;
+  quad.mFaces = new aiFace[2];
+  quad.mFaces[0].mNumIndices = quad.mFaces[1].mNumIndices = 3;
+  quad.mFaces[0].mIndices = new unsigned[3]{0, 1, 2};
+  quad.mFaces[1].mIndices = new unsigned[3]{0, 2, 3};
+  TempDir dir;
+  Assimp::Exporter exporter;
+  ASSERT_EQ(exporter.Export(&scene, "fbxa", (dir / "quad.fbx").string()), AI_SUCCESS)
+      << exporter.GetErrorString();
+  const Mesh mesh = LoadMesh(dir / "quad.fbx");
+  EXPECT_EQ(mesh.format, "FBX");
+  EXPECT_EQ(mesh.triangles.size(), 2u);
+  // FBX stores units (assimp writes centimeters); the extents keep the 2:1 ratio either way.
+  Eigen::Vector3f size = mesh.BoundingBox().sizes();
+  std::sort(size.data(), size.data() + 3);
+  EXPECT_NEAR(size[0], 0.0f, 1e-6f);
+  EXPECT_NEAR(size[2] / size[1], 2.0f, 1e-4f);
 }
 
 // ---- bad input: each gets an InputError naming the file and the reason -------------------

@@ -11,7 +11,7 @@ posebench_add_library(tools
     posebench::sim
   PRIVATE_LIBS
     nlohmann_json::nlohmann_json
-    assimp::assimp
+    posebench_assimp
     opencv_core
     opencv_imgproc
     opencv_imgcodecs
