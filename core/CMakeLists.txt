@@ -28,7 +28,9 @@ posebench_add_library(core
 
 posebench_add_test(core/pose_test SOURCES pose_test.cc LIBS posebench::core)
 posebench_add_test(core/mesh_test SOURCES mesh_test.cc LIBS posebench::core)
-posebench_add_test(core/mesh_io_test SOURCES mesh_io_test.cc LIBS posebench::core posebench_assimp)
+# assimp is linked ahead of core on purpose: it guards against glTF loads binding to libdraco's
+# copy of tinygltf (see posebench_assimp in the top-level CMakeLists.txt).
+posebench_add_test(core/mesh_io_test SOURCES mesh_io_test.cc LIBS posebench_assimp posebench::core)
 posebench_add_test(core/glb_writer_test SOURCES glb_writer_test.cc
   LIBS posebench::core nlohmann_json::nlohmann_json)
 posebench_add_test(core/bop_dataset_test SOURCES bop_dataset_test.cc LIBS posebench::core)

@@ -1,6 +1,7 @@
 // OBJ (+MTL), PLY, DAE, STL, FBX and the other formats assimp reads. assimp flattens the node
 // hierarchy (PreTransformVertices) and flips V so UVs follow the glTF convention of core/mesh.h.
 
+#include <assimp/Exporter.hpp>
 #include <assimp/Importer.hpp>
 #include <assimp/material.h>
 #include <assimp/postprocess.h>
@@ -11,10 +12,10 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/error.h"
+#include "core/mesh_io.h"
 #include "core/mesh_loaders.h"
 
 namespace posebench::internal {
-namespace {
 
 std::string OneLine(std::string text) {
   for (char& c : text)
@@ -22,6 +23,8 @@ std::string OneLine(std::string text) {
   while (!text.empty() && text.back() == ' ') text.pop_back();
   return text;
 }
+
+namespace {
 
 cv::Mat DecodeEmbedded(const aiTexture& texture) {
   if (texture.mHeight == 0) {  // compressed (PNG/JPEG bytes), mWidth is the byte count
@@ -162,3 +165,49 @@ Mesh LoadAssimpMesh(const std::filesystem::path& path) {
 }
 
 }  // namespace posebench::internal
+
+namespace posebench {
+
+void SaveMeshWithAssimp(const Mesh& mesh, const std::string& format_id,
+                        const std::filesystem::path& path) {
+  aiScene scene;  // owns everything allocated below (its destructor frees it)
+  scene.mRootNode = new aiNode();
+  scene.mMaterials = new aiMaterial*[1]{new aiMaterial()};
+  scene.mNumMaterials = 1;
+  scene.mMeshes = new aiMesh*[1]{new aiMesh()};
+  scene.mNumMeshes = 1;
+  scene.mRootNode->mMeshes = new unsigned[1]{0};
+  scene.mRootNode->mNumMeshes = 1;
+  aiMesh& out = *scene.mMeshes[0];
+  out.mMaterialIndex = 0;
+  out.mPrimitiveTypes = aiPrimitiveType_TRIANGLE;
+  out.mNumVertices = static_cast<unsigned>(mesh.positions_m.size());
+  out.mVertices = new aiVector3D[out.mNumVertices];
+  const bool normals = mesh.normals.size() == mesh.positions_m.size();
+  const bool uvs = mesh.uvs.size() == mesh.positions_m.size();
+  if (normals) out.mNormals = new aiVector3D[out.mNumVertices];
+  if (uvs) {
+    out.mTextureCoords[0] = new aiVector3D[out.mNumVertices];
+    out.mNumUVComponents[0] = 2;
+  }
+  for (unsigned i = 0; i < out.mNumVertices; ++i) {
+    const auto& p = mesh.positions_m[i];
+    out.mVertices[i] = aiVector3D(p.x(), p.y(), p.z());
+    if (normals) out.mNormals[i] = aiVector3D(mesh.normals[i].x(), mesh.normals[i].y(), mesh.normals[i].z());
+    // Back to the bottom-left UV origin of the formats assimp writes (LoadMesh flips it again).
+    if (uvs) out.mTextureCoords[0][i] = aiVector3D(mesh.uvs[i].x(), 1.0f - mesh.uvs[i].y(), 0);
+  }
+  out.mNumFaces = static_cast<unsigned>(mesh.triangles.size());
+  out.mFaces = new aiFace[out.mNumFaces];
+  for (unsigned f = 0; f < out.mNumFaces; ++f) {
+    out.mFaces[f].mNumIndices = 3;
+    out.mFaces[f].mIndices =
+        new unsigned[3]{mesh.triangles[f][0], mesh.triangles[f][1], mesh.triangles[f][2]};
+  }
+  Assimp::Exporter exporter;
+  if (exporter.Export(&scene, format_id, path.string()) != AI_SUCCESS)
+    throw InputError(path, "assimp cannot export " + format_id + ": " +
+                               internal::OneLine(exporter.GetErrorString()));
+}
+
+}  // namespace posebench

@@ -24,6 +24,12 @@ struct MeshLoadOptions {
 // Throws InputError naming the file and the reason for anything unreadable or unsupported.
 Mesh LoadMesh(const std::filesystem::path& path, const MeshLoadOptions& options = {});
 
+// Writes a mesh through assimp's exporters (format_id as assimp names them: "plyb", "obj",
+// "stlb", "fbxa", "collada", ...): geometry, normals and UVs, no materials. For benchmarks and
+// tests of the assimp path; datasets use SaveGlb and the BOP writer. Throws InputError on failure.
+void SaveMeshWithAssimp(const Mesh& mesh, const std::string& format_id,
+                        const std::filesystem::path& path);
+
 // The format the content of a file has ("GLB", "glTF", "PLY", "OBJ", "STL", ...), from its
 // first bytes and suffix; throws InputError when the suffix names a format the content is not.
 std::string DetectMeshFormat(const std::filesystem::path& path);

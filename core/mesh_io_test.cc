@@ -4,8 +4,6 @@
 #include <fstream>
 #include <limits>
 
-#include <assimp/Exporter.hpp>
-#include <assimp/scene.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -205,27 +203,11 @@ TEST(MeshIoTest, Collada) {
 TEST(MeshIoTest, FbxWrittenByAssimpLoadsBack) {
   // No FBX file ships with the project, so assimp's own exporter makes one (ASCII FBX: its
   // binary FBX does not read back in assimp 5.2.4, "block offset is out of range"): a 2 x 1 quad.
-  aiScene scene;
-  scene.mRootNode = new aiNode();
-  scene.mMaterials = new aiMaterial*[1]{new aiMaterial()};
-  scene.mNumMaterials = 1;
-  scene.mMeshes = new aiMesh*[1]{new aiMesh()};
-  scene.mNumMeshes = 1;
-  scene.mRootNode->mMeshes = new unsigned[1]{0};
-  scene.mRootNode->mNumMeshes = 1;
-  aiMesh& quad = *scene.mMeshes[0];
-  quad.mPrimitiveTypes = aiPrimitiveType_TRIANGLE;
-  quad.mNumVertices = 4;
-  quad.mVertices = new aiVector3D[4]{{0, 0, 0}, {2, 0, 0}, {2, 1, 0}, {0, 1, 0}};
-  quad.mNumFaces = 2;
-  quad.mFaces = new aiFace[2];
-  quad.mFaces[0].mNumIndices = quad.mFaces[1].mNumIndices = 3;
-  quad.mFaces[0].mIndices = new unsigned[3]{0, 1, 2};
-  quad.mFaces[1].mIndices = new unsigned[3]{0, 2, 3};
+  Mesh quad;
+  quad.positions_m = {{0, 0, 0}, {2, 0, 0}, {2, 1, 0}, {0, 1, 0}};
+  quad.triangles = {{0, 1, 2}, {0, 2, 3}};
   TempDir dir;
-  Assimp::Exporter exporter;
-  ASSERT_EQ(exporter.Export(&scene, "fbxa", (dir / "quad.fbx").string()), AI_SUCCESS)
-      << exporter.GetErrorString();
+  SaveMeshWithAssimp(quad, "fbxa", dir / "quad.fbx");
   const Mesh mesh = LoadMesh(dir / "quad.fbx");
   EXPECT_EQ(mesh.format, "FBX");
   EXPECT_EQ(mesh.triangles.size(), 2u);

@@ -6,8 +6,6 @@
 #include <random>
 #include <vector>
 
-#include <assimp/Exporter.hpp>
-#include <assimp/scene.h>
 
 #include "core/error.h"
 #include "core/glb_writer.h"
@@ -57,42 +55,6 @@ Mesh MakeSphere(int triangles) {
   return mesh;
 }
 
-// The same mesh as an assimp scene, to write the formats assimp exports.
-void ExportWithAssimp(const Mesh& mesh, const std::string& format_id, const std::filesystem::path& path) {
-  aiScene scene;
-  scene.mRootNode = new aiNode();
-  scene.mMaterials = new aiMaterial*[1]{new aiMaterial()};
-  scene.mNumMaterials = 1;
-  scene.mMeshes = new aiMesh*[1]{new aiMesh()};
-  scene.mNumMeshes = 1;
-  scene.mRootNode->mMeshes = new unsigned[1]{0};
-  scene.mRootNode->mNumMeshes = 1;
-  aiMesh& out = *scene.mMeshes[0];
-  out.mMaterialIndex = 0;
-  out.mPrimitiveTypes = aiPrimitiveType_TRIANGLE;
-  out.mNumVertices = static_cast<unsigned>(mesh.positions_m.size());
-  out.mVertices = new aiVector3D[out.mNumVertices];
-  out.mNormals = new aiVector3D[out.mNumVertices];
-  out.mTextureCoords[0] = new aiVector3D[out.mNumVertices];
-  out.mNumUVComponents[0] = 2;
-  for (unsigned i = 0; i < out.mNumVertices; ++i) {
-    const auto& p = mesh.positions_m[i];
-    const auto& n = mesh.normals[i];
-    out.mVertices[i] = aiVector3D(p.x(), p.y(), p.z());
-    out.mNormals[i] = aiVector3D(n.x(), n.y(), n.z());
-    out.mTextureCoords[0][i] = aiVector3D(mesh.uvs[i].x(), 1.0f - mesh.uvs[i].y(), 0);
-  }
-  out.mNumFaces = static_cast<unsigned>(mesh.triangles.size());
-  out.mFaces = new aiFace[out.mNumFaces];
-  for (unsigned f = 0; f < out.mNumFaces; ++f) {
-    out.mFaces[f].mNumIndices = 3;
-    out.mFaces[f].mIndices = new unsigned[3]{mesh.triangles[f][0], mesh.triangles[f][1], mesh.triangles[f][2]};
-  }
-  Assimp::Exporter exporter;
-  if (exporter.Export(&scene, format_id, path.string()) != AI_SUCCESS)
-    throw std::runtime_error("assimp cannot export " + format_id + ": " + exporter.GetErrorString());
-}
-
 double ReadBytesSeconds(const std::filesystem::path& path) {
   const auto start = Clock::now();
   std::ifstream in(path, std::ios::binary);
@@ -130,9 +92,9 @@ int RunLoadBenchmark(const LoadBenchmarkOptions& options, std::ostream& out) {
                                 {"OBJ (assimp)", dir / "mesh.obj"},
                                 {"STL binary (assimp)", dir / "mesh.stl"}};
   SaveGlb(mesh, entries[0].path);
-  ExportWithAssimp(mesh, "plyb", entries[1].path);
-  ExportWithAssimp(mesh, "obj", entries[2].path);
-  ExportWithAssimp(mesh, "stlb", entries[3].path);
+  SaveMeshWithAssimp(mesh, "plyb", entries[1].path);
+  SaveMeshWithAssimp(mesh, "obj", entries[2].path);
+  SaveMeshWithAssimp(mesh, "stlb", entries[3].path);
 
   out << "mesh load benchmark: " << mesh.triangles.size() << " triangles, "
       << mesh.positions_m.size() << " vertices, median of " << options.repetitions << "\n";
