@@ -41,5 +41,6 @@ enable_testing()
 
 add_subdirectory(core)
 add_subdirectory(sim)
+add_subdirectory(recognizer)
 add_subdirectory(tools)
 add_subdirectory(tests)

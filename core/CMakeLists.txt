@@ -13,10 +13,12 @@ posebench_add_library(core
     atomic_file.cc
     bop_dataset.cc
     progress.cc
+    parallel.cc
   PUBLIC_LIBS
     Eigen3::Eigen
     opencv_core
     spdlog::spdlog
+    Threads::Threads
     nlohmann_json::nlohmann_json
   PRIVATE_LIBS
     opencv_imgcodecs

@@ -6,7 +6,6 @@ posebench_add_library(sim
     objects/procedural_objects.cc
     # sensor/: the Embree ray caster, shading and noise models
     sensor/counter_rng.cc
-    sensor/parallel.cc
     sensor/ray_caster.cc
     sensor/render_benchmark.cc
     sensor/sensor_model.cc

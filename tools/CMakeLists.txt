@@ -6,9 +6,12 @@ posebench_add_library(tools
     bench_load.cc
     preview.cc
     version.cc
+    vocab.cc
+    recognize_commands.cc
   PUBLIC_LIBS
     posebench::core
     posebench::sim
+    posebench::recognizer
   PRIVATE_LIBS
     nlohmann_json::nlohmann_json
     posebench_assimp
@@ -24,4 +27,5 @@ target_compile_options(posebench PRIVATE ${POSEBENCH_WARNINGS})
 target_compile_definitions(posebench_tools PRIVATE
   POSEBENCH_VERSION="${PROJECT_VERSION}"
   POSEBENCH_EMBREE_VERSION="${embree_VERSION}"
-  POSEBENCH_PCL_VERSION="${PCL_VERSION}")
+  POSEBENCH_PCL_VERSION="${PCL_VERSION}"
+  POSEBENCH_DEFAULT_VOCABULARY="${PROJECT_SOURCE_DIR}/recognizer/data/vocabulary_200.pbvocab")

@@ -28,7 +28,7 @@
 #include "core/mesh_io.h"
 #include "core/progress.h"
 #include "sim/rigs/bop_frames.h"
-#include "sim/sensor/parallel.h"
+#include "core/parallel.h"
 #include "sim/sensor/render_world.h"
 #include "sim/sensor/sensor_model.h"
 #include "sim/sensor/shapes.h"
@@ -229,6 +229,8 @@ void TurntableOptions::Check() const {
                      FormatNumber(distance_m));
   if (frames_per_rev < 1)
     throw InputError("--frames-per-rev: must be at least 1, got " + std::to_string(frames_per_rev));
+  if (!std::isfinite(start_angle_deg))
+    throw InputError("--start-angle: must be a finite number of degrees");
   try {
     MakeSensorModel(sensor);
   } catch (const InputError& error) {
@@ -259,10 +261,11 @@ Pose TurntableRoomFromCam(double elevation_deg, double distance_m,
   return WorldFromCamLookingAt(eye_in_room, target_in_room, Eigen::Vector3d::UnitZ());
 }
 
-Pose TurntableRoomFromTurntable(int frame_index, int frames_per_rev) {
+Pose TurntableRoomFromTurntable(int frame_index, int frames_per_rev, double start_angle_deg) {
   // Reduce the index first so that the angle of frame i and i + frames_per_rev agree exactly.
   const int index = ((frame_index % frames_per_rev) + frames_per_rev) % frames_per_rev;
-  const double angle_rad = 2.0 * std::numbers::pi * index / frames_per_rev;
+  const double angle_rad =
+      start_angle_deg * kDegToRad + 2.0 * std::numbers::pi * index / frames_per_rev;
   return Pose(Eigen::Quaterniond(Eigen::AngleAxisd(angle_rad, Eigen::Vector3d::UnitZ())),
               Eigen::Vector3d::Zero());
 }
@@ -324,6 +327,7 @@ json SettingsJson(const TurntableOptions& o) {
           {"elevations", o.elevations_deg},
           {"distance", o.distance_m},
           {"frames-per-rev", o.frames_per_rev},
+          {"start-angle", o.start_angle_deg},
           {"sensor", o.sensor},
           {"seed", o.seed},
           {"background", o.background},
@@ -376,7 +380,7 @@ Trajectories MakeTrajectories(const TurntableOptions& o, const Pose& room_from_c
   Vector6d drift = Vector6d::Zero();
   const Pose cam_from_room = room_from_cam.Inverse();
   for (int i = 0; i < o.frames_per_rev; ++i) {
-    const Pose cam_from_world = cam_from_room * TurntableRoomFromTurntable(i, o.frames_per_rev);
+    const Pose cam_from_world = cam_from_room * TurntableRoomFromTurntable(i, o.frames_per_rev, o.start_angle_deg);
     t.exact_cam_from_world.push_back(cam_from_world);
     if (i > 0) {
       for (int a = 0; a < 3; ++a) drift(a) += o.pose_noise_trans_m * step_scale * StandardNormal(rng);
@@ -543,7 +547,7 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
         }
         auto render = [&](int i) {
           RigWorld& rig = *worlds[i % 2];
-          SetTurntableAngle(rig, TurntableRoomFromTurntable(i, options.frames_per_rev));
+          SetTurntableAngle(rig, TurntableRoomFromTurntable(i, options.frames_per_rev, options.start_angle_deg));
           return rig.world.Render(s.room_from_cam, options.intrinsics, *sensor, render_options,
                                   s.seed, std::uint64_t(i));
         };

@@ -38,6 +38,8 @@ struct TurntableOptions {
   std::vector<double> elevations_deg = {30, 45, 60};  // camera heights, degrees in (0, 90)
   double distance_m = 0.8;     // camera to turntable center, meters
   int frames_per_rev = 72;     // frames per revolution (5 degrees apart by default), >= 1
+  double start_angle_deg = 0;  // turntable angle of frame 0, degrees (a second sequence that does
+                               // not repeat the views of the first)
   std::string sensor = "kinect_v1";  // sensor profile (MakeSensorModel)
   std::uint64_t seed = 0;            // the seed of every random draw (noise, clutter, textures)
   std::string background = "none";   // none | wall | clutter
@@ -74,8 +76,9 @@ struct TurntableSummary {
 // room_from_cam of the rig's camera at an elevation and distance, looking at target_in_room.
 Pose TurntableRoomFromCam(double elevation_deg, double distance_m,
                           const Eigen::Vector3d& target_in_room);
-// room_from_turntable at a frame: a rotation about z by 360 * frame / frames_per_rev degrees.
-Pose TurntableRoomFromTurntable(int frame_index, int frames_per_rev);
+// room_from_turntable at a frame: a rotation about z by start + 360 * frame / frames_per_rev
+// degrees.
+Pose TurntableRoomFromTurntable(int frame_index, int frames_per_rev, double start_angle_deg = 0);
 
 // Writes the dataset (see the file comment). Progress bar on a terminal unless quiet; a summary
 // line goes to log when not null. Throws InputError, having written nothing, for bad options,

@@ -9,7 +9,7 @@
 #include <string>
 
 #include "core/error.h"
-#include "sim/sensor/parallel.h"
+#include "core/parallel.h"
 #include "sim/sensor/render_world.h"
 #include "sim/sensor/sensor_model.h"
 #include "sim/sensor/shading.h"

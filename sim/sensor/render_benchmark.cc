@@ -12,7 +12,7 @@
 
 #include "core/error.h"
 #include "sim/sensor/counter_rng.h"
-#include "sim/sensor/parallel.h"
+#include "core/parallel.h"
 #include "sim/sensor/render_world.h"
 #include "sim/sensor/sensor_model.h"
 #include "sim/sensor/shapes.h"

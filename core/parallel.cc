@@ -1,4 +1,4 @@
-#include "sim/sensor/parallel.h"
+#include "core/parallel.h"
 
 #include <algorithm>
 #include <atomic>
@@ -7,7 +7,7 @@
 #include <thread>
 #include <vector>
 
-namespace posebench::sim {
+namespace posebench {
 
 int ResolveThreadCount(int requested) {
   if (requested > 0) return requested;
@@ -43,4 +43,4 @@ void ParallelFor(int num_tasks, int threads, const std::function<void(int)>& fn)
   if (error) std::rethrow_exception(error);
 }
 
-}  // namespace posebench::sim
+}  // namespace posebench

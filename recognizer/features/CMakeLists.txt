@@ -1,0 +1,23 @@
+# posebench::recognizer_features: SIFT keypoints lifted to 6-DoF frames with covariances.
+posebench_add_library(recognizer_features
+  SOURCES
+    keypoints.cc
+  PUBLIC_LIBS
+    posebench::core
+    opencv_core
+    opencv_features2d
+    opencv_imgproc
+)
+
+posebench_add_test(recognizer/keypoints_test SOURCES keypoints_test.cc
+  LIBS posebench::recognizer_features)
+
+# The normal-estimation measurement compares our per-keypoint plane fit with PCL's integral-image
+# normals, so only this test links pcl_features (the library itself does not use PCL). The
+# top-level find_package(PCL ... COMPONENTS common) defines pcl_common; pcl_features is found here
+# directly, because a second find_package(PCL) would redefine the imported pcl_common target.
+find_library(POSEBENCH_PCL_FEATURES_LIBRARY pcl_features REQUIRED)
+find_library(POSEBENCH_PCL_SEARCH_LIBRARY pcl_search REQUIRED)
+posebench_add_test(recognizer/normal_accuracy_test SOURCES normal_accuracy_test.cc
+  LIBS posebench::recognizer_features pcl_common ${POSEBENCH_PCL_FEATURES_LIBRARY}
+    ${POSEBENCH_PCL_SEARCH_LIBRARY})

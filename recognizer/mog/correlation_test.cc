@@ -1,0 +1,252 @@
+#include "recognizer/mog/correlation.h"
+
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+#include <random>
+#include <vector>
+
+#include <Eigen/Cholesky>
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+#include "core/random.h"
+#include "tests/support/test_support.h"
+
+namespace posebench::recognizer {
+namespace {
+
+using testing::PosesNear;
+using testing::TestRng;
+
+constexpr double kDegToRad = std::numbers::pi / 180;
+
+Matrix6d KeypointCovariance(double sigma_t_m, double sigma_r_rad) {
+  Vector6d d;
+  d << Eigen::Vector3d::Constant(sigma_t_m * sigma_t_m),
+      Eigen::Vector3d::Constant(sigma_r_rad * sigma_r_rad);
+  return d.asDiagonal();
+}
+
+Matrix6d RandomCovariance(std::mt19937_64& rng, double sigma_t_m, double sigma_r_rad) {
+  Matrix6d a;
+  for (int i = 0; i < 36; ++i) a(i / 6, i % 6) = StandardNormal(rng);
+  Vector6d scale;
+  scale << Eigen::Vector3d::Constant(sigma_t_m), Eigen::Vector3d::Constant(sigma_r_rad);
+  const Matrix6d s = scale.asDiagonal();
+  return s * (0.3 * a * a.transpose() / 6 + 0.7 * Matrix6d::Identity()) * s;
+}
+
+Vector6d SampleNormal(std::mt19937_64& rng, const Matrix6d& covariance) {
+  Vector6d z;
+  for (int i = 0; i < 6; ++i) z[i] = StandardNormal(rng);
+  return Eigen::LLT<Matrix6d>(covariance).matrixL() * z;
+}
+
+TEST(CrossCorrelateTest, Mog6dEqualsMonteCarloIntegralForTranslations) {
+  std::mt19937_64 rng = TestRng(1);
+  const MixtureKind kind = MixtureKind::kMog6d;
+  // Pure-translation means: there the group composition is the Euclidean shift of v-space.
+  auto random_mixture = [&](int n, double spread_m) {
+    std::vector<PoseGaussian> components(n);
+    for (PoseGaussian& c : components) {
+      c.weight = UniformIn(rng, 0.5, 3);
+      c.mean = Pose(Eigen::Quaterniond::Identity(),
+                    Eigen::Vector3d(UniformIn(rng, -spread_m, spread_m),
+                                    UniformIn(rng, -spread_m, spread_m),
+                                    UniformIn(rng, -spread_m, spread_m)));
+      c.covariance = RandomCovariance(rng, 0.01, 0.1);
+    }
+    PoseMixture mixture(kind);
+    mixture.SetComponents(components);
+    return mixture;
+  };
+  const PoseMixture model = random_mixture(3, 0.02);
+  const PoseMixture scene = random_mixture(2, 0.02);
+  std::vector<PoseGaussian> hypotheses;
+  CrossCorrelate(model, scene, &hypotheses);
+  ASSERT_EQ(hypotheses.size(), 6u);
+
+  // c(t) = int m(x - t) s(x) dx, by sampling x from s (stratified by component) and averaging m.
+  constexpr int kSamplesPerComponent = 100000;
+  std::vector<Vector6d> shifts;
+  for (const PoseGaussian& h : hypotheses) shifts.push_back(Mog6dVector(h.mean));
+  shifts.push_back(0.5 * (shifts[0] + shifts[4]));
+  Vector6d off_peak = shifts[2];
+  off_peak += (Vector6d() << 0.008, -0.005, 0.004, 0.05, 0.03, -0.06).finished();
+  shifts.push_back(off_peak);
+  // The model's precisions and normalisers, computed once (the loop below runs 1.6e6 times).
+  std::vector<Matrix6d> precisions;
+  std::vector<double> coefficients;
+  for (const PoseGaussian& c : model.components()) {
+    precisions.push_back(c.covariance.inverse());
+    coefficients.push_back(c.weight / std::sqrt(std::pow(2 * std::numbers::pi, 6) *
+                                                 c.covariance.determinant()));
+  }
+  std::vector<double> integral(shifts.size(), 0);
+  for (const PoseGaussian& s : scene.components()) {
+    const Eigen::Matrix<double, 6, 6> l = Eigen::LLT<Matrix6d>(s.covariance).matrixL();
+    for (int i = 0; i < kSamplesPerComponent; ++i) {
+      Vector6d z;
+      for (int d = 0; d < 6; ++d) z[d] = StandardNormal(rng);
+      const Vector6d x = Mog6dVector(s.mean) + l * z;
+      for (size_t k = 0; k < shifts.size(); ++k) {
+        double m = 0;
+        for (size_t c = 0; c < precisions.size(); ++c) {
+          const Vector6d d = x - shifts[k] - Mog6dVector(model.components()[c].mean);
+          m += coefficients[c] * std::exp(-0.5 * d.dot(precisions[c] * d));
+        }
+        integral[k] += s.weight * m / kSamplesPerComponent;
+      }
+    }
+  }
+  for (size_t k = 0; k < shifts.size(); ++k) {
+    double closed_form = 0;
+    for (const PoseGaussian& h : hypotheses) {
+      closed_form += h.weight * GaussianDensity(kind, h, Mog6dPose(shifts[k]));
+    }
+    std::printf("shift %zu: closed form %.6g, Monte Carlo %.6g (%.2f %%)\n", k, closed_form,
+                integral[k], 100 * (closed_form / integral[k] - 1));
+    // The estimator's relative standard deviation is ~0.5 % at these covariances and 2e5 samples
+    // (the integrand's second moment is ~2.4 times its squared mean); 3 % is > 5 sigma.
+    EXPECT_NEAR(closed_form / integral[k], 1, 0.03) << "shift " << k;
+  }
+}
+
+TEST(CrossCorrelateTest, MopgHypothesisMatchesMonteCarlo) {
+  std::mt19937_64 rng = TestRng(2);
+  const MixtureKind kind = MixtureKind::kMopg;
+  const Pose object_from_keypoint(So3Exp(Eigen::Vector3d(0.4, -0.9, 0.2)),
+                                  Eigen::Vector3d(0.06, -0.03, 0.08));
+  const Pose world_from_object(So3Exp(Eigen::Vector3d(-0.5, 0.3, 1.2)),
+                               Eigen::Vector3d(0.5, -0.2, 0.7));
+  PoseMixture model(kind), scene(kind);
+  model.SetComponents({ObservationGaussian(kind, object_from_keypoint,
+                                           KeypointCovariance(0.003, 3 * kDegToRad), 2)});
+  scene.SetComponents({ObservationGaussian(kind, world_from_object * object_from_keypoint,
+                                           KeypointCovariance(0.004, 2 * kDegToRad), 3)});
+  std::vector<PoseGaussian> hypotheses;
+  CrossCorrelate(model, scene, &hypotheses);
+  ASSERT_EQ(hypotheses.size(), 1u);
+  const PoseGaussian& h = hypotheses[0];
+  EXPECT_DOUBLE_EQ(h.weight, 6);
+  EXPECT_TRUE(PosesNear(h.mean, world_from_object, 1e-12, 1e-12));
+
+  const PoseGaussian& m = model.components()[0];
+  const PoseGaussian& s = scene.components()[0];
+  constexpr int kSamples = 40000;
+  std::vector<Pose> samples;
+  for (int i = 0; i < kSamples; ++i) {
+    const Pose scene_sample = Pose::Exp(SampleNormal(rng, s.covariance)) * s.mean;
+    const Pose model_sample = Pose::Exp(SampleNormal(rng, m.covariance)) * m.mean;
+    samples.push_back(scene_sample * model_sample.Inverse());
+  }
+  Pose mean = h.mean;
+  for (int iteration = 0; iteration < 10; ++iteration) {
+    Vector6d step = Vector6d::Zero();
+    for (const Pose& x : samples) step += Coordinates(kind, x, mean);
+    mean = Pose::Exp(step / kSamples) * mean;
+  }
+  Matrix6d covariance = Matrix6d::Zero();
+  for (const Pose& x : samples) {
+    const Vector6d e = Coordinates(kind, x, mean);
+    covariance += e * e.transpose();
+  }
+  covariance /= kSamples;
+  const double error = (covariance - h.covariance).norm() / h.covariance.norm();
+  std::printf("hypothesis vs Monte Carlo: %.3f mm, %.4f deg, covariance relative error %.4f\n",
+              1e3 * mean.TranslationDistanceTo(h.mean), mean.RotationAngleTo(h.mean) / kDegToRad,
+              error);
+  // Sampling noise is ~1 % (sqrt(2/N) per entry); the first-order composition neglects terms of
+  // relative size ~ the rotation variance (~0.3 %), so 10 % only fails on a wrong formula (e.g.
+  // S_m without Ad(X), which is off by a factor of several here).
+  EXPECT_LT(error, 0.10);
+  EXPECT_TRUE(PosesNear(mean, h.mean, 0.2 * kDegToRad, 1e-3));
+}
+
+TEST(CrossCorrelateTest, PairsInModelMajorOrderWithProductWeights) {
+  std::mt19937_64 rng = TestRng(3);
+  for (MixtureKind kind : {MixtureKind::kMog6d, MixtureKind::kMopg}) {
+    std::vector<PoseGaussian> m(3), s(2);
+    for (auto* list : {&m, &s}) {
+      for (PoseGaussian& c : *list) {
+        c.weight = UniformIn(rng, 1, 4);
+        c.mean = Pose::Random(rng, 0.3);
+        c.covariance = RandomCovariance(rng, 0.005, 0.05);
+      }
+    }
+    PoseMixture model(kind), scene(kind);
+    model.SetComponents(m);
+    scene.SetComponents(s);
+    std::vector<PoseGaussian> hypotheses(1);  // appended to, not replaced
+    CrossCorrelate(model, scene, &hypotheses);
+    ASSERT_EQ(hypotheses.size(), 7u);
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 2; ++j) {
+        const PoseGaussian& h = hypotheses[1 + 2 * i + j];
+        EXPECT_DOUBLE_EQ(h.weight, m[i].weight * s[j].weight);
+        EXPECT_TRUE(PosesNear(h.mean * m[i].mean, s[j].mean, 1e-9, 1e-9));
+        const Matrix6d ad = h.mean.Adjoint();
+        const Matrix6d expected = kind == MixtureKind::kMog6d
+                                      ? Matrix6d(s[j].covariance + m[i].covariance)
+                                      : Matrix6d(s[j].covariance + ad * m[i].covariance * ad.transpose());
+        EXPECT_LT((h.covariance - expected).norm(), 1e-12 * expected.norm());
+      }
+    }
+  }
+  PoseMixture a(MixtureKind::kMog6d), b(MixtureKind::kMopg);
+  std::vector<PoseGaussian> out;
+  EXPECT_THROW(CrossCorrelate(a, b, &out), CheckError);
+}
+
+TEST(PruneHypothesesTest, DropsNegligibleAndKeepsTheHighestPeaksInOrder) {
+  std::mt19937_64 rng = TestRng(4);
+  std::vector<PoseGaussian> hypotheses;
+  for (int i = 0; i < 100; ++i) {
+    PoseGaussian h;
+    h.weight = i == 50 ? 1e-6 : UniformIn(rng, 1, 10);  // one negligible
+    h.mean = Pose::Random(rng, 0.5);
+    h.covariance = RandomCovariance(rng, 0.005, 0.05);
+    hypotheses.push_back(h);
+  }
+  hypotheses.push_back(hypotheses[3]);  // an exact tie keeps the original order
+  CorrelationOptions options;
+  std::vector<PoseGaussian> pruned = hypotheses;
+  PruneHypotheses(MixtureKind::kMopg, options, &pruned);
+  EXPECT_EQ(pruned.size(), 100u);
+  for (const PoseGaussian& h : pruned) EXPECT_NE(h.weight, 1e-6);
+  for (size_t i = 1; i < pruned.size(); ++i) {
+    EXPECT_GE(PeakValue(pruned[i - 1]), PeakValue(pruned[i]));
+  }
+  options.max_hypotheses = 10;
+  std::vector<PoseGaussian> top = hypotheses;
+  PruneHypotheses(MixtureKind::kMopg, options, &top);
+  ASSERT_EQ(top.size(), 10u);
+  for (int i = 0; i < 10; ++i) {
+    EXPECT_EQ(top[i].weight, pruned[i].weight);
+    EXPECT_EQ(top[i].mean.ToMatrix(), pruned[i].mean.ToMatrix());
+  }
+  std::vector<PoseGaussian> empty;
+  PruneHypotheses(MixtureKind::kMog6d, options, &empty);
+  EXPECT_TRUE(empty.empty());
+}
+
+TEST(CorrelationOptionsTest, CheckRejectsBadValues) {
+  EXPECT_NO_THROW(CorrelationOptions().Check());
+  CorrelationOptions o;
+  o.min_relative_peak = 1;
+  EXPECT_THROW(o.Check(), InputError);
+  o.min_relative_peak = -0.1;
+  EXPECT_THROW(o.Check(), InputError);
+  o = CorrelationOptions();
+  o.max_hypotheses = 0;
+  try {
+    o.Check();
+    ADD_FAILURE() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("max_hypotheses"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace posebench::recognizer

@@ -1,0 +1,462 @@
+#include "recognizer/mog/mixture.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <string>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+
+#include "core/error.h"
+
+namespace posebench::recognizer {
+namespace {
+
+constexpr double kLog2Pi = 1.8378770664093453;  // log(2 pi)
+constexpr int kDim = 6;
+// Karcher iterations of the SE(3) merge: the parts of a merge are close (gated), so the step
+// shrinks quadratically and 2-3 iterations reach this; the cap only guards odd inputs.
+constexpr int kMaxKarcherIterations = 20;
+constexpr double kKarcherTolerance = 1e-12;
+
+// ad(xi) = [Hat(phi), Hat(rho); 0, Hat(phi)] (Barfoot's xi^curlywedge, [rho; phi] order).
+Matrix6d SmallAdjoint(const Vector6d& xi) {
+  Matrix6d ad = Matrix6d::Zero();
+  const Eigen::Matrix3d phi_hat = Hat(xi.tail<3>());
+  ad.topLeftCorner<3, 3>() = phi_hat;
+  ad.topRightCorner<3, 3>() = Hat(xi.head<3>());
+  ad.bottomRightCorner<3, 3>() = phi_hat;
+  return ad;
+}
+
+Matrix6d BlockDiagonalRotation(const Eigen::Matrix3d& r) {
+  Matrix6d m = Matrix6d::Zero();
+  m.topLeftCorner<3, 3>() = r;
+  m.bottomRightCorner<3, 3>() = r;
+  return m;
+}
+
+Matrix6d Symmetrized(const Matrix6d& m) { return 0.5 * (m + m.transpose()); }
+
+// log |S| from a Cholesky factor.
+double LogDet(const Eigen::LLT<Matrix6d>& llt) {
+  return 2.0 * llt.matrixLLT().diagonal().array().log().sum();
+}
+
+Eigen::LLT<Matrix6d> FactorOrThrow(const Matrix6d& covariance, const char* what) {
+  Eigen::LLT<Matrix6d> llt(covariance);
+  POSEBENCH_CHECK(llt.info() == Eigen::Success && (llt.matrixLLT().diagonal().array() > 0).all())
+      << what << " covariance is not positive definite";
+  return llt;
+}
+
+// log <N(m1, S1), N(m2, S2)> = log N(m1 - m2; 0, S1 + S2).
+double LogGaussianProduct(const Vector6d& m1, const Matrix6d& s1, const Vector6d& m2,
+                          const Matrix6d& s2) {
+  const Eigen::LLT<Matrix6d> llt = FactorOrThrow(s1 + s2, "summed");
+  const Vector6d d = m1 - m2;
+  return -0.5 * (kDim * kLog2Pi + LogDet(llt) + d.dot(llt.solve(d)));
+}
+
+// Index of the heaviest part, ties to the lowest index: the start of the Karcher iteration.
+int HeaviestIndex(std::span<const PoseGaussian> parts) {
+  int best = 0;
+  for (int i = 1; i < static_cast<int>(parts.size()); ++i) {
+    if (parts[i].weight > parts[best].weight) best = i;
+  }
+  return best;
+}
+
+// Runnalls' bound from the log-determinants (weights unnormalised).
+double RunnallsFromLogDets(double weight_a, double log_det_a, double weight_b, double log_det_b,
+                           double log_det_merged) {
+  const double cost = 0.5 * ((weight_a + weight_b) * log_det_merged - weight_a * log_det_a -
+                             weight_b * log_det_b);
+  return std::max(0.0, cost);  // >= 0 in exact arithmetic (concavity of log det)
+}
+
+// The 3x3 contraction that brings the eigenvalues of `block` down to `cap` (identity if none is
+// above it); `capped` is set when something changed.
+Eigen::Matrix3d CapContraction(const Eigen::Matrix3d& block, double cap, bool* capped) {
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(block);
+  Eigen::Vector3d scale = Eigen::Vector3d::Ones();
+  for (int i = 0; i < 3; ++i) {
+    const double lambda = eig.eigenvalues()[i];
+    if (lambda > cap) {
+      scale[i] = std::sqrt(cap / lambda);
+      *capped = true;
+    }
+  }
+  return eig.eigenvectors() * scale.asDiagonal() * eig.eigenvectors().transpose();
+}
+
+}  // namespace
+
+std::string_view MixtureKindName(MixtureKind kind) {
+  return kind == MixtureKind::kMog6d ? "mog6d" : "mopg";
+}
+
+std::optional<MixtureKind> ParseMixtureKind(std::string_view name) {
+  if (name == "mog6d") return MixtureKind::kMog6d;
+  if (name == "mopg") return MixtureKind::kMopg;
+  return std::nullopt;
+}
+
+Vector6d Mog6dVector(const Pose& pose) {
+  Vector6d v;
+  v.head<3>() = pose.translation();
+  v.tail<3>() = So3Log(pose.rotation());
+  return v;
+}
+
+Pose Mog6dPose(const Vector6d& v) { return Pose(So3Exp(v.tail<3>()), v.head<3>()); }
+
+Vector6d Coordinates(MixtureKind kind, const Pose& x, const Pose& mean) {
+  if (kind == MixtureKind::kMog6d) return Mog6dVector(x) - Mog6dVector(mean);
+  return (x * mean.Inverse()).Log();
+}
+
+Pose Retract(MixtureKind kind, const Pose& mean, const Vector6d& delta) {
+  if (kind == MixtureKind::kMog6d) return Mog6dPose(Mog6dVector(mean) + delta);
+  return Pose::Exp(delta) * mean;
+}
+
+Matrix6d Se3InverseLeftJacobian(const Vector6d& xi) {
+  // J_l^-1 = sum_n B_n / n! ad^n (Bernoulli numbers, B_1 = -1/2). The series converges for
+  // |phi| < 2 pi; through n = 10 its error is ~1e-9 at |phi| = 1 rad and ~5e-4 at pi.
+  static constexpr double kCoefficients[] = {1.0,  -0.5, 1.0 / 12, 0, -1.0 / 720, 0,
+                                             1.0 / 30240, 0, -1.0 / 1209600, 0,
+                                             1.0 / 47900160};
+  const Matrix6d ad = SmallAdjoint(xi);
+  Matrix6d result = Matrix6d::Identity();
+  Matrix6d power = Matrix6d::Identity();
+  for (int n = 1; n <= 10; ++n) {
+    power = power * ad;
+    if (kCoefficients[n] != 0) result += kCoefficients[n] * power;
+  }
+  return result;
+}
+
+Matrix6d MoveCovarianceToChart(MixtureKind kind, const Vector6d& d, const Matrix6d& covariance) {
+  if (kind == MixtureKind::kMog6d) return covariance;
+  const Matrix6d j = Se3InverseLeftJacobian(d);
+  return Symmetrized(j * covariance * j.transpose());
+}
+
+PoseGaussian ObservationGaussian(MixtureKind kind, const Pose& parent_from_keypoint,
+                                 const Matrix6d& covariance_in_keypoint, double weight) {
+  POSEBENCH_CHECK(weight > 0) << "observation weight must be > 0, got " << weight;
+  // kMopg: mean * Exp(eta) = Exp(Ad(mean) eta) * mean. kMog6d: to first order the translation
+  // moves by R rho and the rotation vector by R phi (left Jacobian of So3Log taken as identity).
+  const Matrix6d m = kind == MixtureKind::kMopg
+                         ? parent_from_keypoint.Adjoint()
+                         : BlockDiagonalRotation(parent_from_keypoint.RotationMatrix());
+  PoseGaussian g;
+  g.weight = weight;
+  g.mean = parent_from_keypoint;
+  g.covariance = Symmetrized(m * covariance_in_keypoint * m.transpose());
+  return g;
+}
+
+PoseGaussian TransformGaussian(MixtureKind kind, const Pose& b_from_parent,
+                               const PoseGaussian& gaussian) {
+  // kMopg: B Exp(eps) mu = Exp(Ad(B) eps) B mu.
+  const Matrix6d m = kind == MixtureKind::kMopg
+                         ? b_from_parent.Adjoint()
+                         : BlockDiagonalRotation(b_from_parent.RotationMatrix());
+  PoseGaussian g;
+  g.weight = gaussian.weight;
+  g.mean = b_from_parent * gaussian.mean;
+  g.covariance = Symmetrized(m * gaussian.covariance * m.transpose());
+  return g;
+}
+
+double GaussianDensity(MixtureKind kind, const PoseGaussian& gaussian, const Pose& x) {
+  const Eigen::LLT<Matrix6d> llt = FactorOrThrow(gaussian.covariance, "component");
+  const Vector6d d = Coordinates(kind, x, gaussian.mean);
+  return std::exp(-0.5 * (kDim * kLog2Pi + LogDet(llt) + d.dot(llt.solve(d))));
+}
+
+PoseGaussian MergeMoments(MixtureKind kind, std::span<const PoseGaussian> parts) {
+  POSEBENCH_CHECK(!parts.empty()) << "nothing to merge";
+  double total_weight = 0;
+  for (const PoseGaussian& part : parts) {
+    POSEBENCH_CHECK(part.weight > 0) << "merge part weight must be > 0, got " << part.weight;
+    total_weight += part.weight;
+  }
+  Pose mean = parts[HeaviestIndex(parts)].mean;
+  std::vector<Vector6d> coordinates(parts.size());
+  auto weighted_mean_coordinates = [&]() {
+    Vector6d sum = Vector6d::Zero();
+    for (size_t k = 0; k < parts.size(); ++k) {
+      coordinates[k] = Coordinates(kind, parts[k].mean, mean);
+      sum += parts[k].weight * coordinates[k];
+    }
+    return Vector6d(sum / total_weight);
+  };
+  Vector6d mean_coordinates = weighted_mean_coordinates();
+  if (kind == MixtureKind::kMog6d) {
+    // Euclidean: one step is exact.
+    mean = Retract(kind, mean, mean_coordinates);
+  } else {
+    // Weighted Karcher mean, left convention: mu <- Exp(sum w_k Log(mu_k mu^-1) / w) mu.
+    for (int iteration = 0; iteration < kMaxKarcherIterations; ++iteration) {
+      mean = Retract(kind, mean, mean_coordinates);
+      mean_coordinates = weighted_mean_coordinates();
+      if (mean_coordinates.norm() < kKarcherTolerance) break;
+    }
+  }
+  // Centred form of A1 (better conditioned than E[xx^T] - mu mu^T).
+  Matrix6d covariance = Matrix6d::Zero();
+  for (size_t k = 0; k < parts.size(); ++k) {
+    const Vector6d centred = coordinates[k] - mean_coordinates;
+    covariance += parts[k].weight *
+                  (MoveCovarianceToChart(kind, coordinates[k], parts[k].covariance) +
+                   centred * centred.transpose());
+  }
+  PoseGaussian merged;
+  merged.weight = total_weight;
+  merged.mean = mean;
+  merged.covariance = Symmetrized(covariance / total_weight);
+  return merged;
+}
+
+double RunnallsCost(MixtureKind kind, const PoseGaussian& a, const PoseGaussian& b) {
+  const PoseGaussian parts[] = {a, b};
+  const PoseGaussian merged = MergeMoments(kind, parts);
+  return RunnallsFromLogDets(a.weight, LogDet(FactorOrThrow(a.covariance, "first")), b.weight,
+                             LogDet(FactorOrThrow(b.covariance, "second")),
+                             LogDet(FactorOrThrow(merged.covariance, "merged")));
+}
+
+double MergeFidelity(MixtureKind kind, const PoseGaussian& a, const PoseGaussian& b,
+                     const PoseGaussian& merged) {
+  POSEBENCH_CHECK(a.weight > 0 && b.weight > 0) << "fidelity needs positive weights";
+  // Everything in the chart at the merged mean (merged is then N(0, C_g)).
+  const Vector6d mean_a = Coordinates(kind, a.mean, merged.mean);
+  const Vector6d mean_b = Coordinates(kind, b.mean, merged.mean);
+  const Matrix6d cov_a = MoveCovarianceToChart(kind, mean_a, a.covariance);
+  const Matrix6d cov_b = MoveCovarianceToChart(kind, mean_b, b.covariance);
+  const Vector6d zero = Vector6d::Zero();
+  const Matrix6d& cov_g = merged.covariance;
+  const double pi_a = a.weight / (a.weight + b.weight);
+  const double pi_b = 1.0 - pi_a;
+  // Inner products in log form, rescaled by the largest so that tiny covariances (huge peak
+  // densities) neither overflow nor lose the ratio.
+  const double log_aa = LogGaussianProduct(mean_a, cov_a, mean_a, cov_a);
+  const double log_bb = LogGaussianProduct(mean_b, cov_b, mean_b, cov_b);
+  const double log_ab = LogGaussianProduct(mean_a, cov_a, mean_b, cov_b);
+  const double log_ag = LogGaussianProduct(mean_a, cov_a, zero, cov_g);
+  const double log_bg = LogGaussianProduct(mean_b, cov_b, zero, cov_g);
+  const double log_gg = LogGaussianProduct(zero, cov_g, zero, cov_g);
+  const double scale = std::max({log_aa, log_bb, log_ab, log_ag, log_bg, log_gg});
+  auto e = [scale](double log_value) { return std::exp(log_value - scale); };
+  const double ff = pi_a * pi_a * e(log_aa) + 2 * pi_a * pi_b * e(log_ab) + pi_b * pi_b * e(log_bb);
+  const double fg = pi_a * e(log_ag) + pi_b * e(log_bg);
+  const double gg = e(log_gg);
+  return std::clamp(2.0 * fg / (ff + gg), 0.0, 1.0);
+}
+
+Matrix6d CapFrameCovariance(MixtureKind kind, const Pose& mean, const Matrix6d& covariance) {
+  if (kind == MixtureKind::kMog6d) return covariance;
+  const Matrix6d ad_inverse = mean.Inverse().Adjoint();
+  return Symmetrized(ad_inverse * covariance * ad_inverse.transpose());
+}
+
+Matrix6d CapCovariance(MixtureKind kind, const Pose& mean, const Matrix6d& covariance,
+                       double max_translation_var_m2, double max_rotation_var_rad2) {
+  const Matrix6d in_frame = CapFrameCovariance(kind, mean, covariance);
+  bool capped = false;
+  Matrix6d contraction = Matrix6d::Zero();
+  contraction.topLeftCorner<3, 3>() =
+      CapContraction(in_frame.topLeftCorner<3, 3>(), max_translation_var_m2, &capped);
+  contraction.bottomRightCorner<3, 3>() =
+      CapContraction(in_frame.bottomRightCorner<3, 3>(), max_rotation_var_rad2, &capped);
+  if (!capped) return covariance;  // bit-identical when nothing exceeds the caps
+  const Matrix6d result = Symmetrized(contraction * in_frame * contraction.transpose());
+  if (kind == MixtureKind::kMog6d) return result;
+  const Matrix6d ad = mean.Adjoint();
+  return Symmetrized(ad * result * ad.transpose());
+}
+
+void MixtureOptions::Check() const {
+  auto fail = [](const std::string& field, const std::string& rule, double value) {
+    std::ostringstream s;
+    s << "MixtureOptions." << field << " must be " << rule << ", got " << value;
+    throw InputError(s.str());
+  };
+  if (!(min_fidelity >= 0 && min_fidelity <= 1)) fail("min_fidelity", "in [0, 1]", min_fidelity);
+  if (!(max_translation_var_m2 > 0 && std::isfinite(max_translation_var_m2)))
+    fail("max_translation_var_m2", "finite and > 0", max_translation_var_m2);
+  if (!(max_rotation_var_rad2 > 0 && std::isfinite(max_rotation_var_rad2)))
+    fail("max_rotation_var_rad2", "finite and > 0", max_rotation_var_rad2);
+  if (!(gate_mahalanobis2 > 0)) fail("gate_mahalanobis2", "> 0", gate_mahalanobis2);
+  if (max_components < 0) fail("max_components", ">= 0", max_components);
+}
+
+PoseMixture::PoseMixture(MixtureKind kind) : kind_(kind) {}
+
+PoseMixture::Cache PoseMixture::MakeCache(const PoseGaussian& gaussian) const {
+  const Eigen::LLT<Matrix6d> llt = FactorOrThrow(gaussian.covariance, "mixture component");
+  Cache cache;
+  cache.precision = Symmetrized(llt.solve(Matrix6d::Identity()));
+  cache.log_det = LogDet(llt);
+  if (kind_ == MixtureKind::kMog6d) {
+    cache.position_var_trace = gaussian.covariance.topLeftCorner<3, 3>().trace();
+  } else {
+    // Position of Exp(eps) mu to first order: t + rho - [t]x phi, i.e. L eps with L = [I, -[t]x].
+    Eigen::Matrix<double, 3, 6> l;
+    l << Eigen::Matrix3d::Identity(), -Hat(gaussian.mean.translation());
+    cache.position_var_trace = (l * gaussian.covariance * l.transpose()).trace();
+  }
+  return cache;
+}
+
+int PoseMixture::CheapestGatedPartner(const PoseGaussian& candidate, const Cache& candidate_cache,
+                                      int skip, const MixtureOptions& options) const {
+  const double gate = options.gate_mahalanobis2;
+  const Eigen::Vector3d position = candidate.mean.translation();
+  int best = -1;
+  double best_cost = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < static_cast<int>(components_.size()); ++i) {
+    if (i == skip) continue;
+    const PoseGaussian& other = components_[i];
+    const Cache& other_cache = caches_[i];
+    // Cheap reject: the squared Mahalanobis distance of the positions (a marginal, so a lower
+    // bound of the 6-D one to first order) is at least |dt|^2 / trace of the summed position
+    // covariance. Most components of a word are far away and stop here.
+    const double dt2 = (other.mean.translation() - position).squaredNorm();
+    if (dt2 > gate * (candidate_cache.position_var_trace + other_cache.position_var_trace)) {
+      continue;
+    }
+    const Vector6d d = Coordinates(kind_, candidate.mean, other.mean);
+    const Eigen::LLT<Matrix6d> summed(candidate.covariance + other.covariance);
+    if (summed.info() != Eigen::Success || d.dot(summed.solve(d)) >= gate) continue;
+    const PoseGaussian parts[] = {candidate, other};
+    const PoseGaussian merged = MergeMoments(kind_, parts);
+    const Eigen::LLT<Matrix6d> merged_llt(merged.covariance);
+    if (merged_llt.info() != Eigen::Success) continue;
+    const double cost = RunnallsFromLogDets(candidate.weight, candidate_cache.log_det,
+                                            other.weight, other_cache.log_det,
+                                            LogDet(merged_llt));
+    if (cost < best_cost) {  // strict: ties keep the lowest index
+      best_cost = cost;
+      best = i;
+    }
+  }
+  return best;
+}
+
+void PoseMixture::Add(const PoseGaussian& observation, const MixtureOptions& options) {
+  options.Check();  // a handful of comparisons: negligible next to one gate test
+  POSEBENCH_CHECK(observation.weight > 0)
+      << "observation weight must be > 0, got " << observation.weight;
+  PoseGaussian current = observation;
+  Cache current_cache = MakeCache(current);
+  int current_index = -1;  // where `current` is stored; -1 while it is not in the list yet
+  while (true) {
+    const int partner = CheapestGatedPartner(current, current_cache, current_index, options);
+    if (partner < 0) break;
+    const PoseGaussian parts[] = {current, components_[partner]};
+    PoseGaussian merged = MergeMoments(kind_, parts);
+    if (MergeFidelity(kind_, current, components_[partner], merged) < options.min_fidelity) break;
+    merged.covariance = CapCovariance(kind_, merged.mean, merged.covariance,
+                                      options.max_translation_var_m2,
+                                      options.max_rotation_var_rad2);
+    // The merge takes the lower of the two slots so that the order stays that of first arrival.
+    int keep = partner;
+    if (current_index >= 0) {
+      keep = std::min(partner, current_index);
+      const int drop = std::max(partner, current_index);
+      components_.erase(components_.begin() + drop);
+      caches_.erase(caches_.begin() + drop);
+    }
+    current = merged;
+    current_cache = MakeCache(current);
+    components_[keep] = current;
+    caches_[keep] = current_cache;
+    current_index = keep;
+  }
+  if (current_index < 0) {
+    components_.push_back(current);
+    caches_.push_back(current_cache);
+  }
+  ReduceToMaxComponents(options);
+}
+
+void PoseMixture::ReduceToMaxComponents(const MixtureOptions& options) {
+  if (options.max_components <= 0) return;
+  while (static_cast<int>(components_.size()) > options.max_components) {
+    int lightest = 0;
+    for (int i = 1; i < static_cast<int>(components_.size()); ++i) {
+      if (components_[i].weight < components_[lightest].weight) lightest = i;
+    }
+    int partner = -1;
+    double best_cost = std::numeric_limits<double>::infinity();
+    PoseGaussian best_merge;
+    for (int i = 0; i < static_cast<int>(components_.size()); ++i) {
+      if (i == lightest) continue;
+      const PoseGaussian parts[] = {components_[lightest], components_[i]};
+      const PoseGaussian merged = MergeMoments(kind_, parts);
+      const Eigen::LLT<Matrix6d> merged_llt(merged.covariance);
+      if (merged_llt.info() != Eigen::Success) continue;
+      const double cost =
+          RunnallsFromLogDets(components_[lightest].weight, caches_[lightest].log_det,
+                              components_[i].weight, caches_[i].log_det, LogDet(merged_llt));
+      if (cost < best_cost) {
+        best_cost = cost;
+        partner = i;
+        best_merge = merged;
+      }
+    }
+    POSEBENCH_CHECK(partner >= 0) << "no component to merge into";
+    best_merge.covariance =
+        CapCovariance(kind_, best_merge.mean, best_merge.covariance,
+                      options.max_translation_var_m2, options.max_rotation_var_rad2);
+    const int keep = std::min(lightest, partner);
+    const int drop = std::max(lightest, partner);
+    components_[keep] = best_merge;
+    caches_[keep] = MakeCache(best_merge);
+    components_.erase(components_.begin() + drop);
+    caches_.erase(caches_.begin() + drop);
+  }
+}
+
+void PoseMixture::SetComponents(std::vector<PoseGaussian> components) {
+  std::vector<Cache> caches;
+  caches.reserve(components.size());
+  for (size_t i = 0; i < components.size(); ++i) {
+    // Loaded data: report the bad component instead of failing a precondition.
+    if (!(components[i].weight > 0)) {
+      throw InputError("mixture component " + std::to_string(i) + ": weight must be > 0");
+    }
+    const Eigen::LLT<Matrix6d> llt(components[i].covariance);
+    if (llt.info() != Eigen::Success || !components[i].covariance.allFinite()) {
+      throw InputError("mixture component " + std::to_string(i) +
+                       ": covariance is not positive definite");
+    }
+    caches.push_back(MakeCache(components[i]));
+  }
+  components_ = std::move(components);
+  caches_ = std::move(caches);
+}
+
+double PoseMixture::TotalWeight() const {
+  double total = 0;
+  for (const PoseGaussian& c : components_) total += c.weight;
+  return total;
+}
+
+double PoseMixture::Density(const Pose& x) const {
+  double density = 0;
+  for (size_t i = 0; i < components_.size(); ++i) {
+    const Vector6d d = Coordinates(kind_, x, components_[i].mean);
+    density += components_[i].weight * std::exp(-0.5 * (kDim * kLog2Pi + caches_[i].log_det +
+                                                         d.dot(caches_[i].precision * d)));
+  }
+  return density;
+}
+
+}  // namespace posebench::recognizer

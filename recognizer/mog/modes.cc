@@ -1,0 +1,262 @@
+#include "recognizer/mog/modes.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <numbers>
+#include <sstream>
+#include <string>
+#include <unordered_map>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+
+#include "core/error.h"
+
+namespace posebench::recognizer {
+namespace {
+
+constexpr double kLog2Pi = 1.8378770664093453;  // log(2 pi)
+// GMmodes drops components lighter than this fraction of the heaviest before starting.
+constexpr double kMinStartWeightFraction = 0.01;
+// Step halvings tried when a fixed-point step lowers the density (no convergence proof is known
+// for heteroscedastic full covariances, algorithms.md B).
+constexpr int kMaxStepHalvings = 8;
+
+// What each evaluation needs per component, computed once.
+struct Prepared {
+  Matrix6d precision;
+  double log_coefficient = 0;  // log(w / sqrt((2 pi)^6 |S|))
+  Pose mean;
+  Pose mean_inverse;  // kMopg: Log(x * mu^-1)
+  Vector6d mean_vector;  // kMog6d: v(mu)
+};
+
+// A hash of the mean translations on a cubic grid of the neighbourhood size: a query visits the
+// 27 cells around the point, so only nearby components are touched.
+class TranslationGrid {
+ public:
+  TranslationGrid(const std::vector<Prepared>& components, double cell_m) : cell_m_(cell_m) {
+    for (int i = 0; i < static_cast<int>(components.size()); ++i) {
+      cells_[Key(Cell(components[i].mean.translation()))].push_back(i);
+    }
+  }
+  // Indices of components within radius_m of point, cell by cell in a fixed order (determinism).
+  void Query(const std::vector<Prepared>& components, const Eigen::Vector3d& point,
+             double radius_m, std::vector<int>* out) const {
+    out->clear();
+    const Eigen::Vector3i center = Cell(point);
+    const double radius2 = radius_m * radius_m;
+    for (int dx = -1; dx <= 1; ++dx) {
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dz = -1; dz <= 1; ++dz) {
+          const auto it = cells_.find(Key(center + Eigen::Vector3i(dx, dy, dz)));
+          if (it == cells_.end()) continue;
+          for (int i : it->second) {
+            if ((components[i].mean.translation() - point).squaredNorm() <= radius2) {
+              out->push_back(i);
+            }
+          }
+        }
+      }
+    }
+  }
+
+ private:
+  Eigen::Vector3i Cell(const Eigen::Vector3d& p) const {
+    return (p / cell_m_).array().floor().cast<int>();
+  }
+  static std::uint64_t Key(const Eigen::Vector3i& c) {
+    auto part = [](int v) { return static_cast<std::uint64_t>(v) & 0x1FFFFF; };  // 21 bits each
+    return part(c.x()) | (part(c.y()) << 21) | (part(c.z()) << 42);
+  }
+  double cell_m_;
+  std::unordered_map<std::uint64_t, std::vector<int>> cells_;
+};
+
+struct Evaluation {
+  double density = 0;
+  Matrix6d weighted_precision = Matrix6d::Zero();  // sum q_m Lambda_m
+  Vector6d weighted_residual = Vector6d::Zero();   // sum q_m Lambda_m e_m
+  Matrix6d hessian = Matrix6d::Zero();             // sum q_m (Lambda e e^T Lambda - Lambda)
+};
+
+class ModeSearch {
+ public:
+  ModeSearch(MixtureKind kind, std::span<const PoseGaussian> mixture, const ModeOptions& options)
+      : kind_(kind), options_(options) {
+    prepared_.reserve(mixture.size());
+    for (const PoseGaussian& g : mixture) {
+      POSEBENCH_CHECK(g.weight > 0) << "mixture weight must be > 0, got " << g.weight;
+      const Eigen::LLT<Matrix6d> llt(g.covariance);
+      POSEBENCH_CHECK(llt.info() == Eigen::Success) << "covariance is not positive definite";
+      Prepared p;
+      p.precision = llt.solve(Matrix6d::Identity());
+      p.precision = 0.5 * (p.precision + p.precision.transpose());
+      const double log_det = 2.0 * llt.matrixLLT().diagonal().array().log().sum();
+      p.log_coefficient = std::log(g.weight) - 0.5 * (6 * kLog2Pi + log_det);
+      p.mean = g.mean;
+      p.mean_inverse = g.mean.Inverse();
+      p.mean_vector = Mog6dVector(g.mean);
+      prepared_.push_back(p);
+    }
+    grid_ = std::make_unique<TranslationGrid>(prepared_, options.neighbourhood_m);
+  }
+
+  const std::vector<Prepared>& prepared() const { return prepared_; }
+
+  // Density and the sums of the fixed point at x (hessian only when asked: it is the costly part).
+  Evaluation Evaluate(const Pose& x, bool with_hessian) {
+    Evaluation result;
+    grid_->Query(prepared_, x.translation(), options_.neighbourhood_m, &neighbours_);
+    const Vector6d x_vector = kind_ == MixtureKind::kMog6d ? Mog6dVector(x) : Vector6d::Zero();
+    for (int i : neighbours_) {
+      const Prepared& p = prepared_[i];
+      const Vector6d e =
+          kind_ == MixtureKind::kMog6d ? Vector6d(x_vector - p.mean_vector) : (x * p.mean_inverse).Log();
+      const Vector6d lambda_e = p.precision * e;
+      const double q = std::exp(p.log_coefficient - 0.5 * e.dot(lambda_e));
+      if (q == 0) continue;
+      result.density += q;
+      result.weighted_precision += q * p.precision;
+      result.weighted_residual += q * lambda_e;
+      if (with_hessian) result.hessian += q * (lambda_e * lambda_e.transpose() - p.precision);
+    }
+    return result;
+  }
+
+  // One start: the fixed point x <- Retract(x, -(sum q Lambda)^-1 sum q Lambda e), i.e. the
+  // Carreira-Perpinan update written in the chart at x.
+  Mode Climb(const Pose& start) {
+    Mode mode;
+    Pose x = start;
+    Evaluation eval = Evaluate(x, false);
+    for (int iteration = 1; iteration <= options_.max_iterations; ++iteration) {
+      mode.iterations = iteration;
+      if (eval.density <= 0) break;  // nothing left in the neighbourhood
+      const Eigen::LLT<Matrix6d> llt(eval.weighted_precision);
+      if (llt.info() != Eigen::Success) break;
+      Vector6d step = -llt.solve(eval.weighted_residual);
+      Pose next = Retract(kind_, x, step);
+      Evaluation next_eval = Evaluate(next, false);
+      // Rounding makes equal densities compare either way next to the peak: allow 1e-12.
+      auto descended = [&] { return next_eval.density < eval.density * (1 - 1e-12); };
+      for (int halving = 0; halving < kMaxStepHalvings && descended(); ++halving) {
+        step *= 0.5;
+        next = Retract(kind_, x, step);
+        next_eval = Evaluate(next, false);
+      }
+      if (descended()) {
+        // No ascent left along the step: x is the local peak to within the shrunken step.
+        mode.converged = step.norm() < options_.tolerance;
+        break;
+      }
+      x = next;
+      eval = next_eval;
+      if (step.norm() < options_.tolerance) {
+        mode.converged = true;
+        break;
+      }
+    }
+    const Evaluation final_eval = Evaluate(x, true);
+    mode.pose = x;
+    mode.density = final_eval.density;
+    mode.covariance = final_eval.hessian;  // replaced by -p H^-1 once accepted
+    return mode;
+  }
+
+ private:
+  MixtureKind kind_;
+  ModeOptions options_;
+  std::vector<Prepared> prepared_;
+  std::unique_ptr<TranslationGrid> grid_;
+  std::vector<int> neighbours_;  // scratch
+};
+
+bool Near(const Pose& a, const Pose& b, const ModeOptions& options) {
+  const double max_angle_rad = options.merge_rotation_deg * std::numbers::pi / 180;
+  return a.TranslationDistanceTo(b) < options.merge_translation_m &&
+         a.RotationAngleTo(b) < max_angle_rad;
+}
+
+}  // namespace
+
+void ModeOptions::Check() const {
+  auto fail = [](const std::string& field, const std::string& rule, double value) {
+    std::ostringstream s;
+    s << "ModeOptions." << field << " must be " << rule << ", got " << value;
+    throw InputError(s.str());
+  };
+  if (max_starts < 1) fail("max_starts", ">= 1", max_starts);
+  if (max_iterations < 1) fail("max_iterations", ">= 1", max_iterations);
+  if (!(tolerance > 0)) fail("tolerance", "> 0", tolerance);
+  if (!(neighbourhood_m > 0 && std::isfinite(neighbourhood_m)))
+    fail("neighbourhood_m", "finite and > 0", neighbourhood_m);
+  if (!(merge_translation_m >= 0)) fail("merge_translation_m", ">= 0", merge_translation_m);
+  if (!(merge_rotation_deg >= 0)) fail("merge_rotation_deg", ">= 0", merge_rotation_deg);
+}
+
+std::vector<Mode> FindModes(MixtureKind kind, std::span<const PoseGaussian> mixture,
+                            const ModeOptions& options) {
+  options.Check();
+  if (mixture.empty()) return {};
+  ModeSearch search(kind, mixture, options);
+  const std::vector<Prepared>& prepared = search.prepared();
+
+  // Starts: the highest peaks among the components that are not negligible by weight.
+  double max_weight = 0;
+  for (const PoseGaussian& g : mixture) max_weight = std::max(max_weight, g.weight);
+  std::vector<int> starts;
+  for (int i = 0; i < static_cast<int>(mixture.size()); ++i) {
+    if (mixture[i].weight >= kMinStartWeightFraction * max_weight) starts.push_back(i);
+  }
+  auto higher_peak = [&prepared](int a, int b) {
+    const double pa = prepared[a].log_coefficient, pb = prepared[b].log_coefficient;
+    return pa > pb || (pa == pb && a < b);
+  };
+  if (static_cast<int>(starts.size()) > options.max_starts) {
+    std::nth_element(starts.begin(), starts.begin() + options.max_starts, starts.end(),
+                     higher_peak);
+    starts.resize(options.max_starts);
+  }
+  std::sort(starts.begin(), starts.end(), higher_peak);
+
+  std::vector<Mode> modes;
+  for (int start : starts) {
+    // A start already as close to a found mode as duplicates are would climb to it (or to its
+    // duplicate): skipping it keeps the cost from growing with the number of starts in one peak.
+    if (std::any_of(modes.begin(), modes.end(), [&](const Mode& found) {
+          return Near(found.pose, prepared[start].mean, options);
+        }))
+      continue;
+    Mode mode = search.Climb(prepared[start].mean);
+    if (!(mode.density > 0)) continue;
+    // A maximum needs a negative definite Hessian; saddles and minima are rejected.
+    const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(mode.covariance);
+    if (eig.info() != Eigen::Success || !(eig.eigenvalues().maxCoeff() < 0)) continue;
+    // A single Gaussian has H = -p S^-1, so -p H^-1 is the local Gaussian's covariance.
+    mode.covariance = -mode.density * eig.eigenvectors() *
+                      eig.eigenvalues().cwiseInverse().asDiagonal() *
+                      eig.eigenvectors().transpose();
+    // Deduplicate against every stored mode: of a group of near-duplicates only the densest stays.
+    Mode best = mode;
+    std::vector<Mode> kept;
+    kept.reserve(modes.size() + 1);
+    for (Mode& stored : modes) {
+      if (Near(stored.pose, mode.pose, options)) {
+        if (stored.density > best.density) best = stored;
+      } else {
+        kept.push_back(std::move(stored));
+      }
+    }
+    kept.push_back(best);
+    modes = std::move(kept);
+  }
+  std::stable_sort(modes.begin(), modes.end(),
+                   [](const Mode& a, const Mode& b) { return a.density > b.density; });
+  return modes;
+}
+
+}  // namespace posebench::recognizer

@@ -1,0 +1,41 @@
+#pragma once
+// Modes of a pose mixture (algorithms.md B): Carreira-Perpinan's fixed-point iteration started
+// from the strongest components, on the chart of the mixture's kind (the SE(3) left-convention
+// variant for kMopg, the exact Euclidean one for kMog6d), with a Hessian test and deduplication.
+
+#include <span>
+#include <vector>
+
+#include "recognizer/mog/mixture.h"
+
+namespace posebench::recognizer {
+
+struct ModeOptions {
+  int max_starts = 64;  // >= 1: start from the components with the highest peaks (weight *
+                        // density at mean), after dropping those below 0.01 * max weight as
+                        // GMmodes does (dropped ones still count in the density)
+  int max_iterations = 100;      // >= 1: fixed-point iterations per start
+  double tolerance = 1e-6;       // > 0: stop when the step norm in chart coordinates is below
+  double neighbourhood_m = 0.05; // m, > 0: only components whose mean translation is within this
+                                 // of the current point contribute (grid hash), so the cost does
+                                 // not grow with N^2
+  double merge_translation_m = 0.01;  // m, >= 0: two modes closer than this AND ...
+  double merge_rotation_deg = 10;     // deg, >= 0: ... than this are one (keep higher density)
+  void Check() const;                 // throws InputError naming the bad field
+};
+
+struct Mode {
+  Pose pose;                    // world_from_object
+  double density = 0;           // sum_m w_m N_m(pose) over the neighbourhood: the score of seed
+                                // 000 (f_CC at the peak)
+  Matrix6d covariance = Matrix6d::Zero();  // -p H^-1 (H negative definite here): local error bar
+  int iterations = 0;
+  bool converged = false;       // false: stopped at max_iterations (still a local maximum)
+};
+
+// Modes of sum_m w_m N(.; mu_m, S_m) sorted by decreasing density; saddles/minima (Hessian not
+// negative definite) rejected; duplicates merged. Deterministic and single-threaded.
+std::vector<Mode> FindModes(MixtureKind kind, std::span<const PoseGaussian> mixture,
+                            const ModeOptions& options);
+
+}  // namespace posebench::recognizer

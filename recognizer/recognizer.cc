@@ -1,0 +1,538 @@
+#include "recognizer/recognizer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstring>
+#include <cmath>
+#include <numbers>
+
+#include "core/error.h"
+#include "core/parallel.h"
+#include "recognizer/vocabulary/binary_io.h"
+
+namespace posebench::recognizer {
+namespace {
+
+constexpr double kDegToRad = std::numbers::pi / 180.0;
+// Calibration: a mode of the right model this close to the truth is a true detection.
+constexpr double kCalibrationMaxTranslationM = 0.02;
+constexpr double kCalibrationMaxRotationDeg = 15.0;
+constexpr char kModelKind[] = "object model";
+
+double Quantile(std::vector<double> values, double q) {
+  if (values.empty()) return 0;
+  std::sort(values.begin(), values.end());
+  const double position = q * double(values.size() - 1);
+  const std::size_t low = std::size_t(std::floor(position));
+  const std::size_t high = std::min(values.size() - 1, low + 1);
+  const double f = position - double(low);
+  return values[low] * (1 - f) + values[high] * f;
+}
+
+double FractionAtLeast(const std::vector<double>& values, double threshold) {
+  if (values.empty()) return 0;
+  return double(std::count_if(values.begin(), values.end(),
+                              [&](double v) { return v >= threshold; })) /
+         double(values.size());
+}
+
+}  // namespace
+
+std::uint64_t VocabularyChecksum(const Vocabulary& vocabulary) {
+  const cv::Mat& words = vocabulary.words();
+  POSEBENCH_CHECK(words.isContinuous() && words.type() == CV_32F);
+  return Fnv1a64(std::string_view(reinterpret_cast<const char*>(words.data),
+                                  words.total() * words.elemSize()));
+}
+
+void RecognizerOptions::Check() const {
+  keypoints.Check();
+  mixture.Check();
+  correlation.Check();
+  modes.Check();
+  if (!(max_word_ratio > 0 && max_word_ratio <= 1))
+    throw InputError("--word-ratio: must be in (0, 1], got " + std::to_string(max_word_ratio));
+  if (!(same_instance_fraction >= 0))
+    throw InputError("same_instance_fraction: must be >= 0");
+  if (max_detections_per_object < 1) throw InputError("max_detections_per_object: must be >= 1");
+  if (threads < 0) throw InputError("--threads: must be >= 0");
+}
+
+int FrameWords::VotingKeypoints() const {
+  return int(std::count_if(words.begin(), words.end(), [](int w) { return w >= 0; }));
+}
+
+FrameWords DescribeFrame(const RgbdFrame& frame, const Vocabulary& vocabulary,
+                         const RecognizerOptions& options, const cv::Mat& mask) {
+  FrameWords out;
+  out.features = ExtractFeatures(frame, options.keypoints, mask);
+  if (!out.features.keypoints.empty())
+    out.words = vocabulary.AssignAll(out.features.descriptors, options.max_word_ratio);
+  return out;
+}
+
+int ObjectModel::ComponentCount() const {
+  int count = 0;
+  for (const PoseMixture& mixture : words) count += int(mixture.components().size());
+  return count;
+}
+
+int ObjectModel::NonEmptyWords() const {
+  return int(std::count_if(words.begin(), words.end(),
+                           [](const PoseMixture& m) { return !m.empty(); }));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Training
+
+ObjectModelBuilder::ObjectModelBuilder(int obj_id, std::string name, const Vocabulary& vocabulary,
+                                       const RecognizerOptions& options)
+    : options_(options) {
+  options.Check();
+  model_.obj_id = obj_id;
+  model_.name = std::move(name);
+  model_.kind = options.kind;
+  model_.words.assign(std::size_t(vocabulary.size()), PoseMixture(options.kind));
+  model_.vocabulary_checksum = VocabularyChecksum(vocabulary);
+  model_.max_word_ratio = options.max_word_ratio;
+  model_.sift_contrast_threshold = options.keypoints.sift_contrast_threshold;
+}
+
+void ObjectModelBuilder::AddView(const FrameWords& view, const Pose& cam_from_model,
+                                 const cv::Mat& depth_m, const cv::Mat& mask,
+                                 const CameraIntrinsics& intrinsics) {
+  POSEBENCH_CHECK(view.words.size() == view.features.keypoints.size());
+  const Pose model_from_cam = cam_from_model.Inverse();
+  for (std::size_t i = 0; i < view.words.size(); ++i) {
+    const int word = view.words[i];
+    if (word < 0) continue;
+    POSEBENCH_CHECK(word < int(model_.words.size()));
+    const Keypoint6D& keypoint = view.features.keypoints[i];
+    model_.words[std::size_t(word)].Add(
+        ObservationGaussian(options_.kind, model_from_cam * keypoint.cam_from_keypoint,
+                            keypoint.covariance_in_keypoint),
+        options_.mixture);
+    ++model_.training_votes;
+  }
+  // The reference centroid: the observed surface points of the object (every other pixel).
+  if (!depth_m.empty() && !mask.empty()) {
+    POSEBENCH_CHECK(depth_m.size() == mask.size() && depth_m.type() == CV_32F &&
+                    mask.type() == CV_8U);
+    for (int v = 0; v < depth_m.rows; v += 2) {
+      const float* depth_row = depth_m.ptr<float>(v);
+      const std::uint8_t* mask_row = mask.ptr<std::uint8_t>(v);
+      for (int u = 0; u < depth_m.cols; u += 2) {
+        if (!mask_row[u] || !HasDepth(depth_row[u])) continue;
+        const Eigen::Vector3d x_in_model =
+            model_from_cam * intrinsics.Unproject(Eigen::Vector2d(u, v), depth_row[u]);
+        point_sum_in_model_ += x_in_model;
+        point_count_ += 1;
+        min_in_model_ = min_in_model_.cwiseMin(x_in_model);
+        max_in_model_ = max_in_model_.cwiseMax(x_in_model);
+      }
+    }
+  }
+  ++frames_;
+}
+
+ObjectModel ObjectModelBuilder::Finish() {
+  model_.training_frames = frames_;
+  if (point_count_ > 0) {
+    model_.model_from_reference =
+        Pose(Eigen::Quaterniond::Identity(), point_sum_in_model_ / point_count_);
+    model_.extent_m = (max_in_model_ - min_in_model_).maxCoeff();
+  }
+  // Training integrated model_from_keypoint; the model holds reference_from_keypoint.
+  const Pose reference_from_model = model_.model_from_reference.Inverse();
+  for (PoseMixture& mixture : model_.words) {
+    std::vector<PoseGaussian> moved;
+    moved.reserve(mixture.components().size());
+    for (const PoseGaussian& g : mixture.components())
+      moved.push_back(TransformGaussian(model_.kind, reference_from_model, g));
+    mixture.SetComponents(std::move(moved));
+  }
+  return std::move(model_);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Scene
+
+SceneModel::SceneModel(MixtureKind kind, int words, const RecognizerOptions& options)
+    : kind_(kind),
+      mixture_options_(options.mixture),
+      words_(std::size_t(words), PoseMixture(kind)),
+      recent_(std::size_t(words), 0) {
+  POSEBENCH_CHECK(words > 0);
+}
+
+void SceneModel::AddFrame(const FrameWords& frame, const Pose& world_from_cam) {
+  POSEBENCH_CHECK(frame.words.size() == frame.features.keypoints.size());
+  for (std::size_t i = 0; i < frame.words.size(); ++i) {
+    const int word = frame.words[i];
+    if (word < 0) continue;
+    POSEBENCH_CHECK(word < int(words_.size()));
+    const Keypoint6D& keypoint = frame.features.keypoints[i];
+    words_[std::size_t(word)].Add(
+        ObservationGaussian(kind_, world_from_cam * keypoint.cam_from_keypoint,
+                            keypoint.covariance_in_keypoint),
+        mixture_options_);
+    recent_[std::size_t(word)] = 1;
+  }
+  ++frames_;
+}
+
+void SceneModel::ResetRecentWords() { std::fill(recent_.begin(), recent_.end(), 0); }
+
+int SceneModel::ComponentCount() const {
+  int count = 0;
+  for (const PoseMixture& mixture : words_) count += int(mixture.components().size());
+  return count;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Recognition
+
+Recognizer::Recognizer(std::vector<ObjectModel> models, RecognizerOptions options)
+    : models_(std::move(models)), options_(std::move(options)) {
+  options_.Check();
+  for (const ObjectModel& model : models_) {
+    if (model.kind != options_.kind)
+      throw InputError("object model " + std::to_string(model.obj_id) + " is a " +
+                       std::string(MixtureKindName(model.kind)) + " model, the recognizer runs " +
+                       std::string(MixtureKindName(options_.kind)));
+  }
+}
+
+std::vector<int> Recognizer::Candidates(const SceneModel& scene) const {
+  std::vector<int> candidates;
+  for (int i = 0; i < int(models_.size()); ++i) {
+    const ObjectModel& model = models_[std::size_t(i)];
+    if (model.words.size() != scene.words().size()) continue;
+    for (std::size_t w = 0; w < model.words.size(); ++w) {
+      if (scene.recent_words()[w] && !model.words[w].empty()) {
+        candidates.push_back(i);
+        break;
+      }
+    }
+  }
+  return candidates;
+}
+
+std::vector<Mode> Recognizer::Correlate(const ObjectModel& model, const SceneModel& scene,
+                                        long long* pairs, long long* hypotheses) const {
+  POSEBENCH_CHECK(model.words.size() == scene.words().size());
+  if (model.training_frames <= 0 || scene.frames() <= 0) return {};
+  const double weight_scale = 1.0 / (double(model.training_frames) * double(scene.frames()));
+  std::vector<PoseGaussian> mixture;
+  long long pair_count = 0;
+  for (std::size_t w = 0; w < model.words.size(); ++w) {
+    const PoseMixture& model_words = model.words[w];
+    const PoseMixture& scene_words = scene.words()[w];
+    if (model_words.empty() || scene_words.empty()) continue;
+    const std::size_t first = mixture.size();
+    CrossCorrelate(model_words, scene_words, &mixture);
+    for (std::size_t i = first; i < mixture.size(); ++i) mixture[i].weight *= weight_scale;
+    pair_count += (long long)model_words.components().size() *
+                  (long long)scene_words.components().size();
+    // Pruning as we go keeps the memory bounded on large scenes.
+    if (int(mixture.size()) > 4 * options_.correlation.max_hypotheses)
+      PruneHypotheses(model.kind, options_.correlation, &mixture);
+  }
+  PruneHypotheses(model.kind, options_.correlation, &mixture);
+  if (pairs) *pairs += pair_count;
+  if (hypotheses) *hypotheses += (long long)mixture.size();
+  if (mixture.empty()) return {};
+  return FindModes(model.kind, mixture, options_.modes);
+}
+
+Pose Recognizer::WorldFromModel(const ObjectModel& model, const Mode& mode) {
+  return mode.pose * model.model_from_reference.Inverse();
+}
+
+std::vector<Detection> Recognizer::Recognize(const SceneModel& scene,
+                                             RecognitionStats* stats) const {
+  const auto start = std::chrono::steady_clock::now();
+  const std::vector<int> candidates = Candidates(scene);
+  std::vector<std::vector<Detection>> per_candidate(candidates.size());
+  std::vector<long long> pairs(candidates.size(), 0), hypotheses(candidates.size(), 0);
+  ParallelFor(int(candidates.size()), options_.threads, [&](int c) {
+    const ObjectModel& model = models_[std::size_t(candidates[std::size_t(c)])];
+    if (model.alpha <= 0) return;
+    const std::vector<Mode> modes =
+        Correlate(model, scene, &pairs[std::size_t(c)], &hypotheses[std::size_t(c)]);
+    std::vector<Detection>& out = per_candidate[std::size_t(c)];
+    for (const Mode& mode : modes) {  // best first
+      const double score = mode.density / model.alpha;
+      if (score < 1) break;
+      const Pose world_from_model = WorldFromModel(model, mode);
+      const bool same_as_better = std::any_of(out.begin(), out.end(), [&](const Detection& d) {
+        return d.world_from_model.TranslationDistanceTo(world_from_model) <
+               options_.same_instance_fraction * model.extent_m;
+      });
+      if (same_as_better) continue;
+      out.push_back({model.obj_id, world_from_model, score, mode.density});
+      if (int(out.size()) >= options_.max_detections_per_object) break;
+    }
+  });
+  std::vector<Detection> detections;
+  for (const auto& list : per_candidate) detections.insert(detections.end(), list.begin(), list.end());
+  std::stable_sort(detections.begin(), detections.end(),
+                   [](const Detection& a, const Detection& b) { return a.score > b.score; });
+  if (stats) {
+    stats->candidates = int(candidates.size());
+    stats->pairs = 0;
+    stats->hypotheses = 0;
+    for (std::size_t c = 0; c < candidates.size(); ++c) {
+      stats->pairs += pairs[c];
+      stats->hypotheses += hypotheses[c];
+    }
+    stats->seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  }
+  return detections;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Calibration
+
+CalibrationSummary CalibrateThresholds(std::vector<ObjectModel>* models,
+                                       const std::vector<CalibrationView>& views,
+                                       const RecognizerOptions& options) {
+  POSEBENCH_CHECK(models != nullptr);
+  CalibrationSummary summary;
+  if (models->empty()) return summary;
+  const Recognizer recognizer(*models, [&] {
+    RecognizerOptions single = options;
+    single.threads = 1;  // the views run in parallel instead
+    return single;
+  }());
+  const int words = int(models->front().words.size());
+  // Per view: the true score, and one false score (the best wrong mode) per model.
+  std::vector<double> true_by_view(views.size(), 0);
+  std::vector<std::vector<double>> false_by_view(views.size());
+  ParallelFor(int(views.size()), options.threads, [&](int v) {
+    const CalibrationView& view = views[std::size_t(v)];
+    SceneModel scene(options.kind, words, options);
+    scene.AddFrame(view.view, Pose::Identity());  // world = the camera of the view
+    for (int m = 0; m < int(models->size()); ++m) {
+      const ObjectModel& model = (*models)[std::size_t(m)];
+      const int complexity = std::max(1, model.ComponentCount());
+      const std::vector<Mode> modes = recognizer.Correlate(model, scene);
+      double best_true = 0, best_false = 0;
+      for (const Mode& mode : modes) {
+        const Pose cam_from_model = Recognizer::WorldFromModel(model, mode);
+        const bool right = m == view.model_index &&
+                           cam_from_model.TranslationDistanceTo(view.cam_from_model) <
+                               kCalibrationMaxTranslationM &&
+                           cam_from_model.RotationAngleTo(view.cam_from_model) <
+                               kCalibrationMaxRotationDeg * kDegToRad;
+        const double normalised = mode.density / complexity;
+        if (right)
+          best_true = std::max(best_true, normalised);
+        else
+          best_false = std::max(best_false, normalised);
+      }
+      if (m == view.model_index) true_by_view[std::size_t(v)] = best_true;
+      if (best_false > 0) false_by_view[std::size_t(v)].push_back(best_false);
+    }
+  });
+  std::vector<double> true_scores = true_by_view, false_scores;
+  for (const auto& list : false_by_view) false_scores.insert(false_scores.end(), list.begin(), list.end());
+  summary.true_scores = int(true_scores.size());
+  summary.false_scores = int(false_scores.size());
+  summary.true_q10 = Quantile(true_scores, 0.10);
+  summary.false_q99 = Quantile(false_scores, 0.99);
+  double kappa = 0;
+  if (false_scores.empty()) {
+    kappa = 0.5 * summary.true_q10;
+  } else if (summary.true_q10 > summary.false_q99) {
+    kappa = std::sqrt(summary.true_q10 * summary.false_q99);
+  } else {
+    // Overlapping: the threshold of best Youden's J = TPR - FPR among the observed scores.
+    std::vector<double> candidates = true_scores;
+    candidates.insert(candidates.end(), false_scores.begin(), false_scores.end());
+    std::sort(candidates.begin(), candidates.end());
+    double best_j = -2;
+    for (double threshold : candidates) {
+      if (threshold <= 0) continue;
+      const double j = FractionAtLeast(true_scores, threshold) -
+                       FractionAtLeast(false_scores, threshold * (1 + 1e-12));
+      if (j > best_j) {
+        best_j = j;
+        kappa = threshold;
+      }
+    }
+  }
+  summary.kappa = kappa;
+  for (ObjectModel& model : *models) model.alpha = kappa * std::max(1, model.ComponentCount());
+  summary.train_true_positive_rate = FractionAtLeast(true_scores, kappa);
+  summary.train_false_positive_rate =
+      false_scores.empty() ? 0 : FractionAtLeast(false_scores, kappa * (1 + 1e-12));
+  return summary;
+}
+
+RecognizerOptions ApplyModelSettings(const std::vector<ObjectModel>& models,
+                                     RecognizerOptions options) {
+  if (models.empty()) return options;
+  const ObjectModel& first = models.front();
+  for (const ObjectModel& model : models) {
+    if (model.kind != first.kind || model.max_word_ratio != first.max_word_ratio ||
+        model.sift_contrast_threshold != first.sift_contrast_threshold)
+      throw InputError("object models " + std::to_string(first.obj_id) + " and " +
+                       std::to_string(model.obj_id) +
+                       " were trained with different settings (method, word ratio or SIFT "
+                       "contrast threshold)");
+  }
+  options.kind = first.kind;
+  options.max_word_ratio = first.max_word_ratio;
+  options.keypoints.sift_contrast_threshold = first.sift_contrast_threshold;
+  return options;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Files
+
+std::filesystem::path ObjectModelPath(const std::filesystem::path& models_dir, int obj_id) {
+  char name[32];
+  std::snprintf(name, sizeof(name), "obj_%06d.pbmodel", obj_id);
+  return models_dir / name;
+}
+
+std::filesystem::path VocabularyPathIn(const std::filesystem::path& models_dir) {
+  return models_dir / "vocabulary.pbvocab";
+}
+
+namespace {
+
+// Floats are enough for the mixtures (1e-7 relative) and halve the file.
+void PutGaussian(BinaryWriter& out, const PoseGaussian& g) {
+  out.F64(g.weight);
+  const Eigen::Quaterniond& q = g.mean.rotation();
+  out.F64(q.w());
+  out.F64(q.x());
+  out.F64(q.y());
+  out.F64(q.z());
+  for (int i = 0; i < 3; ++i) out.F64(g.mean.translation()(i));
+  for (int r = 0; r < 6; ++r)
+    for (int c = r; c < 6; ++c) out.F32(float(g.covariance(r, c)));
+}
+
+PoseGaussian GetGaussian(BinaryReader& in) {
+  PoseGaussian g;
+  g.weight = in.F64();
+  const double w = in.F64(), x = in.F64(), y = in.F64(), z = in.F64();
+  Eigen::Vector3d t;
+  for (int i = 0; i < 3; ++i) t(i) = in.F64();
+  for (int r = 0; r < 6; ++r)
+    for (int c = r; c < 6; ++c) g.covariance(r, c) = g.covariance(c, r) = in.F32();
+  const Eigen::Quaterniond q(w, x, y, z);
+  if (!(g.weight > 0) || !std::isfinite(g.weight) || !(std::abs(q.norm() - 1) < 1e-6) ||
+      !t.allFinite() || !g.covariance.allFinite())
+    throw InputError(in.path(), "corrupt: a mixture component is not valid (weight, rotation or covariance)");
+  g.mean = Pose(q, t);
+  return g;
+}
+
+std::string EncodeModel(const ObjectModel& model) {
+  BinaryWriter out;
+  out.I32(model.obj_id);
+  out.String(model.name);
+  out.String(std::string(MixtureKindName(model.kind)));
+  for (int i = 0; i < 3; ++i) out.F64(model.model_from_reference.translation()(i));
+  out.F64(model.extent_m);
+  out.I32(model.training_frames);
+  out.I32(model.training_votes);
+  out.F64(model.alpha);
+  out.U64(model.vocabulary_checksum);
+  out.F64(model.max_word_ratio);
+  out.F64(model.sift_contrast_threshold);
+  out.U32(std::uint32_t(model.words.size()));
+  for (const PoseMixture& mixture : model.words) {
+    out.U32(std::uint32_t(mixture.components().size()));
+    for (const PoseGaussian& g : mixture.components()) PutGaussian(out, g);
+  }
+  return out.bytes();
+}
+
+}  // namespace
+
+std::size_t ObjectModel::FileBytes() const {
+  // The container adds its magic, kind, version, size and checksum (binary_io.h).
+  return EncodeModel(*this).size() + 10 + 4 + std::strlen(kModelKind) + 4 + 8 + 8;
+}
+
+void SaveObjectModel(const ObjectModel& model, const std::filesystem::path& path) {
+  WriteBinaryFile(path, kModelKind, kObjectModelFormatVersion, EncodeModel(model));
+}
+
+ObjectModel LoadObjectModel(const std::filesystem::path& path) {
+  const std::string payload = ReadBinaryFile(path, kModelKind, kObjectModelFormatVersion);
+  BinaryReader in(payload, path);
+  ObjectModel model;
+  model.obj_id = in.I32();
+  model.name = in.String();
+  const std::string kind = in.String();
+  const auto parsed = ParseMixtureKind(kind);
+  if (!parsed) throw InputError(path, "unknown mixture kind '" + kind + "'");
+  model.kind = *parsed;
+  Eigen::Vector3d c;
+  for (int i = 0; i < 3; ++i) c(i) = in.F64();
+  model.model_from_reference = Pose(Eigen::Quaterniond::Identity(), c);
+  model.extent_m = in.F64();
+  model.training_frames = in.I32();
+  model.training_votes = in.I32();
+  model.alpha = in.F64();
+  model.vocabulary_checksum = in.U64();
+  model.max_word_ratio = in.F64();
+  model.sift_contrast_threshold = in.F64();
+  const std::uint32_t words = in.U32();
+  if (words == 0 || words > 1000000) throw InputError(path, "corrupt: implausible number of words");
+  model.words.assign(words, PoseMixture(model.kind));
+  for (PoseMixture& mixture : model.words) {
+    const std::uint32_t count = in.U32();
+    if (count > in.remaining()) throw InputError(path, "corrupt: truncated mixture");
+    std::vector<PoseGaussian> components;
+    components.reserve(count);
+    for (std::uint32_t i = 0; i < count; ++i) components.push_back(GetGaussian(in));
+    mixture.SetComponents(std::move(components));
+  }
+  in.ExpectEnd();
+  return model;
+}
+
+ModelSet LoadModelSet(const std::filesystem::path& models_dir) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::is_directory(models_dir, ec))
+    throw InputError(models_dir, "not a models folder (posebench train --out writes one)");
+  std::vector<fs::path> files;
+  for (const auto& entry : fs::directory_iterator(models_dir, ec))
+    if (entry.path().extension() == ".pbmodel") files.push_back(entry.path());
+  std::sort(files.begin(), files.end());
+  if (files.empty()) throw InputError(models_dir, "no object models (*.pbmodel) in the folder");
+  const fs::path vocabulary_path = VocabularyPathIn(models_dir);
+  if (!fs::exists(vocabulary_path, ec))
+    throw InputError(vocabulary_path, "missing: a models folder holds its vocabulary");
+  ModelSet set{Vocabulary::Load(vocabulary_path), {}};
+  const std::uint64_t checksum = VocabularyChecksum(set.vocabulary);
+  for (const fs::path& file : files) {
+    ObjectModel model = LoadObjectModel(file);
+    if (model.vocabulary_checksum != checksum)
+      throw InputError(file, "made with another vocabulary than " + vocabulary_path.string());
+    if (int(model.words.size()) != set.vocabulary.size())
+      throw InputError(file, "has " + std::to_string(model.words.size()) +
+                                 " words, the vocabulary " + std::to_string(set.vocabulary.size()));
+    set.models.push_back(std::move(model));
+  }
+  std::sort(set.models.begin(), set.models.end(),
+            [](const ObjectModel& a, const ObjectModel& b) { return a.obj_id < b.obj_id; });
+  for (std::size_t i = 1; i < set.models.size(); ++i)
+    if (set.models[i].obj_id == set.models[i - 1].obj_id)
+      throw InputError(models_dir, "two models of obj_id " + std::to_string(set.models[i].obj_id));
+  for (const ObjectModel& model : set.models)
+    if (model.kind != set.models.front().kind)
+      throw InputError(models_dir, "holds models of different methods (mog6d and mopg)");
+  return set;
+}
+
+}  // namespace posebench::recognizer

@@ -1,0 +1,215 @@
+#pragma once
+// The Mixture-of-Gaussians cross-correlation recognizer of seed 000 (kMog6d) and its SE(3) variant,
+// the Mixture of Projected Gaussians of seed 001 (kMopg). See recognizer/README.md.
+//
+// Frames (names carry them):
+//  - model:     BOP's model frame of the object (what results are reported in).
+//  - reference: the object's reference pose of seed 000: origin at the centroid of the object's
+//               observed points, axes of the model frame; model_from_reference is a translation.
+//  - keypoint:  a 6-DoF keypoint (recognizer/features/keypoints.h).
+//  - world:     the frame of a scene's camera poses (a turntable, a SLAM map, a rig).
+// An object model holds, per visual word, the mixture of reference_from_keypoint: where the word's
+// keypoints sit on the object. That is the inverse of seed 000's vote keypoint_from_reference, so
+// the scene (world_from_keypoint) and the model share one mixture type, and a pair of components
+// gives the hypothesis world_from_reference = world_from_keypoint * keypoint_from_reference
+// (algorithms.md C3).
+//
+// Nothing here knows about the simulator: inputs are RgbdFrame, CameraIntrinsics and camera poses.
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/pose.h"
+#include "core/rgbd_frame.h"
+#include "recognizer/features/keypoints.h"
+#include "recognizer/mog/correlation.h"
+#include "recognizer/mog/mixture.h"
+#include "recognizer/mog/modes.h"
+#include "recognizer/vocabulary/vocabulary.h"
+
+namespace posebench::recognizer {
+
+// The version of the object model file; a file of another version is refused.
+inline constexpr std::uint32_t kObjectModelFormatVersion = 1;
+
+struct RecognizerOptions {
+  MixtureKind kind = MixtureKind::kMopg;  // mog6d (seed 000) or mopg (seed 001)
+  KeypointOptions keypoints;              // SIFT and the 6-DoF lift
+  double max_word_ratio = 0.8;            // a keypoint gets a word only when d1 <= ratio * d2
+  MixtureOptions mixture;                 // online concatenate-then-simplify
+  CorrelationOptions correlation;         // pruning of the cross-correlation mixture
+  ModeOptions modes;                      // mode finding
+  // Detections of one object closer than this fraction of its extent to a better one are the same
+  // instance (modes of one instance that the duplicate merge of FindModes leaves apart).
+  double same_instance_fraction = 0.5;
+  int max_detections_per_object = 10;     // at most this many instances of one object per scene
+  int threads = 0;                        // 0 = one per core; never changes the output
+  void Check() const;
+};
+
+// The keypoints of one frame with their words (-1 = ambiguous, no vote).
+struct FrameWords {
+  FrameFeatures features;
+  std::vector<int> words;  // one per keypoint
+  int VotingKeypoints() const;
+};
+
+// Identifies a vocabulary: models refer to the one they were trained with (FNV-1a of the words).
+std::uint64_t VocabularyChecksum(const Vocabulary& vocabulary);
+
+// SIFT + 6-DoF lift + word assignment of one frame, inside mask when given (CV_8U, nonzero).
+FrameWords DescribeFrame(const RgbdFrame& frame, const Vocabulary& vocabulary,
+                         const RecognizerOptions& options, const cv::Mat& mask = {});
+
+// An object model (seed 000 sec. 2): per word, the mixture of reference_from_keypoint.
+struct ObjectModel {
+  int obj_id = 0;
+  std::string name;
+  MixtureKind kind = MixtureKind::kMopg;
+  Pose model_from_reference;        // a translation to the centroid of the observed points
+  double extent_m = 0;              // largest side of the observed points' bounding box
+  std::vector<PoseMixture> words;   // one per vocabulary word
+  int training_frames = 0;          // frames integrated
+  int training_votes = 0;           // keypoints integrated
+  // Detection threshold on the score (seed 000 sec. 2.3): alpha = kappa * complexity, kappa
+  // calibrated on training data (CalibrateThresholds). 0 = not calibrated: nothing is detected.
+  double alpha = 0;
+  std::uint64_t vocabulary_checksum = 0;  // the vocabulary the words refer to
+  // The front end it was trained with; a scene is described the same way (ApplyModelSettings).
+  double max_word_ratio = 0.8;
+  double sift_contrast_threshold = 0.04;
+
+  // The model's complexity: its number of components over all words.
+  int ComponentCount() const;
+  int NonEmptyWords() const;
+  // Bytes of the saved file (the model's size on disk).
+  std::size_t FileBytes() const;
+};
+
+// Builds an object model from training views, in order (seed 000 sec. 2.1: online).
+class ObjectModelBuilder {
+ public:
+  ObjectModelBuilder(int obj_id, std::string name, const Vocabulary& vocabulary,
+                     const RecognizerOptions& options);
+  // One view: its keypoints (extracted inside the object's mask), the object pose in the camera,
+  // and the frame's depth and mask, whose points give the reference centroid.
+  void AddView(const FrameWords& view, const Pose& cam_from_model, const cv::Mat& depth_m,
+               const cv::Mat& mask, const CameraIntrinsics& intrinsics);
+  int frames() const { return frames_; }
+  // The model, its mixtures moved to the reference frame. The builder is spent afterwards.
+  ObjectModel Finish();
+
+ private:
+  ObjectModel model_;
+  RecognizerOptions options_;
+  int frames_ = 0;
+  Eigen::Vector3d point_sum_in_model_ = Eigen::Vector3d::Zero();
+  double point_count_ = 0;
+  Eigen::Vector3d min_in_model_ = Eigen::Vector3d::Constant(1e30);
+  Eigen::Vector3d max_in_model_ = Eigen::Vector3d::Constant(-1e30);
+};
+
+// The scene model (seed 000 sec. 2.3): every keypoint of every frame integrated, in the world
+// frame, into the mixture of its word. No segmentation.
+class SceneModel {
+ public:
+  SceneModel(MixtureKind kind, int words, const RecognizerOptions& options);
+  void AddFrame(const FrameWords& frame, const Pose& world_from_cam);
+  // Forgets which words were seen recently (call after a recognition).
+  void ResetRecentWords();
+  int frames() const { return frames_; }
+  MixtureKind kind() const { return kind_; }
+  const std::vector<PoseMixture>& words() const { return words_; }
+  const std::vector<char>& recent_words() const { return recent_; }
+  int ComponentCount() const;
+
+ private:
+  MixtureKind kind_;
+  MixtureOptions mixture_options_;
+  std::vector<PoseMixture> words_;
+  std::vector<char> recent_;  // words seen since the last ResetRecentWords
+  int frames_ = 0;
+};
+
+struct Detection {
+  int obj_id = 0;
+  Pose world_from_model;
+  double score = 0;    // density at the mode / alpha: >= 1 is a detection
+  double density = 0;  // normalised f_CC at the mode (see Recognizer::Correlate)
+};
+
+// Figures of one recognition, for timing and cost reports.
+struct RecognitionStats {
+  int candidates = 0;        // models with a non-empty mixture in a recently seen word
+  long long pairs = 0;       // component pairs correlated
+  long long hypotheses = 0;  // hypothesis components after pruning, summed over candidates
+  double seconds = 0;
+};
+
+class Recognizer {
+ public:
+  Recognizer(std::vector<ObjectModel> models, RecognizerOptions options);
+  const std::vector<ObjectModel>& models() const { return models_; }
+  const RecognizerOptions& options() const { return options_; }
+
+  // The candidates (seed 000 sec. 2.3): models with a non-empty mixture for a recent word.
+  std::vector<int> Candidates(const SceneModel& scene) const;  // indexes into models()
+  // Modes of the cross-correlation of one model with the scene, best first, with their
+  // normalised density (weights divided by the training frames of the model and the frames of
+  // the scene, so scores do not grow with the length of either sequence). Thresholds not applied.
+  std::vector<Mode> Correlate(const ObjectModel& model, const SceneModel& scene,
+                              long long* pairs = nullptr, long long* hypotheses = nullptr) const;
+  // Detections of every candidate whose score passes its threshold, best first; several per
+  // object when several modes pass (several instances).
+  std::vector<Detection> Recognize(const SceneModel& scene, RecognitionStats* stats = nullptr) const;
+  // world_from_model of a mode of Correlate (modes are world_from_reference).
+  static Pose WorldFromModel(const ObjectModel& model, const Mode& mode);
+
+ private:
+  std::vector<ObjectModel> models_;
+  RecognizerOptions options_;
+};
+
+// A held-out training view for threshold calibration: the keypoints of one frame of one object.
+struct CalibrationView {
+  int model_index = 0;   // the object it shows (index into models)
+  FrameWords view;
+  Pose cam_from_model;
+};
+struct CalibrationSummary {
+  double kappa = 0;              // alpha_i = kappa * ComponentCount_i
+  int true_scores = 0, false_scores = 0;
+  double true_q10 = 0, false_q99 = 0;  // of score / complexity
+  double train_true_positive_rate = 0, train_false_positive_rate = 0;
+};
+// Sets every model's alpha (seed 000 sec. 2.3: proportional to the model's complexity). Each view
+// becomes a one-frame scene correlated with every model; the best mode of the right model within
+// (2 cm, 15 deg) of the truth is a true score, every other mode's a false score (all divided by
+// the model's complexity); kappa separates them (see recognizer/README.md).
+CalibrationSummary CalibrateThresholds(std::vector<ObjectModel>* models,
+                                       const std::vector<CalibrationView>& views,
+                                       const RecognizerOptions& options);
+
+// Options for recognizing with these models: the method and the front-end settings they were
+// trained with. Throws InputError when models disagree on them.
+RecognizerOptions ApplyModelSettings(const std::vector<ObjectModel>& models, RecognizerOptions options);
+
+// Object model files: one per object, `obj_{obj_id:06d}.pbmodel` in a models folder, with the
+// vocabulary beside them as `vocabulary.pbvocab`.
+void SaveObjectModel(const ObjectModel& model, const std::filesystem::path& path);
+ObjectModel LoadObjectModel(const std::filesystem::path& path);
+std::filesystem::path ObjectModelPath(const std::filesystem::path& models_dir, int obj_id);
+std::filesystem::path VocabularyPathIn(const std::filesystem::path& models_dir);
+// Every model of a folder, sorted by obj_id, checked against the folder's vocabulary. Throws
+// InputError when the folder has no models or a file is another version, corrupt or made with
+// another vocabulary.
+struct ModelSet {
+  Vocabulary vocabulary;
+  std::vector<ObjectModel> models;
+};
+ModelSet LoadModelSet(const std::filesystem::path& models_dir);
+
+}  // namespace posebench::recognizer

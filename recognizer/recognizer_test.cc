@@ -1,0 +1,240 @@
+// The recognizer on synthetic keypoints: the whole chain after the image front end (models,
+// scene model, cross-correlation, modes, thresholds, files), with known answers.
+#include "recognizer/recognizer.h"
+
+#include <fstream>
+#include <numbers>
+
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+#include "core/random.h"
+#include "tests/support/test_support.h"
+
+namespace posebench::recognizer {
+namespace {
+
+using ::posebench::testing::PosesNear;
+using ::posebench::testing::TempDir;
+using ::posebench::testing::TestRng;
+
+constexpr int kWords = 30;
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+// An object: keypoints at fixed poses on it (model frame), each with a word.
+struct SyntheticObject {
+  std::vector<Pose> model_from_keypoint;
+  std::vector<int> words;
+};
+
+SyntheticObject MakeObject(std::mt19937_64& rng, int keypoints) {
+  SyntheticObject object;
+  for (int i = 0; i < keypoints; ++i) {
+    const Eigen::Vector3d position(UniformIn(rng, -0.05, 0.05), UniformIn(rng, -0.05, 0.05),
+                                   UniformIn(rng, -0.08, 0.08));
+    object.model_from_keypoint.emplace_back(RandomRotation(rng), position);
+    object.words.push_back(int(rng() % kWords));
+  }
+  return object;
+}
+
+// What a camera at cam_from_model sees: every keypoint, with noise of the given size.
+FrameWords ViewOf(const SyntheticObject& object, const Pose& cam_from_model,
+                  std::mt19937_64& rng, double noise_m = 0.001, double noise_rad = 1 * kDeg) {
+  FrameWords view;
+  for (std::size_t i = 0; i < object.model_from_keypoint.size(); ++i) {
+    Vector6d eta;
+    for (int a = 0; a < 3; ++a) eta(a) = noise_m * StandardNormal(rng);
+    for (int a = 3; a < 6; ++a) eta(a) = noise_rad * StandardNormal(rng);
+    Keypoint6D keypoint;
+    keypoint.cam_from_keypoint = cam_from_model * object.model_from_keypoint[i] * Pose::Exp(eta);
+    keypoint.covariance_in_keypoint = Matrix6d::Zero();
+    keypoint.covariance_in_keypoint.diagonal() << 4e-6, 4e-6, 4e-6, std::pow(3 * kDeg, 2),
+        std::pow(3 * kDeg, 2), std::pow(3 * kDeg, 2);
+    view.features.keypoints.push_back(keypoint);
+    view.words.push_back(object.words[i]);
+  }
+  return view;
+}
+
+FrameWords Concatenate(const FrameWords& a, const FrameWords& b) {
+  FrameWords out = a;
+  out.features.keypoints.insert(out.features.keypoints.end(), b.features.keypoints.begin(),
+                                b.features.keypoints.end());
+  out.words.insert(out.words.end(), b.words.begin(), b.words.end());
+  return out;
+}
+
+Vocabulary TestVocabulary() {
+  cv::Mat words(kWords, 128, CV_32F);
+  cv::randu(words, 0, 1);
+  return Vocabulary(words, "test words");
+}
+
+Pose CameraLookingAtObject(std::mt19937_64& rng) {
+  // The object ~0.8 m in front of the camera, any orientation.
+  return Pose(RandomRotation(rng), Eigen::Vector3d(UniformIn(rng, -0.1, 0.1),
+                                                   UniformIn(rng, -0.1, 0.1), 0.8));
+}
+
+class RecognizerTest : public ::testing::TestWithParam<MixtureKind> {
+ protected:
+  void SetUp() override {
+    options_.kind = GetParam();
+    options_.threads = 2;
+    std::mt19937_64 rng = TestRng(1);
+    objects_ = {MakeObject(rng, 150), MakeObject(rng, 150)};
+    std::vector<CalibrationView> calibration;
+    for (int o = 0; o < 2; ++o) {
+      ObjectModelBuilder builder(o + 1, "object" + std::to_string(o + 1), vocabulary_, options_);
+      for (int v = 0; v < 12; ++v) {
+        const Pose cam_from_model = CameraLookingAtObject(rng);
+        builder.AddView(ViewOf(objects_[o], cam_from_model, rng), cam_from_model, {}, {},
+                        CameraIntrinsics::KinectV1());
+      }
+      models_.push_back(builder.Finish());
+      for (int v = 0; v < 4; ++v) {
+        const Pose cam_from_model = CameraLookingAtObject(rng);
+        calibration.push_back({o, ViewOf(objects_[o], cam_from_model, rng), cam_from_model});
+      }
+    }
+    calibration_ = CalibrateThresholds(&models_, calibration, options_);
+  }
+
+  RecognizerOptions options_;
+  Vocabulary vocabulary_ = TestVocabulary();
+  std::vector<SyntheticObject> objects_;
+  std::vector<ObjectModel> models_;
+  CalibrationSummary calibration_;
+};
+
+TEST_P(RecognizerTest, CalibrationSeparatesTrueAndFalseScores) {
+  EXPECT_GT(calibration_.kappa, 0);
+  EXPECT_EQ(calibration_.true_scores, 8);
+  EXPECT_GT(calibration_.true_q10, calibration_.false_q99);
+  EXPECT_EQ(calibration_.train_true_positive_rate, 1.0);
+  EXPECT_EQ(calibration_.train_false_positive_rate, 0.0);
+  for (const ObjectModel& model : models_) EXPECT_GT(model.alpha, 0);
+}
+
+TEST_P(RecognizerTest, OneViewMovedByAKnownTransformGivesItBack) {
+  std::mt19937_64 rng = TestRng(2);
+  const Recognizer recognizer(models_, options_);
+  for (int trial = 0; trial < 3; ++trial) {
+    const Pose cam_from_model = CameraLookingAtObject(rng);
+    const Pose world_from_cam(RandomRotation(rng), Eigen::Vector3d(0.3, -0.2, 1.0));
+    SceneModel scene(options_.kind, kWords, options_);
+    scene.AddFrame(ViewOf(objects_[0], cam_from_model, rng), world_from_cam);
+    const std::vector<Detection> detections = recognizer.Recognize(scene);
+    ASSERT_FALSE(detections.empty());
+    EXPECT_EQ(detections.front().obj_id, 1);
+    EXPECT_TRUE(PosesNear(detections.front().world_from_model, world_from_cam * cam_from_model,
+                          2 * kDeg, 0.003));
+    for (const Detection& d : detections) EXPECT_NE(d.obj_id, 2) << "the distractor was detected";
+  }
+}
+
+TEST_P(RecognizerTest, TwoCopiesGiveTwoDetections) {
+  std::mt19937_64 rng = TestRng(3);
+  const Recognizer recognizer(models_, options_);
+  const Pose cam_from_a = CameraLookingAtObject(rng);
+  const Pose cam_from_b = Pose(RandomRotation(rng), Eigen::Vector3d(0.35, 0.05, 1.0));
+  SceneModel scene(options_.kind, kWords, options_);
+  scene.AddFrame(Concatenate(ViewOf(objects_[0], cam_from_a, rng), ViewOf(objects_[0], cam_from_b, rng)),
+                 Pose::Identity());
+  std::vector<Detection> detections = recognizer.Recognize(scene);
+  std::erase_if(detections, [](const Detection& d) { return d.obj_id != 1; });
+  ASSERT_EQ(detections.size(), 2u);
+  const bool a_first = detections[0].world_from_model.TranslationDistanceTo(cam_from_a) < 0.05;
+  EXPECT_TRUE(PosesNear(detections[a_first ? 0 : 1].world_from_model, cam_from_a, 2 * kDeg, 0.003));
+  EXPECT_TRUE(PosesNear(detections[a_first ? 1 : 0].world_from_model, cam_from_b, 2 * kDeg, 0.003));
+}
+
+TEST_P(RecognizerTest, AbsentObjectIsNotDetected) {
+  std::mt19937_64 rng = TestRng(4);
+  const Recognizer recognizer(models_, options_);
+  SceneModel scene(options_.kind, kWords, options_);
+  scene.AddFrame(ViewOf(objects_[1], CameraLookingAtObject(rng), rng), Pose::Identity());
+  const std::vector<Detection> detections = recognizer.Recognize(scene);
+  ASSERT_FALSE(detections.empty());
+  for (const Detection& d : detections) EXPECT_EQ(d.obj_id, 2);
+}
+
+TEST_P(RecognizerTest, EmptySceneAndEmptyModelGiveNothing) {
+  const Recognizer recognizer(models_, options_);
+  SceneModel scene(options_.kind, kWords, options_);
+  EXPECT_TRUE(recognizer.Recognize(scene).empty());
+  scene.AddFrame(FrameWords{}, Pose::Identity());  // a frame without keypoints
+  EXPECT_TRUE(recognizer.Recognize(scene).empty());
+  ObjectModelBuilder builder(9, "empty", vocabulary_, options_);
+  const ObjectModel empty = builder.Finish();
+  EXPECT_EQ(empty.ComponentCount(), 0);
+  EXPECT_TRUE(recognizer.Correlate(empty, scene).empty());
+}
+
+TEST_P(RecognizerTest, ModelFilesRoundTripAndRefuseDamage) {
+  TempDir dir;
+  const auto path = ObjectModelPath(dir.path(), 1);
+  SaveObjectModel(models_[0], path);
+  EXPECT_EQ(models_[0].FileBytes(), std::filesystem::file_size(path));
+  const ObjectModel loaded = LoadObjectModel(path);
+  EXPECT_EQ(loaded.obj_id, 1);
+  EXPECT_EQ(loaded.kind, models_[0].kind);
+  EXPECT_EQ(loaded.alpha, models_[0].alpha);
+  ASSERT_EQ(loaded.ComponentCount(), models_[0].ComponentCount());
+  for (std::size_t w = 0; w < loaded.words.size(); ++w)
+    for (std::size_t c = 0; c < loaded.words[w].components().size(); ++c) {
+      const PoseGaussian& a = loaded.words[w].components()[c];
+      const PoseGaussian& b = models_[0].words[w].components()[c];
+      EXPECT_EQ(a.weight, b.weight);
+      EXPECT_TRUE(PosesNear(a.mean, b.mean, 1e-9, 1e-12));
+      EXPECT_NEAR((a.covariance - b.covariance).norm(), 0, 1e-6 * b.covariance.norm());
+    }
+  // A flipped byte in the middle is a corrupt file, not a crash.
+  std::string bytes = ::posebench::testing::ReadFile(path);
+  bytes[bytes.size() / 2] ^= 0x5a;
+  ::posebench::testing::WriteFile(path, bytes);
+  EXPECT_THROW(LoadObjectModel(path), InputError);
+  // A vocabulary file is not a model.
+  vocabulary_.Save(dir / "v.pbvocab");
+  EXPECT_THROW(LoadObjectModel(dir / "v.pbvocab"), InputError);
+}
+
+TEST_P(RecognizerTest, ModelSetsAreChecked) {
+  TempDir dir;
+  EXPECT_THROW(LoadModelSet(dir.path()), InputError);  // no models
+  EXPECT_THROW(LoadModelSet(dir / "absent"), InputError);
+  SaveObjectModel(models_[0], ObjectModelPath(dir.path(), 1));
+  EXPECT_THROW(LoadModelSet(dir.path()), InputError);  // no vocabulary
+  TestVocabulary().Save(VocabularyPathIn(dir.path()));  // another vocabulary
+  EXPECT_THROW(LoadModelSet(dir.path()), InputError);
+  vocabulary_.Save(VocabularyPathIn(dir.path()));
+  const ModelSet set = LoadModelSet(dir.path());
+  ASSERT_EQ(set.models.size(), 1u);
+  EXPECT_EQ(set.models[0].obj_id, 1);
+}
+
+TEST_P(RecognizerTest, SameInputSameOutputOnAnyThreadCount) {
+  std::mt19937_64 rng = TestRng(5);
+  SceneModel scene(options_.kind, kWords, options_);
+  scene.AddFrame(Concatenate(ViewOf(objects_[0], CameraLookingAtObject(rng), rng),
+                             ViewOf(objects_[1], Pose(RandomRotation(rng), {0.4, 0, 1}), rng)),
+                 Pose::Identity());
+  RecognizerOptions one = options_;
+  one.threads = 1;
+  const std::vector<Detection> a = Recognizer(models_, one).Recognize(scene);
+  const std::vector<Detection> b = Recognizer(models_, options_).Recognize(scene);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].obj_id, b[i].obj_id);
+    EXPECT_EQ(a[i].score, b[i].score);
+    EXPECT_EQ(a[i].world_from_model.ToMatrix(), b[i].world_from_model.ToMatrix());
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Kinds, RecognizerTest,
+                         ::testing::Values(MixtureKind::kMog6d, MixtureKind::kMopg),
+                         [](const auto& info) { return std::string(MixtureKindName(info.param)); });
+
+}  // namespace
+}  // namespace posebench::recognizer
