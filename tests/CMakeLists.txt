@@ -13,3 +13,5 @@ add_dependencies(tests_cli_test posebench)
 posebench_add_test(tests/turntable_cli_test SOURCES turntable_cli_test.cc LIBS posebench::core)
 add_dependencies(tests_turntable_cli_test posebench)
 posebench_add_test(tests/vocab_test SOURCES vocab_test.cc LIBS posebench::tools opencv_imgcodecs opencv_imgproc)
+posebench_add_test(tests/evaluate_test SOURCES evaluate_test.cc
+  LIBS posebench::tools posebench::recognizer_eval posebench::sim nlohmann_json::nlohmann_json)

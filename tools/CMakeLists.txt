@@ -8,6 +8,8 @@ posebench_add_library(tools
     version.cc
     vocab.cc
     recognize_commands.cc
+    evaluate.cc
+    report_plots.cc
   PUBLIC_LIBS
     posebench::core
     posebench::sim

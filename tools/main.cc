@@ -18,6 +18,7 @@
 #include "sim/sensor/render_benchmark.h"
 #include "sim/rigs/turntable.h"
 #include "tools/bench.h"
+#include "tools/evaluate.h"
 #include "tools/mesh_info.h"
 #include "tools/preview.h"
 #include "tools/recognize_commands.h"
@@ -268,6 +269,26 @@ int main(int argc, char** argv) {
   compare_cmd->add_option("--threads", compare.threads, "threads, 0 = one per core");
   compare_cmd->add_flag("--quiet", compare.quiet, "no progress bar");
   compare_cmd->callback([&] { run = [&] { posebench::tools::RunCompareModels(compare, std::cout); return 0; }; });
+
+  // evaluate
+  posebench::tools::EvaluateOptions evaluate;
+  bool evaluate_no_vsd = false;
+  auto* evaluate_cmd = app.add_subcommand("evaluate", "score a BOP results CSV against a dataset's ground truth: summary table, metrics.json, PNG plots, report.html");
+  evaluate_cmd->add_option("--data", evaluate.data_dir, "BOP dataset root")->required();
+  evaluate_cmd->add_option("--results", evaluate.results_csv, "BOP results CSV (scene_id,im_id,obj_id,score,R,t,time)")->required();
+  evaluate_cmd->add_option("--out", evaluate.out_dir, "report folder (created)")->required();
+  evaluate_cmd->add_option("--split", evaluate.split, "split folder (default test)");
+  evaluate_cmd->add_option("--overlays", evaluate.overlay_images, "frames with overlays in report.html (default 6)");
+  evaluate_cmd->add_flag("--no-vsd", evaluate_no_vsd, "skip VSD (no renders); AR is then the mean of MSSD and MSPD");
+  evaluate_cmd->add_option("--threads", evaluate.threads, "render threads, 0 = one per core; output is the same for any value");
+  evaluate_cmd->add_flag("--quiet", evaluate.quiet, "no progress bar");
+  evaluate_cmd->callback([&] {
+    run = [&] {
+      evaluate.vsd = !evaluate_no_vsd;
+      posebench::tools::RunEvaluate(evaluate, std::cout);
+      return 0;
+    };
+  });
 
   // bench
   auto* bench_cmd = app.add_subcommand("bench", "benchmarks that print figures and ratios");

@@ -1,0 +1,332 @@
+// posebench evaluate on a tiny rendered BOP dataset: two objects of the default set (the box,
+// diameter 37.7 cm, and the can, 13.7 cm, a symmetric model for ADD-S would need models_info
+// symmetries, which we leave out) seen in two frames. Results equal to the ground truth must score
+// perfectly; results offset by 5 cm must fail the 0.1 d rule (and pass 0.15 d for the box only:
+// 0.15 x 37.7 cm = 5.7 cm > 5 cm > 3.8 cm = 0.1 x 37.7 cm).
+
+#include "tools/evaluate.h"
+
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+#include <regex>
+#include <set>
+#include <sstream>
+
+#include "core/bop_dataset.h"
+#include "core/error.h"
+#include "core/mesh_io.h"
+#include "recognizer/eval/results_csv.h"
+#include "sim/rigs/bop_frames.h"
+#include "sim/rigs/camera_rig.h"
+#include "sim/sensor/render_world.h"
+#include "sim/sensor/sensor_model.h"
+#include "tests/support/test_support.h"
+#include "tools/report_plots.h"
+
+namespace posebench::tools {
+namespace {
+
+namespace fs = std::filesystem;
+namespace ev = posebench::recognizer::eval;
+using ::posebench::testing::TempDir;
+
+class EvaluateTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new TempDir("posebench_evaluate_test");
+    root_ = dir_->path() / "data";
+    const fs::path meshes = ::posebench::testing::SourceDir() / "meshes";
+    const Mesh box = LoadMesh(meshes / "obj_01_box.glb");
+    const Mesh can = LoadMesh(meshes / "obj_02_can.glb");
+    BopWriter writer(root_, "test");
+    const Pose box_model_from_source = writer.WriteModel(1, box);
+    const Pose can_model_from_source = writer.WriteModel(2, can);
+
+    sim::RenderWorld world;
+    const Pose world_from_box;
+    const Pose world_from_can(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.22, -0.12, -0.08));
+    const int box_instance =
+        world.AddObject(world.AddMesh(std::make_shared<Mesh>(box)), world_from_box);
+    const int can_instance =
+        world.AddObject(world.AddMesh(std::make_shared<Mesh>(can)), world_from_can);
+    world.Commit();
+    const sim::IdealSensor sensor;
+    sim::RenderOptions render_options;
+    render_options.threads = 1;
+    writer.BeginScene(1);
+    for (int im_id = 0; im_id < 2; ++im_id) {
+      const Eigen::Vector3d eye =
+          sim::OrbitEye(Eigen::Vector3d(0.05, 0, 0), 25.0, -90.0 + 30.0 * im_id, 1.1);
+      const Pose world_from_cam = sim::WorldFromCamLookingAt(eye, Eigen::Vector3d(0.05, 0, 0));
+      const Pose cam_from_world = world_from_cam.Inverse();
+      const sim::RenderedFrame rendered = world.Render(world_from_cam, CameraIntrinsics::KinectV1(),
+                                                       sensor, render_options, 1, im_id);
+      writer.AddFrame(sim::MakeBopFrame(
+          rendered, im_id, cam_from_world,
+          {{box_instance, 1, cam_from_world * world_from_box * box_model_from_source.Inverse()},
+           {can_instance, 2, cam_from_world * world_from_can * can_model_from_source.Inverse()}}));
+    }
+    writer.Flush();
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+
+  // One estimate per ground-truth instance, at its pose moved by offset_in_cam_m.
+  static std::vector<ev::BopResult> GroundTruthResults(
+      const Eigen::Vector3d& offset_in_cam_m = Eigen::Vector3d::Zero()) {
+    const BopReader reader(root_);
+    const BopScene scene = reader.ReadScene("test", 1);
+    std::vector<ev::BopResult> results;
+    for (const auto& [im_id, gts] : scene.gt) {
+      for (const BopGroundTruth& gt : gts) {
+        const Pose moved(gt.cam_from_model.RotationMatrix(),
+                         gt.cam_from_model.translation() + offset_in_cam_m);
+        results.push_back({1, im_id, gt.obj_id, 0.9 - 0.1 * gt.obj_id, moved, 0.25});
+      }
+    }
+    return results;
+  }
+
+  EvaluateOptions Options(const fs::path& csv, const std::string& out_name) const {
+    EvaluateOptions options;
+    options.data_dir = root_;
+    options.results_csv = csv;
+    options.out_dir = local_.path() / out_name;
+    options.threads = 1;
+    options.quiet = true;
+    return options;
+  }
+
+  fs::path WriteResults(const std::vector<ev::BopResult>& results, const std::string& name) const {
+    const fs::path path = local_.path() / name;
+    ev::WriteBopResults(path, results);
+    return path;
+  }
+
+  static TempDir* dir_;
+  static fs::path root_;
+  TempDir local_{"posebench_evaluate_out"};
+};
+
+TempDir* EvaluateTest::dir_ = nullptr;
+fs::path EvaluateTest::root_;
+
+std::string InputErrorMessage(const EvaluateOptions& options) {
+  std::ostringstream out;
+  try {
+    RunEvaluate(options, out);
+  } catch (const InputError& error) {
+    return error.what();
+  }
+  return "(no InputError)";
+}
+
+TEST_F(EvaluateTest, GroundTruthResultsScorePerfectly) {
+  const EvaluateOptions options = Options(WriteResults(GroundTruthResults(), "gt.csv"), "report");
+  std::ostringstream out;
+  const EvaluateSummary s = RunEvaluate(options, out);
+  EXPECT_EQ(s.estimates, 4);
+  EXPECT_EQ(s.gt_instances, 4);
+  EXPECT_DOUBLE_EQ(s.ar_bop19, 1.0);
+  EXPECT_DOUBLE_EQ(s.ar_vsd, 1.0);
+  EXPECT_DOUBLE_EQ(s.ar_mssd, 1.0);
+  EXPECT_DOUBLE_EQ(s.ar_mspd, 1.0);
+  EXPECT_DOUBLE_EQ(s.precision_01, 1.0);
+  EXPECT_DOUBLE_EQ(s.recall_01, 1.0);
+  EXPECT_DOUBLE_EQ(s.f1_01, 1.0);
+  EXPECT_DOUBLE_EQ(s.recall_015, 1.0);
+  EXPECT_DOUBLE_EQ(s.recognition_rate, 1.0);
+  EXPECT_DOUBLE_EQ(s.share_under_5cm_10deg, 1.0);
+  EXPECT_NEAR(s.median_rot_err_deg, 0.0, 1e-3);
+  EXPECT_NEAR(s.median_trans_err_m, 0.0, 1e-6);
+  EXPECT_NEAR(s.mean_time_per_image_s, 0.25, 1e-12);
+  EXPECT_NE(out.str().find("AR_VSD"), std::string::npos) << out.str();
+
+  const auto metrics =
+      nlohmann::json::parse(::posebench::testing::ReadFile(options.out_dir / "metrics.json"));
+  EXPECT_DOUBLE_EQ(metrics["bop19"]["ar"].get<double>(), 1.0);
+  EXPECT_DOUBLE_EQ(metrics["per_object"]["1"]["ar_mssd"].get<double>(), 1.0);
+  EXPECT_DOUBLE_EQ(metrics["per_object"]["2"]["add_0.1"]["recall"].get<double>(), 1.0);
+  // Confusion matrix: diagonal, no misses.
+  EXPECT_EQ(metrics["recognition"]["confusion"]["counts"],
+            nlohmann::json::parse("[[2, 0, 0], [0, 2, 0]]"));
+
+  // report.html links only files that exist in REPORT_DIR (relative paths, no network).
+  const std::string html = ::posebench::testing::ReadFile(options.out_dir / "report.html");
+  EXPECT_EQ(html.find("http"), std::string::npos);
+  EXPECT_EQ(html.find("<script"), std::string::npos);
+  const std::regex link("(?:src|href)=\"([^\"]+)\"");
+  std::set<std::string> linked;
+  for (auto it = std::sregex_iterator(html.begin(), html.end(), link); it != std::sregex_iterator();
+       ++it)
+    linked.insert((*it)[1]);
+  EXPECT_GE(linked.size(), 8u);  // metrics.json, 5 plots, 2 overlays
+  for (const std::string& file : linked) {
+    EXPECT_FALSE(fs::path(file).is_absolute()) << file;
+    EXPECT_TRUE(fs::is_regular_file(options.out_dir / file)) << file;
+  }
+  for (const char* plot :
+       {"confusion_matrix.png", "rotation_error_hist.png", "translation_error_hist.png",
+        "recall_vs_visib.png", "precision_recall.png"})
+    EXPECT_TRUE(linked.count(plot)) << plot;
+  EXPECT_TRUE(fs::is_regular_file(options.out_dir / "overlays" / "scene_000001_im_000000.png"));
+}
+
+TEST_F(EvaluateTest, ResultsOffsetByFiveCentimetersFailTheTenthOfDiameterRule) {
+  const EvaluateOptions options =
+      Options(WriteResults(GroundTruthResults({0.05, 0, 0}), "offset.csv"), "report");
+  std::ostringstream out;
+  const EvaluateSummary s = RunEvaluate(options, out);
+  EXPECT_DOUBLE_EQ(s.recall_01, 0.0);
+  EXPECT_DOUBLE_EQ(s.precision_01, 0.0);
+  // 0.15 d: the box (5.7 cm) passes, the can (2.1 cm) does not.
+  EXPECT_DOUBLE_EQ(s.recall_015, 0.5);
+  EXPECT_DOUBLE_EQ(s.recognition_rate, 0.0);  // 5 cm is beyond 0.1 d of both centers
+  EXPECT_NEAR(s.median_trans_err_m, 0.05, 1e-9);
+  EXPECT_NEAR(s.median_rot_err_deg, 0.0, 1e-3);
+  EXPECT_LT(s.ar_bop19, 0.6);
+  const auto metrics =
+      nlohmann::json::parse(::posebench::testing::ReadFile(options.out_dir / "metrics.json"));
+  EXPECT_EQ(metrics["recognition"]["confusion"]["counts"],
+            nlohmann::json::parse("[[0, 0, 2], [0, 0, 2]]"));
+}
+
+TEST_F(EvaluateTest, WithoutVsdArIsTheMeanOfMssdAndMspd) {
+  EvaluateOptions options = Options(WriteResults(GroundTruthResults(), "gt.csv"), "report");
+  options.vsd = false;
+  options.overlay_images = 0;
+  std::ostringstream out;
+  const EvaluateSummary s = RunEvaluate(options, out);
+  EXPECT_TRUE(std::isnan(s.ar_vsd));
+  EXPECT_DOUBLE_EQ(s.ar_bop19, 1.0);
+  const auto metrics =
+      nlohmann::json::parse(::posebench::testing::ReadFile(options.out_dir / "metrics.json"));
+  EXPECT_TRUE(metrics["bop19"]["ar_vsd"].is_null());
+}
+
+TEST_F(EvaluateTest, SameInputsGiveIdenticalFilesOnAnyThreadCount) {
+  std::vector<ev::BopResult> results = GroundTruthResults();
+  results[1].cam_from_model =
+      Pose(results[1].cam_from_model.RotationMatrix(),
+           results[1].cam_from_model.translation() + Eigen::Vector3d(0, 0.01, 0));
+  const fs::path csv = WriteResults(results, "mixed.csv");
+  EvaluateOptions one = Options(csv, "one");
+  EvaluateOptions two = Options(csv, "two");
+  two.threads = 2;
+  std::ostringstream out;
+  RunEvaluate(one, out);
+  RunEvaluate(two, out);
+  int compared = 0;
+  for (const auto& entry : fs::recursive_directory_iterator(one.out_dir)) {
+    if (!entry.is_regular_file()) continue;
+    const fs::path relative = fs::relative(entry.path(), one.out_dir);
+    EXPECT_EQ(::posebench::testing::ReadFile(entry.path()),
+              ::posebench::testing::ReadFile(two.out_dir / relative))
+        << relative;
+    ++compared;
+  }
+  EXPECT_GE(compared, 9);
+}
+
+TEST_F(EvaluateTest, NoEstimatesScoreZeroAndStillWriteTheReport) {
+  const EvaluateOptions options = Options(WriteResults({}, "empty.csv"), "report");
+  std::ostringstream out;
+  const EvaluateSummary s = RunEvaluate(options, out);
+  EXPECT_EQ(s.estimates, 0);
+  EXPECT_DOUBLE_EQ(s.ar_bop19, 0.0);
+  EXPECT_DOUBLE_EQ(s.recall_01, 0.0);
+  EXPECT_DOUBLE_EQ(s.recognition_rate, 0.0);
+  EXPECT_TRUE(std::isnan(s.median_rot_err_deg));
+  EXPECT_DOUBLE_EQ(s.mean_time_per_image_s, -1.0);
+  EXPECT_TRUE(fs::is_regular_file(options.out_dir / "report.html"));
+  const auto metrics =
+      nlohmann::json::parse(::posebench::testing::ReadFile(options.out_dir / "metrics.json"));
+  EXPECT_TRUE(metrics["errors"]["associated"]["median_rot_err_deg"].is_null());
+  EXPECT_EQ(metrics["recognition"]["confusion"]["counts"],
+            nlohmann::json::parse("[[0, 0, 2], [0, 0, 2]]"));
+}
+
+TEST_F(EvaluateTest, UnknownObjectIdIsAnInputErrorNamingTheLine) {
+  std::vector<ev::BopResult> results = GroundTruthResults();
+  results[1].obj_id = 99;
+  const EvaluateOptions options = Options(WriteResults(results, "unknown.csv"), "report");
+  const std::string message = InputErrorMessage(options);
+  EXPECT_NE(message.find("unknown.csv:line 3"), std::string::npos) << message;  // header is line 1
+  EXPECT_NE(message.find("obj_id 99"), std::string::npos) << message;
+  EXPECT_FALSE(fs::exists(options.out_dir / "metrics.json"));
+  EXPECT_FALSE(fs::exists(options.out_dir / "report.html"));
+}
+
+TEST_F(EvaluateTest, RowForAnImageNotInTheDatasetIsAnInputError) {
+  std::vector<ev::BopResult> results = GroundTruthResults();
+  results[2].im_id = 7;
+  const EvaluateOptions options = Options(WriteResults(results, "missing.csv"), "report");
+  const std::string message = InputErrorMessage(options);
+  EXPECT_NE(message.find("missing.csv:line 4"), std::string::npos) << message;
+  EXPECT_NE(message.find("scene 1 image 7"), std::string::npos) << message;
+  results[2].im_id = 0;
+  results[2].scene_id = 5;
+  const std::string scene_message =
+      InputErrorMessage(Options(WriteResults(results, "missing_scene.csv"), "report"));
+  EXPECT_NE(scene_message.find("scene 5 image 0"), std::string::npos) << scene_message;
+}
+
+TEST_F(EvaluateTest, MalformedRowIsAnInputErrorNamingTheLine) {
+  const fs::path csv = local_.path() / "bad.csv";
+  ::posebench::testing::WriteFile(
+      csv, "scene_id,im_id,obj_id,score,R,t,time\n1,0,1,0.5,1 0 0,0 0 1,-1\n");
+  const std::string message = InputErrorMessage(Options(csv, "report"));
+  EXPECT_NE(message.find("bad.csv:line 2"), std::string::npos) << message;
+}
+
+TEST_F(EvaluateTest, DatasetWithoutModelsInfoIsAnInputErrorNamingTheFile) {
+  const fs::path copy = local_.path() / "data_copy";
+  fs::copy(root_, copy, fs::copy_options::recursive);
+  fs::remove(copy / "models" / "models_info.json");
+  EvaluateOptions options = Options(WriteResults(GroundTruthResults(), "gt.csv"), "report");
+  options.data_dir = copy;
+  const std::string message = InputErrorMessage(options);
+  EXPECT_NE(message.find("models_info.json"), std::string::npos) << message;
+}
+
+TEST_F(EvaluateTest, BadOptionsNameTheFlag) {
+  EvaluateOptions options = Options(WriteResults(GroundTruthResults(), "gt.csv"), "report");
+  options.overlay_images = -1;
+  EXPECT_NE(InputErrorMessage(options).find("--overlays"), std::string::npos);
+  options = Options(local_.path() / "absent.csv", "report");
+  EXPECT_NE(InputErrorMessage(options).find("absent.csv"), std::string::npos);
+}
+
+TEST(ReportPlotsTest, NiceTicksAreRoundAndInsideTheRange) {
+  const std::vector<double> ticks = NiceTicks(0, 1, 5);
+  ASSERT_EQ(ticks.size(), 6u);
+  EXPECT_DOUBLE_EQ(ticks[1], 0.2);
+  EXPECT_DOUBLE_EQ(ticks.back(), 1.0);
+  const std::vector<double> wide = NiceTicks(3, 47, 6);
+  EXPECT_DOUBLE_EQ(wide.front(), 10.0);  // (47 - 3) / 6 = 7.3: step 10
+  EXPECT_DOUBLE_EQ(wide.back(), 40.0);
+}
+
+TEST(ReportPlotsTest, PlotsHaveTheirSizeAndAreDeterministic) {
+  HistogramPlot histogram;
+  histogram.bin_edges = {0, 1, 2, 3};
+  histogram.counts = {1, 4, 2};
+  const cv::Mat a = DrawHistogram(histogram);
+  EXPECT_EQ(a.size(), histogram.size_px);
+  EXPECT_EQ(EncodePng(a), EncodePng(DrawHistogram(histogram)));
+  HeatmapPlot heatmap;
+  heatmap.row_names = {"a", "b"};
+  heatmap.col_names = {"a", "b", "miss"};
+  heatmap.values = {{3, 0, 1}, {0, 4, 0}};
+  const cv::Mat h = DrawHeatmap(heatmap);
+  EXPECT_GT(h.cols, 0);
+  LinePlot line;
+  line.series.push_back({"s", {0, 1}, {0, 1}, {0, 0, 255}, true});
+  EXPECT_EQ(DrawLinePlot(line).size(), line.size_px);
+}
+
+}  // namespace
+}  // namespace posebench::tools
