@@ -478,6 +478,8 @@ CompareModelsSummary RunCompareModels(const CompareModelsOptions& options, std::
     Pose world_from_model;  // the random rigid transform (ground truth)
     int predicted = -1;     // obj_id of the best-scoring model, -1 when none
     double best_score = 0, translation_error_m = 0, rotation_error_deg = 0, seconds = 0;
+    long long pairs = 0, hypotheses = 0;  // summed over the models compared
+    int components = 0;                   // of the evaluation model
   };
   std::vector<Trial> trials;
   for (int obj_id : reader.ObjectIds()) {
@@ -520,11 +522,13 @@ CompareModelsSummary RunCompareModels(const CompareModelsOptions& options, std::
       const Pose& cam_from_model = frame.gt[std::size_t(ref.gt_index)].cam_from_model;
       evaluation.AddFrame(view, trial.world_from_model * cam_from_model.Inverse());
     }
+    trial.components = evaluation.ComponentCount();
     const auto start = std::chrono::steady_clock::now();
     double best = 0;
     for (const ObjectModel& model : models) {
       if (model.alpha <= 0) continue;
-      const std::vector<recognizer::Mode> modes = recognizer.Correlate(model, evaluation);
+      const std::vector<recognizer::Mode> modes =
+          recognizer.Correlate(model, evaluation, &trial.pairs, &trial.hypotheses);
       if (modes.empty()) continue;
       const double score = modes.front().density / model.alpha;
       if (score > best) {
@@ -546,6 +550,12 @@ CompareModelsSummary RunCompareModels(const CompareModelsOptions& options, std::
   CompareModelsSummary summary;
   summary.trials = int(trials.size());
   std::vector<double> translation_errors, rotation_errors, seconds;
+  double mean_pairs = 0, mean_hypotheses = 0, mean_components = 0;
+  for (const Trial& trial : trials) {
+    mean_pairs += double(trial.pairs) / double(trials.size());
+    mean_hypotheses += double(trial.hypotheses) / double(trials.size());
+    mean_components += double(trial.components) / double(trials.size());
+  }
   std::map<int, std::map<int, int>> confusion;  // true obj_id -> predicted obj_id (-1 none)
   for (const Trial& trial : trials) {
     ++confusion[trial.obj_id][trial.predicted];
@@ -600,7 +610,10 @@ CompareModelsSummary RunCompareModels(const CompareModelsOptions& options, std::
       << Format("%.2f", r_mean) << " deg, std " << Format("%.2f", r_std) << " deg, median "
       << Format("%.2f", summary.median_rotation_error_deg) << " deg\n";
   out << "comparison of one evaluation model with " << models.size() << " models: median "
-      << Format("%.1f", median(seconds) * 1e3) << " ms\n";
+      << Format("%.1f", median(seconds) * 1e3) << " ms (evaluation models of "
+      << Format("%.0f", mean_components) << " components on average: "
+      << Format("%.0f", mean_pairs) << " component pairs, " << Format("%.0f", mean_hypotheses)
+      << " hypotheses after pruning)\n";
 
   if (!options.out_json.empty()) {
     json trials_json = json::array();

@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <array>
 #include <limits>
+#include <map>
 #include <memory>
 #include <numbers>
 #include <sstream>
@@ -32,7 +34,14 @@ struct Prepared {
   Pose mean;
   Pose mean_inverse;  // kMopg: Log(x * mu^-1)
   Vector6d mean_vector;  // kMog6d: v(mu)
+  // A cheap reject before the 6-D residual: the Mahalanobis distance is at least the rotation
+  // block's, which is at least |e_rot|^2 / max eigenvalue of that block. Components whose rotation
+  // residual alone puts them beyond kRejectMahalanobis2 contribute below exp(-kReject / 2).
+  double max_rotation_var = 0;   // largest eigenvalue of the rotation block, rad^2
+  double min_abs_quaternion_dot = 0;  // kMopg: |q_x . q_mu| below this means beyond the bound
 };
+
+constexpr double kRejectMahalanobis2 = 50.0;  // exp(-25) ~ 1e-11 of the component's peak
 
 // A hash of the mean translations on a cubic grid of the neighbourhood size: a query visits the
 // 27 cells around the point, so only nearby components are touched.
@@ -100,6 +109,14 @@ class ModeSearch {
       p.mean = g.mean;
       p.mean_inverse = g.mean.Inverse();
       p.mean_vector = Mog6dVector(g.mean);
+      p.max_rotation_var =
+          Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(g.covariance.bottomRightCorner<3, 3>(),
+                                                         Eigen::EigenvaluesOnly)
+              .eigenvalues()
+              .maxCoeff();
+      // The relative angle theta = 2 acos|q_x . q_mu|; reject when theta^2 > bound * var.
+      const double max_angle = std::sqrt(kRejectMahalanobis2 * std::max(p.max_rotation_var, 0.0));
+      p.min_abs_quaternion_dot = max_angle >= std::numbers::pi ? -1.0 : std::cos(0.5 * max_angle);
       prepared_.push_back(p);
     }
     grid_ = std::make_unique<TranslationGrid>(prepared_, options.neighbourhood_m);
@@ -114,6 +131,12 @@ class ModeSearch {
     const Vector6d x_vector = kind_ == MixtureKind::kMog6d ? Mog6dVector(x) : Vector6d::Zero();
     for (int i : neighbours_) {
       const Prepared& p = prepared_[i];
+      if (kind_ == MixtureKind::kMopg) {
+        if (std::abs(x.rotation().dot(p.mean.rotation())) < p.min_abs_quaternion_dot) continue;
+      } else if ((x_vector.tail<3>() - p.mean_vector.tail<3>()).squaredNorm() >
+                 kRejectMahalanobis2 * p.max_rotation_var) {
+        continue;
+      }
       const Vector6d e =
           kind_ == MixtureKind::kMog6d ? Vector6d(x_vector - p.mean_vector) : (x * p.mean_inverse).Log();
       const Vector6d lambda_e = p.precision * e;
@@ -205,23 +228,40 @@ std::vector<Mode> FindModes(MixtureKind kind, std::span<const PoseGaussian> mixt
   ModeSearch search(kind, mixture, options);
   const std::vector<Prepared>& prepared = search.prepared();
 
-  // Starts: the highest peaks among the components that are not negligible by weight.
+  // Starts: one per cluster. The components that are not negligible by weight are binned by mean
+  // translation on a grid of half the neighbourhood; the cells with the largest summed peaks give
+  // a start each, at their highest peak. Starting from every centroid (GMmodes) would spend most
+  // of the time climbing the same few peaks from hundreds of nearby starts.
   double max_weight = 0;
   for (const PoseGaussian& g : mixture) max_weight = std::max(max_weight, g.weight);
-  std::vector<int> starts;
-  for (int i = 0; i < static_cast<int>(mixture.size()); ++i) {
-    if (mixture[i].weight >= kMinStartWeightFraction * max_weight) starts.push_back(i);
-  }
-  auto higher_peak = [&prepared](int a, int b) {
-    const double pa = prepared[a].log_coefficient, pb = prepared[b].log_coefficient;
-    return pa > pb || (pa == pb && a < b);
+  const double cell_m = 0.5 * options.neighbourhood_m;
+  struct Cell {
+    double peak_sum = 0;
+    int best = -1;
   };
-  if (static_cast<int>(starts.size()) > options.max_starts) {
-    std::nth_element(starts.begin(), starts.begin() + options.max_starts, starts.end(),
-                     higher_peak);
-    starts.resize(options.max_starts);
+  // Cells are 6-D: translation, and the rotation vector in bins of kStartRotationCellRad, so that
+  // poses at one place with different rotations (symmetries, two objects) start separately.
+  constexpr double kStartRotationCellRad = 20 * std::numbers::pi / 180;
+  std::map<std::array<int, 6>, Cell> cells;
+  for (int i = 0; i < static_cast<int>(mixture.size()); ++i) {
+    if (mixture[i].weight < kMinStartWeightFraction * max_weight) continue;
+    const Eigen::Vector3i c = (prepared[i].mean.translation() / cell_m).array().floor().cast<int>();
+    const Eigen::Vector3i r =
+        (prepared[i].mean_vector.tail<3>() / kStartRotationCellRad).array().floor().cast<int>();
+    Cell& cell = cells[{c.x(), c.y(), c.z(), r.x(), r.y(), r.z()}];
+    cell.peak_sum += std::exp(prepared[i].log_coefficient);
+    if (cell.best < 0 || prepared[i].log_coefficient > prepared[cell.best].log_coefficient)
+      cell.best = i;  // ties keep the lower index (i increases)
   }
-  std::sort(starts.begin(), starts.end(), higher_peak);
+  std::vector<Cell> ranked;
+  ranked.reserve(cells.size());
+  for (const auto& [key, cell] : cells) ranked.push_back(cell);
+  std::sort(ranked.begin(), ranked.end(), [](const Cell& a, const Cell& b) {
+    return a.peak_sum > b.peak_sum || (a.peak_sum == b.peak_sum && a.best < b.best);
+  });
+  if (static_cast<int>(ranked.size()) > options.max_starts) ranked.resize(options.max_starts);
+  std::vector<int> starts;
+  for (const Cell& cell : ranked) starts.push_back(cell.best);
 
   std::vector<Mode> modes;
   for (int start : starts) {

@@ -11,9 +11,10 @@
 namespace posebench::recognizer {
 
 struct ModeOptions {
-  int max_starts = 64;  // >= 1: start from the components with the highest peaks (weight *
-                        // density at mean), after dropping those below 0.01 * max weight as
-                        // GMmodes does (dropped ones still count in the density)
+  int max_starts = 32;  // >= 1: starts, one per cluster: components (those above 0.01 * max weight,
+                        // as GMmodes; lighter ones still count in the density) binned by mean
+                        // translation in cells of neighbourhood_m / 2; the cells of largest
+                        // summed peak (weight * density at mean) start at their highest peak
   int max_iterations = 100;      // >= 1: fixed-point iterations per start
   double tolerance = 1e-6;       // > 0: stop when the step norm in chart coordinates is below
   double neighbourhood_m = 0.05; // m, > 0: only components whose mean translation is within this
