@@ -471,9 +471,11 @@ CompareModelsSummary RunCompareModels(const CompareModelsOptions& options, std::
   const std::map<int, BopScene> scenes = ReadScenes(reader, options.split);
   if (scenes.empty())
     throw InputError(reader.root() / options.split, "no scenes in split '" + options.split + "'");
-  // One trial per (object, sequence): the paper's evaluation model of one frame in five.
+  // Trials: the paper's evaluation models of one frame in five (`every`) of an object's second
+  // sequences (all its elevations). The frames of an object split into `every` disjoint subsets
+  // (offsets 0 .. every-1), so each object gives `every` independent evaluation models.
   struct Trial {
-    int obj_id = 0, scene_id = 0;
+    int obj_id = 0, offset = 0;
     std::vector<ObjectFrame> frames;
     Pose world_from_model;  // the random rigid transform (ground truth)
     int predicted = -1;     // obj_id of the best-scoring model, -1 when none
@@ -487,15 +489,14 @@ CompareModelsSummary RunCompareModels(const CompareModelsOptions& options, std::
       out << "obj " << obj_id << ": no trained model, skipped\n";
       continue;
     }
-    std::map<int, std::vector<ObjectFrame>> by_scene;
-    for (const ObjectFrame& f : FramesOfObject(scenes, obj_id)) by_scene[f.scene_id].push_back(f);
-    for (auto& [scene_id, frames] : by_scene) {
+    const std::vector<ObjectFrame> frames = FramesOfObject(scenes, obj_id);
+    for (int offset = 0; offset < options.every && offset < int(frames.size()); ++offset) {
       Trial trial;
       trial.obj_id = obj_id;
-      trial.scene_id = scene_id;
-      for (std::size_t i = 0; i < frames.size(); i += std::size_t(options.every))
+      trial.offset = offset;
+      for (std::size_t i = std::size_t(offset); i < frames.size(); i += std::size_t(options.every))
         trial.frames.push_back(frames[i]);
-      std::mt19937_64 rng(DeriveSeed(options.seed, std::uint64_t(obj_id), std::uint64_t(scene_id)));
+      std::mt19937_64 rng(DeriveSeed(options.seed, std::uint64_t(obj_id), std::uint64_t(offset)));
       const Eigen::Quaterniond rotation = RandomRotation(rng);
       Eigen::Vector3d translation;
       for (int a = 0; a < 3; ++a)
@@ -619,7 +620,7 @@ CompareModelsSummary RunCompareModels(const CompareModelsOptions& options, std::
     json trials_json = json::array();
     for (const Trial& trial : trials)
       trials_json.push_back({{"obj_id", trial.obj_id},
-                             {"scene_id", trial.scene_id},
+                             {"offset", trial.offset},
                              {"frames", trial.frames.size()},
                              {"predicted", trial.predicted},
                              {"score", trial.best_score},
