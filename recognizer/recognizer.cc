@@ -296,7 +296,7 @@ std::vector<Detection> Recognizer::Recognize(const SceneModel& scene,
 // Calibration
 
 CalibrationSummary CalibrateThresholds(std::vector<ObjectModel>* models,
-                                       const std::vector<CalibrationView>& views,
+                                       const std::vector<CalibrationScene>& views,
                                        const RecognizerOptions& options) {
   POSEBENCH_CHECK(models != nullptr);
   CalibrationSummary summary;
@@ -311,20 +311,22 @@ CalibrationSummary CalibrateThresholds(std::vector<ObjectModel>* models,
   std::vector<double> true_by_view(views.size(), 0);
   std::vector<std::vector<double>> false_by_view(views.size());
   ParallelFor(int(views.size()), options.threads, [&](int v) {
-    const CalibrationView& view = views[std::size_t(v)];
+    const CalibrationScene& view = views[std::size_t(v)];
+    POSEBENCH_CHECK(view.views.size() == view.cam_from_model.size());
     SceneModel scene(options.kind, words, options);
-    scene.AddFrame(view.view, Pose::Identity());  // world = the camera of the view
+    for (std::size_t i = 0; i < view.views.size(); ++i)  // world = the model frame
+      scene.AddFrame(view.views[i], view.cam_from_model[i].Inverse());
     for (int m = 0; m < int(models->size()); ++m) {
       const ObjectModel& model = (*models)[std::size_t(m)];
       const int complexity = std::max(1, model.ComponentCount());
       const std::vector<Mode> modes = recognizer.Correlate(model, scene);
       double best_true = 0, best_false = 0;
       for (const Mode& mode : modes) {
-        const Pose cam_from_model = Recognizer::WorldFromModel(model, mode);
+        const Pose world_from_model = Recognizer::WorldFromModel(model, mode);
         const bool right = m == view.model_index &&
-                           cam_from_model.TranslationDistanceTo(view.cam_from_model) <
+                           world_from_model.TranslationDistanceTo(Pose::Identity()) <
                                kCalibrationMaxTranslationM &&
-                           cam_from_model.RotationAngleTo(view.cam_from_model) <
+                           world_from_model.RotationAngleTo(Pose::Identity()) <
                                kCalibrationMaxRotationDeg * kDegToRad;
         const double normalised = mode.density / complexity;
         if (right)
@@ -514,6 +516,11 @@ ModelSet LoadModelSet(const std::filesystem::path& models_dir) {
   if (!fs::exists(vocabulary_path, ec))
     throw InputError(vocabulary_path, "missing: a models folder holds its vocabulary");
   ModelSet set{Vocabulary::Load(vocabulary_path), {}};
+  if (set.vocabulary.descriptor_size() != kSiftDescriptorSize)
+    throw InputError(vocabulary_path, "its words have " +
+                                          std::to_string(set.vocabulary.descriptor_size()) +
+                                          " numbers, SIFT descriptors " +
+                                          std::to_string(kSiftDescriptorSize));
   const std::uint64_t checksum = VocabularyChecksum(set.vocabulary);
   for (const fs::path& file : files) {
     ObjectModel model = LoadObjectModel(file);

@@ -173,11 +173,12 @@ class Recognizer {
   RecognizerOptions options_;
 };
 
-// A held-out training view for threshold calibration: the keypoints of one frame of one object.
-struct CalibrationView {
-  int model_index = 0;   // the object it shows (index into models)
-  FrameWords view;
-  Pose cam_from_model;
+// Held-out training views of one object for threshold calibration, integrated into one scene
+// model (world = the object's model frame), as the recognizer meets objects: over a few views.
+struct CalibrationScene {
+  int model_index = 0;             // the object it shows (index into models)
+  std::vector<FrameWords> views;
+  std::vector<Pose> cam_from_model;  // one per view
 };
 struct CalibrationSummary {
   double kappa = 0;              // alpha_i = kappa * ComponentCount_i
@@ -185,12 +186,12 @@ struct CalibrationSummary {
   double true_q10 = 0, false_q99 = 0;  // of score / complexity
   double train_true_positive_rate = 0, train_false_positive_rate = 0;
 };
-// Sets every model's alpha (seed 000 sec. 2.3: proportional to the model's complexity). Each view
-// becomes a one-frame scene correlated with every model; the best mode of the right model within
-// (2 cm, 15 deg) of the truth is a true score, every other mode's a false score (all divided by
-// the model's complexity); kappa separates them (see recognizer/README.md).
+// Sets every model's alpha (seed 000 sec. 2.3: proportional to the model's complexity). Each
+// calibration scene is correlated with every model; the best mode of the right model within
+// (2 cm, 15 deg) of the truth is a true score, the best other mode of each model a false score
+// (all divided by the model's complexity); kappa separates them (see recognizer/README.md).
 CalibrationSummary CalibrateThresholds(std::vector<ObjectModel>* models,
-                                       const std::vector<CalibrationView>& views,
+                                       const std::vector<CalibrationScene>& scenes,
                                        const RecognizerOptions& options);
 
 // Options for recognizing with these models: the method and the front-end settings they were

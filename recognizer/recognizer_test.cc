@@ -84,7 +84,7 @@ class RecognizerTest : public ::testing::TestWithParam<MixtureKind> {
     options_.threads = 2;
     std::mt19937_64 rng = TestRng(1);
     objects_ = {MakeObject(rng, 150), MakeObject(rng, 150)};
-    std::vector<CalibrationView> calibration;
+    std::vector<CalibrationScene> calibration;
     for (int o = 0; o < 2; ++o) {
       ObjectModelBuilder builder(o + 1, "object" + std::to_string(o + 1), vocabulary_, options_);
       for (int v = 0; v < 12; ++v) {
@@ -95,7 +95,7 @@ class RecognizerTest : public ::testing::TestWithParam<MixtureKind> {
       models_.push_back(builder.Finish());
       for (int v = 0; v < 4; ++v) {
         const Pose cam_from_model = CameraLookingAtObject(rng);
-        calibration.push_back({o, ViewOf(objects_[o], cam_from_model, rng), cam_from_model});
+        calibration.push_back({o, {ViewOf(objects_[o], cam_from_model, rng)}, {cam_from_model}});
       }
     }
     calibration_ = CalibrateThresholds(&models_, calibration, options_);

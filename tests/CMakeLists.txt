@@ -15,3 +15,8 @@ add_dependencies(tests_turntable_cli_test posebench)
 posebench_add_test(tests/vocab_test SOURCES vocab_test.cc LIBS posebench::tools opencv_imgcodecs opencv_imgproc)
 posebench_add_test(tests/evaluate_test SOURCES evaluate_test.cc
   LIBS posebench::tools posebench::recognizer_eval posebench::sim nlohmann_json::nlohmann_json)
+posebench_add_test(tests/recognizer_cli_test SOURCES recognizer_cli_test.cc
+  LIBS posebench::recognizer nlohmann_json::nlohmann_json TIMEOUT 600)
+add_dependencies(tests_recognizer_cli_test posebench)
+posebench_add_test(tests/run_suite_test SOURCES run_suite_test.cc
+  LIBS posebench::tools nlohmann_json::nlohmann_json)

@@ -10,6 +10,7 @@ posebench_add_library(tools
     recognize_commands.cc
     evaluate.cc
     report_plots.cc
+    run_suite.cc
   PUBLIC_LIBS
     posebench::core
     posebench::sim

@@ -22,6 +22,7 @@
 #include "tools/mesh_info.h"
 #include "tools/preview.h"
 #include "tools/recognize_commands.h"
+#include "tools/run_suite.h"
 #include "tools/vocab.h"
 #include "tools/version.h"
 
@@ -236,6 +237,7 @@ int main(int argc, char** argv) {
   train_cmd->add_option("--word-ratio", train.word_ratio, "vote only when the nearest word is at most this times the second's distance (default 0.8: 20 % closer)");
   train_cmd->add_option("--sift-contrast", train.sift_contrast_threshold, "SIFT contrast threshold (default 0.04)");
   train_cmd->add_option("--calibration-every", train.calibration_every, "hold out one frame in N to calibrate the thresholds (default 9)");
+  train_cmd->add_option("--calibration-views", train.calibration_views, "held-out frames per calibration scene (default 4)");
   train_cmd->add_option("--objects", train.obj_ids, "obj_ids to train (default all)")->delimiter(',');
   train_cmd->add_option("--threads", train.threads, "threads, 0 = one per core; output is the same for any value");
   train_cmd->add_flag("--overwrite", train.overwrite, "replace the models in a non-empty folder");
@@ -252,6 +254,7 @@ int main(int argc, char** argv) {
   recognize_cmd->add_option("--recognize-every", recognize.recognize_every, "recognize after every N frames of a scene (default 1)");
   recognize_cmd->add_flag("--single-frame", recognize.single_frame, "every frame its own scene (no camera poses needed)");
   recognize_cmd->add_option("--scenes", recognize.scene_ids, "scene ids (default all)")->delimiter(',');
+  recognize_cmd->add_option("--objects", recognize.obj_ids, "obj_ids of the models to use (default all)")->delimiter(',');
   recognize_cmd->add_option("--threads", recognize.threads, "threads, 0 = one per core");
   recognize_cmd->add_flag("--quiet", recognize.quiet, "no progress bar");
   recognize_cmd->callback([&] { run = [&] { posebench::tools::RunRecognize(recognize, &std::cout); return 0; }; });
@@ -289,6 +292,16 @@ int main(int argc, char** argv) {
       return 0;
     };
   });
+
+  // run
+  posebench::tools::RunSuiteOptions suite_run;
+  auto* run_cmd = app.add_subcommand("run", "the whole pipeline from a suite file (turntables, train, test scenes, recognize, evaluate) and its pass/fail gate: exit 1 when a threshold fails");
+  run_cmd->add_option("suite", suite_run.suite_path, "suite file (JSON, see scenes/SUITES.md)")->required();
+  run_cmd->add_option("--work", suite_run.work_dir, "work folder of the stages (default ./work/<suite file stem>)");
+  run_cmd->add_option("--threads", suite_run.threads, "threads of every stage, 0 = one per core");
+  run_cmd->add_flag("--quiet", suite_run.quiet, "no progress bars or stage logs (stage lines and the table stay)");
+  run_cmd->add_flag("--force", suite_run.force, "redo every stage even when its inputs have not changed");
+  run_cmd->callback([&] { run = [&] { return posebench::tools::RunSuite(suite_run, std::cout).all_passed ? 0 : 1; }; });
 
   // bench
   auto* bench_cmd = app.add_subcommand("bench", "benchmarks that print figures and ratios");

@@ -27,7 +27,7 @@
 namespace posebench::tools {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
-using recognizer::CalibrationView;
+using recognizer::CalibrationScene;
 using recognizer::FrameWords;
 using recognizer::ObjectModel;
 using recognizer::RecognizerOptions;
@@ -165,6 +165,7 @@ void TrainOptions::Check() const {
   if (!recognizer::ParseMixtureKind(method))
     throw InputError("--method: must be mog6d or mopg, got '" + method + "'");
   if (calibration_every < 2) throw InputError("--calibration-every: must be at least 2");
+  if (calibration_views < 1) throw InputError("--calibration-views: must be at least 1");
   if (threads < 0) throw InputError("--threads: must be >= 0");
 }
 
@@ -175,6 +176,10 @@ TrainSummary RunTrain(const TrainOptions& options, std::ostream* log) {
   const fs::path vocabulary_path =
       options.vocabulary.empty() ? DefaultVocabularyPath() : options.vocabulary;
   const recognizer::Vocabulary vocabulary = recognizer::Vocabulary::Load(vocabulary_path);
+  if (vocabulary.descriptor_size() != recognizer::kSiftDescriptorSize)
+    throw InputError(vocabulary_path, "its words have " + std::to_string(vocabulary.descriptor_size()) +
+                                          " numbers, SIFT descriptors " +
+                                          std::to_string(recognizer::kSiftDescriptorSize));
   RecognizerOptions recognizer_options;
   recognizer_options.kind = *recognizer::ParseMixtureKind(options.method);
   recognizer_options.max_word_ratio = options.word_ratio;
@@ -205,7 +210,7 @@ TrainSummary RunTrain(const TrainOptions& options, std::ostream* log) {
   ProgressBar progress(total_frames, "frames", options.quiet);
   std::int64_t done = 0;
   std::vector<ObjectModel> models;
-  std::vector<CalibrationView> calibration;
+  std::vector<CalibrationScene> calibration;
   const int threads = ResolveThreadCount(options.threads);
   for (std::size_t o = 0; o < obj_ids.size(); ++o) {
     const int obj_id = obj_ids[o];
@@ -255,7 +260,12 @@ TrainSummary RunTrain(const TrainOptions& options, std::ostream* log) {
         Described& d = described[std::size_t(k)];
         const std::size_t index = first + std::size_t(k);
         if (int(index % std::size_t(options.calibration_every)) == options.calibration_every / 2) {
-          calibration.push_back({int(models.size()), std::move(d.words), d.cam_from_model});
+          // Consecutive held-out frames of one object form a calibration scene.
+          if (calibration.empty() || calibration.back().model_index != int(models.size()) ||
+              int(calibration.back().views.size()) >= options.calibration_views)
+            calibration.push_back({int(models.size()), {}, {}});
+          calibration.back().views.push_back(std::move(d.words));
+          calibration.back().cam_from_model.push_back(d.cam_from_model);
           ++summary.calibration_frames;
         } else {
           builder.AddView(d.words, d.cam_from_model, d.depth_m, d.mask, d.intrinsics);
@@ -294,7 +304,8 @@ TrainSummary RunTrain(const TrainOptions& options, std::ostream* log) {
                    {"vocabulary_provenance", vocabulary.provenance()},
                    {"kappa", calibrated.kappa},
                    {"calibration",
-                    {{"views", int(calibration.size())},
+                    {{"scenes", int(calibration.size())},
+                     {"frames", summary.calibration_frames},
                      {"true_scores", calibrated.true_scores},
                      {"false_scores", calibrated.false_scores},
                      {"true_q10", calibrated.true_q10},
@@ -355,6 +366,18 @@ void RecognizeOptions::Check() const {
 RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log) {
   options.Check();
   recognizer::ModelSet set = recognizer::LoadModelSet(options.models_dir);
+  if (!options.obj_ids.empty()) {
+    std::vector<ObjectModel> chosen;
+    for (int obj_id : options.obj_ids) {
+      const auto it = std::find_if(set.models.begin(), set.models.end(),
+                                   [&](const ObjectModel& m) { return m.obj_id == obj_id; });
+      if (it == set.models.end())
+        throw InputError("--objects: no model of obj_id " + std::to_string(obj_id) + " in " +
+                         options.models_dir.string());
+      chosen.push_back(std::move(*it));
+    }
+    set.models = std::move(chosen);
+  }
   const BopReader reader(options.data_dir);
   RecognizerOptions recognizer_options;
   recognizer_options.threads = options.threads;
@@ -482,6 +505,7 @@ CompareModelsSummary RunCompareModels(const CompareModelsOptions& options, std::
     double best_score = 0, translation_error_m = 0, rotation_error_deg = 0, seconds = 0;
     long long pairs = 0, hypotheses = 0;  // summed over the models compared
     int components = 0;                   // of the evaluation model
+    std::vector<double> densities;        // best mode density per model (0 = no mode)
   };
   std::vector<Trial> trials;
   for (int obj_id : reader.ObjectIds()) {
@@ -527,10 +551,12 @@ CompareModelsSummary RunCompareModels(const CompareModelsOptions& options, std::
     const auto start = std::chrono::steady_clock::now();
     double best = 0;
     for (const ObjectModel& model : models) {
+      trial.densities.push_back(0);
       if (model.alpha <= 0) continue;
       const std::vector<recognizer::Mode> modes =
           recognizer.Correlate(model, evaluation, &trial.pairs, &trial.hypotheses);
       if (modes.empty()) continue;
+      trial.densities.back() = modes.front().density;
       const double score = modes.front().density / model.alpha;
       if (score > best) {
         best = score;
@@ -625,7 +651,8 @@ CompareModelsSummary RunCompareModels(const CompareModelsOptions& options, std::
                              {"predicted", trial.predicted},
                              {"score", trial.best_score},
                              {"translation_error_m", trial.translation_error_m},
-                             {"rotation_error_deg", trial.rotation_error_deg}});
+                             {"rotation_error_deg", trial.rotation_error_deg},
+                             {"best_density_per_model", trial.densities}});
     const json document = {{"recognition_rate", summary.recognition_rate},
                            {"trials", summary.trials},
                            {"correct", summary.correct},

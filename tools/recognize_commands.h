@@ -24,6 +24,7 @@ struct TrainOptions {
   double word_ratio = 0.8;           // a keypoint votes when its nearest word is d1 <= ratio * d2
   double sift_contrast_threshold = 0.04;  // SIFT's contrast threshold (OpenCV default 0.04)
   int calibration_every = 9;         // one frame in this many is held out to calibrate alpha
+  int calibration_views = 4;         // held-out frames (consecutive) per calibration scene
   std::vector<int> obj_ids;          // objects to train (empty = all of models_info.json)
   int threads = 0;                   // 0 = one per core; never changes the output
   bool overwrite = false;            // allow a non-empty out_dir
@@ -50,6 +51,7 @@ struct RecognizeOptions {
   int recognize_every = 1;           // recognize after every N frames of a scene (>= 1)
   bool single_frame = false;         // every frame its own scene (no camera poses needed)
   std::vector<int> scene_ids;        // empty = all scenes of the split
+  std::vector<int> obj_ids;          // models to use (empty = every model of the folder)
   int threads = 0;
   bool quiet = false;
   void Check() const;

@@ -1,0 +1,225 @@
+// The MoG recognizer end to end through the CLI, as its users run it: turntable sequences of a
+// few default objects, `posebench train` (both methods), `posebench compare-models` (seed 000's
+// protocol), `posebench recognize` and `posebench evaluate`, and the bad inputs of issue 5.
+// Thresholds are loose enough for the CI time (small sequences) and tight enough that a broken
+// part (lift, words, mixtures, correlation, modes, thresholds) fails them: chance is 1 in 3.
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include "recognizer/eval/results_csv.h"
+#include "recognizer/vocabulary/vocabulary.h"
+#include "tests/support/test_support.h"
+
+namespace posebench {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::CommandResult;
+using testing::RunPosebench;
+using testing::TempDir;
+
+std::string Quoted(const fs::path& path) {
+  std::string text = "'";
+  text.append(path.string()).append("'");
+  return text;
+}
+
+std::string Meshes() {
+  std::string text;
+  for (const char* name : {"obj_01_box", "obj_06_box", "obj_09_jar"})
+    text.append(" --mesh ").append(Quoted(testing::SourceDir() / "meshes" / (std::string(name) + ".glb")));
+  return text;
+}
+
+void ExpectInputError(const std::string& arguments, const std::string& needle) {
+  const CommandResult r = RunPosebench(arguments);
+  EXPECT_EQ(r.exit_code, 2) << arguments << "\nstdout: " << r.out << "\nstderr: " << r.err;
+  ASSERT_FALSE(r.err.empty()) << arguments;
+  EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << "not one line: " << r.err;
+  EXPECT_NE(r.err.find(needle), std::string::npos) << "stderr: " << r.err;
+}
+
+// Two sequences of three objects (the second: another seed, the table turned by half a step) and
+// models of both methods, made once for the whole suite.
+class RecognizerCliTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new TempDir("posebench_recognizer_cli");
+    const std::string common = Meshes() + " --frames-per-rev 24 --elevations 30,55 --distance 0.7 --quiet";
+    CommandResult r = RunPosebench("turntable" + common + " --out " + Quoted(*dir_ / "train"));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    r = RunPosebench("turntable" + common + " --seed 1 --start-angle 7.5 --out " +
+                     Quoted(*dir_ / "second"));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    for (const char* method : {"mopg", "mog6d"}) {
+      r = RunPosebench("train --quiet --data " + Quoted(*dir_ / "train") + " --method " + method +
+                       " --out " + Quoted(*dir_ / (std::string("models_") + method)));
+      ASSERT_EQ(r.exit_code, 0) << r.err;
+      train_output_[method] = r.out;
+    }
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  static fs::path Dir() { return dir_->path(); }
+
+  static TempDir* dir_;
+  static std::map<std::string, std::string> train_output_;
+};
+TempDir* RecognizerCliTest::dir_ = nullptr;
+std::map<std::string, std::string> RecognizerCliTest::train_output_;
+
+struct CompareFigures {
+  int correct = -1, trials = -1;
+  double median_translation_mm = -1, median_rotation_deg = -1;
+};
+
+CompareFigures ParseCompare(const std::string& out) {
+  CompareFigures f;
+  std::smatch m;
+  if (std::regex_search(out, m, std::regex(R"(recognition rate: (\d+) / (\d+))"))) {
+    f.correct = std::stoi(m[1]);
+    f.trials = std::stoi(m[2]);
+  }
+  if (std::regex_search(out, m, std::regex(R"(translation error mean [-0-9.]+ mm, std [-0-9.]+ mm, median ([-0-9.]+) mm)")))
+    f.median_translation_mm = std::stod(m[1]);
+  if (std::regex_search(out, m, std::regex(R"(rotation error mean [-0-9.]+ deg, std [-0-9.]+ deg, median ([-0-9.]+) deg)")))
+    f.median_rotation_deg = std::stod(m[1]);
+  return f;
+}
+
+TEST_F(RecognizerCliTest, TrainWritesModelsWithTheirSize) {
+  for (const char* method : {"mopg", "mog6d"}) {
+    const fs::path models = Dir() / (std::string("models_") + method);
+    for (int obj_id = 1; obj_id <= 3; ++obj_id) {
+      char name[32];
+      std::snprintf(name, sizeof(name), "obj_%06d.pbmodel", obj_id);
+      ASSERT_TRUE(fs::exists(models / name)) << name;
+      EXPECT_LT(fs::file_size(models / name), 1u << 20) << "a model is over 1 MB";
+    }
+    EXPECT_TRUE(fs::exists(models / "vocabulary.pbvocab"));
+    const nlohmann::json manifest = nlohmann::json::parse(testing::ReadFile(models / "models.json"));
+    EXPECT_EQ(manifest["method"], method);
+    ASSERT_EQ(manifest["objects"].size(), 3u);
+    for (const auto& object : manifest["objects"]) {
+      EXPECT_GT(object["votes"].get<int>(), 50) << object.dump();
+      EXPECT_GT(object["alpha"].get<double>(), 0) << object.dump();
+    }
+    EXPECT_NE(train_output_[method].find("frames/s"), std::string::npos) << train_output_[method];
+  }
+}
+
+TEST_F(RecognizerCliTest, CompareModelsRecognizesAndLocalizes) {
+  for (const char* method : {"mopg", "mog6d"}) {
+    const CommandResult r =
+        RunPosebench("compare-models --quiet --every 4 --models " +
+                     Quoted(Dir() / (std::string("models_") + method)) + " --data " +
+                     Quoted(Dir() / "second") + " --json " + Quoted(Dir() / "compare.json"));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const CompareFigures f = ParseCompare(r.out);
+    ASSERT_EQ(f.trials, 12) << r.out;  // 3 objects x 4 disjoint evaluation models
+    // mopg is the SE(3)-correct variant and must do better than chance by far; mog6d, the
+    // Euclidean one, confuses the two boxes more often (measured: 12/12 and 8/12 here).
+    EXPECT_GE(f.correct, std::string(method) == "mopg" ? 10 : 7) << method << "\n" << r.out;
+    EXPECT_LT(f.median_translation_mm, 10) << method << "\n" << r.out;
+    EXPECT_LT(f.median_rotation_deg, 5) << method << "\n" << r.out;
+    EXPECT_NE(r.out.find("confusion matrix"), std::string::npos);
+    EXPECT_TRUE(fs::exists(Dir() / "compare.json"));
+  }
+}
+
+TEST_F(RecognizerCliTest, RecognizeFindsEachObjectInItsSequenceAndEvaluateScoresIt) {
+  const fs::path csv = Dir() / "results.csv";
+  CommandResult r = RunPosebench("recognize --quiet --recognize-every 8 --split train --scenes 1,3,5 --models " +
+                                 Quoted(Dir() / "models_mopg") + " --data " +
+                                 Quoted(Dir() / "second") + " --out " + Quoted(csv));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::vector<recognizer::eval::BopResult> rows = recognizer::eval::ReadBopResults(csv);
+  ASSERT_FALSE(rows.empty()) << r.out;
+  // Scenes 1, 3, 5 are the first elevation of objects 1, 2, 3 (turntable order): the best
+  // detection of each scene's last image is that object.
+  for (int scene_id : {1, 3, 5}) {
+    const recognizer::eval::BopResult* best = nullptr;
+    for (const auto& row : rows)
+      if (row.scene_id == scene_id && row.im_id == 23 && (!best || row.score > best->score)) best = &row;
+    ASSERT_NE(best, nullptr) << "no detection in scene " << scene_id;
+    EXPECT_EQ(best->obj_id, (scene_id - 1) / 2 + 1) << "scene " << scene_id;
+  }
+  r = RunPosebench("evaluate --quiet --no-vsd --split train --data " + Quoted(Dir() / "second") +
+                   " --results " + Quoted(csv) + " --out " + Quoted(Dir() / "report"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json metrics =
+      nlohmann::json::parse(testing::ReadFile(Dir() / "report" / "metrics.json"));
+  EXPECT_TRUE(fs::exists(Dir() / "report" / "report.html"));
+  EXPECT_FALSE(metrics.empty());
+}
+
+TEST_F(RecognizerCliTest, BadInputsAreOneLineErrors) {
+  TempDir dir;
+  // A models folder with no models.
+  fs::create_directories(dir / "empty");
+  ExpectInputError("recognize --models " + Quoted(dir / "empty") + " --data " +
+                       Quoted(Dir() / "second") + " --out " + Quoted(dir / "r.csv"),
+                   "no object models");
+  // A vocabulary whose descriptor size does not match SIFT's.
+  cv::Mat words(8, 64, CV_32F);
+  cv::randu(words, 0, 1);
+  recognizer::Vocabulary(words, "64-d test words").Save(dir / "v64.pbvocab");
+  ExpectInputError("train --quiet --data " + Quoted(Dir() / "train") + " --vocabulary " +
+                       Quoted(dir / "v64.pbvocab") + " --out " + Quoted(dir / "m64"),
+                   "64");
+  // A corrupt vocabulary file.
+  testing::WriteFile(dir / "bad.pbvocab", "posebench\0garbage");
+  ExpectInputError("train --quiet --data " + Quoted(Dir() / "train") + " --vocabulary " +
+                       Quoted(dir / "bad.pbvocab") + " --out " + Quoted(dir / "mbad"),
+                   "bad.pbvocab");
+  // Unknown method, and a non-empty output folder.
+  ExpectInputError("train --data " + Quoted(Dir() / "train") + " --method sift --out " +
+                       Quoted(dir / "m"),
+                   "--method");
+  ExpectInputError("train --data " + Quoted(Dir() / "train") + " --out " +
+                       Quoted(Dir() / "models_mopg"),
+                   "not empty");
+  // A dataset without depth: copy one scene's JSONs and color only.
+  const fs::path nodepth = dir / "nodepth";
+  fs::create_directories(nodepth / "test" / "000000");
+  fs::copy(Dir() / "second" / "models", nodepth / "models", fs::copy_options::recursive);
+  fs::copy(Dir() / "second" / "camera.json", nodepth / "camera.json");
+  for (const char* f : {"scene_camera.json", "scene_gt.json", "scene_gt_info.json"})
+    fs::copy(Dir() / "second" / "train" / "000001" / f, nodepth / "test" / "000000" / f);
+  fs::copy(Dir() / "second" / "train" / "000001" / "rgb", nodepth / "test" / "000000" / "rgb",
+           fs::copy_options::recursive);
+  ExpectInputError("recognize --quiet --models " + Quoted(Dir() / "models_mopg") + " --data " +
+                       Quoted(nodepth) + " --out " + Quoted(dir / "r.csv"),
+                   "depth");
+  EXPECT_FALSE(fs::exists(dir / "r.csv")) << "a failed run left a results file";
+  // Frames without camera poses: an error naming scene_camera.json, unless --single-frame.
+  fs::copy(Dir() / "second" / "train" / "000001" / "depth", nodepth / "test" / "000000" / "depth",
+           fs::copy_options::recursive);
+  nlohmann::json cameras = nlohmann::json::parse(
+      testing::ReadFile(nodepth / "test" / "000000" / "scene_camera.json"));
+  for (auto& [key, camera] : cameras.items()) {
+    camera.erase("cam_R_w2c");
+    camera.erase("cam_t_w2c");
+  }
+  testing::WriteFile(nodepth / "test" / "000000" / "scene_camera.json", cameras.dump());
+  ExpectInputError("recognize --quiet --models " + Quoted(Dir() / "models_mopg") + " --data " +
+                       Quoted(nodepth) + " --out " + Quoted(dir / "r.csv"),
+                   "camera pose");
+  const CommandResult r = RunPosebench("recognize --quiet --single-frame --models " +
+                                       Quoted(Dir() / "models_mopg") + " --data " +
+                                       Quoted(nodepth) + " --out " + Quoted(dir / "r.csv"));
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(dir / "r.csv"));
+}
+
+}  // namespace
+}  // namespace posebench

@@ -1,0 +1,238 @@
+// posebench run (RunSuite) on a tiny suite: two default objects, one turntable elevation of a few
+// frames, one cluttered arrangement seen by two cameras. Checks the gate (a recognizer whose
+// poses are moved by 5 cm fails it, a perfect one passes), the reuse of stages (a rerun reuses
+// all; a new test seed redoes only the stages after the test scenes; a stage whose outputs went
+// missing is redone) and the suite file's errors (unknown key, no threshold, unknown threshold,
+// wrong type: InputError naming the file and key path).
+
+#include "tools/run_suite.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <regex>
+#include <sstream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "tests/support/test_support.h"
+
+namespace posebench::tools {
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+using ::posebench::testing::TempDir;
+using ::posebench::testing::WriteFile;
+
+// Two objects, two cameras: small enough to run the whole pipeline in seconds.
+json TinyScene() {
+  return json::parse(R"({
+    "seed": 0,
+    "objects": [{"name": "obj_01_box", "mass_kg": 0.35}, {"name": "obj_02_can", "mass_kg": 0.35}],
+    "support": {"table": {"size_m": [1.0, 0.8], "texture": "wood"}},
+    "drop": {"region_m": [[-0.12, -0.08], [0.12, 0.08]], "height_m": [0.05, 0.2],
+             "random_orientation": false},
+    "camera": {"orbit": {"elevations_deg": [45], "azimuths_deg": [0, 20],
+                         "distance_m": 0.8, "target_m": [0, 0, 0.05]}},
+    "sensor": {"profile": "kinect_v1"}
+  })");
+}
+
+json TinySuite() {
+  return json::parse(R"({
+    "description": "run_suite_test: the tiny suite",
+    "objects": ["obj_01_box", "obj_02_can"],
+    "turntable": {"elevations_deg": [45], "frames_per_rev": 12, "distance_m": 0.8, "seed": 1},
+    "recognizer": {"method": "mopg"},
+    "test": {"scene_file": "scene.json", "scenes": 1, "seed": 3, "vsd": false, "overlays": 1},
+    "compare": {"every": 6, "seed": 5},
+    "debug_oracle": true,
+    "thresholds": {"max_median_trans_err_m": 0.03, "min_recall_adds_0.1": 0.9}
+  })");
+}
+
+class RunSuiteTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    WriteFile(dir_ / "scene.json", TinyScene().dump(2));
+    options_.suite_path = dir_ / "suite.json";
+    options_.work_dir = dir_ / "work";
+    options_.quiet = true;
+    options_.threads = 2;
+  }
+  void WriteSuite(const json& suite) { WriteFile(dir_ / "suite.json", suite.dump(2)); }
+  // The message of the InputError RunSuite throws for `suite`, "" when it throws none.
+  std::string SuiteError(const json& suite) {
+    WriteSuite(suite);
+    try {
+      ValidateSuiteFile(options_.suite_path);
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  }
+  RunSuiteSummary Run(const json& suite, std::string* printed = nullptr) {
+    WriteSuite(suite);
+    std::ostringstream out;
+    RunSuiteSummary summary = RunSuite(options_, out);
+    if (printed) *printed = out.str();
+    return summary;
+  }
+  static std::vector<std::string> Redone(const RunSuiteSummary& summary) {
+    std::vector<std::string> names;
+    for (const SuiteStageResult& stage : summary.stages)
+      if (!stage.reused) names.push_back(stage.name);
+    return names;
+  }
+
+  TempDir dir_{"posebench_run_suite_test"};
+  RunSuiteOptions options_;
+};
+
+TEST_F(RunSuiteTest, BadSuitesNameTheFileAndKeyPath) {
+  const std::string file = (dir_ / "suite.json").string();
+  json suite = TinySuite();
+  EXPECT_EQ(SuiteError(suite), "");
+
+  suite = TinySuite();
+  suite["turntable"]["frames_per_revv"] = 8;
+  EXPECT_NE(SuiteError(suite).find(file + ": turntable.frames_per_revv: unknown key"),
+            std::string::npos)
+      << SuiteError(suite);
+
+  suite = TinySuite();
+  suite["tresholds"] = suite["thresholds"];
+  EXPECT_NE(SuiteError(suite).find(file + ": tresholds: unknown key"), std::string::npos);
+
+  suite = TinySuite();
+  suite.erase("thresholds");
+  EXPECT_NE(SuiteError(suite).find(file + ": missing key 'thresholds'"), std::string::npos)
+      << SuiteError(suite);
+
+  suite = TinySuite();
+  suite["thresholds"] = json::object();
+  EXPECT_NE(SuiteError(suite).find(file + ": thresholds: must set at least one threshold"),
+            std::string::npos);
+
+  suite = TinySuite();
+  suite["thresholds"]["min_recal_adds_0.1"] = 0.5;
+  EXPECT_NE(SuiteError(suite).find(file + ": thresholds.min_recal_adds_0.1: unknown threshold"),
+            std::string::npos)
+      << SuiteError(suite);
+
+  suite = TinySuite();
+  suite["thresholds"]["min_recall_adds_0.1"] = "high";
+  EXPECT_NE(SuiteError(suite).find(file + ": thresholds.min_recall_adds_0.1: expected a number"),
+            std::string::npos);
+
+  suite = TinySuite();
+  suite["test"]["scenes"] = "one";
+  EXPECT_NE(SuiteError(suite).find(file + ": test.scenes: expected a number"), std::string::npos)
+      << SuiteError(suite);
+
+  suite = TinySuite();
+  suite["objects"][1] = "obj_99_nothing";
+  EXPECT_NE(SuiteError(suite).find(file + ": objects[1]: no default object 'obj_99_nothing'"),
+            std::string::npos);
+
+  // A suite object that the test scenes do not contain could never be found in them.
+  suite = TinySuite();
+  suite["objects"].push_back("obj_03_bottle");
+  EXPECT_NE(SuiteError(suite).find(file + ": objects[2]: not in the test scene file"),
+            std::string::npos)
+      << SuiteError(suite);
+
+  suite = TinySuite();
+  suite.erase("compare");
+  suite["thresholds"]["min_compare_recognition_rate"] = 0.5;
+  EXPECT_NE(SuiteError(suite).find("thresholds.min_compare_recognition_rate: needs a \"compare\""),
+            std::string::npos);
+
+  // RunSuite itself rejects it before any stage runs.
+  suite = TinySuite();
+  suite["test"]["seeed"] = 3;
+  WriteSuite(suite);
+  std::ostringstream out;
+  EXPECT_THROW(RunSuite(options_, out), InputError);
+  EXPECT_FALSE(fs::exists(dir_ / "work" / "train_data"));
+}
+
+// The gate is checked with the "debug_oracle" recognizer (estimates = ground truth), so that it
+// fails only because of the 5 cm offset and not because of the real recognizer's current
+// accuracy on clutter (the regression suite gates that); training, compare-models and the
+// scenes still run for real.
+// One test for the whole sequence of runs, since each step builds on the work folder of the one
+// before (running the pipeline again for each would be several times slower).
+TEST_F(RunSuiteTest, GateAndReuse) {
+  const std::vector<std::string> all = {"train_data", "models",  "compare_data", "compare",
+                                        "test_data",  "results", "report"};
+  std::string printed;
+  const RunSuiteSummary first = Run(TinySuite(), &printed);
+  EXPECT_EQ(Redone(first), all);
+  ASSERT_TRUE(first.evaluation.has_value());
+  ASSERT_EQ(first.checks.size(), 2u);
+  ASSERT_TRUE(first.comparison.has_value());
+  EXPECT_GT(first.comparison->trials, 0);
+  EXPECT_TRUE(first.all_passed) << printed;
+  EXPECT_LT(first.evaluation->median_trans_err_m, 0.03) << printed;
+  EXPECT_TRUE(fs::is_regular_file(first.report_html));
+  EXPECT_TRUE(fs::is_regular_file(dir_ / "work" / "test_scene.json"));
+  EXPECT_NE(printed.find("PASSED"), std::string::npos);
+  EXPECT_NE(printed.find("report: " + first.report_html.string()), std::string::npos);
+  for (const std::string& name : all) {
+    EXPECT_TRUE(fs::is_regular_file(dir_ / "work" / name / "stamp.json")) << name;
+    EXPECT_FALSE(fs::exists(dir_ / "work" / ("." + name + ".partial"))) << name;
+  }
+
+  // The same suite again: every stage reused, the same figures.
+  const RunSuiteSummary again = Run(TinySuite(), &printed);
+  EXPECT_TRUE(Redone(again).empty());
+  for (const std::string& name : all)
+    EXPECT_TRUE(std::regex_search(printed, std::regex("\\[" + name + "\\] reused"))) << name;
+  EXPECT_EQ(again.evaluation->median_trans_err_m, first.evaluation->median_trans_err_m);
+  EXPECT_TRUE(again.all_passed);
+
+  // A broken recognizer (every pose 5 cm off): only the report is redone, and the gate fails.
+  json broken = TinySuite();
+  broken["debug_offset_m"] = 0.05;
+  const RunSuiteSummary failed = Run(broken, &printed);
+  EXPECT_EQ(Redone(failed), std::vector<std::string>{"report"});
+  EXPECT_FALSE(failed.all_passed) << printed;
+  EXPECT_GT(failed.evaluation->median_trans_err_m, 0.03);
+  EXPECT_LT(failed.evaluation->recall_01, 0.9);
+  EXPECT_NE(printed.find("FAIL"), std::string::npos);
+  EXPECT_NE(printed.find("FAILED"), std::string::npos);
+
+  // Thresholds are in no stamp: loosening them reruns nothing, and the gate passes.
+  broken["thresholds"]["max_median_trans_err_m"] = 0.2;
+  broken["thresholds"]["min_recall_adds_0.1"] = 0;
+  const RunSuiteSummary loosened = Run(broken);
+  EXPECT_TRUE(Redone(loosened).empty());
+  EXPECT_TRUE(loosened.all_passed);
+
+  // Back to the real recognizer with another seed of the test scenes: training is reused.
+  json reseeded = TinySuite();
+  reseeded["test"]["seed"] = 4;
+  const RunSuiteSummary third = Run(reseeded, &printed);
+  EXPECT_EQ(Redone(third), (std::vector<std::string>{"test_data", "results", "report"}));
+  EXPECT_TRUE(third.all_passed) << printed;
+
+  // A stage whose outputs went missing is redone, and so is what reads it (results of the
+  // redone models), while the stages before it are reused.
+  fs::remove(dir_ / "work" / "models" / "models.json");
+  const RunSuiteSummary repaired = Run(reseeded);
+  EXPECT_EQ(Redone(repaired),
+            (std::vector<std::string>{"models", "compare", "results", "report"}));
+
+  // --force redoes everything.
+  options_.force = true;
+  const RunSuiteSummary forced = Run(reseeded);
+  EXPECT_EQ(Redone(forced), all);
+  EXPECT_EQ(forced.evaluation->median_trans_err_m, third.evaluation->median_trans_err_m);
+}
+
+}  // namespace
+}  // namespace posebench::tools
