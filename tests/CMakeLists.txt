@@ -20,3 +20,9 @@ posebench_add_test(tests/recognizer_cli_test SOURCES recognizer_cli_test.cc
 add_dependencies(tests_recognizer_cli_test posebench)
 posebench_add_test(tests/run_suite_test SOURCES run_suite_test.cc
   LIBS posebench::tools nlohmann_json::nlohmann_json)
+# The regression gate (issue 6): the fixed-seed suite must pass its thresholds, so CI fails when
+# accuracy drops. --force: never reuse stages of an earlier build.
+add_test(NAME tests/regression_suite
+  COMMAND $<TARGET_FILE:posebench> run ${PROJECT_SOURCE_DIR}/scenes/regression_suite.json
+          --work ${PROJECT_BINARY_DIR}/regression_work --quiet --force)
+set_tests_properties(tests/regression_suite PROPERTIES TIMEOUT 600)

@@ -49,16 +49,14 @@ case "$mode" in
     ctest --test-dir "$build_dir" --output-on-failure -j "$jobs"
     ;;
   demo)
-    # Until the recognizer and evaluation land (issues 5, 6): settle and render the demo scene
-    # into a BOP dataset, record one default object on the turntable, and picture a frame.
+    # The main job: the demo suite (turntables of five default objects, training, the
+    # second-sequence comparison, two cluttered scenes, recognition and the report), then a
+    # picture of one test frame. The work folder is reused when nothing changed.
     posebench="$build_dir/tools/posebench"
     out="$build_dir/demo"
     "$posebench" --version
-    "$posebench" scene --config scenes/demo.json --out "$out/scene" --scenes 1 --overwrite
-    "$posebench" turntable --mesh meshes/obj_02_can.glb --elevations 30 --frames-per-rev 12 \
-      --out "$out/turntable" --overwrite
-    "$posebench" preview --data "$out/scene" --out "$out/scene_preview.png"
-    "$posebench" preview --data "$out/turntable" --split train --out "$out/turntable_preview.png"
-    echo "demo datasets (BOP format) in $out; pictures: $out/scene_preview.png $out/turntable_preview.png"
+    "$posebench" run scenes/demo_suite.json --work "$out"
+    "$posebench" preview --data "$out/test_data" --out "$out/scene_preview.png"
+    echo "report: $out/report/report.html; a test frame: $out/scene_preview.png"
     ;;
 esac

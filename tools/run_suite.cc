@@ -23,6 +23,7 @@
 #include "sim/rigs/turntable.h"
 #include "sim/scene_file.h"
 #include "tools/version.h"
+#include "recognizer/vocabulary/binary_io.h"
 
 namespace posebench::tools {
 namespace {
@@ -169,18 +170,29 @@ double PositiveNumber(const JsonField& field) {
   return value;
 }
 
-// 64-bit FNV-1a: a content fingerprint for stamps (not a security hash; a stamp only has to
-// notice that an input changed).
-std::uint64_t Fnv1a(std::string_view bytes) {
-  std::uint64_t hash = 0xcbf29ce484222325ULL;
-  for (unsigned char c : bytes) hash = (hash ^ c) * 0x100000001b3ULL;
-  return hash;
-}
+// A content fingerprint for stamps (not a security hash; a stamp only has to notice that an
+// input changed).
 std::string HashText(std::string_view bytes) {
   char text[32];
   std::snprintf(text, sizeof(text), "fnv1a64:%016llx",
-                static_cast<unsigned long long>(Fnv1a(bytes)));
+                static_cast<unsigned long long>(recognizer::Fnv1a64(bytes)));
   return text;
+}
+
+// The running executable's fingerprint: a rebuilt posebench (a changed recognizer) must not
+// reuse the stages of the old one, even when the version string is the same.
+const std::string& BuildFingerprint() {
+  static const std::string fingerprint = [] {
+    std::error_code ec;
+    const fs::path self = fs::read_symlink("/proc/self/exe", ec);
+    if (ec) return std::string("unknown");
+    try {
+      return HashText(ReadFileContents(self));
+    } catch (const InputError&) {
+      return std::string("unknown");
+    }
+  }();
+  return fingerprint;
 }
 
 bool LooksLikePath(const std::string& name) {
@@ -433,7 +445,10 @@ class StageRunner {
     StageState state;
     state.name = name;
     state.dir = work_dir_ / name;
-    json stamp = {{"stage", name}, {"posebench", Version()}, {"inputs", std::move(inputs)}};
+    json stamp = {{"stage", name},
+                  {"posebench", Version()},
+                  {"build", BuildFingerprint()},
+                  {"inputs", std::move(inputs)}};
     bool deps_ran = false;
     for (const StageState* dep : deps) {
       stamp["depends_on"][dep->name] = dep->stamp_hash;
@@ -575,9 +590,20 @@ std::string FormatValue(double value) {
 }
 
 void PrintGate(const RunSuiteSummary& summary, std::ostream& out) {
+  // The figures the suite does not gate are shown too (threshold "-"), so the table is the
+  // run's summary, not only its verdict.
+  std::vector<const ThresholdSpec*> ungated;
+  for (const ThresholdSpec& spec : kThresholds) {
+    const bool gated = std::any_of(summary.checks.begin(), summary.checks.end(),
+                                   [&](const GateCheck& c) { return c.threshold == spec.key; });
+    const double value = Figure(spec.key, summary.evaluation, summary.comparison);
+    if (!gated && std::isfinite(value)) ungated.push_back(&spec);
+  }
   std::size_t width = 6;
   for (const GateCheck& check : summary.checks)
     width = std::max(width, check.threshold.size() + check.figure.size() + 3);
+  for (const ThresholdSpec* spec : ungated)
+    width = std::max(width, std::string(spec->figure).size());
   auto pad = [](std::string text, std::size_t n) {
     if (text.size() < n) text.append(n - text.size(), ' ');
     return text;
@@ -592,6 +618,10 @@ void PrintGate(const RunSuiteSummary& summary, std::ostream& out) {
         << pad((check.is_minimum ? ">= " : "<= ") + FormatValue(check.limit), 12) << " | "
         << (check.passed ? "pass" : "FAIL") << "\n";
   }
+  for (const ThresholdSpec* spec : ungated)
+    out << pad(spec->figure, width) << " | "
+        << pad(FormatValue(Figure(spec->key, summary.evaluation, summary.comparison)), 10) << " | "
+        << pad("-", 12) << " |\n";
   const int failed = static_cast<int>(std::count_if(
       summary.checks.begin(), summary.checks.end(), [](const GateCheck& c) { return !c.passed; }));
   out << "\n" << (summary.all_passed ? "PASSED" : "FAILED") << ": "
