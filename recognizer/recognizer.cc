@@ -55,6 +55,7 @@ void RecognizerOptions::Check() const {
   if (!(same_instance_fraction >= 0))
     throw InputError("same_instance_fraction: must be >= 0");
   if (max_detections_per_object < 1) throw InputError("max_detections_per_object: must be >= 1");
+  if (!(min_score > 0)) throw InputError("--min-score: must be > 0");
   if (threads < 0) throw InputError("--threads: must be >= 0");
 }
 
@@ -263,7 +264,7 @@ std::vector<Detection> Recognizer::Recognize(const SceneModel& scene,
     std::vector<Detection>& out = per_candidate[std::size_t(c)];
     for (const Mode& mode : modes) {  // best first
       const double score = mode.density / model.alpha;
-      if (score < 1) break;
+      if (score < options_.min_score) break;
       const Pose world_from_model = WorldFromModel(model, mode);
       const bool same_as_better = std::any_of(out.begin(), out.end(), [&](const Detection& d) {
         return d.world_from_model.TranslationDistanceTo(world_from_model) <

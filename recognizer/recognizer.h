@@ -46,6 +46,9 @@ struct RecognizerOptions {
   // instance (modes of one instance that the duplicate merge of FindModes leaves apart).
   double same_instance_fraction = 0.5;
   int max_detections_per_object = 10;     // at most this many instances of one object per scene
+  // A mode is a detection when density / alpha >= this. 1 is the paper's rule (the calibrated
+  // alpha); lower values report more, weaker detections (for precision-recall curves).
+  double min_score = 1.0;
   int threads = 0;                        // 0 = one per core; never changes the output
   void Check() const;
 };
@@ -137,7 +140,7 @@ class SceneModel {
 struct Detection {
   int obj_id = 0;
   Pose world_from_model;
-  double score = 0;    // density at the mode / alpha: >= 1 is a detection
+  double score = 0;    // density at the mode / alpha (>= RecognizerOptions::min_score)
   double density = 0;  // normalised f_CC at the mode (see Recognizer::Correlate)
 };
 

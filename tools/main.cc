@@ -251,9 +251,10 @@ int main(int argc, char** argv) {
   recognize_cmd->add_option("--data", recognize.data_dir, "BOP dataset")->required();
   recognize_cmd->add_option("--out", recognize.out_csv, "results CSV to write (BOP format)")->required();
   recognize_cmd->add_option("--split", recognize.split, "split (default test)");
-  recognize_cmd->add_option("--recognize-every", recognize.recognize_every, "recognize after every N frames of a scene (default 1)");
+  recognize_cmd->add_option("--recognize-every", recognize.recognize_every, "0: once per scene, after its last frame, detections reported in every image (default); N: online, after every N frames");
   recognize_cmd->add_flag("--single-frame", recognize.single_frame, "every frame its own scene (no camera poses needed)");
   recognize_cmd->add_option("--scenes", recognize.scene_ids, "scene ids (default all)")->delimiter(',');
+  recognize_cmd->add_option("--min-score", recognize.min_score, "report modes scoring at least this times the calibrated threshold (default 1)");
   recognize_cmd->add_option("--objects", recognize.obj_ids, "obj_ids of the models to use (default all)")->delimiter(',');
   recognize_cmd->add_option("--threads", recognize.threads, "threads, 0 = one per core");
   recognize_cmd->add_flag("--quiet", recognize.quiet, "no progress bar");

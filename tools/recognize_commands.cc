@@ -359,7 +359,7 @@ void RecognizeOptions::Check() const {
   if (models_dir.empty()) throw InputError("--models: no models folder given");
   if (data_dir.empty()) throw InputError("--data: no dataset given");
   if (out_csv.empty()) throw InputError("--out: no results file given");
-  if (recognize_every < 1) throw InputError("--recognize-every: must be at least 1");
+  if (recognize_every < 0) throw InputError("--recognize-every: must be 0 (once per scene) or more");
   if (threads < 0) throw InputError("--threads: must be >= 0");
 }
 
@@ -382,6 +382,7 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
   RecognizerOptions recognizer_options;
   recognizer_options.threads = options.threads;
   recognizer_options = recognizer::ApplyModelSettings(set.models, recognizer_options);
+  recognizer_options.min_score = options.min_score;
   const recognizer::Recognizer recognizer(std::move(set.models), recognizer_options);
 
   std::vector<int> scene_ids = reader.SceneIds(options.split);
@@ -415,6 +416,9 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
     const int words = set.vocabulary.size();
     std::optional<recognizer::SceneModel> scene_model;
     std::vector<recognizer::Detection> latest;
+    const bool final_only = options.recognize_every == 0 && !options.single_frame;
+    std::vector<Pose> cams_from_world;  // final_only: every image gets the final detections
+    double scene_seconds = 0;
     for (std::size_t i = 0; i < image_ids.size(); ++i) {
       const int im_id = image_ids[i];
       const BopFrame frame = reader.ReadFrame(options.split, scene, im_id, parts);
@@ -435,8 +439,8 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
       const FrameWords frame_words =
           recognizer::DescribeFrame(rgbd, set.vocabulary, recognizer_options);
       scene_model->AddFrame(frame_words, cam_from_world.Inverse());
-      const bool due = options.single_frame || (i + 1) % std::size_t(options.recognize_every) == 0 ||
-                       i + 1 == image_ids.size();
+      const bool due = options.single_frame || i + 1 == image_ids.size() ||
+                       (!final_only && (i + 1) % std::size_t(options.recognize_every) == 0);
       if (due) {
         recognizer::RecognitionStats stats;
         latest = recognizer.Recognize(*scene_model, &stats);
@@ -445,12 +449,26 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
         ++recognitions;
       }
       const double image_seconds = SecondsSince(image_start);
-      for (const recognizer::Detection& detection : latest)
-        rows.push_back({scene_id, im_id, detection.obj_id, detection.score,
-                        cam_from_world * detection.world_from_model, image_seconds});
-      summary.detections += int(latest.size());
+      scene_seconds += image_seconds;
+      if (final_only) {
+        cams_from_world.push_back(cam_from_world);
+      } else {
+        for (const recognizer::Detection& detection : latest)
+          rows.push_back({scene_id, im_id, detection.obj_id, detection.score,
+                          cam_from_world * detection.world_from_model, image_seconds});
+        summary.detections += int(latest.size());
+      }
       ++summary.images;
       progress.Update(++done);
+    }
+    if (final_only) {
+      // The scene's time spread over its images (BOP's time is per image).
+      const double per_image = scene_seconds / double(std::max<std::size_t>(1, image_ids.size()));
+      for (std::size_t i = 0; i < image_ids.size(); ++i)
+        for (const recognizer::Detection& detection : latest)
+          rows.push_back({scene_id, image_ids[i], detection.obj_id, detection.score,
+                          cams_from_world[i] * detection.world_from_model, per_image});
+      summary.detections += int(latest.size() * image_ids.size());
     }
     ++summary.scenes;
   }

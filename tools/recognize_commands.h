@@ -48,10 +48,14 @@ struct RecognizeOptions {
   std::filesystem::path data_dir;    // a BOP dataset (any split)
   std::filesystem::path out_csv;     // BOP results CSV
   std::string split = "test";
-  int recognize_every = 1;           // recognize after every N frames of a scene (>= 1)
+  // 0: recognize once, after the last frame of a scene, and report those detections in every
+  // image of it (the scene model's best answer). N >= 1: online, after every N frames; each image
+  // gets the latest detections (none before the first recognition).
+  int recognize_every = 0;
   bool single_frame = false;         // every frame its own scene (no camera poses needed)
   std::vector<int> scene_ids;        // empty = all scenes of the split
   std::vector<int> obj_ids;          // models to use (empty = every model of the folder)
+  double min_score = 1.0;            // report modes with density / alpha >= this (1 = alpha)
   int threads = 0;
   bool quiet = false;
   void Check() const;

@@ -57,7 +57,8 @@ struct TestSection {
   fs::path scene_file;  // resolved against the suite's folder
   int scenes = 1;
   std::optional<std::uint64_t> seed;  // none = the scene file's
-  int recognize_every = 1;
+  int recognize_every = 0;
+  double min_score = 1.0;  // posebench recognize --min-score
   bool single_frame = false;
   bool vsd = true;
   int overlays = 6;
@@ -339,8 +340,8 @@ Suite LoadSuite(const fs::path& path, std::ostream& notes) {
 
   if (root.Has("test")) {
     const JsonField t = root.Get("test");
-    t.CheckKeys({"scene_file", "scenes", "seed", "recognize_every", "single_frame", "vsd",
-                 "overlays"});
+    t.CheckKeys({"scene_file", "scenes", "seed", "recognize_every", "single_frame", "min_score",
+                 "vsd", "overlays"});
     TestSection test;
     const JsonField scene_file = t.Get("scene_file");
     test.scene_file = Canonical(suite_dir / scene_file.String());
@@ -349,7 +350,12 @@ Suite LoadSuite(const fs::path& path, std::ostream& notes) {
       scene_file.Fail("no such scene file " + test.scene_file.string());
     if (t.Has("scenes")) test.scenes = PositiveInt(t.Get("scenes"), 100000);
     if (t.Has("seed")) test.seed = Seed(t.Get("seed"));
-    if (t.Has("recognize_every")) test.recognize_every = PositiveInt(t.Get("recognize_every"), 100000);
+    if (t.Has("min_score")) test.min_score = PositiveNumber(t.Get("min_score"));
+    if (t.Has("recognize_every")) {
+      test.recognize_every = t.Get("recognize_every").Int();
+      if (test.recognize_every < 0)
+        t.Get("recognize_every").Fail("must be 0 (once per scene) or a positive number of frames");
+    }
     test.single_frame = t.BoolOr("single_frame", false);
     test.vsd = t.BoolOr("vsd", true);
     if (t.Has("overlays")) {
@@ -821,6 +827,7 @@ RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
         "results",
         {{"recognize_every", t.recognize_every},
          {"single_frame", t.single_frame},
+         {"min_score", t.min_score},
          {"debug_oracle", suite.debug_oracle}},
         {&models, &test_data}, {"results.csv"}, [&](const fs::path& tmp) {
           if (suite.debug_oracle) {
@@ -833,6 +840,7 @@ RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
           recognize.out_csv = tmp / "results.csv";
           recognize.recognize_every = t.recognize_every;
           recognize.single_frame = t.single_frame;
+          recognize.min_score = t.min_score;
           recognize.threads = options.threads;
           recognize.quiet = options.quiet;
           RunRecognize(recognize, log_ptr);
