@@ -25,16 +25,10 @@ using testing::CommandResult;
 using testing::RunPosebench;
 using testing::TempDir;
 
-std::string Quoted(const fs::path& path) {
-  std::string text = "'";
-  text.append(path.string()).append("'");
-  return text;
-}
-
 std::string Meshes() {
   std::string text;
   for (const char* name : {"obj_01_box", "obj_06_box", "obj_09_jar"})
-    text.append(" --mesh ").append(Quoted(testing::SourceDir() / "meshes" / (std::string(name) + ".glb")));
+    text.append(" --mesh ").append(testing::ShellQuoted(testing::SourceDir() / "meshes" / (std::string(name) + ".glb")));
   return text;
 }
 
@@ -53,14 +47,14 @@ class RecognizerCliTest : public ::testing::Test {
   static void SetUpTestSuite() {
     dir_ = new TempDir("posebench_recognizer_cli");
     const std::string common = Meshes() + " --frames-per-rev 24 --elevations 30,55 --distance 0.7 --quiet";
-    CommandResult r = RunPosebench("turntable" + common + " --out " + Quoted(*dir_ / "train"));
+    CommandResult r = RunPosebench("turntable" + common + " --out " + testing::ShellQuoted(*dir_ / "train"));
     ASSERT_EQ(r.exit_code, 0) << r.err;
     r = RunPosebench("turntable" + common + " --seed 1 --start-angle 7.5 --out " +
-                     Quoted(*dir_ / "second"));
+                     testing::ShellQuoted(*dir_ / "second"));
     ASSERT_EQ(r.exit_code, 0) << r.err;
     for (const char* method : {"mopg", "mog6d"}) {
-      r = RunPosebench("train --quiet --data " + Quoted(*dir_ / "train") + " --method " + method +
-                       " --out " + Quoted(*dir_ / (std::string("models_") + method)));
+      r = RunPosebench("train --quiet --data " + testing::ShellQuoted(*dir_ / "train") + " --method " + method +
+                       " --out " + testing::ShellQuoted(*dir_ / (std::string("models_") + method)));
       ASSERT_EQ(r.exit_code, 0) << r.err;
       train_output_[method] = r.out;
     }
@@ -121,8 +115,8 @@ TEST_F(RecognizerCliTest, CompareModelsRecognizesAndLocalizes) {
   for (const char* method : {"mopg", "mog6d"}) {
     const CommandResult r =
         RunPosebench("compare-models --quiet --every 4 --models " +
-                     Quoted(Dir() / (std::string("models_") + method)) + " --data " +
-                     Quoted(Dir() / "second") + " --json " + Quoted(Dir() / "compare.json"));
+                     testing::ShellQuoted(Dir() / (std::string("models_") + method)) + " --data " +
+                     testing::ShellQuoted(Dir() / "second") + " --json " + testing::ShellQuoted(Dir() / "compare.json"));
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const CompareFigures f = ParseCompare(r.out);
     ASSERT_EQ(f.trials, 12) << r.out;  // 3 objects x 4 disjoint evaluation models
@@ -139,8 +133,8 @@ TEST_F(RecognizerCliTest, CompareModelsRecognizesAndLocalizes) {
 TEST_F(RecognizerCliTest, RecognizeFindsEachObjectInItsSequenceAndEvaluateScoresIt) {
   const fs::path csv = Dir() / "results.csv";
   CommandResult r = RunPosebench("recognize --quiet --recognize-every 8 --split train --scenes 1,3,5 --models " +
-                                 Quoted(Dir() / "models_mopg") + " --data " +
-                                 Quoted(Dir() / "second") + " --out " + Quoted(csv));
+                                 testing::ShellQuoted(Dir() / "models_mopg") + " --data " +
+                                 testing::ShellQuoted(Dir() / "second") + " --out " + testing::ShellQuoted(csv));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const std::vector<recognizer::eval::BopResult> rows = recognizer::eval::ReadBopResults(csv);
   ASSERT_FALSE(rows.empty()) << r.out;
@@ -153,8 +147,8 @@ TEST_F(RecognizerCliTest, RecognizeFindsEachObjectInItsSequenceAndEvaluateScores
     ASSERT_NE(best, nullptr) << "no detection in scene " << scene_id;
     EXPECT_EQ(best->obj_id, (scene_id - 1) / 2 + 1) << "scene " << scene_id;
   }
-  r = RunPosebench("evaluate --quiet --no-vsd --split train --data " + Quoted(Dir() / "second") +
-                   " --results " + Quoted(csv) + " --out " + Quoted(Dir() / "report"));
+  r = RunPosebench("evaluate --quiet --no-vsd --split train --data " + testing::ShellQuoted(Dir() / "second") +
+                   " --results " + testing::ShellQuoted(csv) + " --out " + testing::ShellQuoted(Dir() / "report"));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const nlohmann::json metrics =
       nlohmann::json::parse(testing::ReadFile(Dir() / "report" / "metrics.json"));
@@ -166,27 +160,27 @@ TEST_F(RecognizerCliTest, BadInputsAreOneLineErrors) {
   TempDir dir;
   // A models folder with no models.
   fs::create_directories(dir / "empty");
-  ExpectInputError("recognize --models " + Quoted(dir / "empty") + " --data " +
-                       Quoted(Dir() / "second") + " --out " + Quoted(dir / "r.csv"),
+  ExpectInputError("recognize --models " + testing::ShellQuoted(dir / "empty") + " --data " +
+                       testing::ShellQuoted(Dir() / "second") + " --out " + testing::ShellQuoted(dir / "r.csv"),
                    "no object models");
   // A vocabulary whose descriptor size does not match SIFT's.
   cv::Mat words(8, 64, CV_32F);
   cv::randu(words, 0, 1);
   recognizer::Vocabulary(words, "64-d test words").Save(dir / "v64.pbvocab");
-  ExpectInputError("train --quiet --data " + Quoted(Dir() / "train") + " --vocabulary " +
-                       Quoted(dir / "v64.pbvocab") + " --out " + Quoted(dir / "m64"),
+  ExpectInputError("train --quiet --data " + testing::ShellQuoted(Dir() / "train") + " --vocabulary " +
+                       testing::ShellQuoted(dir / "v64.pbvocab") + " --out " + testing::ShellQuoted(dir / "m64"),
                    "64");
   // A corrupt vocabulary file.
   testing::WriteFile(dir / "bad.pbvocab", "posebench\0garbage");
-  ExpectInputError("train --quiet --data " + Quoted(Dir() / "train") + " --vocabulary " +
-                       Quoted(dir / "bad.pbvocab") + " --out " + Quoted(dir / "mbad"),
+  ExpectInputError("train --quiet --data " + testing::ShellQuoted(Dir() / "train") + " --vocabulary " +
+                       testing::ShellQuoted(dir / "bad.pbvocab") + " --out " + testing::ShellQuoted(dir / "mbad"),
                    "bad.pbvocab");
   // Unknown method, and a non-empty output folder.
-  ExpectInputError("train --data " + Quoted(Dir() / "train") + " --method sift --out " +
-                       Quoted(dir / "m"),
+  ExpectInputError("train --data " + testing::ShellQuoted(Dir() / "train") + " --method sift --out " +
+                       testing::ShellQuoted(dir / "m"),
                    "--method");
-  ExpectInputError("train --data " + Quoted(Dir() / "train") + " --out " +
-                       Quoted(Dir() / "models_mopg"),
+  ExpectInputError("train --data " + testing::ShellQuoted(Dir() / "train") + " --out " +
+                       testing::ShellQuoted(Dir() / "models_mopg"),
                    "not empty");
   // A dataset without depth: copy one scene's JSONs and color only.
   const fs::path nodepth = dir / "nodepth";
@@ -197,8 +191,8 @@ TEST_F(RecognizerCliTest, BadInputsAreOneLineErrors) {
     fs::copy(Dir() / "second" / "train" / "000001" / f, nodepth / "test" / "000000" / f);
   fs::copy(Dir() / "second" / "train" / "000001" / "rgb", nodepth / "test" / "000000" / "rgb",
            fs::copy_options::recursive);
-  ExpectInputError("recognize --quiet --models " + Quoted(Dir() / "models_mopg") + " --data " +
-                       Quoted(nodepth) + " --out " + Quoted(dir / "r.csv"),
+  ExpectInputError("recognize --quiet --models " + testing::ShellQuoted(Dir() / "models_mopg") + " --data " +
+                       testing::ShellQuoted(nodepth) + " --out " + testing::ShellQuoted(dir / "r.csv"),
                    "depth");
   EXPECT_FALSE(fs::exists(dir / "r.csv")) << "a failed run left a results file";
   // Frames without camera poses: an error naming scene_camera.json, unless --single-frame.
@@ -211,12 +205,12 @@ TEST_F(RecognizerCliTest, BadInputsAreOneLineErrors) {
     camera.erase("cam_t_w2c");
   }
   testing::WriteFile(nodepth / "test" / "000000" / "scene_camera.json", cameras.dump());
-  ExpectInputError("recognize --quiet --models " + Quoted(Dir() / "models_mopg") + " --data " +
-                       Quoted(nodepth) + " --out " + Quoted(dir / "r.csv"),
+  ExpectInputError("recognize --quiet --models " + testing::ShellQuoted(Dir() / "models_mopg") + " --data " +
+                       testing::ShellQuoted(nodepth) + " --out " + testing::ShellQuoted(dir / "r.csv"),
                    "camera pose");
   const CommandResult r = RunPosebench("recognize --quiet --single-frame --models " +
-                                       Quoted(Dir() / "models_mopg") + " --data " +
-                                       Quoted(nodepth) + " --out " + Quoted(dir / "r.csv"));
+                                       testing::ShellQuoted(Dir() / "models_mopg") + " --data " +
+                                       testing::ShellQuoted(nodepth) + " --out " + testing::ShellQuoted(dir / "r.csv"));
   EXPECT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(fs::exists(dir / "r.csv"));
 }

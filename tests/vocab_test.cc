@@ -26,18 +26,7 @@ namespace {
 
 using ::posebench::testing::TempDir;
 
-// The message of the InputError `body` throws ("" when it throws nothing or something else).
-template <typename F>
-std::string InputErrorOf(F&& body) {
-  try {
-    body();
-  } catch (const InputError& error) {
-    return error.what();
-  } catch (...) {
-    return "(another exception)";
-  }
-  return "(no exception)";
-}
+using ::posebench::testing::InputErrorOf;
 bool Contains(const std::string& text, const std::string& part) {
   return text.find(part) != std::string::npos;
 }

@@ -13,40 +13,21 @@
 
 #include "core/error.h"
 #include "core/random.h"
+#include "recognizer/mog/mog_test_util.h"
 #include "tests/support/test_support.h"
 
 namespace posebench::recognizer {
 namespace {
+
+using test_util::KeypointCovariance;
+using test_util::RandomCovariance;
+using test_util::SampleNormal;
 
 using testing::PosesNear;
 using testing::TestRng;
 
 constexpr double kDegToRad = std::numbers::pi / 180;
 constexpr MixtureKind kKinds[] = {MixtureKind::kMog6d, MixtureKind::kMopg};
-
-// Covariance of a keypoint-frame (body) perturbation: sigma_t per axis (m), sigma_r (rad).
-Matrix6d KeypointCovariance(double sigma_t_m, double sigma_r_rad) {
-  Vector6d d;
-  d << Eigen::Vector3d::Constant(sigma_t_m * sigma_t_m),
-      Eigen::Vector3d::Constant(sigma_r_rad * sigma_r_rad);
-  return d.asDiagonal();
-}
-
-// A random SPD matrix with eigenvalues in the given per-block ranges (correlated entries).
-Matrix6d RandomCovariance(std::mt19937_64& rng, double sigma_t_m, double sigma_r_rad) {
-  Matrix6d a;
-  for (int i = 0; i < 36; ++i) a(i / 6, i % 6) = StandardNormal(rng);
-  Vector6d scale;
-  scale << Eigen::Vector3d::Constant(sigma_t_m), Eigen::Vector3d::Constant(sigma_r_rad);
-  const Matrix6d s = scale.asDiagonal();
-  return s * (0.3 * a * a.transpose() / 6 + 0.7 * Matrix6d::Identity()) * s;
-}
-
-Vector6d SampleNormal(std::mt19937_64& rng, const Matrix6d& covariance) {
-  Vector6d z;
-  for (int i = 0; i < 6; ++i) z[i] = StandardNormal(rng);
-  return Eigen::LLT<Matrix6d>(covariance).matrixL() * z;
-}
 
 // A sample of the component's own distribution (its chart around the mean).
 Pose SampleGaussian(std::mt19937_64& rng, MixtureKind kind, const PoseGaussian& g) {

@@ -12,29 +12,20 @@
 
 #include "core/error.h"
 #include "core/random.h"
+#include "recognizer/mog/mog_test_util.h"
 #include "tests/support/test_support.h"
 
 namespace posebench::recognizer {
 namespace {
+
+using test_util::KeypointCovariance;
+using test_util::SampleNormal;
 
 using testing::PosesNear;
 using testing::TestRng;
 
 constexpr double kDegToRad = std::numbers::pi / 180;
 constexpr MixtureKind kKinds[] = {MixtureKind::kMog6d, MixtureKind::kMopg};
-
-Matrix6d KeypointCovariance(double sigma_t_m, double sigma_r_rad) {
-  Vector6d d;
-  d << Eigen::Vector3d::Constant(sigma_t_m * sigma_t_m),
-      Eigen::Vector3d::Constant(sigma_r_rad * sigma_r_rad);
-  return d.asDiagonal();
-}
-
-Vector6d SampleNormal(std::mt19937_64& rng, const Matrix6d& covariance) {
-  Vector6d z;
-  for (int i = 0; i < 6; ++i) z[i] = StandardNormal(rng);
-  return Eigen::LLT<Matrix6d>(covariance).matrixL() * z;
-}
 
 // `count` components jittered around `truth` (jitter 3 mm / 2 deg, each 5 mm / 3 deg wide).
 void AddBlob(MixtureKind kind, std::mt19937_64& rng, const Pose& truth, int count,

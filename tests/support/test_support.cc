@@ -96,4 +96,16 @@ CommandResult RunPosebench(const std::string& arguments) {
          << " t=" << b.translation().transpose();
 }
 
+std::string ShellQuoted(const std::filesystem::path& path) {
+  std::string text = "'";
+  for (char c : path.string()) {
+    if (c == '\'')
+      text.append("'\\''");
+    else
+      text.push_back(c);
+  }
+  text.push_back('\'');
+  return text;
+}
+
 }  // namespace posebench::testing

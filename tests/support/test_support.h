@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 
+#include "core/error.h"
 #include "core/pose.h"
 
 namespace posebench::testing {
@@ -48,6 +49,22 @@ class TempDir {
 // Writes text (or bytes) to a file, creating parent folders.
 void WriteFile(const std::filesystem::path& path, const std::string& contents);
 std::string ReadFile(const std::filesystem::path& path);
+
+// A path as one shell word (in single quotes), for RunPosebench arguments.
+std::string ShellQuoted(const std::filesystem::path& path);
+
+// The message of the InputError that body throws, or "(no exception)" / "(another exception)".
+template <typename F>
+std::string InputErrorOf(F&& body) {
+  try {
+    body();
+  } catch (const InputError& error) {
+    return error.what();
+  } catch (...) {
+    return "(another exception)";
+  }
+  return "(no exception)";
+}
 
 // The posebench executable run with `arguments` (shell words), its exit code and output.
 struct CommandResult {
