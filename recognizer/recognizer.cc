@@ -56,6 +56,7 @@ void RecognizerOptions::Check() const {
     throw InputError("same_instance_fraction: must be >= 0");
   if (max_detections_per_object < 1) throw InputError("max_detections_per_object: must be >= 1");
   if (!(min_score > 0)) throw InputError("--min-score: must be > 0");
+  if (!(min_model_votes >= 0)) throw InputError("--min-votes: must be >= 0");
   if (threads < 0) throw InputError("--threads: must be >= 0");
 }
 
@@ -149,7 +150,8 @@ ObjectModel ObjectModelBuilder::Finish() {
     std::vector<PoseGaussian> moved;
     moved.reserve(mixture.components().size());
     for (const PoseGaussian& g : mixture.components())
-      moved.push_back(TransformGaussian(model_.kind, reference_from_model, g));
+      if (g.weight >= options_.min_model_votes)
+        moved.push_back(TransformGaussian(model_.kind, reference_from_model, g));
     mixture.SetComponents(std::move(moved));
   }
   return std::move(model_);

@@ -49,6 +49,10 @@ struct RecognizerOptions {
   // A mode is a detection when density / alpha >= this. 1 is the paper's rule (the calibrated
   // alpha); lower values report more, weaker detections (for precision-recall curves).
   double min_score = 1.0;
+  // A finished object model keeps the components that stand for at least this many votes: a
+  // keypoint seen in a single training view is seldom seen again, and it costs correlation time
+  // and model size. 1 keeps everything.
+  double min_model_votes = 1;
   int threads = 0;                        // 0 = one per core; never changes the output
   void Check() const;
 };

@@ -236,6 +236,7 @@ int main(int argc, char** argv) {
   train_cmd->add_flag("--use-noisy-poses", train.use_noisy_poses, "camera poses from the perturbed trajectory in posebench.json");
   train_cmd->add_option("--word-ratio", train.word_ratio, "vote only when the nearest word is at most this times the second's distance (default 0.8: 20 % closer)");
   train_cmd->add_option("--sift-contrast", train.sift_contrast_threshold, "SIFT contrast threshold (default 0.04)");
+  train_cmd->add_option("--min-votes", train.min_votes, "drop model components of fewer votes (default 1: keep all)");
   train_cmd->add_option("--calibration-every", train.calibration_every, "hold out one frame in N to calibrate the thresholds (default 9)");
   train_cmd->add_option("--calibration-views", train.calibration_views, "held-out frames per calibration scene (default 4)");
   train_cmd->add_option("--objects", train.obj_ids, "obj_ids to train (default all)")->delimiter(',');

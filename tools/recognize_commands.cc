@@ -184,6 +184,7 @@ TrainSummary RunTrain(const TrainOptions& options, std::ostream* log) {
   recognizer_options.kind = *recognizer::ParseMixtureKind(options.method);
   recognizer_options.max_word_ratio = options.word_ratio;
   recognizer_options.keypoints.sift_contrast_threshold = options.sift_contrast_threshold;
+  recognizer_options.min_model_votes = options.min_votes;
   recognizer_options.threads = options.threads;
   recognizer_options.Check();
 
@@ -300,6 +301,9 @@ TrainSummary RunTrain(const TrainOptions& options, std::ostream* log) {
                    {"data", options.data_dir.string()},
                    {"split", options.split},
                    {"noisy_poses", options.use_noisy_poses},
+                   {"word_ratio", options.word_ratio},
+                   {"sift_contrast", options.sift_contrast_threshold},
+                   {"min_votes", options.min_votes},
                    {"vocabulary", vocabulary_path.string()},
                    {"vocabulary_provenance", vocabulary.provenance()},
                    {"kappa", calibrated.kappa},

@@ -50,6 +50,7 @@ struct RecognizerSection {
   std::string method = "mopg";
   double word_ratio = 0.8;
   double sift_contrast = 0.04;
+  double min_votes = 1;  // posebench train --min-votes
   int calibration_every = 9;
 };
 
@@ -326,7 +327,7 @@ Suite LoadSuite(const fs::path& path, std::ostream& notes) {
 
   if (root.Has("recognizer")) {
     const JsonField r = root.Get("recognizer");
-    r.CheckKeys({"method", "word_ratio", "sift_contrast", "calibration_every"});
+    r.CheckKeys({"method", "word_ratio", "sift_contrast", "min_votes", "calibration_every"});
     suite.recognizer.method = r.StringOr("method", suite.recognizer.method);
     if (suite.recognizer.method != "mopg" && suite.recognizer.method != "mog6d")
       r.Get("method").Fail("must be mopg or mog6d");
@@ -334,6 +335,7 @@ Suite LoadSuite(const fs::path& path, std::ostream& notes) {
     if (suite.recognizer.word_ratio <= 0 || suite.recognizer.word_ratio > 1)
       r.Get("word_ratio").Fail("must be in (0, 1]");
     if (r.Has("sift_contrast")) suite.recognizer.sift_contrast = PositiveNumber(r.Get("sift_contrast"));
+    if (r.Has("min_votes")) suite.recognizer.min_votes = PositiveNumber(r.Get("min_votes"));
     if (r.Has("calibration_every"))
       suite.recognizer.calibration_every = PositiveInt(r.Get("calibration_every"), 1000);
   }
@@ -752,6 +754,7 @@ RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
       {{"method", suite.recognizer.method},
        {"word_ratio", suite.recognizer.word_ratio},
        {"sift_contrast_threshold", suite.recognizer.sift_contrast},
+       {"min_votes", suite.recognizer.min_votes},
        {"calibration_every", suite.recognizer.calibration_every},
        {"vocabulary", DefaultVocabularyPath().string()},
        {"vocabulary_content", HashText(ReadFileContents(DefaultVocabularyPath()))},
@@ -763,6 +766,7 @@ RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
         train.method = suite.recognizer.method;
         train.word_ratio = suite.recognizer.word_ratio;
         train.sift_contrast_threshold = suite.recognizer.sift_contrast;
+        train.min_votes = suite.recognizer.min_votes;
         train.calibration_every = suite.recognizer.calibration_every;
         train.threads = options.threads;
         train.quiet = options.quiet;
