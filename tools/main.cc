@@ -2,6 +2,8 @@
 // a library (posebench::tools, core, sim), so tests call those functions directly.
 // Exit codes: 0 success, 1 runtime failure, 2 bad usage or bad input (one line on stderr).
 
+#include <malloc.h>
+
 #include <cmath>
 #include <cstdio>
 #include <functional>
@@ -41,6 +43,11 @@ int Fail(int code, const std::string& message) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // The recognizer builds and drops hypothesis mixtures of tens of MB per object and scene. With
+  // glibc's defaults each is a fresh mmap, and its page faults (costly in a VM) made a recognition
+  // call vary between 70 and 400 ms. Keeping freed memory in the heap makes it the former.
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
   CLI::App app{"posebench: test 6-DoF object recognizers on synthetic RGB-D data", "posebench"};
   app.require_subcommand(1);
   app.set_version_flag("--version", [] { return posebench::tools::VersionText(); },
