@@ -215,5 +215,32 @@ TEST_F(RecognizerCliTest, BadInputsAreOneLineErrors) {
   EXPECT_TRUE(fs::exists(dir / "r.csv"));
 }
 
+// --use-noisy-poses trains from posebench.json's perturbed trajectory: it runs, and the models
+// differ from those of the exact poses (the poses really are taken from there).
+TEST(RecognizerNoisyPosesTest, TrainsFromThePerturbedTrajectory) {
+  TempDir dir;
+  CommandResult r = RunPosebench(
+      "turntable --quiet --mesh " +
+      testing::ShellQuoted(testing::SourceDir() / "meshes" / "obj_01_box.glb") +
+      " --frames-per-rev 12 --elevations 45 --pose-noise-trans-m 0.02 --pose-noise-rot-deg 2 --out " +
+      testing::ShellQuoted(dir / "noisy"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (const char* variant : {"exact", "perturbed"}) {
+    const std::string flag = std::string(variant) == "perturbed" ? " --use-noisy-poses" : "";
+    r = RunPosebench("train --quiet --data " + testing::ShellQuoted(dir / "noisy") + flag +
+                     " --out " + testing::ShellQuoted(dir / variant));
+    ASSERT_EQ(r.exit_code, 0) << variant << ": " << r.err;
+  }
+  EXPECT_NE(testing::ReadFile(dir / "exact" / "obj_000001.pbmodel"),
+            testing::ReadFile(dir / "perturbed" / "obj_000001.pbmodel"));
+  // A dataset without a perturbed trajectory (not ours) is a clear error.
+  fs::create_directories(dir / "copy");
+  fs::copy(dir / "noisy", dir / "copy", fs::copy_options::recursive);
+  fs::remove(dir / "copy" / "posebench.json");
+  ExpectInputError("train --quiet --use-noisy-poses --data " + testing::ShellQuoted(dir / "copy") +
+                       " --out " + testing::ShellQuoted(dir / "m"),
+                   "posebench.json");
+}
+
 }  // namespace
 }  // namespace posebench
