@@ -53,30 +53,6 @@ const char* const kPlotTransHist = "translation_error_hist.png";
 const char* const kPlotVisib = "recall_vs_visib.png";
 const char* const kPlotPr = "precision_recall.png";
 
-// Line numbers of the CSV's data rows, in the order ReadBopResults returns them (the same rules:
-// blank lines skipped, the header skipped when it is on line 1).
-std::vector<int> ResultLineNumbers(const fs::path& csv) {
-  const std::string contents = ReadFileContents(csv);
-  std::vector<int> lines;
-  size_t start = 0;
-  int number = 0;
-  while (start < contents.size()) {
-    size_t end = contents.find('\n', start);
-    if (end == std::string::npos) end = contents.size();
-    std::string_view line = std::string_view(contents).substr(start, end - start);
-    start = end + 1;
-    ++number;
-    const auto is_space = [](char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; };
-    while (!line.empty() && is_space(line.front())) line.remove_prefix(1);
-    while (!line.empty() && is_space(line.back())) line.remove_suffix(1);
-    if (line.empty()) continue;
-    if (number == 1 && line.find("scene_id,im_id,obj_id,score,R,t,time") != std::string::npos)
-      continue;
-    lines.push_back(number);
-  }
-  return lines;
-}
-
 // One world per object holding its model at the origin; a render at cam_from_model moves the
 // camera (world_from_cam = model_from_cam), so one committed world serves every pose and
 // several threads at once.
@@ -359,11 +335,9 @@ void ReadInputs(const EvaluateOptions& options, const BopReader& reader, Evaluat
     state.scenes.emplace(scene_id, std::move(scene));
   }
   state.ests = ev::ReadBopResults(options.results_csv);
-  const std::vector<int> lines = ResultLineNumbers(options.results_csv);
-  POSEBENCH_CHECK(lines.size() == state.ests.size()) << "CSV rows and line numbers disagree";
-  for (size_t i = 0; i < state.ests.size(); ++i) {
-    const ev::BopResult& r = state.ests[i];
-    const std::string where = options.results_csv.string() + ":line " + std::to_string(lines[i]);
+  for (const ev::BopResult& r : state.ests) {
+    const std::string where =
+        options.results_csv.string() + ":line " + std::to_string(r.source_line);
     if (!state.infos.count(r.obj_id))
       throw InputError(where + ": obj_id " + std::to_string(r.obj_id) + " is not in " +
                        models_info_path.string());

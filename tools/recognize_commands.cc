@@ -318,8 +318,9 @@ TrainSummary RunTrain(const TrainOptions& options, std::ostream* log) {
                      {"train_false_positive_rate", calibrated.train_false_positive_rate}}},
                    {"objects", json::array()}};
   for (const ObjectModel& model : models) {
-    recognizer::SaveObjectModel(model, recognizer::ObjectModelPath(options.out_dir, model.obj_id));
-    const std::size_t bytes = model.FileBytes();
+    const fs::path model_path = recognizer::ObjectModelPath(options.out_dir, model.obj_id);
+    recognizer::SaveObjectModel(model, model_path);
+    const std::size_t bytes = fs::file_size(model_path);  // the file just written, not re-encoded
     manifest["objects"].push_back({{"obj_id", model.obj_id},
                                    {"name", model.name},
                                    {"frames", model.training_frames},

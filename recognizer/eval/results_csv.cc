@@ -146,6 +146,7 @@ std::vector<BopResult> ReadBopResults(const std::filesystem::path& path) {
                   std::to_string(fields.size()));
 
     BopResult result;
+    result.source_line = line_number;
     result.scene_id = parser.Id(fields[0], "scene_id");
     result.im_id = parser.Id(fields[1], "im_id");
     result.obj_id = parser.Id(fields[2], "obj_id");

@@ -25,6 +25,7 @@ struct BopResult {
   double score = 0;     // confidence, higher is better
   Pose cam_from_model;  // model frame = BOP's (models/obj_*.ply), translation in meters
   double time_s = -1;   // seconds for the whole image, -1 when unknown
+  int source_line = 0;  // line of the file ReadBopResults read it from (1-based), 0 otherwise
 };
 
 // Writes the rows atomically (temporary + rename) with the BOP header. The formatting is

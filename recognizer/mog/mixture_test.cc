@@ -267,15 +267,8 @@ TEST(CapCovarianceTest, CapsEachBlockAndKeepsSmallOnesUntouched) {
 
 TEST(MixtureOptionsTest, CheckRejectsBadValues) {
   EXPECT_NO_THROW(MixtureOptions().Check());
-  auto expect_rejected = [](auto mutate, const char* field) {
-    MixtureOptions o;
-    mutate(o);
-    try {
-      o.Check();
-      ADD_FAILURE() << field << " accepted";
-    } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
-    }
+  const auto expect_rejected = [](auto mutate, const char* field) {
+    test_util::ExpectCheckRejects<MixtureOptions>(mutate, field);
   };
   expect_rejected([](MixtureOptions& o) { o.min_fidelity = 1.5; }, "min_fidelity");
   expect_rejected([](MixtureOptions& o) { o.min_fidelity = std::nan(""); }, "min_fidelity");

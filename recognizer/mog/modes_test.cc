@@ -174,15 +174,8 @@ TEST(FindModesTest, TwentyThousandComponentsWithClutter) {
 
 TEST(ModeOptionsTest, CheckRejectsBadValues) {
   EXPECT_NO_THROW(ModeOptions().Check());
-  auto expect_rejected = [](auto mutate, const char* field) {
-    ModeOptions o;
-    mutate(o);
-    try {
-      o.Check();
-      ADD_FAILURE() << field << " accepted";
-    } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
-    }
+  const auto expect_rejected = [](auto mutate, const char* field) {
+    test_util::ExpectCheckRejects<ModeOptions>(mutate, field);
   };
   expect_rejected([](ModeOptions& o) { o.max_starts = 0; }, "max_starts");
   expect_rejected([](ModeOptions& o) { o.max_iterations = 0; }, "max_iterations");

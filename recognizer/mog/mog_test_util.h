@@ -1,9 +1,13 @@
 #pragma once
 // Shared by the mixture, correlation and modes tests: covariances and Gaussian samples.
 #include <random>
+#include <string>
+
+#include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
 
+#include "core/error.h"
 #include "core/pose.h"
 #include "core/random.h"
 
@@ -32,6 +36,19 @@ inline Vector6d SampleNormal(std::mt19937_64& rng, const Matrix6d& covariance) {
   Vector6d z;
   for (int i = 0; i < 6; ++i) z[i] = StandardNormal(rng);
   return Eigen::LLT<Matrix6d>(covariance).matrixL() * z;
+}
+
+// Expects Options{} changed by mutate to fail Check() with an InputError that names field.
+template <typename Options, typename Mutate>
+void ExpectCheckRejects(Mutate mutate, const char* field) {
+  Options o;
+  mutate(o);
+  try {
+    o.Check();
+    ADD_FAILURE() << field << " accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace posebench::recognizer::test_util
