@@ -222,9 +222,10 @@ std::vector<int> Recognizer::Candidates(const SceneModel& scene) const {
 }
 
 std::vector<Mode> Recognizer::Correlate(const ObjectModel& model, const SceneModel& scene,
-                                        long long* pairs, long long* hypotheses) const {
+                                        CorrelationCost* cost) const {
   POSEBENCH_CHECK(model.words.size() == scene.words().size());
   if (model.training_frames <= 0 || scene.frames() <= 0) return {};
+  const auto start = std::chrono::steady_clock::now();
   const double weight_scale = 1.0 / (double(model.training_frames) * double(scene.frames()));
   std::vector<PoseGaussian> mixture;
   long long pair_count = 0;
@@ -242,10 +243,17 @@ std::vector<Mode> Recognizer::Correlate(const ObjectModel& model, const SceneMod
       PruneHypotheses(model.kind, options_.correlation, &mixture);
   }
   PruneHypotheses(model.kind, options_.correlation, &mixture);
-  if (pairs) *pairs += pair_count;
-  if (hypotheses) *hypotheses += (long long)mixture.size();
-  if (mixture.empty()) return {};
-  return FindModes(model.kind, mixture, options_.modes);
+  const auto correlated = std::chrono::steady_clock::now();
+  std::vector<Mode> modes;
+  if (!mixture.empty()) modes = FindModes(model.kind, mixture, options_.modes);
+  if (cost) {
+    const auto done = std::chrono::steady_clock::now();
+    cost->pairs += pair_count;
+    cost->hypotheses += (long long)mixture.size();
+    cost->correlation_s += std::chrono::duration<double>(correlated - start).count();
+    cost->modes_s += std::chrono::duration<double>(done - correlated).count();
+  }
+  return modes;
 }
 
 Pose Recognizer::WorldFromModel(const ObjectModel& model, const Mode& mode) {
@@ -257,12 +265,12 @@ std::vector<Detection> Recognizer::Recognize(const SceneModel& scene,
   const auto start = std::chrono::steady_clock::now();
   const std::vector<int> candidates = Candidates(scene);
   std::vector<std::vector<Detection>> per_candidate(candidates.size());
-  std::vector<long long> pairs(candidates.size(), 0), hypotheses(candidates.size(), 0);
+  std::vector<CorrelationCost> costs(candidates.size());
   ParallelFor(int(candidates.size()), options_.threads, [&](int c) {
     const ObjectModel& model = models_[std::size_t(candidates[std::size_t(c)])];
     if (model.alpha <= 0) return;
     const std::vector<Mode> modes =
-        Correlate(model, scene, &pairs[std::size_t(c)], &hypotheses[std::size_t(c)]);
+        Correlate(model, scene, &costs[std::size_t(c)]);
     std::vector<Detection>& out = per_candidate[std::size_t(c)];
     for (const Mode& mode : modes) {  // best first
       const double score = mode.density / model.alpha;
@@ -283,12 +291,8 @@ std::vector<Detection> Recognizer::Recognize(const SceneModel& scene,
                    [](const Detection& a, const Detection& b) { return a.score > b.score; });
   if (stats) {
     stats->candidates = int(candidates.size());
-    stats->pairs = 0;
-    stats->hypotheses = 0;
-    for (std::size_t c = 0; c < candidates.size(); ++c) {
-      stats->pairs += pairs[c];
-      stats->hypotheses += hypotheses[c];
-    }
+    stats->cost = CorrelationCost();
+    for (const CorrelationCost& cost : costs) stats->cost.Add(cost);
     stats->seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }

@@ -148,12 +148,26 @@ struct Detection {
   double density = 0;  // normalised f_CC at the mode (see Recognizer::Correlate)
 };
 
+// What correlating one model with a scene cost. Seconds are per calling thread (the work of one
+// candidate runs on one thread), so over candidates run in parallel they add up to CPU time.
+struct CorrelationCost {
+  long long pairs = 0;       // component pairs correlated
+  long long hypotheses = 0;  // hypothesis components after pruning
+  double correlation_s = 0;  // closed-form cross-correlation and pruning
+  double modes_s = 0;        // mode finding
+  void Add(const CorrelationCost& other) {
+    pairs += other.pairs;
+    hypotheses += other.hypotheses;
+    correlation_s += other.correlation_s;
+    modes_s += other.modes_s;
+  }
+};
+
 // Figures of one recognition, for timing and cost reports.
 struct RecognitionStats {
-  int candidates = 0;        // models with a non-empty mixture in a recently seen word
-  long long pairs = 0;       // component pairs correlated
-  long long hypotheses = 0;  // hypothesis components after pruning, summed over candidates
-  double seconds = 0;
+  int candidates = 0;    // models with a non-empty mixture in a recently seen word
+  CorrelationCost cost;  // summed over candidates (CPU seconds when candidates run in parallel)
+  double seconds = 0;    // wall time of the whole recognition
 };
 
 class Recognizer {
@@ -167,8 +181,9 @@ class Recognizer {
   // Modes of the cross-correlation of one model with the scene, best first, with their
   // normalised density (weights divided by the training frames of the model and the frames of
   // the scene, so scores do not grow with the length of either sequence). Thresholds not applied.
+  // `cost`, when given, is added to.
   std::vector<Mode> Correlate(const ObjectModel& model, const SceneModel& scene,
-                              long long* pairs = nullptr, long long* hypotheses = nullptr) const;
+                              CorrelationCost* cost = nullptr) const;
   // Detections of every candidate whose score passes its threshold, best first; several per
   // object when several modes pass (several instances).
   std::vector<Detection> Recognize(const SceneModel& scene, RecognitionStats* stats = nullptr) const;

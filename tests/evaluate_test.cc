@@ -15,8 +15,10 @@
 
 #include "core/bop_dataset.h"
 #include "core/error.h"
+#include "core/json_field.h"
 #include "core/mesh_io.h"
 #include "recognizer/eval/results_csv.h"
+#include "recognizer/eval/stage_timing.h"
 #include "sim/rigs/bop_frames.h"
 #include "sim/rigs/camera_rig.h"
 #include "sim/sensor/render_world.h"
@@ -280,6 +282,43 @@ TEST_F(EvaluateTest, MalformedRowIsAnInputErrorNamingTheLine) {
       csv, "scene_id,im_id,obj_id,score,R,t,time\n1,0,1,0.5,1 0 0,0 0 1,-1\n");
   const std::string message = InputErrorMessage(Options(csv, "report"));
   EXPECT_NE(message.find("bad.csv:line 2"), std::string::npos) << message;
+}
+
+TEST_F(EvaluateTest, StageTimingBesideTheResultsIsReported) {
+  const fs::path csv = WriteResults(GroundTruthResults(), "timed.csv");
+  const std::vector<ev::BopResult> results = GroundTruthResults();
+  std::vector<ev::ImageStageTiming> stages;
+  for (const ev::BopResult& r : results) {
+    if (!stages.empty() && stages.back().scene_id == r.scene_id && stages.back().im_id == r.im_id)
+      continue;
+    stages.push_back({r.scene_id, r.im_id, 0.1, 0.01, 0, 0, 0});
+  }
+  ASSERT_GE(stages.size(), 2u);
+  stages.back().recognition_s = 0.4;
+  stages.back().correlation_cpu_s = 0.5;
+  stages.back().modes_cpu_s = 0.2;
+  ev::WriteStageTiming(local_.path() / "timed_stages.json", stages);
+  const EvaluateOptions options = Options(csv, "report_timed");
+  std::ostringstream out;
+  const EvaluateSummary s = RunEvaluate(options, out);
+  ASSERT_TRUE(s.has_stage_timing);
+  EXPECT_EQ(s.stages.recognitions, 1);
+  EXPECT_NEAR(s.stages.mean_recognition_s, 0.4, 1e-9);
+  EXPECT_NE(out.str().find("correlation per call (CPU s)"), std::string::npos) << out.str();
+  const auto metrics = ParseJsonFile(options.out_dir / "metrics.json");
+  EXPECT_NEAR(metrics["timing"]["stages"]["mean_modes_cpu_s_per_call"].get<double>(), 0.2, 1e-9);
+}
+
+TEST_F(EvaluateTest, StageTimingForAnImageNotInTheDatasetIsAnInputError) {
+  const fs::path csv = WriteResults(GroundTruthResults(), "timed_bad.csv");
+  ev::WriteStageTiming(local_.path() / "timed_bad_stages.json",
+                       std::vector<ev::ImageStageTiming>{{9, 0, 0.1, 0.01, 0, 0, 0}});
+  const EvaluateOptions options = Options(csv, "report");
+  const std::string message = InputErrorMessage(options);
+  EXPECT_NE(message.find("timed_bad_stages.json: images[0]: scene 9 image 0 is not in"),
+            std::string::npos)
+      << message;
+  EXPECT_FALSE(fs::exists(options.out_dir / "metrics.json"));
 }
 
 TEST_F(EvaluateTest, DatasetWithoutModelsInfoIsAnInputErrorNamingTheFile) {

@@ -278,6 +278,8 @@ struct Evaluation {
   std::vector<ev::BopResult> ests;
   std::set<int> obj_ids;  // of the ground truth and of the estimates
   double time_per_image_s = -1;
+  std::vector<ev::ImageStageTiming> stage_timing;  // empty when the results have none
+  fs::path stage_timing_path;
   // Models (LoadModels).
   std::map<int, std::vector<Eigen::Vector3d>> points_m;
   ModelRenderer renderer;
@@ -348,6 +350,20 @@ void ReadInputs(const EvaluateOptions& options, const BopReader& reader, Evaluat
                        (options.data_dir / options.split).string());
   }
   state.time_per_image_s = ev::AverageTimePerImageS(state.ests, options.results_csv);
+  const fs::path stage_path = ev::StageTimingPathFor(options.results_csv);
+  if (fs::exists(stage_path)) {
+    state.stage_timing = ev::ReadStageTiming(stage_path);
+    state.stage_timing_path = stage_path;
+    for (std::size_t i = 0; i < state.stage_timing.size(); ++i) {
+      const ev::ImageStageTiming& t = state.stage_timing[i];
+      const auto scene = state.scenes.find(t.scene_id);
+      if (scene == state.scenes.end() || !scene->second.cameras.count(t.im_id))
+        throw InputError(stage_path, "images[" + std::to_string(i) + "]: scene " +
+                                         std::to_string(t.scene_id) + " image " +
+                                         std::to_string(t.im_id) + " is not in " +
+                                         (options.data_dir / options.split).string());
+    }
+  }
   for (const auto& gt : state.gts) state.obj_ids.insert(gt.obj_id);
   for (const auto& r : state.ests) state.obj_ids.insert(r.obj_id);
 }
@@ -588,6 +604,8 @@ EvaluateSummary Summarize(const Evaluation& state) {
   s.median_trans_err_m = Median(state.assoc_te_m);
   s.share_under_5cm_10deg = Ratio(state.under_5cm_10deg, state.valid_count);
   s.mean_time_per_image_s = state.time_per_image_s;
+  s.has_stage_timing = !state.stage_timing_path.empty();
+  if (s.has_stage_timing) s.stages = ev::SummarizeStageTiming(state.stage_timing);
   s.estimates = static_cast<int>(state.ests.size());
   s.gt_instances = static_cast<int>(state.gts.size());
   s.valid_gt_instances = state.valid_count;
@@ -703,6 +721,16 @@ Json MetricsJson(const EvaluateOptions& options, const Evaluation& state, const 
         {"median_trans_err_m", Number(s.median_trans_err_m)},
         {"share_under_5cm_10deg", s.share_under_5cm_10deg}}}};
   metrics["timing"] = {{"mean_time_per_image_s", state.time_per_image_s}};
+  if (s.has_stage_timing)
+    metrics["timing"]["stages"] = {
+        {"file", state.stage_timing_path.string()},
+        {"images", s.stages.images},
+        {"recognitions", s.stages.recognitions},
+        {"mean_features_s_per_image", s.stages.mean_features_s},
+        {"mean_integration_s_per_image", s.stages.mean_integration_s},
+        {"mean_recognition_s_per_call", s.stages.mean_recognition_s},
+        {"mean_correlation_cpu_s_per_call", s.stages.mean_correlation_cpu_s},
+        {"mean_modes_cpu_s_per_call", s.stages.mean_modes_cpu_s}};
   metrics["per_object"] = PerObjectJson(state);
   return metrics;
 }
@@ -858,7 +886,7 @@ std::vector<OverlayInfo> AddOverlays(const EvaluateOptions& options, const BopRe
 using TableRows = std::vector<std::pair<std::string, std::string>>;
 
 TableRows SummaryRows(const Evaluation& state, const EvaluateSummary& s) {
-  return {
+  TableRows rows = {
       {state.bop.vsd ? "BOP19 AR (mean of VSD, MSSD, MSPD)"
                      : "BOP19 AR (mean of MSSD, MSPD; no VSD)",
        Fixed(s.ar_bop19)},
@@ -878,10 +906,22 @@ TableRows SummaryRows(const Evaluation& state, const EvaluateSummary& s) {
       {"share under 5 cm and 10 deg", Fixed(s.share_under_5cm_10deg)},
       {"mean time per image (s)",
        s.mean_time_per_image_s < 0 ? "unknown" : Fixed(s.mean_time_per_image_s)},
+  };
+  if (s.has_stage_timing) {
+    rows.push_back({"stage: features per image (s)", Fixed(s.stages.mean_features_s)});
+    rows.push_back({"stage: scene integration per image (s)", Fixed(s.stages.mean_integration_s)});
+    rows.push_back({"stage: recognition per call (s, " + std::to_string(s.stages.recognitions) +
+                        " calls)",
+                    Fixed(s.stages.mean_recognition_s)});
+    rows.push_back({"  correlation per call (CPU s)", Fixed(s.stages.mean_correlation_cpu_s)});
+    rows.push_back({"  mode finding per call (CPU s)", Fixed(s.stages.mean_modes_cpu_s)});
+  }
+  rows.insert(rows.end(), {
       {"estimates", std::to_string(s.estimates)},
       {"gt instances (valid)",
        std::to_string(s.gt_instances) + " (" + std::to_string(s.valid_gt_instances) + ")"},
-  };
+  });
+  return rows;
 }
 
 // report.html: relative links to files of REPORT_DIR only, no scripts, no network.

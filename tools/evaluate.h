@@ -35,6 +35,8 @@
 #include <ostream>
 #include <string>
 
+#include "recognizer/eval/stage_timing.h"
+
 namespace posebench::tools {
 
 struct EvaluateOptions {
@@ -63,6 +65,9 @@ struct EvaluateSummary {
   double median_trans_err_m = 0;
   double share_under_5cm_10deg = 0;   // of valid instances
   double mean_time_per_image_s = -1;  // -1 when the CSV has no times
+  // From the results' stage timing file (recognizer/eval/stage_timing.h), when there is one.
+  bool has_stage_timing = false;
+  recognizer::eval::StageTimingSummary stages;
   int estimates = 0;
   int gt_instances = 0;  // all instances of the split (valid or not)
   int valid_gt_instances = 0;

@@ -22,6 +22,7 @@
 #include "core/progress.h"
 #include "core/random.h"
 #include "recognizer/eval/results_csv.h"
+#include "recognizer/eval/stage_timing.h"
 #include "recognizer/recognizer.h"
 
 namespace posebench::tools {
@@ -409,6 +410,7 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
 
   RecognizeSummary summary;
   std::vector<recognizer::eval::BopResult> rows;
+  std::vector<recognizer::eval::ImageStageTiming> stage_rows;
   const auto start = std::chrono::steady_clock::now();
   ProgressBar progress(total_images, "images", options.quiet);
   std::int64_t done = 0;
@@ -441,9 +443,13 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
         cam_from_world = *frame.cam_from_world;
         if (!scene_model) scene_model.emplace(recognizer_options.kind, words, recognizer_options);
       }
+      recognizer::eval::ImageStageTiming stages{scene_id, im_id};
       const FrameWords frame_words =
           recognizer::DescribeFrame(rgbd, set.vocabulary, recognizer_options);
+      stages.features_s = SecondsSince(image_start);
+      const auto integration_start = std::chrono::steady_clock::now();
       scene_model->AddFrame(frame_words, cam_from_world.Inverse());
+      stages.integration_s = SecondsSince(integration_start);
       const bool due = options.single_frame || i + 1 == image_ids.size() ||
                        (!final_only && (i + 1) % std::size_t(options.recognize_every) == 0);
       if (due) {
@@ -452,7 +458,11 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
         scene_model->ResetRecentWords();
         recognition_seconds += stats.seconds;
         ++recognitions;
+        stages.recognition_s = stats.seconds;
+        stages.correlation_cpu_s = stats.cost.correlation_s;
+        stages.modes_cpu_s = stats.cost.modes_s;
       }
+      stage_rows.push_back(stages);
       const double image_seconds = SecondsSince(image_start);
       scene_seconds += image_seconds;
       if (final_only) {
@@ -479,6 +489,8 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
   }
   progress.Finish();
   recognizer::eval::WriteBopResults(options.out_csv, rows);
+  recognizer::eval::WriteStageTiming(recognizer::eval::StageTimingPathFor(options.out_csv),
+                                     stage_rows);
   summary.seconds = SecondsSince(start);
   summary.mean_recognition_ms = recognitions ? 1e3 * recognition_seconds / recognitions : 0;
   if (log)
@@ -486,7 +498,8 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
          << recognizer.models().size() << " models: " << summary.detections << " detections in "
          << Format("%.1f", summary.seconds) << " s (recognition "
          << Format("%.1f", summary.mean_recognition_ms) << " ms per call); results in "
-         << options.out_csv.string() << "\n";
+         << options.out_csv.string() << ", stage timing in "
+         << recognizer::eval::StageTimingPathFor(options.out_csv).string() << "\n";
   return summary;
 }
 
@@ -526,7 +539,7 @@ CompareModelsSummary RunCompareModels(const CompareModelsOptions& options, std::
     Pose world_from_model;  // the random rigid transform (ground truth)
     int predicted = -1;     // obj_id of the best-scoring model, -1 when none
     double best_score = 0, translation_error_m = 0, rotation_error_deg = 0, seconds = 0;
-    long long pairs = 0, hypotheses = 0;  // summed over the models compared
+    recognizer::CorrelationCost cost;     // summed over the models compared
     int components = 0;                   // of the evaluation model
     std::vector<double> densities;        // best mode density per model (0 = no mode)
   };
@@ -577,7 +590,7 @@ CompareModelsSummary RunCompareModels(const CompareModelsOptions& options, std::
       trial.densities.push_back(0);
       if (model.alpha <= 0) continue;
       const std::vector<recognizer::Mode> modes =
-          recognizer.Correlate(model, evaluation, &trial.pairs, &trial.hypotheses);
+          recognizer.Correlate(model, evaluation, &trial.cost);
       if (modes.empty()) continue;
       trial.densities.back() = modes.front().density;
       const double score = modes.front().density / model.alpha;
@@ -602,8 +615,8 @@ CompareModelsSummary RunCompareModels(const CompareModelsOptions& options, std::
   std::vector<double> translation_errors, rotation_errors, seconds;
   double mean_pairs = 0, mean_hypotheses = 0, mean_components = 0;
   for (const Trial& trial : trials) {
-    mean_pairs += double(trial.pairs) / double(trials.size());
-    mean_hypotheses += double(trial.hypotheses) / double(trials.size());
+    mean_pairs += double(trial.cost.pairs) / double(trials.size());
+    mean_hypotheses += double(trial.cost.hypotheses) / double(trials.size());
     mean_components += double(trial.components) / double(trials.size());
   }
   std::map<int, std::map<int, int>> confusion;  // true obj_id -> predicted obj_id (-1 none)

@@ -484,9 +484,15 @@ class StageRunner {
     if (ec) throw InputError(tmp, "cannot create the stage folder: " + ec.message());
     body(tmp);
     WriteFileAtomically(tmp / kStampFile, stamp_text);  // last: the stage is now complete
-    fs::remove_all(state.dir, ec);
+    // The old folder steps aside before the new one moves in, so that at no time is there a
+    // half-removed stage folder; an interruption leaves either folder whole (or none: rerun).
+    const fs::path old = work_dir_ / ("." + name + ".old");
+    fs::remove_all(old, ec);
+    if (fs::exists(state.dir, ec)) fs::rename(state.dir, old, ec);
+    if (ec) throw InputError(state.dir, "cannot move the previous stage aside: " + ec.message());
     fs::rename(tmp, state.dir, ec);
     if (ec) throw InputError(state.dir, "cannot move the finished stage into place: " + ec.message());
+    fs::remove_all(old, ec);
     result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     char line[64];
     std::snprintf(line, sizeof(line), "%.1f s", result.seconds);
@@ -876,7 +882,15 @@ RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
           evaluate.vsd = t.vsd;
           evaluate.threads = options.threads;
           evaluate.quiet = options.quiet;
-          const EvaluateSummary result = RunEvaluate(evaluate, log);
+          // Its lines name the report folder by its final path, not the stage's temporary one.
+          std::ostringstream evaluate_log;
+          const EvaluateSummary result = RunEvaluate(evaluate, evaluate_log);
+          std::string text = evaluate_log.str();
+          const std::string from = tmp.string(), to = (summary.work_dir / "report").string();
+          for (std::size_t at = text.find(from); at != std::string::npos;
+               at = text.find(from, at + to.size()))
+            text.replace(at, from.size(), to);
+          log << text;
           WriteFileAtomically(tmp / "summary.json", EvaluateToJson(result).dump(2) + "\n");
         });
     summary.evaluation = EvaluateFromJson(ReadSavedJson(report.dir / "summary.json"));
