@@ -227,22 +227,15 @@ std::vector<Mode> Recognizer::Correlate(const ObjectModel& model, const SceneMod
   if (model.training_frames <= 0 || scene.frames() <= 0) return {};
   const auto start = std::chrono::steady_clock::now();
   const double weight_scale = 1.0 / (double(model.training_frames) * double(scene.frames()));
-  std::vector<PoseGaussian> mixture;
-  long long pair_count = 0;
+  HypothesisCollector collector(model.kind, options_.correlation);
   for (std::size_t w = 0; w < model.words.size(); ++w) {
     const PoseMixture& model_words = model.words[w];
     const PoseMixture& scene_words = scene.words()[w];
     if (model_words.empty() || scene_words.empty()) continue;
-    const std::size_t first = mixture.size();
-    CrossCorrelate(model_words, scene_words, &mixture);
-    for (std::size_t i = first; i < mixture.size(); ++i) mixture[i].weight *= weight_scale;
-    pair_count += (long long)model_words.components().size() *
-                  (long long)scene_words.components().size();
-    // Pruning as we go keeps the memory bounded on large scenes.
-    if (int(mixture.size()) > 4 * options_.correlation.max_hypotheses)
-      PruneHypotheses(model.kind, options_.correlation, &mixture);
+    collector.Add(model_words, scene_words, weight_scale);
   }
-  PruneHypotheses(model.kind, options_.correlation, &mixture);
+  const std::vector<PoseGaussian> mixture = collector.Take();
+  const long long pair_count = collector.pairs();
   const auto correlated = std::chrono::steady_clock::now();
   std::vector<Mode> modes;
   if (!mixture.empty()) modes = FindModes(model.kind, mixture, options_.modes);
@@ -250,6 +243,7 @@ std::vector<Mode> Recognizer::Correlate(const ObjectModel& model, const SceneMod
     const auto done = std::chrono::steady_clock::now();
     cost->pairs += pair_count;
     cost->hypotheses += (long long)mixture.size();
+    cost->evaluated_pairs += collector.evaluated();
     cost->correlation_s += std::chrono::duration<double>(correlated - start).count();
     cost->modes_s += std::chrono::duration<double>(done - correlated).count();
   }

@@ -151,12 +151,15 @@ struct Detection {
 // What correlating one model with a scene cost. Seconds are per calling thread (the work of one
 // candidate runs on one thread), so over candidates run in parallel they add up to CPU time.
 struct CorrelationCost {
-  long long pairs = 0;       // component pairs correlated
-  long long hypotheses = 0;  // hypothesis components after pruning
+  long long pairs = 0;            // component pairs of shared words
+  long long evaluated_pairs = 0;  // of them, pairs whose hypothesis was built (the others
+                                  // provably could not survive the pruning)
+  long long hypotheses = 0;       // hypothesis components after pruning
   double correlation_s = 0;  // closed-form cross-correlation and pruning
   double modes_s = 0;        // mode finding
   void Add(const CorrelationCost& other) {
     pairs += other.pairs;
+    evaluated_pairs += other.evaluated_pairs;
     hypotheses += other.hypotheses;
     correlation_s += other.correlation_s;
     modes_s += other.modes_s;

@@ -367,6 +367,7 @@ void RecognizeOptions::Check() const {
   if (out_csv.empty()) throw InputError("--out: no results file given");
   if (recognize_every < 0) throw InputError("--recognize-every: must be 0 (once per scene) or more");
   if (threads < 0) throw InputError("--threads: must be >= 0");
+  if (max_hypotheses < 0) throw InputError("--max-hypotheses: must be >= 0 (0 = default)");
 }
 
 RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log) {
@@ -389,6 +390,8 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
   recognizer_options.threads = options.threads;
   recognizer_options = recognizer::ApplyModelSettings(set.models, recognizer_options);
   recognizer_options.min_score = options.min_score;
+  if (options.max_hypotheses > 0)
+    recognizer_options.correlation.max_hypotheses = options.max_hypotheses;
   const recognizer::Recognizer recognizer(std::move(set.models), recognizer_options);
 
   std::vector<int> scene_ids = reader.SceneIds(options.split);
@@ -513,6 +516,7 @@ void CompareModelsOptions::Check() const {
   if (!(max_translation_m >= 0) || !std::isfinite(max_translation_m))
     throw InputError("--max-translation: must be a finite number of meters >= 0");
   if (threads < 0) throw InputError("--threads: must be >= 0");
+  if (max_hypotheses < 0) throw InputError("--max-hypotheses: must be >= 0 (0 = default)");
 }
 
 CompareModelsSummary RunCompareModels(const CompareModelsOptions& options, std::ostream& out) {
@@ -522,6 +526,8 @@ CompareModelsSummary RunCompareModels(const CompareModelsOptions& options, std::
   RecognizerOptions recognizer_options;
   recognizer_options.threads = 1;  // trials run in parallel instead
   recognizer_options = recognizer::ApplyModelSettings(set.models, recognizer_options);
+  if (options.max_hypotheses > 0)
+    recognizer_options.correlation.max_hypotheses = options.max_hypotheses;
   const recognizer::Recognizer recognizer(std::move(set.models), recognizer_options);
   const std::vector<ObjectModel>& models = recognizer.models();
   std::map<int, int> index_of_obj;
@@ -613,9 +619,13 @@ CompareModelsSummary RunCompareModels(const CompareModelsOptions& options, std::
   CompareModelsSummary summary;
   summary.trials = int(trials.size());
   std::vector<double> translation_errors, rotation_errors, seconds;
-  double mean_pairs = 0, mean_hypotheses = 0, mean_components = 0;
+  double mean_pairs = 0, mean_hypotheses = 0, mean_components = 0, mean_built = 0;
+  double mean_correlation_s = 0, mean_modes_s = 0;
   for (const Trial& trial : trials) {
     mean_pairs += double(trial.cost.pairs) / double(trials.size());
+    mean_built += double(trial.cost.evaluated_pairs) / double(trials.size());
+    mean_correlation_s += trial.cost.correlation_s / double(trials.size());
+    mean_modes_s += trial.cost.modes_s / double(trials.size());
     mean_hypotheses += double(trial.cost.hypotheses) / double(trials.size());
     mean_components += double(trial.components) / double(trials.size());
   }
@@ -675,8 +685,10 @@ CompareModelsSummary RunCompareModels(const CompareModelsOptions& options, std::
   out << "comparison of one evaluation model with " << models.size() << " models: median "
       << Format("%.1f", median(seconds) * 1e3) << " ms (evaluation models of "
       << Format("%.0f", mean_components) << " components on average: "
-      << Format("%.0f", mean_pairs) << " component pairs, " << Format("%.0f", mean_hypotheses)
-      << " hypotheses after pruning)\n";
+      << Format("%.0f", mean_pairs) << " component pairs of which " << Format("%.0f", mean_built)
+      << " could pass the pruning, " << Format("%.0f", mean_hypotheses)
+      << " hypotheses after pruning; mean " << Format("%.1f", mean_correlation_s * 1e3)
+      << " ms correlation, " << Format("%.1f", mean_modes_s * 1e3) << " ms mode finding)\n";
 
   if (!options.out_json.empty()) {
     json trials_json = json::array();

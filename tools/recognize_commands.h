@@ -57,6 +57,7 @@ struct RecognizeOptions {
   std::vector<int> scene_ids;        // empty = all scenes of the split
   std::vector<int> obj_ids;          // models to use (empty = every model of the folder)
   double min_score = 1.0;            // report modes with density / alpha >= this (1 = alpha)
+  int max_hypotheses = 0;            // kept after the correlation of each model, 0 = default
   int threads = 0;
   bool quiet = false;
   void Check() const;
@@ -78,6 +79,7 @@ struct CompareModelsOptions {
   std::uint64_t seed = 0;            // the random rigid transforms
   double max_translation_m = 0.5;    // their translation, uniform in [-max, max]^3
   std::filesystem::path out_json;    // optional: the figures as JSON
+  int max_hypotheses = 0;            // kept after the correlation of each model, 0 = default
   int threads = 0;
   bool quiet = false;
   void Check() const;

@@ -34,4 +34,33 @@ double PeakValue(const PoseGaussian& gaussian);
 void PruneHypotheses(MixtureKind kind, const CorrelationOptions& options,
                      std::vector<PoseGaussian>* hypotheses);
 
+// Cross-correlates many word pairs into one pruned mixture without building every hypothesis:
+// Take() returns what CrossCorrelate of every pair (weights times weight_scale) followed by
+// PruneHypotheses returns, but pairs that provably cannot survive the pruning are skipped. The
+// proof is Minkowski's determinant inequality, det(A + B)^(1/6) >= det(A)^(1/6) + det(B)^(1/6)
+// for positive definite 6x6 A, B (and det Ad(X) = 1): a pair's peak is at most
+// w / ((2 pi)^3 (d_m + d_s)^3) with d = det(S)^(1/6) of each component, known before its
+// hypothesis is built. A pair whose bound is below the peak of the max_hypotheses-th best
+// hypothesis so far (or below min_relative_peak of the best so far) cannot be kept at the end.
+class HypothesisCollector {
+ public:
+  HypothesisCollector(MixtureKind kind, const CorrelationOptions& options);
+  void Add(const PoseMixture& model, const PoseMixture& scene, double weight_scale);
+  std::vector<PoseGaussian> Take();
+  long long pairs() const { return pairs_; }          // every pair offered
+  long long evaluated() const { return evaluated_; }  // pairs whose hypothesis was built
+
+ private:
+  void Compact();
+
+  MixtureKind kind_;
+  CorrelationOptions options_;
+  std::vector<PoseGaussian> hypotheses_;
+  std::vector<double> peaks_;  // PeakValue of each hypothesis
+  double max_peak_ = 0;
+  double cutoff_ = 0;  // a lower bound of the smallest peak the final pruning keeps
+  long long pairs_ = 0, evaluated_ = 0;
+  std::vector<double> model_root_det_, scene_root_det_;  // scratch: det(S)^(1/6) per component
+};
+
 }  // namespace posebench::recognizer

@@ -214,6 +214,60 @@ TEST(PruneHypothesesTest, DropsNegligibleAndKeepsTheHighestPeaksInOrder) {
   EXPECT_TRUE(empty.empty());
 }
 
+// The collector must return exactly what correlating every pair and pruning returns, while
+// building fewer hypotheses when max_hypotheses is small.
+TEST(HypothesisCollectorTest, EqualsCorrelatingEveryPairThenPruning) {
+  std::mt19937_64 rng = TestRng(8);
+  for (MixtureKind kind : {MixtureKind::kMog6d, MixtureKind::kMopg}) {
+    // A few words with mixtures of different sizes, weights and spreads (the bound's slack
+    // depends on how different the two covariances are).
+    std::vector<PoseMixture> models, scenes;
+    for (int word = 0; word < 6; ++word) {
+      std::vector<PoseGaussian> m(5 + word * 7), s(3 + word * 5);
+      for (auto* list : {&m, &s}) {
+        for (PoseGaussian& c : *list) {
+          c.weight = std::pow(10.0, UniformIn(rng, -2, 1));
+          c.mean = Pose::Random(rng, 0.3);
+          c.covariance = RandomCovariance(rng, UniformIn(rng, 0.001, 0.01),
+                                          UniformIn(rng, 0.01, 0.1));
+        }
+      }
+      models.emplace_back(kind);
+      scenes.emplace_back(kind);
+      models.back().SetComponents(m);
+      scenes.back().SetComponents(s);
+    }
+    for (int max_hypotheses : {1, 25, 200, 100000}) {
+      CorrelationOptions options;
+      options.max_hypotheses = max_hypotheses;
+      const double weight_scale = 0.37;
+      std::vector<PoseGaussian> all;
+      for (std::size_t w = 0; w < models.size(); ++w) {
+        const std::size_t first = all.size();
+        CrossCorrelate(models[w], scenes[w], &all);
+        for (std::size_t i = first; i < all.size(); ++i) all[i].weight *= weight_scale;
+      }
+      const long long pairs = (long long)all.size();
+      PruneHypotheses(kind, options, &all);
+
+      HypothesisCollector collector(kind, options);
+      for (std::size_t w = 0; w < models.size(); ++w)
+        collector.Add(models[w], scenes[w], weight_scale);
+      EXPECT_EQ(collector.pairs(), pairs);
+      const std::vector<PoseGaussian> collected = collector.Take();
+      ASSERT_EQ(collected.size(), all.size()) << "max_hypotheses " << max_hypotheses;
+      for (std::size_t i = 0; i < all.size(); ++i) {
+        EXPECT_EQ(collected[i].weight, all[i].weight) << i;
+        EXPECT_EQ(collected[i].mean.ToMatrix(), all[i].mean.ToMatrix()) << i;
+        EXPECT_EQ(collected[i].covariance, all[i].covariance) << i;
+      }
+      if (max_hypotheses <= 25) {
+        EXPECT_LT(collector.evaluated(), pairs) << "the bound skipped nothing";
+      }
+    }
+  }
+}
+
 TEST(CorrelationOptionsTest, CheckRejectsBadValues) {
   EXPECT_NO_THROW(CorrelationOptions().Check());
   CorrelationOptions o;
