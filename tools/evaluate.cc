@@ -336,6 +336,13 @@ void ReadInputs(const EvaluateOptions& options, const BopReader& reader, Evaluat
     }
     state.scenes.emplace(scene_id, std::move(scene));
   }
+  // "" when the split has this image, else why not.
+  const auto not_in_split = [&](int scene_id, int im_id) -> std::string {
+    const auto scene = state.scenes.find(scene_id);
+    if (scene != state.scenes.end() && scene->second.cameras.count(im_id)) return "";
+    return "scene " + std::to_string(scene_id) + " image " + std::to_string(im_id) +
+           " is not in " + (options.data_dir / options.split).string();
+  };
   state.ests = ev::ReadBopResults(options.results_csv);
   for (const ev::BopResult& r : state.ests) {
     const std::string where =
@@ -343,11 +350,8 @@ void ReadInputs(const EvaluateOptions& options, const BopReader& reader, Evaluat
     if (!state.infos.count(r.obj_id))
       throw InputError(where + ": obj_id " + std::to_string(r.obj_id) + " is not in " +
                        models_info_path.string());
-    const auto scene = state.scenes.find(r.scene_id);
-    if (scene == state.scenes.end() || !scene->second.cameras.count(r.im_id))
-      throw InputError(where + ": scene " + std::to_string(r.scene_id) + " image " +
-                       std::to_string(r.im_id) + " is not in " +
-                       (options.data_dir / options.split).string());
+    const std::string missing = not_in_split(r.scene_id, r.im_id);
+    if (!missing.empty()) throw InputError(where + ": " + missing);
   }
   state.time_per_image_s = ev::AverageTimePerImageS(state.ests, options.results_csv);
   const fs::path stage_path = ev::StageTimingPathFor(options.results_csv);
@@ -356,12 +360,9 @@ void ReadInputs(const EvaluateOptions& options, const BopReader& reader, Evaluat
     state.stage_timing_path = stage_path;
     for (std::size_t i = 0; i < state.stage_timing.size(); ++i) {
       const ev::ImageStageTiming& t = state.stage_timing[i];
-      const auto scene = state.scenes.find(t.scene_id);
-      if (scene == state.scenes.end() || !scene->second.cameras.count(t.im_id))
-        throw InputError(stage_path, "images[" + std::to_string(i) + "]: scene " +
-                                         std::to_string(t.scene_id) + " image " +
-                                         std::to_string(t.im_id) + " is not in " +
-                                         (options.data_dir / options.split).string());
+      const std::string missing = not_in_split(t.scene_id, t.im_id);
+      if (!missing.empty())
+        throw InputError(stage_path, "images[" + std::to_string(i) + "]: " + missing);
     }
   }
   for (const auto& gt : state.gts) state.obj_ids.insert(gt.obj_id);

@@ -13,6 +13,30 @@
 namespace posebench::recognizer {
 namespace {
 constexpr double kLog2Pi = 1.8378770664093453;  // log(2 pi)
+
+// The hypothesis of one (model, scene) pair, weight w_m * w_s (see CrossCorrelate).
+PoseGaussian PairHypothesis(MixtureKind kind, const PoseGaussian& m,
+                            const Pose& keypoint_from_object, const PoseGaussian& s) {
+  PoseGaussian h;
+  h.weight = m.weight * s.weight;
+  h.mean = s.mean * keypoint_from_object;
+  if (kind == MixtureKind::kMopg) {
+    // Exp(e_s) mu_s mu_m^-1 Exp(-e_m) = Exp(e_s - Ad(X) e_m) X to first order.
+    const Matrix6d ad = h.mean.Adjoint();
+    h.covariance = s.covariance + ad * m.covariance * ad.transpose();
+    h.covariance = 0.5 * (h.covariance + h.covariance.transpose());
+  } else {
+    h.covariance = s.covariance + m.covariance;
+  }
+  return h;
+}
+
+double LogDet6(const Matrix6d& covariance) {
+  const Eigen::LLT<Matrix6d> llt(covariance);
+  POSEBENCH_CHECK(llt.info() == Eigen::Success) << "covariance is not positive definite";
+  return 2.0 * llt.matrixLLT().diagonal().array().log().sum();
+}
+
 }  // namespace
 
 void CorrelationOptions::Check() const {
@@ -37,28 +61,13 @@ void CrossCorrelate(const PoseMixture& model, const PoseMixture& scene,
   hypotheses->reserve(hypotheses->size() + model.components().size() * scene.components().size());
   for (const PoseGaussian& m : model.components()) {
     const Pose keypoint_from_object = m.mean.Inverse();
-    for (const PoseGaussian& s : scene.components()) {
-      PoseGaussian h;
-      h.weight = m.weight * s.weight;
-      h.mean = s.mean * keypoint_from_object;
-      if (kind == MixtureKind::kMopg) {
-        // Exp(e_s) mu_s mu_m^-1 Exp(-e_m) = Exp(e_s - Ad(X) e_m) X to first order.
-        const Matrix6d ad = h.mean.Adjoint();
-        h.covariance = s.covariance + ad * m.covariance * ad.transpose();
-        h.covariance = 0.5 * (h.covariance + h.covariance.transpose());
-      } else {
-        h.covariance = s.covariance + m.covariance;
-      }
-      hypotheses->push_back(h);
-    }
+    for (const PoseGaussian& s : scene.components())
+      hypotheses->push_back(PairHypothesis(kind, m, keypoint_from_object, s));
   }
 }
 
 double PeakValue(const PoseGaussian& gaussian) {
-  const Eigen::LLT<Matrix6d> llt(gaussian.covariance);
-  POSEBENCH_CHECK(llt.info() == Eigen::Success) << "covariance is not positive definite";
-  const double log_det = 2.0 * llt.matrixLLT().diagonal().array().log().sum();
-  return gaussian.weight * std::exp(-0.5 * (6 * kLog2Pi + log_det));
+  return gaussian.weight * std::exp(-0.5 * (6 * kLog2Pi + LogDet6(gaussian.covariance)));
 }
 
 namespace {
@@ -95,11 +104,7 @@ void PruneWithPeaks(const CorrelationOptions& options, std::vector<PoseGaussian>
   *peaks = std::move(kept_peaks);
 }
 
-double RootDet6(const Matrix6d& covariance) {
-  const Eigen::LLT<Matrix6d> llt(covariance);
-  POSEBENCH_CHECK(llt.info() == Eigen::Success) << "covariance is not positive definite";
-  return std::exp(llt.matrixLLT().diagonal().array().log().sum() / 3.0);  // (det)^(1/6)
-}
+double RootDet6(const Matrix6d& covariance) { return std::exp(LogDet6(covariance) / 6.0); }
 
 }  // namespace
 
@@ -140,17 +145,8 @@ void HypothesisCollector::Add(const PoseMixture& model, const PoseMixture& scene
       const double root = model_root_det_[i] + scene_root_det_[j];
       if (weight * inv_norm / (root * root * root) * kMargin < cutoff_) continue;
       ++evaluated_;
-      PoseGaussian h;
-      h.weight = weight;
-      h.mean = s.mean * keypoint_from_object;
-      if (kind_ == MixtureKind::kMopg) {
-        // As CrossCorrelate.
-        const Matrix6d ad = h.mean.Adjoint();
-        h.covariance = s.covariance + ad * m.covariance * ad.transpose();
-        h.covariance = 0.5 * (h.covariance + h.covariance.transpose());
-      } else {
-        h.covariance = s.covariance + m.covariance;
-      }
+      PoseGaussian h = PairHypothesis(kind_, m, keypoint_from_object, s);
+      h.weight *= weight_scale;  // the same product as `weight`, in CrossCorrelate's order
       const double peak = PeakValue(h);
       hypotheses_.push_back(h);
       peaks_.push_back(peak);
