@@ -333,7 +333,8 @@ int main(int argc, char** argv) {
   posebench::sim::SettleBenchmarkOptions bench_settle;
   auto* bench_settle_cmd = bench_cmd->add_subcommand("settle", "CPU time to settle 20 objects with Bullet, over several seeds");
   bench_settle_cmd->add_option("--objects", bench_settle.object_count, "objects per scene (default 20)");
-  bench_settle_cmd->add_option("--seeds", bench_settle.seed_count, "scenes (seeds) to time (default 5)");
+  bench_settle_cmd->add_option("--seeds", bench_settle.seed_count, "scenes (seeds) to time per drop mode (default 9)");
+  bench_settle_cmd->add_option("--drop", bench_settle.drop, "one-after-another, all-at-once or both (default)");
   bench_settle_cmd->add_flag("--random-orientation", bench_settle.random_orientation, "drop with random rotations instead of upright");
   bench_settle_cmd->callback([&] { run = [&] { return posebench::sim::RunSettleBenchmark(bench_settle, std::cout); }; });
 

@@ -9,6 +9,7 @@
 #include <array>
 #include <cmath>
 #include <ctime>
+#include <mutex>
 #include <limits>
 #include <map>
 #include <random>
@@ -37,6 +38,8 @@ constexpr double kTableThicknessM = 0.04;
 constexpr double kFellOffDepthM = 0.1;
 constexpr int kSupportUserIndex = -1;
 constexpr double kSupportFriction = 0.6;
+// Bullet keeps a box's outer size whatever its margin; this one suits GJK against small hulls.
+constexpr double kSupportMarginM = 0.002;
 
 [[noreturn]] void ThrowField(const std::string& field, const std::string& reason) {
   std::string message = field;
@@ -61,12 +64,18 @@ struct Hull {
   std::vector<std::vector<int>> faces;  // counter-clockwise seen from outside
 };
 
-Hull ComputeHull(const std::vector<Eigen::Vector3d>& points, double shrink_m = 0) {
+// With shrink_m > 0 every face moves inwards by shrink_m, clamped to 0.3 of the hull's inner
+// radius so that thin pieces keep their volume; *applied_shrink_m receives the amount used.
+Hull ComputeHull(const std::vector<Eigen::Vector3d>& points, double shrink_m = 0,
+                 double* applied_shrink_m = nullptr) {
   Hull hull;
+  if (applied_shrink_m) *applied_shrink_m = 0;
   if (points.size() < 4) return hull;
   btConvexHullComputer computer;
-  computer.compute(points.front().data(), sizeof(Eigen::Vector3d), static_cast<int>(points.size()),
-                   static_cast<btScalar>(shrink_m), static_cast<btScalar>(0.3));
+  const btScalar applied = computer.compute(
+      points.front().data(), sizeof(Eigen::Vector3d), static_cast<int>(points.size()),
+      static_cast<btScalar>(shrink_m), static_cast<btScalar>(0.3));
+  if (applied_shrink_m) *applied_shrink_m = std::max(0.0, static_cast<double>(applied));
   for (int i = 0; i < computer.vertices.size(); ++i) {
     const btVector3& v = computer.vertices[i];
     hull.vertices.emplace_back(v.x(), v.y(), v.z());
@@ -425,8 +434,9 @@ std::vector<std::pair<Eigen::Vector3d, double>> FacePlanes(const Hull& hull) {
   return planes;
 }
 
-// A hull of few vertices inside the given one, within tolerance_m of it: vertices are added
-// farthest-outside first. Support mapping in Bullet is a scan over the vertices, so a lathe
+// A hull of few vertices inside the given one, within tolerance_m of it (when max_vertices
+// allows): vertices are added farthest-outside first. Support mapping in Bullet is a scan over
+// the vertices, so a lathe
 // body's hundreds of ring vertices would dominate the cost of every contact.
 std::vector<Eigen::Vector3d> SimplifyHull(const std::vector<Eigen::Vector3d>& vertices,
                                           double tolerance_m, int max_vertices) {
@@ -457,25 +467,72 @@ std::vector<Eigen::Vector3d> SimplifyHull(const std::vector<Eigen::Vector3d>& ve
     take(lo);
     take(hi);
   }
+  // Quickhull-like rounds: each face of the current hull takes its farthest vertex outside it
+  // (beyond the tolerance), farthest first while the budget lasts, so a few rounds suffice.
   while (static_cast<int>(subset.size()) < max_vertices) {
     const Hull hull = ComputeHull(subset);
     const auto planes = FacePlanes(hull);
     if (planes.empty()) break;
-    double farthest = tolerance_m;
-    std::size_t pick = vertices.size();
+    std::vector<std::pair<double, std::size_t>> farthest_of_face(
+        planes.size(), {tolerance_m, vertices.size()});
     for (std::size_t i = 0; i < vertices.size(); ++i) {
       if (used[i]) continue;
       double outside = -std::numeric_limits<double>::infinity();
-      for (const auto& [n, d] : planes) outside = std::max(outside, n.dot(vertices[i]) - d);
-      if (outside > farthest) {
-        farthest = outside;
-        pick = i;
+      std::size_t face = 0;
+      for (std::size_t f = 0; f < planes.size(); ++f) {
+        const double d = planes[f].first.dot(vertices[i]) - planes[f].second;
+        if (d > outside) {
+          outside = d;
+          face = f;
+        }
       }
+      if (outside > farthest_of_face[face].first) farthest_of_face[face] = {outside, i};
     }
-    if (pick == vertices.size()) break;
-    take(pick);
+    std::vector<std::pair<double, std::size_t>> picks;
+    for (const auto& pick : farthest_of_face)
+      if (pick.second < vertices.size()) picks.push_back(pick);
+    if (picks.empty()) break;
+    // Farthest first; ties by index, so the result never depends on the sort's implementation.
+    std::sort(picks.begin(), picks.end(), [](const auto& a, const auto& b) {
+      return a.first != b.first ? a.first > b.first : a.second < b.second;
+    });
+    for (const auto& pick : picks) {
+      if (static_cast<int>(subset.size()) >= max_vertices) break;
+      take(pick.second);
+    }
   }
   return ComputeHull(subset).vertices;
+}
+
+// Re-simplifying a shrunk hull may cut its corners by this much, meters.
+constexpr double kShrunkHullToleranceM = 0.00005;
+// A hull too thin to shrink keeps this margin (and is that much larger than the mesh).
+constexpr double kMinHullMarginM = 0.0001;
+
+struct ShrunkHull {
+  std::vector<Eigen::Vector3d> vertices;
+  double margin_m = 0;
+};
+
+// The hull shrunk by margin_m (less for a thin one) with the margin that restores its size.
+// Shrinking splits every vertex of degree > 3, so the result is simplified again to the
+// vertex count the hull had.
+ShrunkHull ShrinkHull(const std::vector<Eigen::Vector3d>& vertices, double margin_m) {
+  ShrunkHull result;
+  double applied_m = 0;
+  const Hull shrunk = ComputeHull(vertices, margin_m, &applied_m);
+  if (shrunk.vertices.size() >= 4) {
+    result.vertices = ComputeHull(SimplifyHull(shrunk.vertices, kShrunkHullToleranceM,
+                                               std::max<int>(8, static_cast<int>(vertices.size()))))
+                          .vertices;
+    result.margin_m = applied_m;
+  }
+  if (result.vertices.size() < 4) {
+    result.vertices = vertices;
+    result.margin_m = 0;
+  }
+  result.margin_m = std::max(result.margin_m, kMinHullMarginM);
+  return result;
 }
 
 // Cuts are global within a piece, so a cut made for one feature (a mug's handle) also slices
@@ -566,6 +623,8 @@ void ConvexDecompositionOptions::Check() const {
   if (max_hull_vertices < 8) ThrowField("max_hull_vertices", "must be at least 8");
   if (volume_grid_columns < 8 || volume_grid_columns > 4096)
     ThrowField("volume_grid_columns", "must be in 8..4096");
+  if (!(collision_margin_m >= 0) || collision_margin_m > 0.02)
+    ThrowField("collision_margin_m", "must be in 0..0.02");
 }
 
 CollisionModel ComputeCollisionModel(const Mesh& mesh, const ConvexDecompositionOptions& options) {
@@ -659,6 +718,9 @@ CollisionModel ComputeCollisionModel(const Mesh& mesh, const ConvexDecomposition
     if (hull.vertices.size() < 4) continue;
     model.hull_vertices_m.push_back(hull.vertices);
     model.hull_volume_m3 += HullMoments(hull).volume;
+    ShrunkHull shrunk = ShrinkHull(hull.vertices, options.collision_margin_m);
+    model.shrunk_hull_vertices_m.push_back(std::move(shrunk.vertices));
+    model.hull_margins_m.push_back(shrunk.margin_m);
   }
   POSEBENCH_CHECK(!model.hull_vertices_m.empty()) << "no hull for the mesh";
   return model;
@@ -824,7 +886,6 @@ void SettleOptions::Check() const {
     ThrowField("rest_duration_s", "must be >= 0");
   CheckPositive("max_time_s", max_time_s);
   if (max_retries < 0) ThrowField("max_retries", "must be >= 0");
-  CheckPositive("collision_margin_m", collision_margin_m);
   if (!(verify_time_s >= 0) || !std::isfinite(verify_time_s))
     ThrowField("verify_time_s", "must be >= 0");
 }
@@ -862,7 +923,7 @@ struct BodyShape {
   double min_extent_m = 0;
 };
 
-std::unique_ptr<BodyShape> MakeBodyShape(const CollisionModel& model, double margin_m) {
+std::unique_ptr<BodyShape> MakeBodyShape(const CollisionModel& model) {
   auto body = std::make_unique<BodyShape>();
   Moments total;
   std::vector<Hull> hulls;
@@ -893,16 +954,20 @@ std::unique_ptr<BodyShape> MakeBodyShape(const CollisionModel& model, double mar
 
   auto compound = std::make_unique<btCompoundShape>(/*enableDynamicAabbTree=*/true,
                                                     static_cast<int>(hulls.size()));
-  for (const auto& vertices : model.hull_vertices_m) {
-    std::vector<Eigen::Vector3d> in_body;
-    for (const auto& v : vertices) in_body.push_back(body_from_object * v);
-    // Shrunk by the margin, which Bullet adds back round the hull.
-    const Hull shrunk = ComputeHull(in_body, margin_m);
-    const Hull& used = shrunk.vertices.size() >= 4 ? shrunk : ComputeHull(in_body);
+  // The shrunk hulls of the model, or of hull_vertices_m by the default margin (a hand-made model).
+  std::vector<ShrunkHull> shrunk;
+  const bool has_shrunk = model.shrunk_hull_vertices_m.size() == model.hull_vertices_m.size() &&
+                          model.hull_margins_m.size() == model.hull_vertices_m.size();
+  for (std::size_t h = 0; h < model.hull_vertices_m.size(); ++h) {
+    shrunk.push_back(has_shrunk ? ShrunkHull{model.shrunk_hull_vertices_m[h], model.hull_margins_m[h]}
+                                : ShrinkHull(model.hull_vertices_m[h],
+                                             ConvexDecompositionOptions().collision_margin_m));
+  }
+  for (std::size_t h = 0; h < shrunk.size(); ++h) {
     auto hull_shape = std::make_unique<btConvexHullShape>();
-    for (const auto& v : used.vertices) hull_shape->addPoint(ToBt(v), false);
+    for (const auto& v : shrunk[h].vertices) hull_shape->addPoint(ToBt(body_from_object * v), false);
     hull_shape->recalcLocalAabb();
-    hull_shape->setMargin(static_cast<btScalar>(margin_m));
+    hull_shape->setMargin(static_cast<btScalar>(shrunk[h].margin_m));
     hull_shape->initializePolyhedralFeatures();
     compound->addChildShape(btTransform::getIdentity(), hull_shape.get());
     body->owned.push_back(std::move(hull_shape));
@@ -916,16 +981,30 @@ std::unique_ptr<BodyShape> MakeBodyShape(const CollisionModel& model, double mar
   return body;
 }
 
+// Bullet puts a body to sleep once it has stayed below its sleeping speeds (our rest speeds)
+// this long; its default is 2 s. The value is a process-wide Bullet global, so it is set once,
+// before the first world, and never differs between worlds.
+constexpr double kSleepAfterS = 0.5;
+
+void SetBulletSleepTime() {
+  static std::once_flag once;
+  std::call_once(once, [] { gDeactivationTime = static_cast<btScalar>(kSleepAfterS); });
+}
+
 class World {
  public:
   explicit World(const SettleOptions& options)
       : dispatcher_(&configuration_),
         world_(&dispatcher_, &broadphase_, &solver_, &configuration_),
         options_(options) {
+    SetBulletSleepTime();
     world_.setGravity(btVector3(0, 0, static_cast<btScalar>(-9.81)));
     solver_.setRandSeed(0);
     btContactSolverInfo& info = world_.getSolverInfo();
-    info.m_numIterations = 10;
+    // 20 iterations and two friction directions per contact: with Bullet's defaults (10, one
+    // direction) leaning objects crept at a few mm/s and piles missed the rest test for seconds.
+    info.m_numIterations = 20;
+    info.m_solverMode |= SOLVER_USE_2_FRICTION_DIRECTIONS | SOLVER_ENABLE_FRICTION_DIRECTION_CACHING;
     info.m_splitImpulse = 1;
     // Push resting contacts apart without adding energy for any penetration beyond 0.5 mm.
     info.m_splitImpulsePenetrationThreshold = static_cast<btScalar>(-0.0005);
@@ -939,7 +1018,7 @@ class World {
     auto compound = std::make_unique<btCompoundShape>();
     for (const SupportBox& box : SupportBoxes(support)) {
       auto shape = std::make_unique<btBoxShape>(ToBt(box.half_extents_m));
-      shape->setMargin(static_cast<btScalar>(options_.collision_margin_m));
+      shape->setMargin(static_cast<btScalar>(kSupportMarginM));
       shape->initializePolyhedralFeatures();  // full contact manifolds against the table
       compound->addChildShape(ToBt(box.world_from_box), shape.get());
       support_shapes_.push_back(std::move(shape));
@@ -1022,7 +1101,7 @@ struct PreparedObjects {
   std::vector<const BodyShape*> of_object;
 };
 
-PreparedObjects Prepare(const std::vector<PhysicsObject>& objects, const SettleOptions& options) {
+PreparedObjects Prepare(const std::vector<PhysicsObject>& objects) {
   PreparedObjects prepared;
   std::map<const void*, const BodyShape*> by_source;
   for (std::size_t i = 0; i < objects.size(); ++i) {
@@ -1035,7 +1114,7 @@ PreparedObjects Prepare(const std::vector<PhysicsObject>& objects, const SettleO
     if (it == by_source.end()) {
       const CollisionModel model =
           object.collision ? *object.collision : ComputeCollisionModel(*object.mesh);
-      prepared.shapes.push_back(MakeBodyShape(model, options.collision_margin_m));
+      prepared.shapes.push_back(MakeBodyShape(model));
       it = by_source.emplace(source, prepared.shapes.back().get()).first;
     }
     prepared.of_object.push_back(it->second);
@@ -1064,25 +1143,16 @@ std::vector<Pose> ObjectPoses(const World& world, const PreparedObjects& prepare
   return poses;
 }
 
+// Speeds for the rest test are pose changes over this interval, seconds.
+constexpr double kRestSampleS = 0.05;
+
+// Places drawn for a dropped object before it is raised above the obstacles instead.
+constexpr int kFreePlaceDraws = 300;
+
 // A drop pose for object i: random (or given) orientation and position, raised until its box
 // is clear of every body already in the world and of the support's walls.
 Pose DropPose(const PhysicsObject& object, const BodyShape& shape, const Support& support,
               const DropRegion& region, const World& world, std::mt19937_64& rng) {
-  Pose world_from_object;
-  if (object.world_from_object_initial) {
-    world_from_object = *object.world_from_object_initial;
-  } else {
-    const Eigen::Quaterniond rotation =
-        region.random_orientation
-            ? RandomRotation(rng)
-            : Eigen::Quaterniond(Eigen::AngleAxisd(UniformIn(rng, 0, 2 * kPi), Eigen::Vector3d::UnitZ()));
-    const double x = UniformIn(rng, region.xy_m.min().x(), region.xy_m.max().x());
-    const double y = UniformIn(rng, region.xy_m.min().y(), region.xy_m.max().y());
-    const double height = UniformIn(rng, region.min_height_m, region.max_height_m);
-    const Pose rotated(rotation, Eigen::Vector3d::Zero());
-    const double min_z = WorldBox(shape, rotated).min().z();
-    world_from_object = Pose(rotation, Eigen::Vector3d(x, y, SupportSurfaceHeightM(support) + height - min_z));
-  }
   std::vector<Eigen::AlignedBox3d> obstacles;
   for (const auto& body : world.bodies()) obstacles.push_back(BodyAabb(*body));
   for (const SupportBox& box : SupportBoxes(support)) {
@@ -1096,10 +1166,42 @@ Pose DropPose(const PhysicsObject& object, const BodyShape& shape, const Support
     obstacles.push_back(b);
   }
   constexpr double kClearanceM = 0.002;
-  for (int pass = 0; pass < 1000; ++pass) {
+  const auto padded_box = [&](const Pose& world_from_object) {
     Eigen::AlignedBox3d mine = WorldBox(shape, world_from_object);
     mine.min().array() -= kClearanceM;
     mine.max().array() += kClearanceM;
+    return mine;
+  };
+  const auto clear = [&](const Pose& world_from_object) {
+    const Eigen::AlignedBox3d mine = padded_box(world_from_object);
+    for (const auto& other : obstacles)
+      if (mine.intersects(other)) return false;
+    return true;
+  };
+
+  Pose world_from_object;
+  if (object.world_from_object_initial) {
+    world_from_object = *object.world_from_object_initial;
+  } else {
+    const Eigen::Quaterniond rotation =
+        region.random_orientation
+            ? RandomRotation(rng)
+            : Eigen::Quaterniond(Eigen::AngleAxisd(UniformIn(rng, 0, 2 * kPi), Eigen::Vector3d::UnitZ()));
+    const double height = UniformIn(rng, region.min_height_m, region.max_height_m);
+    const Pose rotated(rotation, Eigen::Vector3d::Zero());
+    const double z = SupportSurfaceHeightM(support) + height - WorldBox(shape, rotated).min().z();
+    // A free place in the region at the drawn height first: raising the object above whatever
+    // is in the way (the last resort) builds towers, or drops it from high above objects that
+    // are still falling, and such drops scatter the pile off the table.
+    for (int k = 0; k < kFreePlaceDraws; ++k) {
+      const double x = UniformIn(rng, region.xy_m.min().x(), region.xy_m.max().x());
+      const double y = UniformIn(rng, region.xy_m.min().y(), region.xy_m.max().y());
+      world_from_object = Pose(rotation, Eigen::Vector3d(x, y, z));
+      if (clear(world_from_object)) break;
+    }
+  }
+  for (int pass = 0; pass < 1000; ++pass) {
+    const Eigen::AlignedBox3d mine = padded_box(world_from_object);
     double raise = 0;
     for (const auto& other : obstacles)
       if (mine.intersects(other)) raise = std::max(raise, other.max().z() - mine.min().z());
@@ -1112,6 +1214,7 @@ Pose DropPose(const PhysicsObject& object, const BodyShape& shape, const Support
 
 struct Attempt {
   std::vector<Pose> poses;
+  std::string failure;  // why it was given up; empty when settled
   double simulated_time_s = 0;
   std::int64_t steps = 0;
   double max_penetration_m = 0;
@@ -1132,12 +1235,10 @@ Attempt RunAttempt(const std::vector<PhysicsObject>& objects, const PreparedObje
           ? std::max<std::int64_t>(1, std::llround(region.drop_interval_s / options.time_step_s))
           : 0;
   const std::int64_t max_steps = std::llround(options.max_time_s / options.time_step_s);
-  const std::int64_t rest_steps = std::llround(options.rest_duration_s / options.time_step_s);
   const double surface_z = SupportSurfaceHeightM(support);
   Attempt attempt;
   int spawned = 0;
-  std::int64_t rest_count = 0;
-  bool fell_off = false;
+  int fell_off_object = -1;
   std::int64_t step = 0;
   const auto spawn = [&]() {
     const BodyShape& shape = *prepared.of_object[spawned];
@@ -1147,19 +1248,47 @@ Attempt RunAttempt(const std::vector<PhysicsObject>& objects, const PreparedObje
                     /*never_sleep=*/false);
     ++spawned;
   };
+  // Speeds are measured as pose change over each sample interval, not from Bullet's velocities:
+  // those spike for single steps in resting piles while nothing moves.
+  const std::int64_t sample_steps =
+      std::max<std::int64_t>(1, std::llround(kRestSampleS / options.time_step_s));
+  const double sample_s = static_cast<double>(sample_steps) * options.time_step_s;
+  std::vector<btTransform> sampled;  // of every body at the last sample
+  double rest_s = 0;
+  // The body farthest above the rest speeds at the last sample, for the report of a timeout.
+  int worst_body = -1;
+  double worst_linear_mps = 0, worst_angular_radps = 0;
   for (; step < max_steps; ++step) {
     while (spawned < n && (interval_steps == 0 || step >= spawned * interval_steps)) spawn();
     world.Step();
-    bool all_rest = true;
-    for (const auto& body : world.bodies()) {
-      if (body->getLinearVelocity().length() >= options.rest_linear_speed_mps ||
-          body->getAngularVelocity().length() >= options.rest_angular_speed_radps)
-        all_rest = false;
-      if (body->getWorldTransform().getOrigin().z() < surface_z - kFellOffDepthM) fell_off = true;
+    for (const auto& body : world.bodies())
+      if (body->getWorldTransform().getOrigin().z() < surface_z - kFellOffDepthM)
+        fell_off_object = body->getUserIndex();
+    if (fell_off_object >= 0) break;
+    if ((step + 1) % sample_steps != 0) continue;
+    bool all_rest = sampled.size() == world.bodies().size();  // a body new since: moving
+    double worst_score = 0;
+    worst_body = -1;
+    for (std::size_t b = 0; b < world.bodies().size() && b < sampled.size(); ++b) {
+      const btTransform& now = world.bodies()[b]->getWorldTransform();
+      const double linear_mps = (now.getOrigin() - sampled[b].getOrigin()).length() / sample_s;
+      const double angular_radps =
+          static_cast<double>(now.getRotation().angleShortestPath(sampled[b].getRotation())) /
+          sample_s;
+      const double score = std::max(linear_mps / options.rest_linear_speed_mps,
+                                    angular_radps / options.rest_angular_speed_radps);
+      if (score >= 1) all_rest = false;
+      if (score > worst_score) {
+        worst_score = score;
+        worst_body = static_cast<int>(b);
+        worst_linear_mps = linear_mps;
+        worst_angular_radps = angular_radps;
+      }
     }
-    if (fell_off) break;
-    rest_count = all_rest ? rest_count + 1 : 0;
-    if (spawned == n && rest_count >= rest_steps) {
+    sampled.clear();
+    for (const auto& body : world.bodies()) sampled.push_back(body->getWorldTransform());
+    rest_s = all_rest ? rest_s + sample_s : 0;
+    if (spawned == n && rest_s >= options.rest_duration_s - 1e-9) {
       attempt.settled = true;
       ++step;
       break;
@@ -1167,6 +1296,20 @@ Attempt RunAttempt(const std::vector<PhysicsObject>& objects, const PreparedObje
   }
   attempt.steps = step;
   attempt.simulated_time_s = static_cast<double>(step) * options.time_step_s;
+  if (!attempt.settled) {
+    std::ostringstream why;
+    why << "seed " << seed << ": ";
+    if (fell_off_object >= 0) {
+      why << "object " << fell_off_object << " fell off the support after "
+          << attempt.simulated_time_s << " s";
+    } else {
+      why << "not at rest after " << attempt.simulated_time_s << " s";
+      if (worst_body >= 0)
+        why << " (object " << worst_body << " at " << worst_linear_mps << " m/s, "
+            << worst_angular_radps << " rad/s)";
+    }
+    attempt.failure = why.str();
+  }
   while (spawned < n) spawn();  // a timed-out attempt still returns a pose for every object
   attempt.poses = ObjectPoses(world, prepared);
   attempt.max_penetration_m = world.MaxPenetrationM(/*include_support=*/false);
@@ -1198,7 +1341,7 @@ SettleResult SettleObjects(const std::vector<PhysicsObject>& objects, const Supp
   options.Check();
   support.Check();
   region.Check();
-  const PreparedObjects prepared = Prepare(objects, options);
+  const PreparedObjects prepared = Prepare(objects);
   SettleResult result;
   for (int attempt_index = 0; attempt_index <= options.max_retries; ++attempt_index) {
     const std::uint64_t attempt_seed = seed + static_cast<std::uint64_t>(attempt_index);
@@ -1213,6 +1356,7 @@ SettleResult SettleObjects(const std::vector<PhysicsObject>& objects, const Supp
     result.verify_max_translation_m = attempt.verify_max_translation_m;
     result.verify_max_rotation_rad = attempt.verify_max_rotation_rad;
     if (attempt.settled) break;
+    result.failed_attempts.push_back(attempt.failure);
   }
   return result;
 }
@@ -1223,7 +1367,7 @@ double MaxPenetrationM(const std::vector<PhysicsObject>& objects, const Support&
   options.Check();
   support.Check();
   CheckPoses(objects, world_from_object);
-  const PreparedObjects prepared = Prepare(objects, options);
+  const PreparedObjects prepared = Prepare(objects);
   World world(options);
   world.AddSupport(support);
   for (std::size_t i = 0; i < objects.size(); ++i)
@@ -1240,7 +1384,7 @@ std::vector<Pose> SimulateFurther(const std::vector<PhysicsObject>& objects,
   support.Check();
   CheckPoses(objects, world_from_object);
   if (!(duration_s >= 0)) ThrowField("duration_s", "must be >= 0");
-  const PreparedObjects prepared = Prepare(objects, options);
+  const PreparedObjects prepared = Prepare(objects);
   World world(options);
   world.AddSupport(support);
   for (std::size_t i = 0; i < objects.size(); ++i)
@@ -1258,7 +1402,7 @@ double SleepingWorldCpuSeconds(const std::vector<PhysicsObject>& objects, const 
   options.Check();
   support.Check();
   CheckPoses(objects, world_from_object);
-  const PreparedObjects prepared = Prepare(objects, options);
+  const PreparedObjects prepared = Prepare(objects);
   World world(options);
   world.AddSupport(support);
   for (std::size_t i = 0; i < objects.size(); ++i) {

@@ -9,7 +9,7 @@
 // Collision: each object is a compound of convex hulls. ComputeCollisionModel splits a mesh by
 // axis-aligned planes (greedy, largest hull-vs-solid volume excess first) until every piece is
 // nearly convex, so a convex object keeps one hull and a mug keeps its cavity open. Hulls are
-// shrunk by the collision margin so that the margin-rounded shape matches the mesh within ~1 mm.
+// shrunk by the collision margin (ConvexDecompositionOptions::collision_margin_m).
 //
 // Determinism: a new btDiscreteDynamicsWorld per run, fixed step, one substep, one thread, fixed
 // solver seed; random drops from std::mt19937_64 raw output only. Same inputs, same poses.
@@ -50,6 +50,12 @@ struct ConvexDecompositionOptions {
   int max_hull_vertices = 160;
   // Columns of the solid-volume sampling grid along the longer side of the bounding box.
   int volume_grid_columns = 128;
+  // Bullet rounds every hull by a collision margin, and its contacts with polyhedral features
+  // lie between the hulls without it, so hulls are shrunk by the margin (a thin piece by at most
+  // 0.3 of its inner radius) for GJK and resting objects sink up to one margin into the support
+  // and two into each other. Hence small; with 0.5 mm, 20 objects settle with fewer retries
+  // than with 1 or 2 mm (posebench bench settle, 20 seeds each).
+  double collision_margin_m = 0.0005;
   // Throws InputError naming the field.
   void Check() const;
 };
@@ -57,6 +63,10 @@ struct ConvexDecompositionOptions {
 // Convex pieces of an object, in its object frame, meters (not shrunk by any margin).
 struct CollisionModel {
   std::vector<std::vector<Eigen::Vector3d>> hull_vertices_m;  // one vertex list per hull
+  // What Bullet gets: each hull shrunk by its margin (per hull, as hull_vertices_m). Empty in a
+  // model built by hand; the physics then shrinks hull_vertices_m itself by the default margin.
+  std::vector<std::vector<Eigen::Vector3d>> shrunk_hull_vertices_m;
+  std::vector<double> hull_margins_m;
   double hull_volume_m3 = 0;   // sum over the hulls
   double solid_volume_m3 = 0;  // of the closed mesh (sampled), for comparison
 };
@@ -123,7 +133,8 @@ struct DropRegion {
 struct SettleOptions {
   // Fixed simulation step, seconds (one substep).
   double time_step_s = 1.0 / 240;
-  // At rest: every body below these speeds for rest_duration_s of simulated time.
+  // At rest: every body below these speeds for rest_duration_s of simulated time. A speed is the
+  // pose change over 0.05 s (translation of the body origin, rotation angle) divided by 0.05 s.
   double rest_linear_speed_mps = 0.005;
   double rest_angular_speed_radps = 0.05;
   double rest_duration_s = 0.5;
@@ -135,15 +146,17 @@ struct SettleOptions {
   // far objects still move (SettleResult::verify_*); 0 skips it. The poses returned are those
   // from before this extra time.
   double verify_time_s = 0;
-  // Collision margin of the hulls, meters (hulls are shrunk by it).
-  double collision_margin_m = 0.0002;
   // Throws InputError naming the field.
   void Check() const;
 };
 
 struct SettleResult {
   std::vector<Pose> world_from_object;  // one per object, in the order given
-  int retries = 0;                      // attempts that timed out before this one
+  int retries = 0;                      // attempts that failed before this one
+  // Why each failed attempt was given up, in order (the returned one too when settled is
+  // false), e.g. "seed 12: object 3 fell off the
+  // support after 0.81 s" or "seed 13: not at rest after 10 s (object 7 at 0.006 m/s, 0.02 rad/s)".
+  std::vector<std::string> failed_attempts;
   std::uint64_t seed_used = 0;          // seed of the attempt returned
   double simulated_time_s = 0;          // of the attempt returned
   std::int64_t steps = 0;               // simulation steps of the attempt returned

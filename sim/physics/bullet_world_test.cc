@@ -201,6 +201,11 @@ TEST(SettleTest, TimeoutIsRetriedWithTheNextSeedAndRecorded) {
   EXPECT_EQ(result.seed_used, 42u);
   EXPECT_EQ(result.world_from_object.size(), 2u);
   EXPECT_NEAR(result.simulated_time_s, 0.05, options.time_step_s);
+  // Each of the three attempts says why it was given up.
+  ASSERT_EQ(result.failed_attempts.size(), 3u);
+  EXPECT_EQ(result.failed_attempts[0].rfind("seed 40: not at rest after 0.05", 0), 0u)
+      << result.failed_attempts[0];
+  EXPECT_EQ(result.failed_attempts[2].rfind("seed 42: ", 0), 0u) << result.failed_attempts[2];
 }
 
 TEST(SettleTest, SmallObjectDroppedIntoAMugRestsInside) {

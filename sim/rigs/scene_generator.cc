@@ -134,7 +134,7 @@ Arrangement SettleArrangement(const LoadedScene& scene, std::uint64_t seed, int 
       SettleObjects(objects, scene.support, scene.region, SettleOptions(), DeriveSeed(seed, scene_id));
   arrangement.world_from_object = result.world_from_object;
   arrangement.summary = {scene_id, result.seed_used, result.retries, result.settled,
-                         result.max_penetration_m};
+                         result.max_penetration_m, result.failed_attempts};
   return arrangement;
 }
 
@@ -318,6 +318,7 @@ SceneGenerationSummary GenerateScenes(const SceneGenerationOptions& options, std
     const json extras = {{"scene_id", scene_id},     {"seed_used", s.seed_used},
                          {"retries", s.retries},      {"settled", s.settled},
                          {"max_penetration_mm", s.max_penetration_m * 1000.0},
+                         {"failed_attempts", s.failed_attempts},
                          {"objects", objects}};
     WriteFileAtomically(options.out_dir / kScenesExtrasDir / (SceneDirName(scene_id) + ".json"),
                         extras.dump(2) + "\n");

@@ -45,6 +45,7 @@ struct ArrangementSummary {
   int retries = 0;
   bool settled = false;
   double max_penetration_m = 0;
+  std::vector<std::string> failed_attempts;  // SettleResult::failed_attempts
 };
 
 struct SceneGenerationSummary {

@@ -70,9 +70,10 @@ TEST(SceneGeneratorTest, WritesABopDatasetWhoseFramesAreConsistent) {
         EXPECT_LE(info.visib_fract, 1.0);
         EXPECT_LE(info.px_count_visib, info.px_count_all);
         // The model center projects inside the full silhouette's box (objects are in view).
+        // BOP leaves both boxes at -1 for an object hidden entirely, as calc_gt_info.py does.
         const Eigen::Vector3d center_in_cam = frame.gt[g].cam_from_model * Eigen::Vector3d::Zero();
         EXPECT_GT(center_in_cam.z(), 0.3);
-        if (info.px_count_all > 0) {
+        if (info.px_count_visib > 0) {
           const Eigen::Vector2d uv = frame.intrinsics.Project(center_in_cam);
           EXPECT_GE(uv.x(), info.bbox_obj[0] - 2);
           EXPECT_LE(uv.x(), info.bbox_obj[0] + info.bbox_obj[2] + 2);
