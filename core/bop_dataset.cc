@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <set>
 #include <sstream>
 #include <system_error>
@@ -22,6 +23,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/json_field.h"
+#include "core/parallel.h"
 #include "core/rgbd_frame.h"
 
 namespace posebench {
@@ -41,7 +43,6 @@ constexpr int kMaxTextureBandSidePx = 8192;
 constexpr int kColorPatchSidePx = 4;
 // UVs within this of an integer are treated as on it when counting texture tiles.
 constexpr double kUvTileEpsilon = 1e-4;
-constexpr int kPngCompressionLevel = 1;  // OpenCV's default: fast, deterministic
 
 std::string Id06(int id) {
   char buffer[32];
@@ -448,11 +449,13 @@ std::map<int, BopModelSource> ParseModelSources(const json& content, const fs::p
 // ---------------------------------------------------------------------------------------------
 // Images.
 
+// OpenCV's default PNG settings (zlib level 1 with its RLE strategy and one fixed row filter),
+// deterministic: 2 to 4 times faster than naming level 1 (which also resets the strategy and
+// filters), at about the same size (measured on a 640x480 frame: color 10 vs 22 ms, depth 4 vs
+// 9 ms, a mask 0.5 vs 2 ms).
 std::string EncodePng(const cv::Mat& image) {
   std::vector<uchar> bytes;
-  POSEBENCH_CHECK(cv::imencode(".png", image, bytes, {cv::IMWRITE_PNG_COMPRESSION,
-                                                      kPngCompressionLevel}))
-      << "PNG encoding failed";
+  POSEBENCH_CHECK(cv::imencode(".png", image, bytes)) << "PNG encoding failed";
   return std::string(bytes.begin(), bytes.end());
 }
 
@@ -1048,6 +1051,8 @@ void BopWriterOptions::Check() const {
   if (frames_per_flush < 1)
     throw InputError("frames_per_flush: must be at least 1, got " +
                      std::to_string(frames_per_flush));
+  if (threads < 0 || threads > 256)
+    throw InputError("threads: must be in 0..256, got " + std::to_string(threads));
   if (!std::isfinite(depth_scale_mm) || depth_scale_mm <= 0)
     throw InputError("depth_scale_mm: must be a positive finite number, got " +
                      std::to_string(depth_scale_mm));
@@ -1250,21 +1255,38 @@ int BopWriter::AddFrame(const BopFrame& frame) {
   for (const auto& gt : frame.gt) POSEBENCH_CHECK(gt.obj_id >= 0) << "obj_id " << gt.obj_id;
 
   // Images first: a frame is recorded (and later flushed) only once all of them are there.
+  // Encoding is most of a frame's writing cost, so the images are encoded and written in
+  // parallel, each task its own file.
   const fs::path dir = SceneDir();
+  std::vector<std::pair<fs::path, std::function<cv::Mat()>>> images;
   if (!frame.color_bgr.empty())
-    WriteFileAtomically(dir / "rgb" / ImageName(im_id), EncodePng(frame.color_bgr));
-  if (!frame.depth_m.empty())
-    WriteFileAtomically(dir / "depth" / ImageName(im_id),
-                        EncodePng(DepthToPng16(frame.depth_m, options_.depth_scale_mm)));
-  auto write_masks = [&](const std::vector<cv::Mat>& masks, const char* folder) {
-    for (size_t gt_id = 0; gt_id < masks.size(); ++gt_id) {
-      cv::Mat binary;
-      cv::compare(masks[gt_id], 0, binary, cv::CMP_GT);  // 0/255 whatever the caller used
-      WriteFileAtomically(dir / folder / MaskName(im_id, int(gt_id)), EncodePng(binary));
+    images.emplace_back(dir / "rgb" / ImageName(im_id), [&] { return frame.color_bgr; });
+  if (!frame.depth_m.empty()) {
+    images.emplace_back(dir / "depth" / ImageName(im_id), [&] {
+      return DepthToPng16(frame.depth_m, options_.depth_scale_mm);
+    });
+  }
+  for (const auto& [masks, folder] : {std::pair{&frame.masks, "mask"},
+                                      std::pair{&frame.masks_visib, "mask_visib"}}) {
+    for (size_t gt_id = 0; gt_id < masks->size(); ++gt_id) {
+      const cv::Mat& mask = (*masks)[gt_id];
+      images.emplace_back(dir / folder / MaskName(im_id, int(gt_id)), [&mask] {
+        cv::Mat binary;
+        cv::compare(mask, 0, binary, cv::CMP_GT);  // 0/255 whatever the caller used
+        return binary;
+      });
     }
-  };
-  write_masks(frame.masks, "mask");
-  write_masks(frame.masks_visib, "mask_visib");
+  }
+  std::set<fs::path> folders;  // created here, not by racing tasks
+  for (const auto& image : images) folders.insert(image.first.parent_path());
+  for (const fs::path& folder : folders) {
+    std::error_code ec;
+    fs::create_directories(folder, ec);
+    if (ec) throw InputError(folder, "cannot create folder: " + ec.message());
+  }
+  ParallelFor(static_cast<int>(images.size()), ResolveThreadCount(options_.threads), [&](int i) {
+    WriteFileAtomically(images[i].first, EncodePng(images[i].second()));
+  });
 
   // camera.json at the root, BOP's dataset-wide camera, from the first frame written.
   const fs::path camera_path = root_ / "camera.json";

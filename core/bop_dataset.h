@@ -140,6 +140,9 @@ BopGroundTruthInfo ComputeGroundTruthInfo(const cv::Mat& scene_depth_m,
 struct BopWriterOptions {
   int frames_per_flush = 20;  // frames between rewrites of the scene JSONs (>= 1)
   double depth_scale_mm = kBopDepthScaleMm;  // mm per depth PNG unit (BOP's depth_scale, > 0)
+  // Threads that encode a frame's PNGs (color, depth, every mask): 0 = one per core. The bytes
+  // do not depend on it.
+  int threads = 0;
   // Throws InputError naming the field when a value is impossible.
   void Check() const;
 };

@@ -14,6 +14,7 @@
 #include "core/error.h"
 #include "core/json_field.h"
 #include "core/mesh_io.h"
+#include "core/parallel.h"
 #include "core/progress.h"
 #include "core/random.h"
 #include "sim/physics/bullet_world.h"
@@ -95,17 +96,23 @@ void ApplySupportTexture(const std::string& texture, Mesh& mesh) {
   }
 }
 
-LoadedScene LoadScene(const fs::path& config_path) {
+LoadedScene LoadScene(const fs::path& config_path, int threads) {
   LoadedScene scene;
   scene.config = LoadSceneConfig(config_path);
   scene.config_json = ParseJsonFile(config_path);
-  for (const SceneObjectConfig& object : scene.config.objects) {
+  // Loading and convex decomposition are independent per object and take seconds in all, so
+  // they run in parallel (each task fills its own slot).
+  const int count = static_cast<int>(scene.config.objects.size());
+  scene.meshes.resize(count);
+  scene.collisions.resize(count);
+  ParallelFor(count, ResolveThreadCount(threads), [&](int k) {
+    const SceneObjectConfig& object = scene.config.objects[k];
     MeshLoadOptions load;
     load.scale = object.scale;
     auto mesh = std::make_shared<const Mesh>(LoadMesh(object.mesh_path, load));
-    scene.collisions.push_back(std::make_shared<const CollisionModel>(ComputeCollisionModel(*mesh)));
-    scene.meshes.push_back(std::move(mesh));
-  }
+    scene.collisions[k] = std::make_shared<const CollisionModel>(ComputeCollisionModel(*mesh));
+    scene.meshes[k] = std::move(mesh);
+  });
   scene.support = MakeSupport(scene.config);
   scene.region = MakeDropRegion(scene.config);
   Mesh support_mesh = MakeSupportMesh(scene.support, kSupportTexturePx);
@@ -235,7 +242,7 @@ void ParseShard(const std::string& text, SceneGenerationOptions& options) {
 SceneGenerationSummary GenerateScenes(const SceneGenerationOptions& options, std::ostream* log) {
   options.Check();
   const auto start = std::chrono::steady_clock::now();
-  const LoadedScene scene = LoadScene(options.config_path);
+  const LoadedScene scene = LoadScene(options.config_path, options.threads);
   const std::uint64_t seed = options.seed.value_or(scene.config.seed);
   const json generation = GenerationJson(scene, options, seed);
   const std::unique_ptr<SensorModel> sensor = MakeSensorModel(scene.config.sensor_profile);
@@ -267,6 +274,8 @@ SceneGenerationSummary GenerateScenes(const SceneGenerationOptions& options, std
     if (!fs::exists(options.out_dir / kScenesExtrasDir / (SceneDirName(i) + ".json"))) todo.push_back(i);
   }
   SceneGenerationSummary summary;
+  summary.setup_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   ProgressBar progress(static_cast<std::int64_t>(todo.size() * world_from_cams.size()), "frames",
                        options.quiet);
   std::int64_t frames_done = 0;
@@ -275,8 +284,11 @@ SceneGenerationSummary GenerateScenes(const SceneGenerationOptions& options, std
     std::error_code ec;
     fs::remove_all(options.out_dir / options.split / SceneDirName(scene_id), ec);
     const std::clock_t cpu_start = std::clock();
+    const auto settle_start = std::chrono::steady_clock::now();
     const Arrangement arrangement = SettleArrangement(scene, seed, scene_id);
     summary.settle_cpu_seconds += double(std::clock() - cpu_start) / CLOCKS_PER_SEC;
+    summary.settle_seconds +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - settle_start).count();
 
     RenderWorld world;
     std::vector<int> mesh_ids;
@@ -330,13 +342,20 @@ SceneGenerationSummary GenerateScenes(const SceneGenerationOptions& options, std
   if (log) {
     int retries = 0, unsettled = 0;
     for (const auto& a : summary.arrangements) retries += a.retries, unsettled += !a.settled;
+    const double per_arrangement =
+        summary.arrangements.empty() ? 0.0 : 1.0 / summary.arrangements.size();
+    const double steady_s = summary.seconds - summary.setup_seconds;
     *log << "wrote " << summary.arrangements.size() << " arrangements (" << summary.frames_written
          << " frames) to " << options.out_dir.string() << " in " << std::fixed
          << std::setprecision(1) << summary.seconds << " s: "
          << (summary.seconds > 0 ? summary.frames_written / summary.seconds : 0.0)
-         << " frames/s; settling " << std::setprecision(2)
-         << (summary.arrangements.empty() ? 0.0 : summary.settle_cpu_seconds / summary.arrangements.size())
-         << " s CPU per arrangement; physics retries " << retries;
+         << " frames/s; after the setup (" << summary.setup_seconds << " s: meshes, collision models) "
+         << (steady_s > 0 ? summary.frames_written / steady_s : 0.0) << " frames/s"
+         << std::setprecision(2) << "; per arrangement: settling "
+         << summary.settle_cpu_seconds * per_arrangement << " s CPU ("
+         << summary.settle_seconds * per_arrangement << " s), rendering and writing "
+         << (steady_s - summary.settle_seconds) * per_arrangement << " s; physics retries "
+         << retries;
     if (unsettled) *log << "; " << unsettled << " did not come to rest within the time cap";
     *log << "\n";
   }

@@ -51,8 +51,10 @@ struct ArrangementSummary {
 struct SceneGenerationSummary {
   std::vector<ArrangementSummary> arrangements;  // the ones this run wrote
   int frames_written = 0;
-  double seconds = 0;
-  double settle_cpu_seconds = 0;
+  double seconds = 0;             // wall, in all
+  double setup_seconds = 0;       // wall: meshes, collision models, models written
+  double settle_cpu_seconds = 0;  // CPU, all arrangements
+  double settle_seconds = 0;      // wall, all arrangements
 };
 
 SceneGenerationSummary GenerateScenes(const SceneGenerationOptions& options, std::ostream* log);
