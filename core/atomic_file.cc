@@ -110,4 +110,12 @@ std::string ReadFileContents(const std::filesystem::path& path) {
   return contents.str();
 }
 
+std::map<std::string, std::string> ReadTreeContents(const std::filesystem::path& root) {
+  std::map<std::string, std::string> files;
+  for (const auto& entry : std::filesystem::recursive_directory_iterator(root))
+    if (entry.is_regular_file())
+      files[std::filesystem::relative(entry.path(), root).string()] = ReadFileContents(entry.path());
+  return files;
+}
+
 }  // namespace posebench

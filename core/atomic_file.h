@@ -7,6 +7,7 @@
 // does not fsync, so it does not promise anything about a power loss.
 
 #include <filesystem>
+#include <map>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -33,5 +34,9 @@ int RemoveAtomicTemporaries(const std::filesystem::path& folder);
 
 // The whole content of a file; throws InputError naming the path when it cannot be read.
 std::string ReadFileContents(const std::filesystem::path& path);
+
+// Every regular file under root, by its path relative to root, with its bytes (to compare two
+// datasets byte for byte).
+std::map<std::string, std::string> ReadTreeContents(const std::filesystem::path& root);
 
 }  // namespace posebench

@@ -17,6 +17,7 @@ posebench_add_library(sim
     rigs/camera_rig.cc
     rigs/bop_frames.cc
     rigs/scene_generator.cc
+    rigs/scene_benchmark.cc
     rigs/occlusion_sweep.cc
     # scene files (scenes/README.md)
     scene_file.cc
@@ -53,5 +54,6 @@ posebench_add_test(sim/camera_rig_test SOURCES rigs/camera_rig_test.cc LIBS pose
 posebench_add_test(sim/scene_file_test SOURCES scene_file_test.cc LIBS posebench::sim)
 posebench_add_test(sim/bullet_world_test SOURCES physics/bullet_world_test.cc LIBS posebench::sim)
 posebench_add_test(sim/scene_generator_test SOURCES rigs/scene_generator_test.cc LIBS posebench::sim)
+posebench_add_test(sim/scene_benchmark_test SOURCES rigs/scene_benchmark_test.cc LIBS posebench::sim)
 posebench_add_test(sim/make_scene_test SOURCES make_scene_test.cc LIBS posebench::sim)
 posebench_add_test(sim/occlusion_sweep_test SOURCES rigs/occlusion_sweep_test.cc LIBS posebench::sim)

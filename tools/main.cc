@@ -15,6 +15,7 @@
 #include "sim/make_scene.h"
 #include "sim/objects/procedural_objects.h"
 #include "sim/physics/settle_benchmark.h"
+#include "sim/rigs/scene_benchmark.h"
 #include "sim/rigs/occlusion_sweep.h"
 #include "sim/rigs/scene_generator.h"
 #include "sim/sensor/render_benchmark.h"
@@ -337,6 +338,13 @@ int main(int argc, char** argv) {
   bench_settle_cmd->add_option("--drop", bench_settle.drop, "one-after-another, all-at-once or both (default)");
   bench_settle_cmd->add_flag("--random-orientation", bench_settle.random_orientation, "drop with random rotations instead of upright");
   bench_settle_cmd->callback([&] { run = [&] { return posebench::sim::RunSettleBenchmark(bench_settle, std::cout); }; });
+
+  posebench::sim::SceneBenchmarkOptions bench_scene;
+  auto* bench_scene_cmd = bench_cmd->add_subcommand("scene", "frames/s of posebench scene on 10 objects x 8 cameras, against one thread");
+  bench_scene_cmd->add_option("--config", bench_scene.config_path, "scene file to time instead of the built-in one");
+  bench_scene_cmd->add_option("--scenes", bench_scene.scenes, "arrangements per run (default 5)");
+  bench_scene_cmd->add_option("--threads", bench_scene.threads, "threads of the timed run, 0 = one per core");
+  bench_scene_cmd->callback([&] { run = [&] { return posebench::sim::RunSceneBenchmark(bench_scene, std::cout); }; });
 
   // CLI11 would report a mistyped subcommand as "a subcommand is required"; say what is wrong.
   const auto known = app.get_subcommands(

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include "core/atomic_file.h"
 #include "core/bop_dataset.h"
 #include "core/error.h"
 #include "core/json_field.h"
@@ -25,14 +26,6 @@ std::string SmallScene(const std::string& sensor = R"({"profile": "kinect_v1", "
     "drop": {"region_m": [[-0.12, -0.1], [0.12, 0.1]], "height_m": [0.03, 0.2]},
     "camera": {"orbit": {"elevations_deg": [45], "azimuths_deg": [0, 180], "distance_m": 0.8}},
     "sensor": )" + sensor + "}";
-}
-
-std::map<std::string, std::string> AllFiles(const fs::path& root) {
-  std::map<std::string, std::string> files;
-  for (const auto& entry : fs::recursive_directory_iterator(root))
-    if (entry.is_regular_file())
-      files[fs::relative(entry.path(), root).string()] = testing::ReadFile(entry.path());
-  return files;
 }
 
 SceneGenerationOptions Options(const fs::path& config, const fs::path& out, int scenes) {
@@ -119,8 +112,8 @@ TEST(SceneGeneratorTest, TwoShardsWriteExactlyTheFilesOfOneRun) {
     options.threads = shard + 1;  // and the thread count does not matter either
     GenerateScenes(options, nullptr);
   }
-  const auto single = AllFiles(dir / "single");
-  const auto sharded = AllFiles(dir / "sharded");
+  const auto single = ReadTreeContents(dir / "single");
+  const auto sharded = ReadTreeContents(dir / "sharded");
   ASSERT_EQ(single.size(), sharded.size());
   for (const auto& [name, bytes] : single) {
     ASSERT_TRUE(sharded.count(name)) << name;
@@ -133,16 +126,16 @@ TEST(SceneGeneratorTest, ARerunSkipsFinishedArrangementsAndOtherFoldersAreRefuse
   TempDir dir;
   testing::WriteFile(dir / "scene.json", SmallScene());
   GenerateScenes(Options(dir / "scene.json", dir / "out", 1), nullptr);
-  const auto before = AllFiles(dir / "out");
+  const auto before = ReadTreeContents(dir / "out");
   const auto again = GenerateScenes(Options(dir / "scene.json", dir / "out", 1), nullptr);
   EXPECT_TRUE(again.arrangements.empty());
-  EXPECT_EQ(AllFiles(dir / "out"), before);
+  EXPECT_EQ(ReadTreeContents(dir / "out"), before);
 
   // Other settings into the same folder: refused, nothing touched.
   auto other = Options(dir / "scene.json", dir / "out", 1);
   other.seed = 99;
   EXPECT_THROW(GenerateScenes(other, nullptr), InputError);
-  EXPECT_EQ(AllFiles(dir / "out"), before);
+  EXPECT_EQ(ReadTreeContents(dir / "out"), before);
   other.overwrite = true;
   EXPECT_NO_THROW(GenerateScenes(other, nullptr));
 }
