@@ -53,8 +53,8 @@ struct ConvexDecompositionOptions {
   // Bullet rounds every hull by a collision margin, and its contacts with polyhedral features
   // lie between the hulls without it, so hulls are shrunk by the margin (a thin piece by at most
   // 0.3 of its inner radius) for GJK and resting objects sink up to one margin into the support
-  // and two into each other. Hence small; with 0.5 mm, 20 objects settle with fewer retries
-  // than with 1 or 2 mm (posebench bench settle, 20 seeds each).
+  // and two into each other. Hence small: with 2 mm objects sank 2-2.5 mm into the table, with
+  // 0.5 mm they stay within the 1 mm the physics tests allow.
   double collision_margin_m = 0.0005;
   // Throws InputError naming the field.
   void Check() const;
@@ -154,8 +154,8 @@ struct SettleResult {
   std::vector<Pose> world_from_object;  // one per object, in the order given
   int retries = 0;                      // attempts that failed before this one
   // Why each failed attempt was given up, in order (the returned one too when settled is
-  // false), e.g. "seed 12: object 3 fell off the
-  // support after 0.81 s" or "seed 13: not at rest after 10 s (object 7 at 0.006 m/s, 0.02 rad/s)".
+  // false), e.g. "seed 12: object 3 fell off the support after 0.81 s" or
+  // "seed 13: not at rest after 10 s (object 7 at 0.006 m/s, 0.02 rad/s)".
   std::vector<std::string> failed_attempts;
   std::uint64_t seed_used = 0;          // seed of the attempt returned
   double simulated_time_s = 0;          // of the attempt returned
