@@ -30,6 +30,11 @@ using nlohmann::json;
 
 constexpr char kScenesExtrasDir[] = "posebench_scenes";
 constexpr int kSupportTexturePx = 512;
+// --check-rest: simulated seconds of the continuation, and the motion it may show (issue 4's
+// physics check: 1 mm, 1 degree).
+constexpr double kRestCheckS = 1.0;
+constexpr double kRestCheckMaxTranslationM = 0.001;
+constexpr double kRestCheckMaxRotationRad = 3.14159265358979323846 / 180;
 
 // Everything of a scene file that is the same for every arrangement, loaded once.
 struct LoadedScene {
@@ -121,7 +126,8 @@ LoadedScene LoadScene(const fs::path& config_path, int threads) {
   return scene;
 }
 
-Arrangement SettleArrangement(const LoadedScene& scene, std::uint64_t seed, int scene_id) {
+Arrangement SettleArrangement(const LoadedScene& scene, std::uint64_t seed, int scene_id,
+                              bool check_rest) {
   Arrangement arrangement;
   std::vector<PhysicsObject> objects;
   for (size_t k = 0; k < scene.config.objects.size(); ++k) {
@@ -137,11 +143,14 @@ Arrangement SettleArrangement(const LoadedScene& scene, std::uint64_t seed, int 
       arrangement.object_of_instance.push_back(static_cast<int>(k));
     }
   }
+  SettleOptions settle;
+  if (check_rest) settle.verify_time_s = kRestCheckS;
   const SettleResult result =
-      SettleObjects(objects, scene.support, scene.region, SettleOptions(), DeriveSeed(seed, scene_id));
+      SettleObjects(objects, scene.support, scene.region, settle, DeriveSeed(seed, scene_id));
   arrangement.world_from_object = result.world_from_object;
   arrangement.summary = {scene_id, result.seed_used, result.retries, result.settled,
-                         result.max_penetration_m, result.failed_attempts};
+                         result.max_penetration_m, result.failed_attempts,
+                         result.verify_max_translation_m, result.verify_max_rotation_rad};
   return arrangement;
 }
 
@@ -158,12 +167,15 @@ json PoseJson(const Pose& pose) {
 // and compared before writing into a non-empty folder.
 json GenerationJson(const LoadedScene& scene, const SceneGenerationOptions& options,
                     std::uint64_t seed) {
-  return {{"config_file", options.config_path.filename().string()},
-          {"config", scene.config_json},
-          {"seed", seed},
-          {"scenes", options.scenes},
-          {"split", options.split},
-          {"sensor", scene.config.sensor_profile}};
+  json generation = {{"config_file", options.config_path.filename().string()},
+                     {"config", scene.config_json},
+                     {"seed", seed},
+                     {"scenes", options.scenes},
+                     {"split", options.split},
+                     {"sensor", scene.config.sensor_profile}};
+  // Only when on, so that datasets written without it keep their identity.
+  if (options.check_rest) generation["check_rest_s"] = kRestCheckS;
+  return generation;
 }
 
 void PrepareOutput(const SceneGenerationOptions& options, const json& generation) {
@@ -285,7 +297,7 @@ SceneGenerationSummary GenerateScenes(const SceneGenerationOptions& options, std
     fs::remove_all(options.out_dir / options.split / SceneDirName(scene_id), ec);
     const std::clock_t cpu_start = std::clock();
     const auto settle_start = std::chrono::steady_clock::now();
-    const Arrangement arrangement = SettleArrangement(scene, seed, scene_id);
+    const Arrangement arrangement = SettleArrangement(scene, seed, scene_id, options.check_rest);
     summary.settle_cpu_seconds += double(std::clock() - cpu_start) / CLOCKS_PER_SEC;
     summary.settle_seconds +=
         std::chrono::duration<double>(std::chrono::steady_clock::now() - settle_start).count();
@@ -327,11 +339,17 @@ SceneGenerationSummary GenerateScenes(const SceneGenerationOptions& options, std
                                                        model_from_source[k].Inverse())}});
     }
     const ArrangementSummary& s = arrangement.summary;
-    const json extras = {{"scene_id", scene_id},     {"seed_used", s.seed_used},
-                         {"retries", s.retries},      {"settled", s.settled},
-                         {"max_penetration_mm", s.max_penetration_m * 1000.0},
-                         {"failed_attempts", s.failed_attempts},
-                         {"objects", objects}};
+    json extras = {{"scene_id", scene_id},     {"seed_used", s.seed_used},
+                   {"retries", s.retries},      {"settled", s.settled},
+                   {"max_penetration_mm", s.max_penetration_m * 1000.0},
+                   {"failed_attempts", s.failed_attempts},
+                   {"objects", objects}};
+    if (options.check_rest && !s.settled) {
+      extras["rest_check_1s"] = nullptr;  // never at rest: nothing to continue from
+    } else if (options.check_rest) {
+      extras["rest_check_1s"] = {{"max_translation_mm", s.rest_check_translation_m * 1000.0},
+                                 {"max_rotation_deg", s.rest_check_rotation_rad * 180.0 / 3.14159265358979323846}};
+    }
     WriteFileAtomically(options.out_dir / kScenesExtrasDir / (SceneDirName(scene_id) + ".json"),
                         extras.dump(2) + "\n");
     summary.arrangements.push_back(s);
@@ -357,6 +375,14 @@ SceneGenerationSummary GenerateScenes(const SceneGenerationOptions& options, std
          << (steady_s - summary.settle_seconds) * per_arrangement << " s; physics retries "
          << retries;
     if (unsettled) *log << "; " << unsettled << " did not come to rest within the time cap";
+    if (options.check_rest) {
+      int moving = 0;
+      for (const auto& a : summary.arrangements)
+        moving += !a.settled || a.rest_check_translation_m > kRestCheckMaxTranslationM ||
+                  a.rest_check_rotation_rad > kRestCheckMaxRotationRad;
+      *log << "; rest check: " << moving << " of " << summary.arrangements.size()
+           << " arrangements moved more than 1 mm or 1 deg in 1 s more";
+    }
     *log << "\n";
   }
   return summary;

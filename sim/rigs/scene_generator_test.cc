@@ -1,6 +1,7 @@
 #include "sim/rigs/scene_generator.h"
 
 #include <set>
+#include <sstream>
 
 #include <gtest/gtest.h>
 
@@ -138,6 +139,26 @@ TEST(SceneGeneratorTest, ARerunSkipsFinishedArrangementsAndOtherFoldersAreRefuse
   EXPECT_EQ(ReadTreeContents(dir / "out"), before);
   other.overwrite = true;
   EXPECT_NO_THROW(GenerateScenes(other, nullptr));
+}
+
+TEST(SceneGeneratorTest, CheckRestRecordsTheMotionOfOneMoreSecond) {
+  TempDir dir;
+  testing::WriteFile(dir / "scene.json", SmallScene());
+  auto options = Options(dir / "scene.json", dir / "out", 1);
+  options.check_rest = true;
+  std::ostringstream log;
+  const auto summary = GenerateScenes(options, &log);
+  ASSERT_EQ(summary.arrangements.size(), 1u);
+  EXPECT_NE(log.str().find("rest check: "), std::string::npos) << log.str();
+  const auto extras = ParseJsonFile(dir / "out" / "posebench_scenes" / "000000.json");
+  ASSERT_TRUE(extras.contains("rest_check_1s")) << extras.dump();
+  const auto& check = extras["rest_check_1s"];
+  EXPECT_NEAR(check["max_translation_mm"].get<double>(),
+              summary.arrangements[0].rest_check_translation_m * 1000, 1e-9);
+  EXPECT_GE(check["max_translation_mm"].get<double>(), 0.0);
+  EXPECT_GE(check["max_rotation_deg"].get<double>(), 0.0);
+  // The same settings without the check are another dataset: refused in the same folder.
+  EXPECT_THROW(GenerateScenes(Options(dir / "scene.json", dir / "out", 1), nullptr), InputError);
 }
 
 TEST(SceneGeneratorTest, BadOptions) {
