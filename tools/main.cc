@@ -154,7 +154,6 @@ int main(int argc, char** argv) {
   scene_cmd->add_option("--threads", scene.threads, "renderer threads, 0 = one per core; output is the same for any value");
   scene_cmd->add_flag("--overwrite", scene.overwrite, "replace a dataset of other settings in --out");
   scene_cmd->add_flag("--quiet", scene.quiet, "no progress bar");
-  scene_cmd->add_flag("--check-rest", scene.check_rest, "continue each settled arrangement 1 s and record how far objects still move");
   scene_cmd->callback([&] {
     run = [&] {
       posebench::sim::ParseShard(scene_shard, scene);

@@ -886,8 +886,10 @@ void SettleOptions::Check() const {
     ThrowField("rest_duration_s", "must be >= 0");
   CheckPositive("max_time_s", max_time_s);
   if (max_retries < 0) ThrowField("max_retries", "must be >= 0");
-  if (!(verify_time_s >= 0) || !std::isfinite(verify_time_s))
-    ThrowField("verify_time_s", "must be >= 0");
+  if (!(confirm_time_s >= 0) || !std::isfinite(confirm_time_s))
+    ThrowField("confirm_time_s", "must be >= 0");
+  CheckPositive("confirm_max_translation_m", confirm_max_translation_m);
+  CheckPositive("confirm_max_rotation_rad", confirm_max_rotation_rad);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1032,6 +1034,8 @@ class World {
     info.m_spinningFriction = 0.002f;
     support_body_ = std::make_unique<btRigidBody>(info);
     support_body_->setUserIndex(kSupportUserIndex);
+    support_body_->setCollisionFlags(support_body_->getCollisionFlags() |
+                                     btCollisionObject::CF_HAS_FRICTION_ANCHOR);
     support_shapes_.push_back(std::move(compound));
     world_.addRigidBody(support_body_.get());
   }
@@ -1057,6 +1061,11 @@ class World {
     // Continuous collision for fast small objects (falling into a mug's thin wall).
     body->setCcdMotionThreshold(static_cast<btScalar>(0.25 * shape.min_extent_m));
     body->setCcdSweptSphereRadius(static_cast<btScalar>(0.2 * shape.min_extent_m));
+    // Friction anchors: a contact point inside the friction cone keeps its place instead of
+    // being replaced by the newest one, so static friction holds. Without them leaning objects
+    // in piles crept 1-2 mm per second for ever: the rest confirmation failed in 8 of 20
+    // tabletop_clutter arrangements (seed 1), with them in none.
+    body->setCollisionFlags(body->getCollisionFlags() | btCollisionObject::CF_HAS_FRICTION_ANCHOR);
     if (never_sleep) body->setActivationState(DISABLE_DEACTIVATION);
     world_.addRigidBody(body.get());
     bodies_.push_back(std::move(body));
@@ -1219,9 +1228,45 @@ struct Attempt {
   std::int64_t steps = 0;
   double max_penetration_m = 0;
   bool settled = false;
-  double verify_max_translation_m = 0;
-  double verify_max_rotation_rad = 0;
+  double confirm_max_translation_m = 0;
+  double confirm_max_rotation_rad = 0;
+  int failed_confirmations = 0;
 };
+
+// The largest motion of any object between two sets of its poses, and the object.
+struct Motion {
+  double max_translation_m = 0;
+  double max_rotation_rad = 0;
+  int worst_object = -1;  // the one farthest beyond the limits (score = motion / limit)
+};
+
+Motion LargestMotion(const std::vector<Pose>& before, const std::vector<Pose>& after,
+                     double translation_limit_m, double rotation_limit_rad) {
+  Motion motion;
+  double worst_score = -1;
+  for (std::size_t i = 0; i < before.size(); ++i) {
+    const double t = before[i].TranslationDistanceTo(after[i]);
+    const double r = before[i].RotationAngleTo(after[i]);
+    motion.max_translation_m = std::max(motion.max_translation_m, t);
+    motion.max_rotation_rad = std::max(motion.max_rotation_rad, r);
+    const double score = std::max(t / translation_limit_m, r / rotation_limit_rad);
+    if (score > worst_score) worst_score = score, motion.worst_object = static_cast<int>(i);
+  }
+  return motion;
+}
+
+// Deepest contact (m, >= 0) at these object poses, from collision detection in a new world (so
+// that measuring leaves the world being simulated untouched).
+double PenetrationAt(const std::vector<PhysicsObject>& objects, const PreparedObjects& prepared,
+                     const Support& support, const std::vector<Pose>& world_from_object,
+                     const SettleOptions& options, bool include_support) {
+  World world(options);
+  world.AddSupport(support);
+  for (std::size_t i = 0; i < objects.size(); ++i)
+    world.AddObject(static_cast<int>(i), objects[i], *prepared.of_object[i],
+                    world_from_object[i] * prepared.of_object[i]->object_from_body, false);
+  return world.MaxPenetrationM(include_support);
+}
 
 Attempt RunAttempt(const std::vector<PhysicsObject>& objects, const PreparedObjects& prepared,
                    const Support& support, const DropRegion& region, const SettleOptions& options,
@@ -1235,6 +1280,7 @@ Attempt RunAttempt(const std::vector<PhysicsObject>& objects, const PreparedObje
           ? std::max<std::int64_t>(1, std::llround(region.drop_interval_s / options.time_step_s))
           : 0;
   const std::int64_t max_steps = std::llround(options.max_time_s / options.time_step_s);
+  const std::int64_t confirm_steps = std::llround(options.confirm_time_s / options.time_step_s);
   const double surface_z = SupportSurfaceHeightM(support);
   Attempt attempt;
   int spawned = 0;
@@ -1253,11 +1299,18 @@ Attempt RunAttempt(const std::vector<PhysicsObject>& objects, const PreparedObje
   const std::int64_t sample_steps =
       std::max<std::int64_t>(1, std::llround(kRestSampleS / options.time_step_s));
   const double sample_s = static_cast<double>(sample_steps) * options.time_step_s;
-  std::vector<btTransform> sampled;  // of every body at the last sample
+  // Poses in double: Bullet's float quaternions give angles between close rotations (acos of a
+  // dot near 1) only to ~7e-4 rad, which is 0.014 rad/s over a sample.
+  std::vector<Pose> sampled;  // world_from_body of every body at the last sample
   double rest_s = 0;
   // The body farthest above the rest speeds at the last sample, for the report of a timeout.
   int worst_body = -1;
   double worst_linear_mps = 0, worst_angular_radps = 0;
+  // The confirmation under way (confirm_end_step > 0) and the object poses at its start; the
+  // motion of the last one that failed, for the report of a timeout.
+  std::int64_t confirm_end_step = 0;
+  std::vector<Pose> confirm_start_poses;
+  Motion failed_motion;
   for (; step < max_steps; ++step) {
     while (spawned < n && (interval_steps == 0 || step >= spawned * interval_steps)) spawn();
     world.Step();
@@ -1265,16 +1318,37 @@ Attempt RunAttempt(const std::vector<PhysicsObject>& objects, const PreparedObje
       if (body->getWorldTransform().getOrigin().z() < surface_z - kFellOffDepthM)
         fell_off_object = body->getUserIndex();
     if (fell_off_object >= 0) break;
+    if (confirm_end_step > 0) {
+      if (step + 1 < confirm_end_step) continue;
+      const Motion motion =
+          LargestMotion(confirm_start_poses, ObjectPoses(world, prepared),
+                        options.confirm_max_translation_m, options.confirm_max_rotation_rad);
+      if (motion.max_translation_m <= options.confirm_max_translation_m &&
+          motion.max_rotation_rad <= options.confirm_max_rotation_rad) {
+        attempt.settled = true;
+        attempt.confirm_max_translation_m = motion.max_translation_m;
+        attempt.confirm_max_rotation_rad = motion.max_rotation_rad;
+        ++step;
+        break;
+      }
+      // Still moving (creeping, or a pile tipping over slowly): back to the rest test, with
+      // sleeping allowed again.
+      failed_motion = motion;
+      ++attempt.failed_confirmations;
+      confirm_end_step = 0;
+      for (const auto& body : world.bodies()) body->forceActivationState(ACTIVE_TAG);
+      rest_s = 0;
+      sampled.clear();
+      continue;
+    }
     if ((step + 1) % sample_steps != 0) continue;
     bool all_rest = sampled.size() == world.bodies().size();  // a body new since: moving
     double worst_score = 0;
     worst_body = -1;
     for (std::size_t b = 0; b < world.bodies().size() && b < sampled.size(); ++b) {
-      const btTransform& now = world.bodies()[b]->getWorldTransform();
-      const double linear_mps = (now.getOrigin() - sampled[b].getOrigin()).length() / sample_s;
-      const double angular_radps =
-          static_cast<double>(now.getRotation().angleShortestPath(sampled[b].getRotation())) /
-          sample_s;
+      const Pose now = FromBt(world.bodies()[b]->getWorldTransform());
+      const double linear_mps = now.TranslationDistanceTo(sampled[b]) / sample_s;
+      const double angular_radps = now.RotationAngleTo(sampled[b]) / sample_s;
       const double score = std::max(linear_mps / options.rest_linear_speed_mps,
                                     angular_radps / options.rest_angular_speed_radps);
       if (score >= 1) all_rest = false;
@@ -1286,12 +1360,18 @@ Attempt RunAttempt(const std::vector<PhysicsObject>& objects, const PreparedObje
       }
     }
     sampled.clear();
-    for (const auto& body : world.bodies()) sampled.push_back(body->getWorldTransform());
+    for (const auto& body : world.bodies()) sampled.push_back(FromBt(body->getWorldTransform()));
     rest_s = all_rest ? rest_s + sample_s : 0;
     if (spawned == n && rest_s >= options.rest_duration_s - 1e-9) {
-      attempt.settled = true;
-      ++step;
-      break;
+      if (confirm_steps == 0) {
+        attempt.settled = true;
+        ++step;
+        break;
+      }
+      confirm_start_poses = ObjectPoses(world, prepared);
+      confirm_end_step = step + 1 + confirm_steps;
+      // Sleeping bodies would pass any confirmation.
+      for (const auto& body : world.bodies()) body->forceActivationState(DISABLE_DEACTIVATION);
     }
   }
   attempt.steps = step;
@@ -1304,27 +1384,24 @@ Attempt RunAttempt(const std::vector<PhysicsObject>& objects, const PreparedObje
           << attempt.simulated_time_s << " s";
     } else {
       why << "not at rest after " << attempt.simulated_time_s << " s";
-      if (worst_body >= 0)
+      if (confirm_end_step == 0 && worst_body >= 0) {
         why << " (object " << worst_body << " at " << worst_linear_mps << " m/s, "
             << worst_angular_radps << " rad/s)";
+      } else if (failed_motion.worst_object >= 0) {
+        // Timed out during a confirmation, or in a rest test after a failed one.
+        why << " (object " << failed_motion.worst_object << " moved "
+            << failed_motion.max_translation_m * 1000 << " mm, "
+            << failed_motion.max_rotation_rad * 180 / kPi << " deg in the last "
+            << options.confirm_time_s << " s confirmation)";
+      }
     }
     attempt.failure = why.str();
   }
   while (spawned < n) spawn();  // a timed-out attempt still returns a pose for every object
-  attempt.poses = ObjectPoses(world, prepared);
-  attempt.max_penetration_m = world.MaxPenetrationM(/*include_support=*/false);
-  if (attempt.settled && options.verify_time_s > 0) {
-    for (const auto& body : world.bodies()) body->forceActivationState(DISABLE_DEACTIVATION);
-    const std::int64_t verify_steps = std::llround(options.verify_time_s / options.time_step_s);
-    for (std::int64_t s = 0; s < verify_steps; ++s) world.Step();
-    const std::vector<Pose> later = ObjectPoses(world, prepared);
-    for (std::size_t i = 0; i < later.size(); ++i) {
-      attempt.verify_max_translation_m = std::max(
-          attempt.verify_max_translation_m, attempt.poses[i].TranslationDistanceTo(later[i]));
-      attempt.verify_max_rotation_rad =
-          std::max(attempt.verify_max_rotation_rad, attempt.poses[i].RotationAngleTo(later[i]));
-    }
-  }
+  attempt.poses = attempt.settled && confirm_steps > 0 ? std::move(confirm_start_poses)
+                                                       : ObjectPoses(world, prepared);
+  attempt.max_penetration_m =
+      PenetrationAt(objects, prepared, support, attempt.poses, options, /*include_support=*/false);
   return attempt;
 }
 
@@ -1353,8 +1430,9 @@ SettleResult SettleObjects(const std::vector<PhysicsObject>& objects, const Supp
     result.steps = attempt.steps;
     result.max_penetration_m = attempt.max_penetration_m;
     result.settled = attempt.settled;
-    result.verify_max_translation_m = attempt.verify_max_translation_m;
-    result.verify_max_rotation_rad = attempt.verify_max_rotation_rad;
+    result.confirm_max_translation_m = attempt.confirm_max_translation_m;
+    result.confirm_max_rotation_rad = attempt.confirm_max_rotation_rad;
+    result.failed_confirmations = attempt.failed_confirmations;
     if (attempt.settled) break;
     result.failed_attempts.push_back(attempt.failure);
   }
@@ -1367,13 +1445,8 @@ double MaxPenetrationM(const std::vector<PhysicsObject>& objects, const Support&
   options.Check();
   support.Check();
   CheckPoses(objects, world_from_object);
-  const PreparedObjects prepared = Prepare(objects);
-  World world(options);
-  world.AddSupport(support);
-  for (std::size_t i = 0; i < objects.size(); ++i)
-    world.AddObject(static_cast<int>(i), objects[i], *prepared.of_object[i],
-                    world_from_object[i] * prepared.of_object[i]->object_from_body, false);
-  return world.MaxPenetrationM(include_support);
+  return PenetrationAt(objects, Prepare(objects), support, world_from_object, options,
+                       include_support);
 }
 
 std::vector<Pose> SimulateFurther(const std::vector<PhysicsObject>& objects,

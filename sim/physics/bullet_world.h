@@ -16,6 +16,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <numbers>
 #include <optional>
 #include <string>
 #include <vector>
@@ -142,10 +143,15 @@ struct SettleOptions {
   double max_time_s = 10;
   // Retries after the first attempt (seed + 1, seed + 2, ...).
   int max_retries = 5;
-  // After settling, continue the same world this long with sleeping disabled and report how
-  // far objects still move (SettleResult::verify_*); 0 skips it. The poses returned are those
-  // from before this extra time.
-  double verify_time_s = 0;
+  // Confirmation of rest: once the speeds pass the rest test, the same world runs this much
+  // longer with sleeping off, and the attempt is settled only if no object moved more than the
+  // two limits in that time; otherwise the simulation goes on (within max_time_s) until the
+  // next rest and confirmation. The poses returned are those from the start of the confirmation
+  // that passed, so "one more second moves no object by more than 1 mm or 1 deg" holds for them
+  // by construction. 0 s skips the confirmation.
+  double confirm_time_s = 1;
+  double confirm_max_translation_m = 0.001;
+  double confirm_max_rotation_rad = std::numbers::pi / 180;
   // Throws InputError naming the field.
   void Check() const;
 };
@@ -155,17 +161,20 @@ struct SettleResult {
   int retries = 0;                      // attempts that failed before this one
   // Why each failed attempt was given up, in order (the returned one too when settled is
   // false), e.g. "seed 12: object 3 fell off the support after 0.81 s" or
-  // "seed 13: not at rest after 10 s (object 7 at 0.006 m/s, 0.02 rad/s)".
+  // "seed 13: not at rest after 10 s (object 7 at 0.006 m/s, 0.02 rad/s)" or
+  // "seed 14: not at rest after 10 s (object 2 moved 1.6 mm, 0.4 deg in the last 1 s confirmation)".
   std::vector<std::string> failed_attempts;
   std::uint64_t seed_used = 0;          // seed of the attempt returned
   double simulated_time_s = 0;          // of the attempt returned
   std::int64_t steps = 0;               // simulation steps of the attempt returned
   double max_penetration_m = 0;         // deepest contact among the final poses (>= 0)
   bool settled = false;                 // false: every attempt hit max_time_s (last one returned)
-  // With SettleOptions::verify_time_s > 0: the largest translation (m) and rotation (rad) of any
-  // object over that extra time.
-  double verify_max_translation_m = 0;
-  double verify_max_rotation_rad = 0;
+  // The largest translation (m) and rotation (rad) of any object during the confirmation that
+  // passed (0 when settled is false or confirm_time_s is 0), and how many confirmations of the
+  // returned attempt failed before it.
+  double confirm_max_translation_m = 0;
+  double confirm_max_rotation_rad = 0;
+  int failed_confirmations = 0;
 };
 
 // Drops the objects onto the support and simulates until all are at rest. Throws InputError on

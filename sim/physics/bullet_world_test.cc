@@ -69,16 +69,10 @@ void ExpectPhysicallySettled(const std::vector<PhysicsObject>& objects, const Su
   }
   EXPECT_LT(result.max_penetration_m, 2 * kMmM);
   EXPECT_LT(MaxPenetrationM(objects, support, result.world_from_object, options), 2 * kMmM);
-  // One more second of the same world (options.verify_time_s = 1) moves nothing.
-  EXPECT_EQ(options.verify_time_s, 1.0);
-  EXPECT_LT(result.verify_max_translation_m, 1 * kMmM);
-  EXPECT_LT(result.verify_max_rotation_rad, 1 * kDegRad);
-}
-
-SettleOptions VerifyingOptions() {
-  SettleOptions options;
-  options.verify_time_s = 1;
-  return options;
+  // One more second of the same world moves nothing: the confirmation the poses come from.
+  EXPECT_EQ(options.confirm_time_s, 1.0);
+  EXPECT_LE(result.confirm_max_translation_m, 1 * kMmM);
+  EXPECT_LE(result.confirm_max_rotation_rad, 1 * kDegRad);
 }
 
 TEST(ConvexDecompositionTest, ConvexObjectsKeepOneHullAndMugsGetSeveral) {
@@ -135,7 +129,7 @@ TEST(SettleTest, TenObjectsOnATableRestPhysically) {
   const std::vector<PhysicsObject> objects = Subset(10);
   const Support support;
   DropRegion region;
-  const SettleOptions options = VerifyingOptions();
+  const SettleOptions options;
   const SettleResult result = SettleObjects(objects, support, region, options, 7);
   // A fresh world started from the exported poses (no contact history) stays put too.
   const std::vector<Pose> later =
@@ -158,7 +152,7 @@ TEST(SettleTest, TenCopiesInABinRestPhysically) {
   DropRegion region;
   region.xy_m = Eigen::AlignedBox2d(Eigen::Vector2d(-0.14, -0.09), Eigen::Vector2d(0.14, 0.09));
   region.drop_interval_s = 0.15;
-  const SettleOptions options = VerifyingOptions();
+  const SettleOptions options;
   const SettleResult result = SettleObjects(objects, support, region, options, 3);
   ExpectPhysicallySettled(objects, support, options, result);
   // Every can ended inside the bin's walls.
@@ -206,6 +200,32 @@ TEST(SettleTest, TimeoutIsRetriedWithTheNextSeedAndRecorded) {
   EXPECT_EQ(result.failed_attempts[0].rfind("seed 40: not at rest after 0.05", 0), 0u)
       << result.failed_attempts[0];
   EXPECT_EQ(result.failed_attempts[2].rfind("seed 42: ", 0), 0u) << result.failed_attempts[2];
+}
+
+TEST(SettleTest, RestIsConfirmedByOneMoreSecondOfTheSameWorld) {
+  const std::vector<PhysicsObject> objects = Subset(3);
+  SettleOptions options;
+  options.max_time_s = 4;
+  options.max_retries = 0;
+  const SettleResult confirmed = SettleObjects(objects, Support(), DropRegion(), options, 5);
+  ASSERT_TRUE(confirmed.settled) << confirmed.failed_attempts.front();
+  EXPECT_LE(confirmed.confirm_max_translation_m, options.confirm_max_translation_m);
+  EXPECT_LE(confirmed.confirm_max_rotation_rad, options.confirm_max_rotation_rad);
+  // Limits no resting body can meet (objects in contact jitter by more than 1 nm): every
+  // confirmation fails, the attempt times out and says why.
+  options.confirm_max_translation_m = 1e-12;
+  options.confirm_max_rotation_rad = 1e-12;
+  const SettleResult never = SettleObjects(objects, Support(), DropRegion(), options, 5);
+  EXPECT_FALSE(never.settled);
+  EXPECT_GE(never.failed_confirmations, 1);
+  ASSERT_EQ(never.failed_attempts.size(), 1u);
+  EXPECT_NE(never.failed_attempts[0].find("s confirmation)"), std::string::npos)
+      << never.failed_attempts[0];
+  // Without confirmation the attempt ends at the first rest, earlier than with it.
+  options.confirm_time_s = 0;
+  const SettleResult unconfirmed = SettleObjects(objects, Support(), DropRegion(), options, 5);
+  ASSERT_TRUE(unconfirmed.settled);
+  EXPECT_LT(unconfirmed.simulated_time_s, confirmed.simulated_time_s);
 }
 
 TEST(SettleTest, SmallObjectDroppedIntoAMugRestsInside) {

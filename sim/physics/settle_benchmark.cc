@@ -4,6 +4,7 @@
 #include <ctime>
 #include <iomanip>
 #include <memory>
+#include <numbers>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -93,8 +94,11 @@ int RunSettleBenchmark(const SettleBenchmarkOptions& options, std::ostream& out)
       out << "  seed " << seed << ": " << cpu_s << " s CPU, " << result.steps << " steps ("
           << result.simulated_time_s << " s simulated), retries " << result.retries
           << ", settled " << (result.settled ? "yes" : "no") << ", max penetration "
-          << result.max_penetration_m * 1000 << " mm; same steps all asleep " << sleeping_s
-          << " s\n";
+          << result.max_penetration_m * 1000 << " mm, 1 s more moved "
+          << result.confirm_max_translation_m * 1000 << " mm "
+          << result.confirm_max_rotation_rad * 180 / std::numbers::pi << " deg ("
+          << result.failed_confirmations << " failed before); same steps all asleep "
+          << sleeping_s << " s\n";
       for (const std::string& failure : result.failed_attempts) out << "    retry: " << failure << "\n";
     }
     const double median = Median(settle_s), baseline = Median(baseline_s);

@@ -5,6 +5,7 @@
 #include <ctime>
 #include <iomanip>
 #include <map>
+#include <numbers>
 
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -30,12 +31,6 @@ using nlohmann::json;
 
 constexpr char kScenesExtrasDir[] = "posebench_scenes";
 constexpr int kSupportTexturePx = 512;
-// --check-rest: simulated seconds of the continuation, and the motion it may show (issue 4's
-// physics check: 1 mm, 1 degree).
-constexpr double kRestCheckS = 1.0;
-constexpr double kRestCheckMaxTranslationM = 0.001;
-constexpr double kRestCheckMaxRotationRad = 3.14159265358979323846 / 180;
-
 // Everything of a scene file that is the same for every arrangement, loaded once.
 struct LoadedScene {
   SceneConfig config;
@@ -126,8 +121,7 @@ LoadedScene LoadScene(const fs::path& config_path, int threads) {
   return scene;
 }
 
-Arrangement SettleArrangement(const LoadedScene& scene, std::uint64_t seed, int scene_id,
-                              bool check_rest) {
+Arrangement SettleArrangement(const LoadedScene& scene, std::uint64_t seed, int scene_id) {
   Arrangement arrangement;
   std::vector<PhysicsObject> objects;
   for (size_t k = 0; k < scene.config.objects.size(); ++k) {
@@ -143,14 +137,18 @@ Arrangement SettleArrangement(const LoadedScene& scene, std::uint64_t seed, int 
       arrangement.object_of_instance.push_back(static_cast<int>(k));
     }
   }
-  SettleOptions settle;
-  if (check_rest) settle.verify_time_s = kRestCheckS;
-  const SettleResult result =
-      SettleObjects(objects, scene.support, scene.region, settle, DeriveSeed(seed, scene_id));
+  const SettleResult result = SettleObjects(objects, scene.support, scene.region, SettleOptions(),
+                                            DeriveSeed(seed, scene_id));
   arrangement.world_from_object = result.world_from_object;
-  arrangement.summary = {scene_id, result.seed_used, result.retries, result.settled,
-                         result.max_penetration_m, result.failed_attempts,
-                         result.verify_max_translation_m, result.verify_max_rotation_rad};
+  arrangement.summary = {scene_id,
+                         result.seed_used,
+                         result.retries,
+                         result.settled,
+                         result.max_penetration_m,
+                         result.failed_attempts,
+                         result.confirm_max_translation_m,
+                         result.confirm_max_rotation_rad,
+                         result.failed_confirmations};
   return arrangement;
 }
 
@@ -173,8 +171,6 @@ json GenerationJson(const LoadedScene& scene, const SceneGenerationOptions& opti
                      {"scenes", options.scenes},
                      {"split", options.split},
                      {"sensor", scene.config.sensor_profile}};
-  // Only when on, so that datasets written without it keep their identity.
-  if (options.check_rest) generation["check_rest_s"] = kRestCheckS;
   return generation;
 }
 
@@ -297,7 +293,7 @@ SceneGenerationSummary GenerateScenes(const SceneGenerationOptions& options, std
     fs::remove_all(options.out_dir / options.split / SceneDirName(scene_id), ec);
     const std::clock_t cpu_start = std::clock();
     const auto settle_start = std::chrono::steady_clock::now();
-    const Arrangement arrangement = SettleArrangement(scene, seed, scene_id, options.check_rest);
+    const Arrangement arrangement = SettleArrangement(scene, seed, scene_id);
     summary.settle_cpu_seconds += double(std::clock() - cpu_start) / CLOCKS_PER_SEC;
     summary.settle_seconds +=
         std::chrono::duration<double>(std::chrono::steady_clock::now() - settle_start).count();
@@ -344,12 +340,15 @@ SceneGenerationSummary GenerateScenes(const SceneGenerationOptions& options, std
                    {"max_penetration_mm", s.max_penetration_m * 1000.0},
                    {"failed_attempts", s.failed_attempts},
                    {"objects", objects}};
-    if (options.check_rest && !s.settled) {
-      extras["rest_check_1s"] = nullptr;  // never at rest: nothing to continue from
-    } else if (options.check_rest) {
-      extras["rest_check_1s"] = {{"max_translation_mm", s.rest_check_translation_m * 1000.0},
-                                 {"max_rotation_deg", s.rest_check_rotation_rad * 180.0 / 3.14159265358979323846}};
-    }
+    // The same-world second that confirmed the rest (SettleOptions::confirm_time_s); null when
+    // the arrangement never came to rest.
+    extras["rest_confirmation"] = nullptr;
+    if (s.settled)
+      extras["rest_confirmation"] = {
+          {"time_s", SettleOptions().confirm_time_s},
+          {"max_translation_mm", s.rest_confirm_translation_m * 1000.0},
+          {"max_rotation_deg", s.rest_confirm_rotation_rad * 180.0 / std::numbers::pi},
+          {"failed_before", s.failed_confirmations}};
     WriteFileAtomically(options.out_dir / kScenesExtrasDir / (SceneDirName(scene_id) + ".json"),
                         extras.dump(2) + "\n");
     summary.arrangements.push_back(s);
@@ -375,14 +374,17 @@ SceneGenerationSummary GenerateScenes(const SceneGenerationOptions& options, std
          << (steady_s - summary.settle_seconds) * per_arrangement << " s; physics retries "
          << retries;
     if (unsettled) *log << "; " << unsettled << " did not come to rest within the time cap";
-    if (options.check_rest) {
-      int moving = 0;
-      for (const auto& a : summary.arrangements)
-        moving += !a.settled || a.rest_check_translation_m > kRestCheckMaxTranslationM ||
-                  a.rest_check_rotation_rad > kRestCheckMaxRotationRad;
-      *log << "; rest check: " << moving << " of " << summary.arrangements.size()
-           << " arrangements moved more than 1 mm or 1 deg in 1 s more";
+    double moved_m = 0, turned_rad = 0;
+    int failed_confirmations = 0;
+    for (const auto& a : summary.arrangements) {
+      moved_m = std::max(moved_m, a.rest_confirm_translation_m);
+      turned_rad = std::max(turned_rad, a.rest_confirm_rotation_rad);
+      failed_confirmations += a.failed_confirmations;
     }
+    *log << "; rest confirmed over " << SettleOptions().confirm_time_s
+         << " s more: objects moved at most " << moved_m * 1000 << " mm, "
+         << turned_rad * 180 / std::numbers::pi << " deg (" << failed_confirmations
+         << " confirmations failed and were simulated further)";
     *log << "\n";
   }
   return summary;

@@ -32,10 +32,6 @@ struct SceneGenerationOptions {
   bool quiet = false;                  // no progress bar
   int threads = 0;                     // render threads, 0 = one per core
   std::string split = "test";
-  // After settling, continue each arrangement's world 1 s more (sleeping off) and record how
-  // far objects still move (posebench_scenes/{id}.json "rest_check_1s"); the written poses are
-  // those from before. Part of the dataset's settings (posebench.json) when on.
-  bool check_rest = false;
   // Throws InputError("--scenes: ...", "--shard: ...") on impossible values.
   void Check() const;
 };
@@ -50,9 +46,11 @@ struct ArrangementSummary {
   bool settled = false;
   double max_penetration_m = 0;
   std::vector<std::string> failed_attempts;  // SettleResult::failed_attempts
-  // With SceneGenerationOptions::check_rest: the largest motion of any object in 1 s more.
-  double rest_check_translation_m = 0;
-  double rest_check_rotation_rad = 0;
+  // SettleResult::confirm_max_* and failed_confirmations: the largest motion of any object in
+  // the second that confirmed the rest.
+  double rest_confirm_translation_m = 0;
+  double rest_confirm_rotation_rad = 0;
+  int failed_confirmations = 0;
 };
 
 struct SceneGenerationSummary {

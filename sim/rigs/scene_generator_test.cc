@@ -141,24 +141,25 @@ TEST(SceneGeneratorTest, ARerunSkipsFinishedArrangementsAndOtherFoldersAreRefuse
   EXPECT_NO_THROW(GenerateScenes(other, nullptr));
 }
 
-TEST(SceneGeneratorTest, CheckRestRecordsTheMotionOfOneMoreSecond) {
+TEST(SceneGeneratorTest, RestConfirmationIsRecorded) {
   TempDir dir;
   testing::WriteFile(dir / "scene.json", SmallScene());
-  auto options = Options(dir / "scene.json", dir / "out", 1);
-  options.check_rest = true;
   std::ostringstream log;
-  const auto summary = GenerateScenes(options, &log);
+  const auto summary = GenerateScenes(Options(dir / "scene.json", dir / "out", 1), &log);
   ASSERT_EQ(summary.arrangements.size(), 1u);
-  EXPECT_NE(log.str().find("rest check: "), std::string::npos) << log.str();
+  EXPECT_NE(log.str().find("rest confirmed over 1.00 s more: objects moved at most "),
+            std::string::npos)
+      << log.str();
   const auto extras = ParseJsonFile(dir / "out" / "posebench_scenes" / "000000.json");
-  ASSERT_TRUE(extras.contains("rest_check_1s")) << extras.dump();
-  const auto& check = extras["rest_check_1s"];
-  EXPECT_NEAR(check["max_translation_mm"].get<double>(),
-              summary.arrangements[0].rest_check_translation_m * 1000, 1e-9);
-  EXPECT_GE(check["max_translation_mm"].get<double>(), 0.0);
-  EXPECT_GE(check["max_rotation_deg"].get<double>(), 0.0);
-  // The same settings without the check are another dataset: refused in the same folder.
-  EXPECT_THROW(GenerateScenes(Options(dir / "scene.json", dir / "out", 1), nullptr), InputError);
+  ASSERT_TRUE(extras.contains("rest_confirmation")) << extras.dump();
+  const auto& confirmation = extras["rest_confirmation"];
+  ASSERT_TRUE(confirmation.is_object()) << extras.dump();
+  EXPECT_EQ(confirmation["time_s"].get<double>(), 1.0);
+  EXPECT_NEAR(confirmation["max_translation_mm"].get<double>(),
+              summary.arrangements[0].rest_confirm_translation_m * 1000, 1e-9);
+  EXPECT_LE(confirmation["max_translation_mm"].get<double>(), 1.0);
+  EXPECT_LE(confirmation["max_rotation_deg"].get<double>(), 1.0);
+  EXPECT_EQ(confirmation["failed_before"].get<int>(), summary.arrangements[0].failed_confirmations);
 }
 
 TEST(SceneGeneratorTest, BadOptions) {
