@@ -1,5 +1,6 @@
 #include "sim/rigs/scene_generator.h"
 
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -98,6 +99,41 @@ TEST(SceneGeneratorTest, WritesABopDatasetWhoseFramesAreConsistent) {
       // The box corner can be lower than the mesh's lowest point only for a tilted object, so
       // this bound is loose on purpose; the exact support check is in the physics tests.
       EXPECT_GT(lowest, -0.05) << object.dump();
+    }
+  }
+}
+
+// Issue 4's "done when": the shipped tabletop_clutter.json, 3 arrangements, every one passes the
+// physics checks on the written files: no model vertex more than 1 mm below the table top
+// (z = 0), no contact deeper than 2 mm, and the rest confirmed (1 s more: under 1 mm and 1 deg).
+TEST(SceneGeneratorTest, ShippedTabletopClutterPassesThePhysicsChecks) {
+  TempDir dir;
+  auto options =
+      Options(testing::SourceDir() / "scenes" / "tabletop_clutter.json", dir / "out", 3);
+  const auto summary = GenerateScenes(options, nullptr);
+  ASSERT_EQ(summary.arrangements.size(), 3u);
+  const BopReader reader(dir / "out");
+  std::map<int, Mesh> models;
+  for (int obj_id : reader.ObjectIds()) models.emplace(obj_id, reader.ReadModel(obj_id));
+  for (int scene_id : {0, 1, 2}) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "%06d.json", scene_id);
+    const auto extras = ParseJsonFile(dir / "out" / "posebench_scenes" / name);
+    ASSERT_TRUE(extras["settled"].get<bool>()) << extras.dump();
+    EXPECT_LT(extras["max_penetration_mm"].get<double>(), 2.0) << name;
+    const auto& confirmation = extras["rest_confirmation"];
+    EXPECT_LE(confirmation["max_translation_mm"].get<double>(), 1.0) << name;
+    EXPECT_LE(confirmation["max_rotation_deg"].get<double>(), 1.0) << name;
+    ASSERT_EQ(extras["objects"].size(), 14u);
+    for (const auto& object : extras["objects"]) {
+      const auto r = object["world_from_model"]["R"];
+      const auto t = object["world_from_model"]["t_m"];
+      Eigen::Matrix3d rotation;
+      for (int i = 0; i < 9; ++i) rotation(i / 3, i % 3) = r[i].get<double>();
+      double lowest_m = 1e9;
+      for (const auto& p : models.at(object["obj_id"].get<int>()).positions_m)
+        lowest_m = std::min(lowest_m, (rotation * p.cast<double>()).z() + t[2].get<double>());
+      EXPECT_GT(lowest_m, -0.001) << name << " " << object["name"];
     }
   }
 }
