@@ -104,6 +104,12 @@ TEST_F(RunSuiteTest, BadSuitesNameTheFileAndKeyPath) {
       << SuiteError(suite);
 
   suite = TinySuite();
+  suite["turntable"]["placements"] = {"upright", "standing"};
+  EXPECT_NE(SuiteError(suite).find(file + ": turntable.placements[1]: must be upright or side"),
+            std::string::npos)
+      << SuiteError(suite);
+
+  suite = TinySuite();
   suite["tresholds"] = suite["thresholds"];
   EXPECT_NE(SuiteError(suite).find(file + ": tresholds: unknown key"), std::string::npos);
 

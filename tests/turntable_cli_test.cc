@@ -65,6 +65,7 @@ TEST(TurntableCliTest, BadInputExitsWithTwoAndWritesNothing) {
   ExpectUsageError(SmallTurntable(out) + " --elevations 0", "--elevations");
   ExpectUsageError(SmallTurntable(out) + " --frames-per-rev 0", "--frames-per-rev");
   ExpectUsageError(SmallTurntable(out) + " --background forest", "--background");
+  ExpectUsageError(SmallTurntable(out) + " --placements upright,flat", "--placements");
   EXPECT_FALSE(fs::exists(out));
   testing::WriteFile(dir / "file", "x");
   ExpectUsageError(SmallTurntable(dir / "file" / "sub"), "not a folder");

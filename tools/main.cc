@@ -171,6 +171,7 @@ int main(int argc, char** argv) {
   turntable_cmd->add_option("--out", turntable.out_dir, "output BOP dataset folder (must be empty unless --overwrite or --resume)")->required();
   turntable_cmd->add_option("--scale", turntable.mesh_scale, "meters per mesh unit (default 1)");
   turntable_cmd->add_option("--elevations", turntable.elevations_deg, "camera elevations, degrees in (0, 90) (default 30,45,60)")->delimiter(',');
+  turntable_cmd->add_option("--placements", turntable.placements, "how objects lie on the turntable: upright, side (turned 90 deg about the mesh's x axis); one set of sequences each (default upright)")->delimiter(',');
   turntable_cmd->add_option("--distance", turntable.distance_m, "camera to turntable center, meters (default 0.8)");
   turntable_cmd->add_option("--frames-per-rev", turntable.frames_per_rev, "frames per revolution (default 72)");
   turntable_cmd->add_option("--start-angle", turntable.start_angle_deg, "turntable angle of the first frame, degrees (default 0)");

@@ -39,6 +39,7 @@ constexpr const char* kStampFile = "stamp.json";
 
 struct TurntableSection {
   std::vector<double> elevations_deg = {30, 60};
+  std::vector<std::string> placements = {"upright"};  // TurntableOptions::placements
   int frames_per_rev = 36;
   double distance_m = 0.8;
   std::uint64_t seed = 0;
@@ -302,8 +303,21 @@ Suite LoadSuite(const fs::path& path, std::ostream& notes) {
 
   if (root.Has("turntable")) {
     const JsonField t = root.Get("turntable");
-    t.CheckKeys({"elevations_deg", "frames_per_rev", "distance_m", "seed", "sensor",
-                 "background"});
+    t.CheckKeys({"elevations_deg", "placements", "frames_per_rev", "distance_m", "seed",
+                 "sensor", "background"});
+    if (t.Has("placements")) {
+      const JsonField p = t.Get("placements");
+      if (p.ArraySize() == 0) p.Fail("must list at least one placement");
+      suite.turntable.placements.clear();
+      for (std::size_t i = 0; i < p.ArraySize(); ++i) {
+        const std::string value = p.At(i).String();
+        if (value != "upright" && value != "side") p.At(i).Fail("must be upright or side");
+        if (std::find(suite.turntable.placements.begin(), suite.turntable.placements.end(),
+                      value) != suite.turntable.placements.end())
+          p.At(i).Fail("is listed twice");
+        suite.turntable.placements.push_back(value);
+      }
+    }
     if (t.Has("elevations_deg")) {
       const JsonField e = t.Get("elevations_deg");
       if (e.ArraySize() == 0) e.Fail("must list at least one elevation");
@@ -723,6 +737,7 @@ RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
     t.mesh_scale = suite.mesh_scale;
     t.out_dir = out_dir;
     t.elevations_deg = suite.turntable.elevations_deg;
+    t.placements = suite.turntable.placements;
     t.distance_m = suite.turntable.distance_m;
     t.frames_per_rev = suite.turntable.frames_per_rev;
     t.start_angle_deg = start_angle_deg;

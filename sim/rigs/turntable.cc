@@ -238,6 +238,13 @@ void TurntableOptions::Check() const {
   }
   if (background != "none" && background != "wall" && background != "clutter")
     throw InputError("--background: must be none, wall or clutter, got '" + background + "'");
+  if (placements.empty()) throw InputError("--placements: at least one placement is required");
+  for (std::size_t i = 0; i < placements.size(); ++i) {
+    if (placements[i] != "upright" && placements[i] != "side")
+      throw InputError("--placements: each must be upright or side, got '" + placements[i] + "'");
+    if (std::find(placements.begin(), placements.begin() + i, placements[i]) != placements.begin() + i)
+      throw InputError("--placements: '" + placements[i] + "' is listed twice");
+  }
   if (!std::isfinite(pose_noise_trans_m) || pose_noise_trans_m < 0)
     throw InputError("--pose-noise-trans-m: must be >= 0, got " + FormatNumber(pose_noise_trans_m));
   if (!std::isfinite(pose_noise_rot_deg) || pose_noise_rot_deg < 0)
@@ -272,26 +279,44 @@ Pose TurntableRoomFromTurntable(int frame_index, int frames_per_rev, double star
 
 namespace {
 
-struct LoadedObject {
-  std::shared_ptr<const Mesh> mesh;
+// An object in one placement on the turntable.
+struct Placement {
   Pose turntable_from_source;
-  Eigen::Vector3d bbox_center_in_turntable;
+  Eigen::Vector3d bbox_center_in_turntable;  // of the placed mesh's box in the turntable frame
 };
 
-LoadedObject LoadObject(const fs::path& path, double scale) {
+struct LoadedObject {
+  std::shared_ptr<const Mesh> mesh;
+  std::vector<Placement> placements;  // one per TurntableOptions::placements
+};
+
+Eigen::Quaterniond PlacementRotation(const std::string& placement) {
+  if (placement == "side")
+    return Eigen::Quaterniond(Eigen::AngleAxisd(std::numbers::pi / 2, Eigen::Vector3d::UnitX()));
+  return Eigen::Quaterniond::Identity();  // "upright" (names are checked by Check())
+}
+
+LoadedObject LoadObject(const fs::path& path, double scale,
+                        const std::vector<std::string>& placements) {
   MeshLoadOptions load;
   load.scale = scale;
   auto mesh = std::make_shared<Mesh>(LoadMesh(path, load));
   if (mesh->positions_m.empty() || mesh->triangles.empty())
     throw InputError(path, "the mesh has no triangles");
-  const Eigen::AlignedBox3f box = mesh->BoundingBox();
-  const Eigen::Vector3d center = box.center().cast<double>();
   LoadedObject object;
-  // Centered on the turntable axis, its bounding box bottom on the table surface (z = 0).
-  object.turntable_from_source =
-      Pose(Eigen::Quaterniond::Identity(),
-           Eigen::Vector3d(-center.x(), -center.y(), -double(box.min().z())));
-  object.bbox_center_in_turntable = object.turntable_from_source * center;
+  for (const std::string& name : placements) {
+    const Pose turned(PlacementRotation(name), Eigen::Vector3d::Zero());
+    Eigen::AlignedBox3d box;
+    for (const auto& p : mesh->positions_m) box.extend(turned * p.cast<double>());
+    const Eigen::Vector3d center = box.center();
+    // Centered on the turntable axis, its bounding box bottom on the table surface (z = 0).
+    Placement placement;
+    placement.turntable_from_source =
+        Pose(Eigen::Quaterniond::Identity(), Eigen::Vector3d(-center.x(), -center.y(), -box.min().z())) *
+        turned;
+    placement.bbox_center_in_turntable = Eigen::Vector3d(0, 0, center.z() - box.min().z());
+    object.placements.push_back(placement);
+  }
   object.mesh = std::move(mesh);
   return object;
 }
@@ -300,10 +325,12 @@ LoadedObject LoadObject(const fs::path& path, double scale) {
 void CheckCameraOutsideObject(const TurntableOptions& options, const LoadedObject& object,
                               const fs::path& path) {
   double radius_m = 0, height_m = 0;
-  for (const auto& p : object.mesh->positions_m) {
-    const Eigen::Vector3d q = object.turntable_from_source * p.cast<double>();
-    radius_m = std::max(radius_m, std::hypot(q.x(), q.y()));
-    height_m = std::max(height_m, q.z());
+  for (const Placement& placement : object.placements) {
+    for (const auto& p : object.mesh->positions_m) {
+      const Eigen::Vector3d q = placement.turntable_from_source * p.cast<double>();
+      radius_m = std::max(radius_m, std::hypot(q.x(), q.y()));
+      height_m = std::max(height_m, q.z());
+    }
   }
   for (double elevation_deg : options.elevations_deg) {
     const double r = options.distance_m * std::cos(elevation_deg * kDegToRad);
@@ -322,7 +349,7 @@ void CheckCameraOutsideObject(const TurntableOptions& options, const LoadedObjec
 json SettingsJson(const TurntableOptions& o) {
   json meshes = json::array();
   for (const auto& path : o.mesh_paths) meshes.push_back(path.string());
-  return {{"mesh", meshes},
+  json settings = {{"mesh", meshes},
           {"scale", o.mesh_scale},
           {"elevations", o.elevations_deg},
           {"distance", o.distance_m},
@@ -341,6 +368,9 @@ json SettingsJson(const TurntableOptions& o) {
           {"cy", o.intrinsics.cy},
           {"split", o.split},
           {"write-clouds", o.write_clouds}};
+  // Only when not the default, so that datasets written before placements existed resume.
+  if (o.placements != std::vector<std::string>{"upright"}) settings["placements"] = o.placements;
+  return settings;
 }
 
 void CheckResumeSettings(const fs::path& out_dir, const json& settings) {
@@ -399,7 +429,7 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
   // Everything that can fail on input is checked before anything is written.
   std::vector<LoadedObject> objects;
   for (const auto& path : options.mesh_paths) {
-    objects.push_back(LoadObject(path, options.mesh_scale));
+    objects.push_back(LoadObject(path, options.mesh_scale, options.placements));
     CheckCameraOutsideObject(options, objects.back(), path);
   }
   const bool has_content = CheckOutputFolder(options.out_dir, options.overwrite, options.resume);
@@ -413,7 +443,8 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
   }
 
   const int num_elevations = int(options.elevations_deg.size());
-  const int num_scenes = int(objects.size()) * num_elevations;
+  const int num_placements = int(options.placements.size());
+  const int num_scenes = int(objects.size()) * num_placements * num_elevations;
   TurntableSummary summary;
   summary.scenes = num_scenes;
   summary.frames_total = num_scenes * options.frames_per_rev;
@@ -451,7 +482,7 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
 
   // Scene ids and trajectories, all decided up front from the options.
   struct SceneInfo {
-    int scene_id, object_index;
+    int scene_id, object_index, placement_index;
     double elevation_deg;
     Pose room_from_cam;
     std::uint64_t seed;
@@ -459,17 +490,21 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
   };
   std::vector<SceneInfo> scenes;
   for (size_t k = 0; k < objects.size(); ++k) {
-    for (int e = 0; e < num_elevations; ++e) {
-      SceneInfo s;
-      s.scene_id = int(k) * num_elevations + e + 1;
-      s.object_index = int(k);
-      s.elevation_deg = options.elevations_deg[e];
-      s.room_from_cam = TurntableRoomFromCam(s.elevation_deg, options.distance_m,
-                                             objects[k].bbox_center_in_turntable);
-      s.seed = DeriveSeed(options.seed, std::uint64_t(s.scene_id), 0);
-      s.trajectories = MakeTrajectories(options, s.room_from_cam, s.seed);
-      scenes.push_back(std::move(s));
-      summary.frames_resumed += std::min(frames_done[scenes.back().scene_id], options.frames_per_rev);
+    for (int p = 0; p < num_placements; ++p) {
+      for (int e = 0; e < num_elevations; ++e) {
+        SceneInfo s;
+        s.scene_id = (int(k) * num_placements + p) * num_elevations + e + 1;
+        s.object_index = int(k);
+        s.placement_index = p;
+        s.elevation_deg = options.elevations_deg[e];
+        s.room_from_cam = TurntableRoomFromCam(s.elevation_deg, options.distance_m,
+                                               objects[k].placements[p].bbox_center_in_turntable);
+        s.seed = DeriveSeed(options.seed, std::uint64_t(s.scene_id), 0);
+        s.trajectories = MakeTrajectories(options, s.room_from_cam, s.seed);
+        scenes.push_back(std::move(s));
+        summary.frames_resumed +=
+            std::min(frames_done[scenes.back().scene_id], options.frames_per_rev);
+      }
     }
   }
   auto write_trajectories = [&] {
@@ -484,6 +519,7 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
       std::snprintf(key, sizeof(key), "%06d", s.scene_id);
       all[key] = {{"obj_id", s.object_index + 1},
                   {"elevation_deg", s.elevation_deg},
+                  {"placement", options.placements[s.placement_index]},
                   {"frames", frames_done[s.scene_id]},
                   {"exact", exact},
                   {"perturbed", perturbed}};
@@ -527,15 +563,17 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
   auto worker = [&] {
     try {
       BopWriter scene_writer(options.out_dir, options.split, writer_options);
-      int world_object = -1;
+      int world_object = -1, world_placement = -1;
       std::unique_ptr<RigWorld> worlds[2];
       for (int t = next_scene++; !stop && t < int(todo.size()); t = next_scene++) {
         const SceneInfo& s = *todo[t];
         const int k = s.object_index;
-        if (world_object != k) {
+        const Placement& placement = objects[k].placements[s.placement_index];
+        if (world_object != k || world_placement != s.placement_index) {
           for (auto& world : worlds)
-            world = BuildRigWorld(objects[k].mesh, objects[k].turntable_from_source, plate, scenery);
+            world = BuildRigWorld(objects[k].mesh, placement.turntable_from_source, plate, scenery);
           world_object = k;
+          world_placement = s.placement_index;
         }
         scene_writer.BeginScene(s.scene_id);
         POSEBENCH_CHECK(scene_writer.NextImageId() == 0)
@@ -559,7 +597,7 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
           if (i + 1 < end) pending = std::async(std::launch::async, render, i + 1);
           const Pose& cam_from_world = s.trajectories.exact_cam_from_world[i];
           const Pose cam_from_model =
-              cam_from_world * objects[k].turntable_from_source * model_from_source[k].Inverse();
+              cam_from_world * placement.turntable_from_source * model_from_source[k].Inverse();
           scene_writer.AddFrame(MakeBopFrame(
               rendered, i, cam_from_world,
               {{worlds[i % 2]->object_instance, s.object_index + 1, cam_from_model}}));

@@ -260,6 +260,43 @@ TEST(TurntableTest, ResumeWithDifferentSettingsNamesThem) {
   EXPECT_TRUE(ReadTree(options.out_dir) == before);
 }
 
+TEST(TurntableTest, SidePlacementLaysTheObjectDownOnTheTable) {
+  TempDir dir;
+  TurntableOptions options = SmallOptions(dir / "out");
+  options.mesh_paths = {testing::SourceDir() / "meshes" / "obj_02_can.glb"};
+  options.sensor = "ideal";
+  options.elevations_deg = {45};
+  options.placements = {"upright", "side"};
+  const TurntableSummary summary = RunTurntable(options, nullptr);
+  EXPECT_EQ(summary.scenes, 2);
+  BopReader reader(options.out_dir);
+  // Scene id = (object * placements + placement) * elevations + elevation + 1.
+  ASSERT_EQ(reader.SceneIds("train"), (std::vector<int>{1, 2}));
+  const Mesh model = reader.ReadModel(1);
+  for (int scene_id : {1, 2}) {
+    const BopScene scene = reader.ReadScene("train", scene_id);
+    for (int im_id : scene.ImageIds()) {
+      // The turntable frame (BOP's world) has z up and the table top at z = 0.
+      const Pose world_from_model = scene.cameras.at(im_id).cam_from_world->Inverse() *
+                                    scene.gt.at(im_id)[0].cam_from_model;
+      const double axis_up = (world_from_model.rotation() * Eigen::Vector3d::UnitZ()).z();
+      if (scene_id == 1) {
+        EXPECT_NEAR(axis_up, 1.0, 1e-9) << "upright: the can's axis is vertical";
+      } else {
+        EXPECT_NEAR(axis_up, 0.0, 1e-9) << "side: the can's axis is horizontal";
+      }
+      double lowest_m = 1e9;
+      for (const auto& p : model.positions_m)
+        lowest_m = std::min(lowest_m, (world_from_model * p.cast<double>()).z());
+      EXPECT_NEAR(lowest_m, 0.0, 1e-6) << "scene " << scene_id << " rests on the table";
+      // In view and seen whole (the camera looks at the placed object's box center).
+      EXPECT_GT(scene.gt_info.at(im_id)[0].visib_fract, 0.9);
+    }
+  }
+  const std::string posebench_json = reader.ReadPosebenchJson();
+  EXPECT_NE(posebench_json.find("\"placement\": \"side\""), std::string::npos);
+}
+
 TEST(TurntableTest, BadInputThrowsNamingTheProblemAndWritesNothing) {
   TempDir dir;
   const fs::path out = dir / "out";
@@ -295,6 +332,13 @@ TEST(TurntableTest, BadInputThrowsNamingTheProblemAndWritesNothing) {
   o = SmallOptions(out);
   o.frames_per_rev = 0;
   expect_error(o, "--frames-per-rev");
+  o = SmallOptions(out);
+  o.placements = {"upright", "upside_down"};
+  expect_error(o, "--placements: each must be upright or side, got 'upside_down'");
+  o.placements = {"side", "side"};
+  expect_error(o, "--placements: 'side' is listed twice");
+  o.placements = {};
+  expect_error(o, "--placements: at least one");
   o = SmallOptions(out);
   o.mesh_paths = {dir / "missing.glb"};
   expect_error(o, "missing.glb");
