@@ -968,12 +968,13 @@ BopGroundTruthInfo ComputeGroundTruthInfo(const cv::Mat& scene_depth_m,
                   (scene_depth_m.type() == CV_32FC1 && scene_depth_m.cols == width &&
                    scene_depth_m.rows == height))
       << "scene depth must be CV_32F " << width << "x" << height;
-  POSEBENCH_CHECK(object_depth_m.type() == CV_32FC1) << "object depth must be CV_32F";
-  POSEBENCH_CHECK(frame_origin_px.x >= 0 && frame_origin_px.y >= 0 &&
-                  frame_origin_px.x + width <= object_depth_m.cols &&
-                  frame_origin_px.y + height <= object_depth_m.rows)
-      << "the object render must contain the frame at its origin";
+  POSEBENCH_CHECK(object_depth_m.empty() || object_depth_m.type() == CV_32FC1)
+      << "object depth must be CV_32F";
   POSEBENCH_CHECK(delta_m >= 0 && depth_scale_mm >= 0);
+  // The frame's rows and columns that the render covers; elsewhere there is no object.
+  const cv::Rect covered =
+      cv::Rect(-frame_origin_px.x, -frame_origin_px.y, object_depth_m.cols, object_depth_m.rows) &
+      cv::Rect(0, 0, width, height);
 
   BopGroundTruthInfo info;
   // Full silhouette over the whole canvas (calc_gt_info.py: depth_gt_large > 0).
@@ -999,11 +1000,11 @@ BopGroundTruthInfo ComputeGroundTruthInfo(const cv::Mat& scene_depth_m,
   const float scale_mm = static_cast<float>(depth_scale_mm);
   int visib_min_x = INT32_MAX, visib_min_y = INT32_MAX, visib_max_x = INT32_MIN,
       visib_max_y = INT32_MIN;
-  for (int r = 0; r < height; ++r) {
+  for (int r = covered.y; r < covered.y + covered.height; ++r) {
     const float* object_row = object_depth_m.ptr<float>(r + frame_origin_px.y) + frame_origin_px.x;
     const float* scene_row = scene_depth_m.empty() ? nullptr : scene_depth_m.ptr<float>(r);
     const double ray_y = (r - intrinsics.cy) / intrinsics.fy;
-    for (int c = 0; c < width; ++c) {
+    for (int c = covered.x; c < covered.x + covered.width; ++c) {
       if (!(object_row[c] > 0)) continue;
       silhouette.at<std::uint8_t>(r, c) = 255;
       float scene_mm = 0;

@@ -124,10 +124,12 @@ Pose BopModelFromSource(const Mesh& mesh_in_source);
 //  - scene_depth_m: CV_32F frame-sized scene depth, 0 = none. It is first rounded to the stored
 //    depth PNG unit (depth_scale_mm; 0 = no rounding) so that the result equals what bop_toolkit
 //    computes from the written files.
-//  - object_depth_m: CV_32F depth of the object rendered alone, 0 where it is not, over a canvas
-//    that holds the frame with its top-left pixel at frame_origin_px. bop_toolkit renders a 3x
-//    canvas (frame at (width, height)) so that px_count_all and bbox_obj include the silhouette
-//    outside the image; a frame-sized render with origin (0, 0) counts only what is inside.
+//  - object_depth_m: CV_32F depth of the object rendered alone, 0 where it is not, over any
+//    rectangle of the image plane: the frame's top-left pixel is at frame_origin_px in it (may
+//    be negative or beyond it); frame pixels it does not cover have no object; empty = no
+//    silhouette. px_count_all and bbox_obj count all of it: bop_toolkit renders a 3x canvas
+//    (frame at (width, height)) so that they include the silhouette outside the image; a
+//    frame-sized render with origin (0, 0) counts only what is inside.
 //  - mask, mask_visib (optional): frame-sized CV_8U 0/255 outputs.
 // As in calc_gt_info.py, bbox_obj stays -1s when no pixel is visible, and w = max_x - min_x.
 BopGroundTruthInfo ComputeGroundTruthInfo(const cv::Mat& scene_depth_m,

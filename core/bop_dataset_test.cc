@@ -551,6 +551,19 @@ TEST(BopDatasetTest, TruncatedObjectCountsItsWholeSilhouetteOnALargerCanvas) {
   EXPECT_EQ(info.bbox_obj, (std::array<int, 4>{-4, 5, 9, 9}));
   EXPECT_EQ(info.bbox_visib, (std::array<int, 4>{0, 5, 5, 9}));
   EXPECT_EQ(cv::countNonZero(mask), 60);
+  // The same object as its tight box only (what the renderer hands over): the frame's origin
+  // lies inside the box, the box covers part of the frame, the rest of the frame has no object.
+  const cv::Mat box(10, 10, CV_32F, cv::Scalar(1.0));
+  cv::Mat box_mask;
+  const BopGroundTruthInfo from_box =
+      ComputeGroundTruthInfo(scene, box, camera, &box_mask, nullptr, cv::Point(4, -5));
+  EXPECT_EQ(from_box.px_count_all, 100);
+  EXPECT_EQ(from_box.px_count_visib, 60);
+  EXPECT_EQ(from_box.bbox_obj, info.bbox_obj);
+  EXPECT_EQ(from_box.bbox_visib, info.bbox_visib);
+  EXPECT_EQ(cv::countNonZero(box_mask != mask), 0);
+  // No silhouette at all: an empty render.
+  EXPECT_EQ(ComputeGroundTruthInfo(scene, cv::Mat(), camera, nullptr, nullptr).px_count_all, 0);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -15,19 +15,16 @@ BopFrame MakeBopFrame(const RenderedFrame& rendered, int im_id, const Pose& cam_
   const CameraIntrinsics& k = frame.intrinsics;
   for (const GroundTruthInstance& instance : instances) {
     frame.gt.push_back({instance.obj_id, instance.cam_from_model});
-    // The object alone, pasted into a frame-sized depth map (0 outside its silhouette).
-    cv::Mat object_depth_m = cv::Mat::zeros(k.height_px, k.width_px, CV_32F);
-    bool found = false;
-    for (const ObjectRender& object : rendered.objects) {
-      if (object.instance_id != instance.instance_id) continue;
-      found = true;
-      if (object.bbox_alone.area() > 0) object.depth_alone_m.copyTo(object_depth_m(object.bbox_alone));
-    }
-    POSEBENCH_CHECK(found) << "instance " << instance.instance_id
-                           << " has no render alone (render_alone = false?)";
+    // The object alone, on its tight box of bop_toolkit's 3x canvas (it can reach outside the
+    // image, so px_count_all and visib_fract count the part the border cuts off).
+    const ObjectRender* alone = nullptr;
+    for (const ObjectRender& object : rendered.objects)
+      if (object.instance_id == instance.instance_id) alone = &object;
+    POSEBENCH_CHECK(alone != nullptr) << "instance " << instance.instance_id
+                                      << " has no render alone (render_alone = false?)";
     cv::Mat mask, mask_visib;
-    frame.gt_info.push_back(
-        ComputeGroundTruthInfo(frame.depth_m, object_depth_m, k, &mask, &mask_visib));
+    frame.gt_info.push_back(ComputeGroundTruthInfo(frame.depth_m, alone->depth_alone_m, k, &mask,
+                                                   &mask_visib, -alone->bbox_alone.tl()));
     frame.masks.push_back(mask);
     frame.masks_visib.push_back(mask_visib);
   }

@@ -551,8 +551,10 @@ class RenderWorld::Impl {
       }
   }
 
-  // The conservative image box of an object's bounding box (the whole image when the box
-  // reaches behind the camera); empty when it is wholly behind the camera or off the image.
+  // The conservative box of an object's bounding box on the alone-render canvas (frame pixels,
+  // the canvas of bop_toolkit's calc_gt_info: 3x the image, the image in its middle), or the
+  // whole canvas when the box reaches behind the camera; empty when it is wholly behind the
+  // camera or off the canvas.
   cv::Rect ProjectedBox(const FrameSetup& f, const CameraIntrinsics& k, const Pose& cam_from_object,
                         const Eigen::AlignedBox3f& box) const {
     double u_min = 1e30, u_max = -1e30, v_min = 1e30, v_max = -1e30;
@@ -571,21 +573,22 @@ class RenderWorld::Impl {
       v_min = std::min(v_min, uv.y());
       v_max = std::max(v_max, uv.y());
     }
-    const cv::Rect image(0, 0, f.width, f.height);
+    const cv::Rect canvas(-f.width, -f.height, 3 * f.width, 3 * f.height);
     if (behind == 8) return {};
-    if (behind > 0) return image;
+    if (behind > 0) return canvas;
     // Pixel (u, v) covers [u - 0.5, u + 0.5); one pixel more on each side for rounding.
-    const double x0 = std::max(0.0, std::floor(u_min - 1.5));
-    const double y0 = std::max(0.0, std::floor(v_min - 1.5));
-    const double x1 = std::min(double(f.width), std::ceil(u_max + 1.5));
-    const double y1 = std::min(double(f.height), std::ceil(v_max + 1.5));
+    const double x0 = std::max(double(canvas.x), std::floor(u_min - 1.5));
+    const double y0 = std::max(double(canvas.y), std::floor(v_min - 1.5));
+    const double x1 = std::min(double(canvas.x + canvas.width), std::ceil(u_max + 1.5));
+    const double y1 = std::min(double(canvas.y + canvas.height), std::ceil(v_max + 1.5));
     if (x1 <= x0 || y1 <= y0) return {};
-    return cv::Rect(int(x0), int(y0), int(x1 - x0), int(y1 - y0)) & image;
+    return cv::Rect(int(x0), int(y0), int(x1 - x0), int(y1 - y0)) & canvas;
   }
 
-  // Rows [row_begin, row_end) (frame rows) of one object rendered alone, into `alone` (the size
-  // of `box`). Where the frame sees this object, alone depth is the frame's; where it sees
-  // nothing, there is nothing behind either; elsewhere a ray is traced against the object only.
+  // Rows [row_begin, row_end) (frame rows, possibly outside the image) of one object rendered
+  // alone, into `alone` (the size of `box`). Where the frame sees this object, alone depth is
+  // the frame's; where it sees nothing, there is nothing behind either; elsewhere (and outside
+  // the image) a ray is traced against the object only.
   void TraceAloneRows(const FrameSetup& f, const FrameObject& object, std::uint16_t instance_id,
                       const cv::Rect& box, int row_begin, int row_end, const FrameImages& images,
                       cv::Mat& alone) const {
@@ -599,11 +602,12 @@ class RenderWorld::Impl {
           const int x = bx + lane % kPacketSide, y = by + lane / kPacketSide;
           valid[lane] = 0;
           if (x >= box.x + box.width || y >= row_end) continue;
-          const std::uint16_t seen = images.instance_ids.ptr<std::uint16_t>(y)[x];
+          const bool in_image = x >= 0 && y >= 0 && x < f.width && y < f.height;
+          const std::uint16_t seen = in_image ? images.instance_ids.ptr<std::uint16_t>(y)[x] : 0;
           float& out = alone.ptr<float>(y - box.y)[x - box.x];
-          if (seen == instance_id) {
+          if (in_image && seen == instance_id) {
             out = images.depth_m.ptr<float>(y)[x];
-          } else if (seen == 0) {
+          } else if (in_image && seen == 0) {
             out = kNoDepth;
           } else {
             valid[lane] = -1;
@@ -748,10 +752,14 @@ class RenderWorld::Impl {
       int x_min = job.box.width, x_max = -1, y_min = job.box.height, y_max = -1;
       for (int y = 0; y < job.box.height; ++y) {
         const float* alone = job.alone_m.ptr<float>(y);
+        const int frame_y = y + job.box.y;
+        const bool row_in_image = frame_y >= 0 && frame_y < f.height;
         const std::uint16_t* ids =
-            images.instance_ids.ptr<std::uint16_t>(y + job.box.y) + job.box.x;
+            row_in_image ? images.instance_ids.ptr<std::uint16_t>(frame_y) : nullptr;
         for (int x = 0; x < job.box.width; ++x) {
-          if (ids[x] == o.instance_id) ++o.px_count_visib;
+          const int frame_x = x + job.box.x;
+          if (ids && frame_x >= 0 && frame_x < f.width && ids[frame_x] == o.instance_id)
+            ++o.px_count_visib;
           if (!HasDepth(alone[x])) continue;
           ++o.px_count_all;
           x_min = std::min(x_min, x);

@@ -106,6 +106,41 @@ TEST(RayCasterTest, TiltedPlaneMatchesAnalyticDepthAtEveryPixel) {
   }
 }
 
+// An object cut by the image border: its render alone covers bop_toolkit's 3x canvas, so
+// px_count_all and the alone depth equal what a camera seeing that whole canvas renders.
+TEST(RayCasterTest, ObjectCutByTheBorderIsRenderedAloneOnTheThreeTimesCanvas) {
+  RenderWorld world;
+  const int mesh = world.AddMesh(std::make_shared<const Mesh>(MakeIcosphereMesh(0.15f, 4)));
+  const Pose world_from_cam = WorldFromCamLookingAt({1, 2, 3}, {1, 3, 3});
+  CameraIntrinsics k;  // 640 x 480, cx 319.5
+  // The center projects onto the left border (u = 0): about half the sphere is outside.
+  const double z_m = 1.1;
+  world.AddObject(mesh, world_from_cam * Pose(Eigen::Quaterniond::Identity(),
+                                              Eigen::Vector3d(-k.cx / k.fx * z_m, 0.05, z_m)));
+  world.Commit();
+  const RenderedFrame r = Render(world, world_from_cam, k, IdealSensor(), RenderOptions(), 1, 0);
+  CameraIntrinsics canvas = k;
+  canvas.width_px = 3 * k.width_px;
+  canvas.height_px = 3 * k.height_px;
+  canvas.cx = k.cx + k.width_px;
+  canvas.cy = k.cy + k.height_px;
+  RenderOptions depth_only;
+  depth_only.compute_object_renders = false;
+  const RenderedFrame big = Render(world, world_from_cam, canvas, IdealSensor(), depth_only, 1, 0);
+  ASSERT_EQ(r.objects.size(), 1u);
+  const ObjectRender& o = r.objects[0];
+  const int in_image_px = cv::countNonZero(r.instance_ids == 1);
+  const int canvas_px = cv::countNonZero(big.instance_ids == 1);
+  EXPECT_EQ(o.px_count_visib, in_image_px);
+  EXPECT_EQ(o.px_count_all, canvas_px);
+  EXPECT_GT(o.px_count_all, 1.8 * in_image_px);  // about half is outside
+  const cv::Rect big_box = NonzeroBox(big.instance_ids == 1);
+  EXPECT_EQ(o.bbox_alone, big_box - cv::Point(k.width_px, k.height_px));
+  EXPECT_LT(o.bbox_alone.x, 0);
+  ASSERT_EQ(o.depth_alone_m.size(), big_box.size());
+  EXPECT_LT(cv::norm(o.depth_alone_m, big.depth_exact_m(big_box), cv::NORM_INF), 1e-5);
+}
+
 // A sphere on the optical axis covers pi fx fy tan^2(alpha) pixels, sin(alpha) = r / d.
 TEST(RayCasterTest, SphereSilhouetteAreaMatchesAnalytic) {
   RenderWorld world;

@@ -51,11 +51,15 @@ struct RenderOptions {
 struct ObjectRender {
   int instance_id = 0;
   int px_count_visib = 0;  // pixels whose instance id is this object (exact, noise-free)
-  int px_count_all = 0;    // pixels of the full silhouette: the object rendered alone
-  // Tight box of the full silhouette within the image; empty (0, 0, 0, 0) when it has no pixel.
+  // Pixels of the full silhouette: the object rendered alone on bop_toolkit's canvas of 3x the
+  // image (calc_gt_info.py), so the part of an object cut off by the image border counts too.
+  int px_count_all = 0;
+  // Tight box of the full silhouette in frame pixels; it can reach outside the image (negative
+  // or beyond the size) up to the canvas, [-width, 2 width) x [-height, 2 height). Empty
+  // (0, 0, 0, 0) when there is no pixel.
   cv::Rect bbox_alone;
   // The object rendered alone: exact Z in meters (kNoDepth outside the silhouette), CV_32F,
-  // cropped to bbox_alone: pixel (u, v) of the frame is depth_alone_m(v - bbox.y, u - bbox.x).
+  // cropped to bbox_alone: frame pixel (u, v) is depth_alone_m(v - bbox.y, u - bbox.x).
   cv::Mat depth_alone_m;
 };
 
