@@ -50,6 +50,11 @@ posebench_add_test(sim/turntable_test SOURCES rigs/turntable_test.cc
   LIBS posebench::sim opencv_imgproc)
 
 target_compile_definitions(posebench_sim PRIVATE POSEBENCH_DEFAULT_MESHES_DIR="${PROJECT_SOURCE_DIR}/meshes")
+# PCL reads the clouds --write-clouds writes (only this test links pcl_io; see the note in
+# recognizer/features/CMakeLists.txt on why PCL libraries are found with find_library).
+find_library(POSEBENCH_PCL_IO_LIBRARY pcl_io REQUIRED)
+posebench_add_test(sim/pcd_pcl_test SOURCES rigs/pcd_pcl_test.cc
+  LIBS posebench::sim pcl_common ${POSEBENCH_PCL_IO_LIBRARY})
 posebench_add_test(sim/camera_rig_test SOURCES rigs/camera_rig_test.cc LIBS posebench::sim)
 posebench_add_test(sim/scene_file_test SOURCES scene_file_test.cc LIBS posebench::sim)
 posebench_add_test(sim/bullet_world_test SOURCES physics/bullet_world_test.cc LIBS posebench::sim)

@@ -147,7 +147,9 @@ void SetTurntableAngle(RigWorld& rig, const Pose& room_from_turntable) {
   rig.world.Commit();
 }
 
-// PCD v0.7, binary: x y z (camera frame, meters), rgb (packed as PCL does), normals.
+// PCD v0.7, binary: x y z (camera frame, meters), rgb (packed as PCL does), normals. A normal
+// is the exact surface's at the pixel; where the exact render has no surface (the sensor's
+// lateral noise moved a depth sample there from a neighbour) it is NaN, PCL's "unknown".
 std::string EncodePcd(const RenderedFrame& rendered) {
   const cv::Mat& depth = rendered.frame.depth_m;
   const cv::Mat& color = rendered.frame.color_bgr;
@@ -160,8 +162,10 @@ std::string EncodePcd(const RenderedFrame& rendered) {
       if (!HasDepth(z)) continue;
       const Eigen::Vector3d p = k.Unproject(Eigen::Vector2d(u, v), z);
       const cv::Vec3b bgr = color.at<cv::Vec3b>(v, u);
-      const cv::Vec3f n = rendered.normals_in_cam.empty() ? cv::Vec3f(0, 0, 0)
-                                                          : rendered.normals_in_cam.at<cv::Vec3f>(v, u);
+      constexpr float kUnknown = std::numeric_limits<float>::quiet_NaN();
+      cv::Vec3f n = rendered.normals_in_cam.empty() ? cv::Vec3f(0, 0, 0)
+                                                    : rendered.normals_in_cam.at<cv::Vec3f>(v, u);
+      if (n == cv::Vec3f(0, 0, 0)) n = cv::Vec3f(kUnknown, kUnknown, kUnknown);
       const std::uint32_t rgb = (std::uint32_t(bgr[2]) << 16) | (std::uint32_t(bgr[1]) << 8) | bgr[0];
       float values[7] = {float(p.x()), float(p.y()), float(p.z()), 0.0f, n[0], n[1], n[2]};
       std::memcpy(&values[3], &rgb, 4);
