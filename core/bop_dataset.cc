@@ -1178,10 +1178,24 @@ void BopWriter::BeginScene(int scene_id) {
   scene.scene_id = scene_id;
   const fs::path dir = root_ / split_ / Id06(scene_id);
   bool resumed_with_changes = false;
+  resumed_cameras_.clear();
+  resumed_gts_.clear();
+  resumed_infos_.clear();
   if (fs::exists(dir / "scene_camera.json")) {
     scene = ParseSceneJsons(dir, scene_id);
     // ParseSceneJsons drops a tail of gt entries without camera: the next flush rewrites them.
     resumed_with_changes = true;
+    // The entries of the frames kept, as text (keys were checked by ParseSceneJsons).
+    for (const auto& [name, entries] :
+         {std::pair{"scene_camera.json", &resumed_cameras_},
+          std::pair{"scene_gt.json", &resumed_gts_}, std::pair{"scene_gt_info.json", &resumed_infos_}}) {
+      if (!fs::exists(dir / name)) continue;
+      const json content = ParseJsonFile(dir / name);
+      for (const auto& [key, value] : content.items()) {
+        const int im_id = std::stoi(key);
+        if (scene.cameras.count(im_id)) (*entries)[im_id] = value.dump();
+      }
+    }
   }
   // Clean what an interrupted run left: our temporaries and images no JSON claims.
   RemoveAtomicTemporaries(dir);
@@ -1316,9 +1330,16 @@ int BopWriter::AddFrame(const BopFrame& frame) {
 void BopWriter::Flush() {
   if (!scene_ || (unflushed_frames_ == 0 && !resumed_dirty_)) return;
   std::map<int, json> cameras, gts, infos;
-  for (const auto& [im_id, camera] : scene_->cameras) cameras[im_id] = CameraJson(camera);
-  for (const auto& [im_id, gt] : scene_->gt) gts[im_id] = GroundTruthJson(gt);
-  for (const auto& [im_id, info] : scene_->gt_info) infos[im_id] = GroundTruthInfoJson(info);
+  const auto recorded = [](const std::map<int, std::string>& resumed, int im_id) {
+    const auto it = resumed.find(im_id);
+    return it == resumed.end() ? std::optional<json>() : json::parse(it->second);
+  };
+  for (const auto& [im_id, camera] : scene_->cameras)
+    cameras[im_id] = recorded(resumed_cameras_, im_id).value_or(CameraJson(camera));
+  for (const auto& [im_id, gt] : scene_->gt)
+    gts[im_id] = recorded(resumed_gts_, im_id).value_or(GroundTruthJson(gt));
+  for (const auto& [im_id, info] : scene_->gt_info)
+    infos[im_id] = recorded(resumed_infos_, im_id).value_or(GroundTruthInfoJson(info));
   const fs::path dir = SceneDir();
   // scene_camera.json last: its keys are the frames a reader takes (see the header).
   WriteFilesAtomically({{dir / "scene_gt_info.json", DumpBopJson(infos)},

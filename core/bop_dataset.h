@@ -209,6 +209,10 @@ class BopWriter {
   std::map<int, BopModelSource> model_sources_;
   std::map<std::string, std::string> posebench_fields_;  // key -> JSON text
   std::optional<BopScene> scene_;
+  // The JSON entries (compact text) of the frames a resumed scene already had, as read: flushed
+  // again as they are, so that a resumed dataset ends with the bytes of an uninterrupted run
+  // (re-serializing poses parsed back from the files would change their last digits).
+  std::map<int, std::string> resumed_cameras_, resumed_gts_, resumed_infos_;
   int unflushed_frames_ = 0;    // frames added since the last flush
   bool resumed_dirty_ = false;  // a resumed scene whose JSONs are to be rewritten
 };

@@ -569,6 +569,36 @@ TEST(BopDatasetTest, TruncatedObjectCountsItsWholeSilhouetteOnALargerCanvas) {
 // ---------------------------------------------------------------------------------------------
 // Interruption and resume.
 
+// Resuming keeps the recorded JSON entries as they are: an interrupted and resumed scene ends
+// with the bytes of one written in one go (poses parsed back and written again would not).
+TEST(BopDatasetTest, ResumedSceneEndsWithTheBytesOfAnUninterruptedOne) {
+  testing::TempDir once, resumed;
+  auto rng = testing::TestRng(11);
+  std::vector<BopFrame> frames;
+  for (int i = 0; i < 4; ++i) frames.push_back(RandomFrame(rng, 2));
+  {
+    BopWriter writer(once.path(), "test");
+    writer.BeginScene(3);
+    for (const BopFrame& frame : frames) writer.AddFrame(frame);
+  }
+  {
+    BopWriter writer(resumed.path(), "test");
+    writer.BeginScene(3);
+    for (int i = 0; i < 2; ++i) writer.AddFrame(frames[i]);
+  }
+  {
+    BopWriter writer(resumed.path(), "test");
+    writer.BeginScene(3);
+    ASSERT_EQ(writer.NextImageId(), 2);
+    for (int i = 2; i < 4; ++i) writer.AddFrame(frames[i]);
+  }
+  for (const char* name : {"scene_camera.json", "scene_gt.json", "scene_gt_info.json"}) {
+    const std::string a = testing::ReadFile(once.path() / "test" / "000003" / name);
+    const std::string b = testing::ReadFile(resumed.path() / "test" / "000003" / name);
+    EXPECT_TRUE(a == b) << name << " differs after resuming";
+  }
+}
+
 TEST(BopDatasetTest, InterruptedWriteLeavesTheFlushedFramesAndResumeContinues) {
   testing::TempDir dir;
   testing::TempDir snapshot;

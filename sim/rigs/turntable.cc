@@ -453,21 +453,19 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
   summary.scenes = num_scenes;
   summary.frames_total = num_scenes * options.frames_per_rev;
 
-  // Frames already done per scene (resume). A complete scene is kept as it is; a partial one is
-  // redone from its first frame, because BopWriter's resume rewrites the scene JSONs from poses
-  // parsed back from them, which does not reproduce the bytes of an uninterrupted run.
+  // Frames already done per scene (resume): the frames its JSONs record. A partial scene goes on
+  // after its last recorded frame (BopWriter keeps the recorded entries byte for byte).
   std::map<int, int> frames_done;
   if (options.resume && has_content) {
     BopReader reader(options.out_dir);
     for (int scene_id : reader.SceneIds(options.split)) {
-      const int count = int(reader.ReadScene(options.split, scene_id).ImageIds().size());
-      if (count >= options.frames_per_rev) {
-        frames_done[scene_id] = count;
-      } else {
-        std::error_code ec;
-        fs::remove_all(reader.SceneDir(options.split, scene_id), ec);
-        if (ec) throw InputError(reader.SceneDir(options.split, scene_id), "cannot remove: " + ec.message());
-      }
+      const std::vector<int> ids = reader.ReadScene(options.split, scene_id).ImageIds();
+      // Frames 0..n-1 in order, as this rig writes them; anything else is not ours to continue.
+      for (int i = 0; i < int(ids.size()); ++i)
+        if (ids[i] != i)
+          throw InputError(reader.SceneDir(options.split, scene_id),
+                           "--resume: image ids are not 0.." + std::to_string(ids.size() - 1));
+      frames_done[scene_id] = std::min(int(ids.size()), options.frames_per_rev);
     }
   }
 
@@ -579,13 +577,19 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
           world_object = k;
           world_placement = s.placement_index;
         }
+        int begin = 0;
+        {
+          std::lock_guard lock(mutex);
+          begin = frames_done[s.scene_id];
+        }
         scene_writer.BeginScene(s.scene_id);
-        POSEBENCH_CHECK(scene_writer.NextImageId() == 0)
-            << "scene " << s.scene_id << " was not cleared for resumption";
+        POSEBENCH_CHECK(scene_writer.NextImageId() == begin)
+            << "scene " << s.scene_id << " records " << scene_writer.NextImageId()
+            << " frames, resumption expected " << begin;
         int end = options.frames_per_rev;
         if (options.max_frames >= 0) {
           std::lock_guard lock(mutex);
-          end = std::min(end, options.max_frames - summary.frames_written);
+          end = std::min(end, begin + options.max_frames - summary.frames_written);
         }
         auto render = [&](int i) {
           RigWorld& rig = *worlds[i % 2];
@@ -594,8 +598,8 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
                                   s.seed, std::uint64_t(i));
         };
         std::future<RenderedFrame> pending;
-        if (0 < end) pending = std::async(std::launch::async, render, 0);
-        for (int i = 0; i < end && !stop; ++i) {
+        if (begin < end) pending = std::async(std::launch::async, render, begin);
+        for (int i = begin; i < end && !stop; ++i) {
           const RenderedFrame rendered = pending.get();
           // Render the next frame (in the other world) while this one is encoded and written.
           if (i + 1 < end) pending = std::async(std::launch::async, render, i + 1);

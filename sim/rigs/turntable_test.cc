@@ -227,17 +227,20 @@ TEST(TurntableTest, ResumeAfterInterruptionEndsWithTheSameBytes) {
   part.max_frames = 2;  // stops in scene 1
   EXPECT_EQ(RunTurntable(part, nullptr).frames_written, 2);
   EXPECT_EQ(BopReader(part.out_dir).ReadScene("train", 1).ImageIds().size(), 2u);
+  const fs::path first_frame = part.out_dir / "train" / "000001" / "rgb" / "000000.png";
+  const auto first_frame_time = fs::last_write_time(first_frame);
   part.resume = true;
-  part.max_frames = 7;  // redoes the partial scene 1, stops in scene 2
+  part.max_frames = 6;  // continues scene 1 after its 2 frames, stops in scene 2
   const TurntableSummary second = RunTurntable(part, nullptr);
-  EXPECT_EQ(second.frames_resumed, 0);
-  EXPECT_EQ(second.frames_written, 7);
+  EXPECT_EQ(second.frames_resumed, 2);
+  EXPECT_EQ(second.frames_written, 6);
+  EXPECT_EQ(fs::last_write_time(first_frame), first_frame_time) << "a recorded frame was redone";
   // A killed run may leave images no JSON claims: resume must drop and redo them.
   testing::WriteFile(part.out_dir / "train" / "000002" / "rgb" / "000004.png", "partial");
   part.max_frames = -1;
   const TurntableSummary third = RunTurntable(part, nullptr);
-  EXPECT_EQ(third.frames_resumed, 5);
-  EXPECT_EQ(third.frames_written, 5);
+  EXPECT_EQ(third.frames_resumed, 8);  // scene 1 whole, 3 frames of scene 2
+  EXPECT_EQ(third.frames_written, 2);
   ExpectSameTree(full.out_dir, part.out_dir);
 }
 
