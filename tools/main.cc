@@ -137,6 +137,7 @@ int main(int argc, char** argv) {
   occlusion_cmd->add_option("--max-candidates", occlusion.max_candidates, "give up after rendering this many frames (default 4000)");
   occlusion_cmd->add_option("--threads", occlusion.threads, "renderer threads, 0 = one per core");
   occlusion_cmd->add_flag("--overwrite", occlusion.overwrite, "replace a non-empty output folder");
+  occlusion_cmd->add_flag("--quiet", occlusion.quiet, "no progress bar");
   occlusion_cmd->callback([&] {
     run = [&] { return posebench::sim::RunOcclusionSweep(occlusion, &std::cout).complete ? 0 : 1; };
   });

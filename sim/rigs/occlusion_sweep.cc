@@ -9,6 +9,7 @@
 #include "core/bop_dataset.h"
 #include "core/error.h"
 #include "core/mesh_io.h"
+#include "core/progress.h"
 #include "core/random.h"
 #include "sim/physics/bullet_world.h"
 #include "sim/rigs/bop_frames.h"
@@ -103,6 +104,8 @@ OcclusionSweepSummary RunOcclusionSweep(const OcclusionSweepOptions& options, st
 
   OcclusionSweepSummary summary;
   int im_id = 0;
+  // Frames kept, of the 10 x per_bin wanted (the candidates it takes are not known ahead).
+  ProgressBar progress(static_cast<std::int64_t>(kBins) * options.per_bin, "frames", options.quiet);
   for (int candidate = 0; candidate < options.max_candidates; ++candidate) {
     if (std::all_of(summary.frames_per_bin.begin(), summary.frames_per_bin.end(),
                     [&](int n) { return n >= options.per_bin; })) {
@@ -157,7 +160,9 @@ OcclusionSweepSummary RunOcclusionSweep(const OcclusionSweepOptions& options, st
     ++summary.frames_per_bin[bin];
     writer.AddFrame(frame);
     ++im_id;
+    progress.Update(im_id);
   }
+  progress.Finish();
   if (!summary.complete)
     summary.complete = std::all_of(summary.frames_per_bin.begin(), summary.frames_per_bin.end(),
                                    [&](int n) { return n >= options.per_bin; });
