@@ -1330,16 +1330,17 @@ int BopWriter::AddFrame(const BopFrame& frame) {
 void BopWriter::Flush() {
   if (!scene_ || (unflushed_frames_ == 0 && !resumed_dirty_)) return;
   std::map<int, json> cameras, gts, infos;
-  const auto recorded = [](const std::map<int, std::string>& resumed, int im_id) {
+  // A resumed frame's entry as it was read; any other from what AddFrame recorded.
+  const auto entry = [](const std::map<int, std::string>& resumed, int im_id, auto make) {
     const auto it = resumed.find(im_id);
-    return it == resumed.end() ? std::optional<json>() : json::parse(it->second);
+    return it == resumed.end() ? make() : json::parse(it->second);
   };
   for (const auto& [im_id, camera] : scene_->cameras)
-    cameras[im_id] = recorded(resumed_cameras_, im_id).value_or(CameraJson(camera));
+    cameras[im_id] = entry(resumed_cameras_, im_id, [&] { return CameraJson(camera); });
   for (const auto& [im_id, gt] : scene_->gt)
-    gts[im_id] = recorded(resumed_gts_, im_id).value_or(GroundTruthJson(gt));
+    gts[im_id] = entry(resumed_gts_, im_id, [&] { return GroundTruthJson(gt); });
   for (const auto& [im_id, info] : scene_->gt_info)
-    infos[im_id] = recorded(resumed_infos_, im_id).value_or(GroundTruthInfoJson(info));
+    infos[im_id] = entry(resumed_infos_, im_id, [&] { return GroundTruthInfoJson(info); });
   const fs::path dir = SceneDir();
   // scene_camera.json last: its keys are the frames a reader takes (see the header).
   WriteFilesAtomically({{dir / "scene_gt_info.json", DumpBopJson(infos)},

@@ -436,8 +436,8 @@ std::vector<std::pair<Eigen::Vector3d, double>> FacePlanes(const Hull& hull) {
 
 // A hull of few vertices inside the given one, within tolerance_m of it (when max_vertices
 // allows): vertices are added farthest-outside first. Support mapping in Bullet is a scan over
-// the vertices, so a lathe
-// body's hundreds of ring vertices would dominate the cost of every contact.
+// the vertices, so a lathe body's hundreds of ring vertices would dominate the cost of every
+// contact.
 std::vector<Eigen::Vector3d> SimplifyHull(const std::vector<Eigen::Vector3d>& vertices,
                                           double tolerance_m, int max_vertices) {
   if (static_cast<int>(vertices.size()) <= 8) return vertices;
@@ -1152,6 +1152,15 @@ std::vector<Pose> ObjectPoses(const World& world, const PreparedObjects& prepare
   return poses;
 }
 
+// Adds every object at world_from_object (object frames) to a world holding only the support.
+void AddObjectsAt(World& world, const std::vector<PhysicsObject>& objects,
+                  const PreparedObjects& prepared, const std::vector<Pose>& world_from_object,
+                  bool never_sleep) {
+  for (std::size_t i = 0; i < objects.size(); ++i)
+    world.AddObject(static_cast<int>(i), objects[i], *prepared.of_object[i],
+                    world_from_object[i] * prepared.of_object[i]->object_from_body, never_sleep);
+}
+
 // Speeds for the rest test are pose changes over this interval, seconds.
 constexpr double kRestSampleS = 0.05;
 
@@ -1233,26 +1242,40 @@ struct Attempt {
   int failed_confirmations = 0;
 };
 
-// The largest motion of any object between two sets of its poses, and the object.
+// The largest motion of any of the first before.size() entries between two sets of poses, and
+// the entry farthest beyond the limits (score = max(translation / limit, rotation / limit)).
 struct Motion {
   double max_translation_m = 0;
   double max_rotation_rad = 0;
-  int worst_object = -1;  // the one farthest beyond the limits (score = motion / limit)
+  int worst_object = -1;  // -1 when nothing moved at all
+  double worst_score = 0;
+  double worst_translation_m = 0, worst_rotation_rad = 0;  // of worst_object
 };
 
 Motion LargestMotion(const std::vector<Pose>& before, const std::vector<Pose>& after,
                      double translation_limit_m, double rotation_limit_rad) {
   Motion motion;
-  double worst_score = -1;
   for (std::size_t i = 0; i < before.size(); ++i) {
     const double t = before[i].TranslationDistanceTo(after[i]);
     const double r = before[i].RotationAngleTo(after[i]);
     motion.max_translation_m = std::max(motion.max_translation_m, t);
     motion.max_rotation_rad = std::max(motion.max_rotation_rad, r);
     const double score = std::max(t / translation_limit_m, r / rotation_limit_rad);
-    if (score > worst_score) worst_score = score, motion.worst_object = static_cast<int>(i);
+    if (score > motion.worst_score) {
+      motion.worst_score = score;
+      motion.worst_object = static_cast<int>(i);
+      motion.worst_translation_m = t;
+      motion.worst_rotation_rad = r;
+    }
   }
   return motion;
+}
+
+// world_from_body of every body, in double (see the rest test).
+std::vector<Pose> BodyPoses(const World& world) {
+  std::vector<Pose> poses;
+  for (const auto& body : world.bodies()) poses.push_back(FromBt(body->getWorldTransform()));
+  return poses;
 }
 
 // Deepest contact (m, >= 0) at these object poses, from collision detection in a new world (so
@@ -1262,9 +1285,7 @@ double PenetrationAt(const std::vector<PhysicsObject>& objects, const PreparedOb
                      const SettleOptions& options, bool include_support) {
   World world(options);
   world.AddSupport(support);
-  for (std::size_t i = 0; i < objects.size(); ++i)
-    world.AddObject(static_cast<int>(i), objects[i], *prepared.of_object[i],
-                    world_from_object[i] * prepared.of_object[i]->object_from_body, false);
+  AddObjectsAt(world, objects, prepared, world_from_object, /*never_sleep=*/false);
   return world.MaxPenetrationM(include_support);
 }
 
@@ -1342,25 +1363,16 @@ Attempt RunAttempt(const std::vector<PhysicsObject>& objects, const PreparedObje
       continue;
     }
     if ((step + 1) % sample_steps != 0) continue;
-    bool all_rest = sampled.size() == world.bodies().size();  // a body new since: moving
-    double worst_score = 0;
-    worst_body = -1;
-    for (std::size_t b = 0; b < world.bodies().size() && b < sampled.size(); ++b) {
-      const Pose now = FromBt(world.bodies()[b]->getWorldTransform());
-      const double linear_mps = now.TranslationDistanceTo(sampled[b]) / sample_s;
-      const double angular_radps = now.RotationAngleTo(sampled[b]) / sample_s;
-      const double score = std::max(linear_mps / options.rest_linear_speed_mps,
-                                    angular_radps / options.rest_angular_speed_radps);
-      if (score >= 1) all_rest = false;
-      if (score > worst_score) {
-        worst_score = score;
-        worst_body = static_cast<int>(b);
-        worst_linear_mps = linear_mps;
-        worst_angular_radps = angular_radps;
-      }
-    }
-    sampled.clear();
-    for (const auto& body : world.bodies()) sampled.push_back(FromBt(body->getWorldTransform()));
+    std::vector<Pose> now = BodyPoses(world);
+    // Speed limits as motion over the sample; bodies added since the last sample are moving.
+    const Motion motion =
+        LargestMotion(sampled, now, options.rest_linear_speed_mps * sample_s,
+                      options.rest_angular_speed_radps * sample_s);
+    const bool all_rest = sampled.size() == now.size() && motion.worst_score < 1;
+    worst_body = motion.worst_object;
+    worst_linear_mps = motion.worst_translation_m / sample_s;
+    worst_angular_radps = motion.worst_rotation_rad / sample_s;
+    sampled = std::move(now);
     rest_s = all_rest ? rest_s + sample_s : 0;
     if (spawned == n && rest_s >= options.rest_duration_s - 1e-9) {
       if (confirm_steps == 0) {
@@ -1460,10 +1472,7 @@ std::vector<Pose> SimulateFurther(const std::vector<PhysicsObject>& objects,
   const PreparedObjects prepared = Prepare(objects);
   World world(options);
   world.AddSupport(support);
-  for (std::size_t i = 0; i < objects.size(); ++i)
-    world.AddObject(static_cast<int>(i), objects[i], *prepared.of_object[i],
-                    world_from_object[i] * prepared.of_object[i]->object_from_body,
-                    /*never_sleep=*/true);
+  AddObjectsAt(world, objects, prepared, world_from_object, /*never_sleep=*/true);
   const std::int64_t steps = std::llround(duration_s / options.time_step_s);
   for (std::int64_t s = 0; s < steps; ++s) world.Step();
   return ObjectPoses(world, prepared);
@@ -1478,12 +1487,8 @@ double SleepingWorldCpuSeconds(const std::vector<PhysicsObject>& objects, const 
   const PreparedObjects prepared = Prepare(objects);
   World world(options);
   world.AddSupport(support);
-  for (std::size_t i = 0; i < objects.size(); ++i) {
-    btRigidBody* body =
-        world.AddObject(static_cast<int>(i), objects[i], *prepared.of_object[i],
-                        world_from_object[i] * prepared.of_object[i]->object_from_body, false);
-    body->forceActivationState(ISLAND_SLEEPING);
-  }
+  AddObjectsAt(world, objects, prepared, world_from_object, /*never_sleep=*/false);
+  for (const auto& body : world.bodies()) body->forceActivationState(ISLAND_SLEEPING);
   const std::clock_t start = std::clock();
   for (std::int64_t s = 0; s < steps; ++s) world.Step();
   return static_cast<double>(std::clock() - start) / CLOCKS_PER_SEC;

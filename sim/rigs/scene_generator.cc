@@ -31,6 +31,10 @@ using nlohmann::json;
 
 constexpr char kScenesExtrasDir[] = "posebench_scenes";
 constexpr int kSupportTexturePx = 512;
+// The physics settings of every arrangement (the defaults; the log and posebench_scenes report
+// their rest confirmation).
+const SettleOptions kSettleOptions;
+
 // Everything of a scene file that is the same for every arrangement, loaded once.
 struct LoadedScene {
   SceneConfig config;
@@ -137,7 +141,7 @@ Arrangement SettleArrangement(const LoadedScene& scene, std::uint64_t seed, int 
       arrangement.object_of_instance.push_back(static_cast<int>(k));
     }
   }
-  const SettleResult result = SettleObjects(objects, scene.support, scene.region, SettleOptions(),
+  const SettleResult result = SettleObjects(objects, scene.support, scene.region, kSettleOptions,
                                             DeriveSeed(seed, scene_id));
   arrangement.world_from_object = result.world_from_object;
   arrangement.summary = {scene_id,
@@ -345,7 +349,7 @@ SceneGenerationSummary GenerateScenes(const SceneGenerationOptions& options, std
     extras["rest_confirmation"] = nullptr;
     if (s.settled)
       extras["rest_confirmation"] = {
-          {"time_s", SettleOptions().confirm_time_s},
+          {"time_s", kSettleOptions.confirm_time_s},
           {"max_translation_mm", s.rest_confirm_translation_m * 1000.0},
           {"max_rotation_deg", s.rest_confirm_rotation_rad * 180.0 / std::numbers::pi},
           {"failed_before", s.failed_confirmations}};
@@ -381,7 +385,7 @@ SceneGenerationSummary GenerateScenes(const SceneGenerationOptions& options, std
       turned_rad = std::max(turned_rad, a.rest_confirm_rotation_rad);
       failed_confirmations += a.failed_confirmations;
     }
-    *log << "; rest confirmed over " << SettleOptions().confirm_time_s
+    *log << "; rest confirmed over " << kSettleOptions.confirm_time_s
          << " s more: objects moved at most " << moved_m * 1000 << " mm, "
          << turned_rad * 180 / std::numbers::pi << " deg (" << failed_confirmations
          << " confirmations failed and were simulated further)";
