@@ -1,6 +1,8 @@
 #include "recognizer/mog/correlation.h"
 
 #include <algorithm>
+#include <bit>
+#include <cstdint>
 #include <cmath>
 #include <numeric>
 #include <sstream>
@@ -72,39 +74,54 @@ double PeakValue(const PoseGaussian& gaussian) {
 
 namespace {
 
-// PruneHypotheses with the peaks already known; `peaks` is kept parallel to `hypotheses`.
-void PruneWithPeaks(const CorrelationOptions& options, std::vector<PoseGaussian>* hypotheses,
-                    std::vector<double>* peaks) {
-  const int n = static_cast<int>(hypotheses->size());
-  if (n == 0) return;
-  const std::vector<double>& p = *peaks;
+// The survivors of the pruning among peaks (indices into it), sorted by decreasing peak, ties by
+// increasing key. sorted = false leaves them in no particular order (cheaper; same set).
+std::vector<int> Survivors(const CorrelationOptions& options, const std::vector<double>& p,
+                           const std::vector<long long>& key, bool sorted) {
+  const int n = static_cast<int>(p.size());
+  std::vector<int> order;
+  if (n == 0) return order;
   const double max_peak = *std::max_element(p.begin(), p.end());
   const double threshold = options.min_relative_peak * max_peak;
-  std::vector<int> order;
   order.reserve(n);
   for (int i = 0; i < n; ++i) {
     if (p[i] >= threshold) order.push_back(i);
   }
-  // Index as the tie-break makes the order total, hence independent of the sort algorithm.
-  auto higher = [&p](int a, int b) { return p[a] > p[b] || (p[a] == p[b] && a < b); };
+  // The key as the tie-break makes the order total, hence independent of the sort algorithm.
+  auto higher = [&](int a, int b) { return p[a] > p[b] || (p[a] == p[b] && key[a] < key[b]); };
   if (static_cast<int>(order.size()) > options.max_hypotheses) {
     std::nth_element(order.begin(), order.begin() + options.max_hypotheses, order.end(), higher);
     order.resize(options.max_hypotheses);
   }
-  std::sort(order.begin(), order.end(), higher);
-  std::vector<PoseGaussian> kept;
-  std::vector<double> kept_peaks;
+  if (sorted) std::sort(order.begin(), order.end(), higher);
+  return order;
+}
+
+template <typename T>
+void KeepOnly(const std::vector<int>& order, std::vector<T>* values) {
+  std::vector<T> kept;
   kept.reserve(order.size());
-  kept_peaks.reserve(order.size());
-  for (int i : order) {
-    kept.push_back((*hypotheses)[i]);
-    kept_peaks.push_back(p[i]);
-  }
-  *hypotheses = std::move(kept);
-  *peaks = std::move(kept_peaks);
+  for (int i : order) kept.push_back((*values)[i]);
+  *values = std::move(kept);
 }
 
 double RootDet6(const Matrix6d& covariance) { return std::exp(LogDet6(covariance) / 6.0); }
+
+// Bounds in bins of a quarter octave: for positive doubles the bit pattern grows with the value,
+// so its top 14 bits (sign 0, 11 exponent bits, 2 mantissa bits) order the bins.
+constexpr int kBoundBinShift = 50;
+constexpr int kBoundBins = 1 << 13;
+int BoundBin(double bound) {
+  return static_cast<int>(std::bit_cast<std::uint64_t>(bound) >> kBoundBinShift);
+}
+// The smallest value of a bin.
+double BinStart(int bin) {
+  return std::bit_cast<double>(static_cast<std::uint64_t>(bin) << kBoundBinShift);
+}
+
+const double kInvNorm = std::exp(-3.0 * kLog2Pi);  // (2 pi)^-3
+// Rounding in the bound and in PeakValue is far below this margin.
+constexpr double kMargin = 1.0 + 1e-6;
 
 }  // namespace
 
@@ -113,8 +130,12 @@ void PruneHypotheses(MixtureKind /*kind: the peak value is the same in both char
   POSEBENCH_CHECK(hypotheses != nullptr) << "no output vector";
   options.Check();
   std::vector<double> peaks(hypotheses->size());
-  for (std::size_t i = 0; i < hypotheses->size(); ++i) peaks[i] = PeakValue((*hypotheses)[i]);
-  PruneWithPeaks(options, hypotheses, &peaks);
+  std::vector<long long> position(hypotheses->size());
+  for (std::size_t i = 0; i < hypotheses->size(); ++i) {
+    peaks[i] = PeakValue((*hypotheses)[i]);
+    position[i] = static_cast<long long>(i);
+  }
+  KeepOnly(Survivors(options, peaks, position, /*sorted=*/true), hypotheses);
 }
 
 HypothesisCollector::HypothesisCollector(MixtureKind kind, const CorrelationOptions& options)
@@ -128,46 +149,87 @@ void HypothesisCollector::Add(const PoseMixture& model, const PoseMixture& scene
       << "cross-correlation of mixtures of another kind than the collector's";
   const auto& ms = model.components();
   const auto& ss = scene.components();
+  Word word;
+  word.model = &model;
+  word.scene = &scene;
+  word.weight_scale = weight_scale;
+  word.first_pair = pairs_;
+  word.model_offset = model_root_det_.size();
+  word.scene_offset = scene_root_det_.size();
+  for (const PoseGaussian& m : ms) model_root_det_.push_back(RootDet6(m.covariance));
+  for (const PoseGaussian& s : ss) scene_root_det_.push_back(RootDet6(s.covariance));
+  words_.push_back(word);
   pairs_ += (long long)ms.size() * (long long)ss.size();
-  model_root_det_.resize(ms.size());
-  scene_root_det_.resize(ss.size());
-  for (std::size_t i = 0; i < ms.size(); ++i) model_root_det_[i] = RootDet6(ms[i].covariance);
-  for (std::size_t j = 0; j < ss.size(); ++j) scene_root_det_[j] = RootDet6(ss[j].covariance);
-  const double inv_norm = std::exp(-3.0 * kLog2Pi);  // (2 pi)^-3
-  // Rounding in the bound and in PeakValue is far below this margin.
-  constexpr double kMargin = 1.0 + 1e-6;
-  for (std::size_t i = 0; i < ms.size(); ++i) {
-    const PoseGaussian& m = ms[i];
-    const Pose keypoint_from_object = m.mean.Inverse();
-    for (std::size_t j = 0; j < ss.size(); ++j) {
-      const PoseGaussian& s = ss[j];
-      const double weight = m.weight * s.weight * weight_scale;
-      const double root = model_root_det_[i] + scene_root_det_[j];
-      if (weight * inv_norm / (root * root * root) * kMargin < cutoff_) continue;
-      ++evaluated_;
-      PoseGaussian h = PairHypothesis(kind_, m, keypoint_from_object, s);
-      h.weight *= weight_scale;  // the same product as `weight`, in CrossCorrelate's order
-      const double peak = PeakValue(h);
-      hypotheses_.push_back(h);
-      peaks_.push_back(peak);
-      if (peak > max_peak_) {
-        max_peak_ = peak;
-        cutoff_ = std::max(cutoff_, options_.min_relative_peak * max_peak_);
+}
+
+template <typename Visit>
+void HypothesisCollector::ForEachPair(Visit&& visit) const {
+  for (const Word& word : words_) {
+    const auto& ms = word.model->components();
+    const auto& ss = word.scene->components();
+    const double* model_root = model_root_det_.data() + word.model_offset;
+    const double* scene_root = scene_root_det_.data() + word.scene_offset;
+    long long pair = word.first_pair;
+    for (std::size_t i = 0; i < ms.size(); ++i) {
+      const double model_weight = ms[i].weight;
+      for (std::size_t j = 0; j < ss.size(); ++j, ++pair) {
+        const double weight = model_weight * ss[j].weight * word.weight_scale;
+        const double root = model_root[i] + scene_root[j];
+        visit(word, i, j, pair, weight * kInvNorm / (root * root * root) * kMargin);
       }
-      if (int(hypotheses_.size()) >= 2 * options_.max_hypotheses) Compact();
     }
   }
 }
 
 void HypothesisCollector::Compact() {
-  PruneWithPeaks(options_, &hypotheses_, &peaks_);
-  // Sorted by decreasing peak: with max_hypotheses kept, none below the last can be kept later.
-  if (int(peaks_.size()) == options_.max_hypotheses) cutoff_ = std::max(cutoff_, peaks_.back());
+  const std::vector<int> order = Survivors(options_, peaks_, pair_index_, /*sorted=*/false);
+  KeepOnly(order, &hypotheses_);
+  KeepOnly(order, &peaks_);
+  KeepOnly(order, &pair_index_);
+  // With max_hypotheses kept, none below the lowest can be kept later.
+  if (int(peaks_.size()) == options_.max_hypotheses)
+    cutoff_ = std::max(cutoff_, *std::min_element(peaks_.begin(), peaks_.end()));
 }
 
 std::vector<PoseGaussian> HypothesisCollector::Take() {
-  PruneWithPeaks(options_, &hypotheses_, &peaks_);
+  std::vector<long long> histogram(kBoundBins, 0);
+  ForEachPair([&](const Word&, std::size_t, std::size_t, long long, double bound) {
+    ++histogram[std::min(BoundBin(bound), kBoundBins - 1)];
+  });
+  // Bands of bins from the top, each holding about twice as many pairs as the one before (the
+  // first 2 max_hypotheses), until no pair left can beat the cutoff.
+  int band_top = kBoundBins;  // bins [band_bottom, band_top) are the current band
+  long long band_target = 2LL * options_.max_hypotheses;
+  while (band_top > 0 && !(cutoff_ > 0 && BinStart(band_top) <= cutoff_)) {
+    int band_bottom = band_top;
+    long long in_band = 0;
+    while (band_bottom > 0 && in_band < band_target) in_band += histogram[--band_bottom];
+    band_target *= 2;
+    ForEachPair([&](const Word& word, std::size_t i, std::size_t j, long long pair,
+                    double bound) {
+      const int bin = std::min(BoundBin(bound), kBoundBins - 1);
+      if (bin < band_bottom || bin >= band_top || bound < cutoff_) return;
+      ++evaluated_;
+      const PoseGaussian& m = word.model->components()[i];
+      PoseGaussian h = PairHypothesis(kind_, m, m.mean.Inverse(), word.scene->components()[j]);
+      h.weight *= word.weight_scale;  // the product CrossCorrelate's caller forms
+      const double peak = PeakValue(h);
+      hypotheses_.push_back(h);
+      peaks_.push_back(peak);
+      pair_index_.push_back(pair);
+      if (peak > max_peak_) {
+        max_peak_ = peak;
+        cutoff_ = std::max(cutoff_, options_.min_relative_peak * max_peak_);
+      }
+      if (int(hypotheses_.size()) >= 2 * options_.max_hypotheses) Compact();
+    });
+    band_top = band_bottom;
+  }
+  const std::vector<int> order = Survivors(options_, peaks_, pair_index_, /*sorted=*/true);
+  KeepOnly(order, &hypotheses_);
   peaks_.clear();
+  pair_index_.clear();
+  words_.clear();
   return std::move(hypotheses_);
 }
 

@@ -42,25 +42,42 @@ void PruneHypotheses(MixtureKind kind, const CorrelationOptions& options,
 // w / ((2 pi)^3 (d_m + d_s)^3) with d = det(S)^(1/6) of each component, known before its
 // hypothesis is built. A pair whose bound is below the peak of the max_hypotheses-th best
 // hypothesis so far (or below min_relative_peak of the best so far) cannot be kept at the end.
+// Pairs are built best bound first, in bands (a histogram of the bounds of every pair), so that
+// the cutoff is high early and most pairs are never built; the band order does not change the
+// result (ties go to the earlier pair in CrossCorrelate's order, as in PruneHypotheses).
 class HypothesisCollector {
  public:
   HypothesisCollector(MixtureKind kind, const CorrelationOptions& options);
+  // Records the pairs of one word; model and scene must outlive Take().
   void Add(const PoseMixture& model, const PoseMixture& scene, double weight_scale);
   std::vector<PoseGaussian> Take();
   long long pairs() const { return pairs_; }          // every pair offered
   long long evaluated() const { return evaluated_; }  // pairs whose hypothesis was built
 
  private:
+  struct Word {
+    const PoseMixture* model = nullptr;
+    const PoseMixture* scene = nullptr;
+    double weight_scale = 1;
+    long long first_pair = 0;      // index of the word's first pair in CrossCorrelate's order
+    std::size_t model_offset = 0;  // into model_root_det_
+    std::size_t scene_offset = 0;  // into scene_root_det_
+  };
+  // Calls visit(word, i, j, pair_index, bound) for every recorded pair, in CrossCorrelate's order.
+  template <typename Visit>
+  void ForEachPair(Visit&& visit) const;
   void Compact();
 
   MixtureKind kind_;
   CorrelationOptions options_;
+  std::vector<Word> words_;
+  std::vector<double> model_root_det_, scene_root_det_;  // det(S)^(1/6) per component
   std::vector<PoseGaussian> hypotheses_;
-  std::vector<double> peaks_;  // PeakValue of each hypothesis
+  std::vector<double> peaks_;           // PeakValue of each hypothesis
+  std::vector<long long> pair_index_;   // its pair's index in CrossCorrelate's order (ties)
   double max_peak_ = 0;
   double cutoff_ = 0;  // a lower bound of the smallest peak the final pruning keeps
   long long pairs_ = 0, evaluated_ = 0;
-  std::vector<double> model_root_det_, scene_root_det_;  // scratch: det(S)^(1/6) per component
 };
 
 }  // namespace posebench::recognizer
