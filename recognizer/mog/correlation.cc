@@ -16,16 +16,27 @@ namespace posebench::recognizer {
 namespace {
 constexpr double kLog2Pi = 1.8378770664093453;  // log(2 pi)
 
-// The hypothesis of one (model, scene) pair, weight w_m * w_s (see CrossCorrelate).
-PoseGaussian PairHypothesis(MixtureKind kind, const PoseGaussian& m,
-                            const Pose& keypoint_from_object, const PoseGaussian& s) {
+double LogDet6(const Matrix6d& covariance) {
+  const Eigen::LLT<Matrix6d> llt(covariance);
+  POSEBENCH_CHECK(llt.info() == Eigen::Success) << "covariance is not positive definite";
+  return 2.0 * std::log(llt.matrixLLT().diagonal().prod());
+}
+
+// The hypothesis of one (model, scene) pair, weight w_m * w_s (see CrossCorrelate), from each
+// component's covariance in its own frame (F = CapFrameCovariance: Ad(mu^-1) S Ad(mu^-1)^T for
+// kMopg, S for kMog6d). Since Ad(X) = Ad(mu_s) Ad(mu_m^-1), the covariance of C3,
+// S_s + Ad(X) S_m Ad(X)^T, is Ad(mu_s) (F_s + F_m) Ad(mu_s)^T: its determinant is that of
+// F_s + F_m (det Ad = 1), so a pair's peak is known without the adjoint products.
+PoseGaussian PairHypothesis(MixtureKind kind, const PoseGaussian& m, const Matrix6d& frame_m,
+                            const Pose& keypoint_from_object, const PoseGaussian& s,
+                            const Matrix6d& frame_s) {
   PoseGaussian h;
   h.weight = m.weight * s.weight;
+  // Exp(e_s) mu_s mu_m^-1 Exp(-e_m) = Exp(e_s - Ad(X) e_m) X to first order.
   h.mean = s.mean * keypoint_from_object;
   if (kind == MixtureKind::kMopg) {
-    // Exp(e_s) mu_s mu_m^-1 Exp(-e_m) = Exp(e_s - Ad(X) e_m) X to first order.
-    const Matrix6d ad = h.mean.Adjoint();
-    h.covariance = s.covariance + ad * m.covariance * ad.transpose();
+    const Matrix6d ad = s.mean.Adjoint();
+    h.covariance = ad * (frame_s + frame_m) * ad.transpose();
     h.covariance = 0.5 * (h.covariance + h.covariance.transpose());
   } else {
     h.covariance = s.covariance + m.covariance;
@@ -33,10 +44,9 @@ PoseGaussian PairHypothesis(MixtureKind kind, const PoseGaussian& m,
   return h;
 }
 
-double LogDet6(const Matrix6d& covariance) {
-  const Eigen::LLT<Matrix6d> llt(covariance);
-  POSEBENCH_CHECK(llt.info() == Eigen::Success) << "covariance is not positive definite";
-  return 2.0 * llt.matrixLLT().diagonal().array().log().sum();
+// The peak of a pair's hypothesis from the frame covariances (see PairHypothesis).
+double PairPeak(double weight, const Matrix6d& frame_m, const Matrix6d& frame_s) {
+  return weight * std::exp(-0.5 * (6 * kLog2Pi + LogDet6(frame_m + frame_s)));
 }
 
 }  // namespace
@@ -61,10 +71,15 @@ void CrossCorrelate(const PoseMixture& model, const PoseMixture& scene,
       << MixtureKindName(scene.kind()) << " scene";
   const MixtureKind kind = model.kind();
   hypotheses->reserve(hypotheses->size() + model.components().size() * scene.components().size());
+  std::vector<Matrix6d> scene_frame;
+  for (const PoseGaussian& s : scene.components())
+    scene_frame.push_back(CapFrameCovariance(kind, s.mean, s.covariance));
   for (const PoseGaussian& m : model.components()) {
     const Pose keypoint_from_object = m.mean.Inverse();
-    for (const PoseGaussian& s : scene.components())
-      hypotheses->push_back(PairHypothesis(kind, m, keypoint_from_object, s));
+    const Matrix6d model_frame = CapFrameCovariance(kind, m.mean, m.covariance);
+    for (std::size_t j = 0; j < scene.components().size(); ++j)
+      hypotheses->push_back(PairHypothesis(kind, m, model_frame, keypoint_from_object,
+                                           scene.components()[j], scene_frame[j]));
   }
 }
 
@@ -156,8 +171,14 @@ void HypothesisCollector::Add(const PoseMixture& model, const PoseMixture& scene
   word.first_pair = pairs_;
   word.model_offset = model_root_det_.size();
   word.scene_offset = scene_root_det_.size();
-  for (const PoseGaussian& m : ms) model_root_det_.push_back(RootDet6(m.covariance));
-  for (const PoseGaussian& s : ss) scene_root_det_.push_back(RootDet6(s.covariance));
+  for (const PoseGaussian& m : ms) {
+    model_frame_.push_back(CapFrameCovariance(kind_, m.mean, m.covariance));
+    model_root_det_.push_back(RootDet6(model_frame_.back()));
+  }
+  for (const PoseGaussian& s : ss) {
+    scene_frame_.push_back(CapFrameCovariance(kind_, s.mean, s.covariance));
+    scene_root_det_.push_back(RootDet6(scene_frame_.back()));
+  }
   words_.push_back(word);
   pairs_ += (long long)ms.size() * (long long)ss.size();
 }
@@ -183,7 +204,7 @@ void HypothesisCollector::ForEachPair(Visit&& visit) const {
 
 void HypothesisCollector::Compact() {
   const std::vector<int> order = Survivors(options_, peaks_, pair_index_, /*sorted=*/false);
-  KeepOnly(order, &hypotheses_);
+  KeepOnly(order, &candidates_);
   KeepOnly(order, &peaks_);
   KeepOnly(order, &pair_index_);
   // With max_hypotheses kept, none below the lowest can be kept later.
@@ -210,27 +231,42 @@ std::vector<PoseGaussian> HypothesisCollector::Take() {
       const int bin = std::min(BoundBin(bound), kBoundBins - 1);
       if (bin < band_bottom || bin >= band_top || bound < cutoff_) return;
       ++evaluated_;
-      const PoseGaussian& m = word.model->components()[i];
-      PoseGaussian h = PairHypothesis(kind_, m, m.mean.Inverse(), word.scene->components()[j]);
-      h.weight *= word.weight_scale;  // the product CrossCorrelate's caller forms
-      const double peak = PeakValue(h);
-      hypotheses_.push_back(h);
+      // The weight as CrossCorrelate's caller forms it: (w_m * w_s) * weight_scale.
+      const double weight =
+          word.model->components()[i].weight * word.scene->components()[j].weight *
+          word.weight_scale;
+      const double peak = PairPeak(weight, model_frame_[word.model_offset + i],
+                                   scene_frame_[word.scene_offset + j]);
+      candidates_.push_back({static_cast<int>(&word - words_.data()), static_cast<int>(i),
+                             static_cast<int>(j)});
       peaks_.push_back(peak);
       pair_index_.push_back(pair);
       if (peak > max_peak_) {
         max_peak_ = peak;
         cutoff_ = std::max(cutoff_, options_.min_relative_peak * max_peak_);
       }
-      if (int(hypotheses_.size()) >= 2 * options_.max_hypotheses) Compact();
+      if (int(candidates_.size()) >= 2 * options_.max_hypotheses) Compact();
     });
     band_top = band_bottom;
   }
   const std::vector<int> order = Survivors(options_, peaks_, pair_index_, /*sorted=*/true);
-  KeepOnly(order, &hypotheses_);
+  std::vector<PoseGaussian> hypotheses;
+  hypotheses.reserve(order.size());
+  for (int k : order) {
+    const Candidate& c = candidates_[k];
+    const Word& word = words_[c.word];
+    const PoseGaussian& m = word.model->components()[c.model];
+    PoseGaussian h = PairHypothesis(kind_, m, model_frame_[word.model_offset + c.model],
+                                    m.mean.Inverse(), word.scene->components()[c.scene],
+                                    scene_frame_[word.scene_offset + c.scene]);
+    h.weight *= word.weight_scale;
+    hypotheses.push_back(h);
+  }
+  candidates_.clear();
   peaks_.clear();
   pair_index_.clear();
   words_.clear();
-  return std::move(hypotheses_);
+  return hypotheses;
 }
 
 }  // namespace posebench::recognizer

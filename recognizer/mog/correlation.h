@@ -70,10 +70,16 @@ class HypothesisCollector {
 
   MixtureKind kind_;
   CorrelationOptions options_;
+  // A pair kept so far; its hypothesis is built only if it survives to the end.
+  struct Candidate {
+    int word, model, scene;  // index into words_, component indices in the word's mixtures
+  };
   std::vector<Word> words_;
-  std::vector<double> model_root_det_, scene_root_det_;  // det(S)^(1/6) per component
-  std::vector<PoseGaussian> hypotheses_;
-  std::vector<double> peaks_;           // PeakValue of each hypothesis
+  // Per component: the covariance in its own frame (CapFrameCovariance) and det(S)^(1/6).
+  std::vector<Matrix6d> model_frame_, scene_frame_;
+  std::vector<double> model_root_det_, scene_root_det_;
+  std::vector<Candidate> candidates_;
+  std::vector<double> peaks_;           // the peak of each candidate's hypothesis
   std::vector<long long> pair_index_;   // its pair's index in CrossCorrelate's order (ties)
   double max_peak_ = 0;
   double cutoff_ = 0;  // a lower bound of the smallest peak the final pruning keeps
