@@ -17,9 +17,9 @@ namespace {
 constexpr double kLog2Pi = 1.8378770664093453;  // log(2 pi)
 
 double LogDet6(const Matrix6d& covariance) {
-  const Eigen::LLT<Matrix6d> llt(covariance);
-  POSEBENCH_CHECK(llt.info() == Eigen::Success) << "covariance is not positive definite";
-  return 2.0 * std::log(llt.matrixLLT().diagonal().prod());
+  double log_det = 0;
+  POSEBENCH_CHECK(LogDetSpd6(covariance, &log_det)) << "covariance is not positive definite";
+  return log_det;
 }
 
 // The hypothesis of one (model, scene) pair, weight w_m * w_s (see CrossCorrelate), from each

@@ -104,6 +104,36 @@ std::optional<MixtureKind> ParseMixtureKind(std::string_view name) {
   return std::nullopt;
 }
 
+bool LogDetSpd6(const Matrix6d& s, double* log_det) {
+  // Lower triangle of the factor, row by row; only the lower triangle of s is read.
+  double l[6][6];
+  double diagonal_product = 1;
+  for (int j = 0; j < 6; ++j) {
+    double d = s(j, j);
+    for (int k = 0; k < j; ++k) d -= l[j][k] * l[j][k];
+    if (!(d > 0)) return false;
+    const double root = std::sqrt(d);
+    l[j][j] = root;
+    diagonal_product *= root;
+    const double inverse = 1 / root;
+    for (int i = j + 1; i < 6; ++i) {
+      double v = s(i, j);
+      for (int k = 0; k < j; ++k) v -= l[i][k] * l[j][k];
+      l[i][j] = v * inverse;
+    }
+  }
+  // The product of the six pivots stays within double's range for any covariance in use here;
+  // where it would not, the sum of their logs does.
+  if (diagonal_product > 1e-300 && diagonal_product < 1e300) {
+    *log_det = 2 * std::log(diagonal_product);
+  } else {
+    double sum = 0;
+    for (int j = 0; j < 6; ++j) sum += std::log(l[j][j]);
+    *log_det = 2 * sum;
+  }
+  return true;
+}
+
 Vector6d Mog6dVector(const Pose& pose) {
   Vector6d v;
   v.head<3>() = pose.translation();

@@ -5,7 +5,6 @@
 #include <cstdint>
 #include <array>
 #include <limits>
-#include <map>
 #include <memory>
 #include <numbers>
 #include <sstream>
@@ -27,9 +26,9 @@ constexpr double kMinStartWeightFraction = 0.01;
 // for heteroscedastic full covariances, algorithms.md B).
 constexpr int kMaxStepHalvings = 8;
 
-// What each evaluation needs per component, computed once.
+// What each evaluation needs per component. The cheap parts are computed for every component up
+// front; the precisions only for those a climb reaches (most are never within reach of a start).
 struct Prepared {
-  Matrix6d precision;
   double log_coefficient = 0;  // log(w / sqrt((2 pi)^6 |S|))
   Pose mean;
   Pose mean_inverse;  // kMopg: Log(x * mu^-1)
@@ -41,32 +40,68 @@ struct Prepared {
   double min_abs_quaternion_dot = 0;  // kMopg: |q_x . q_mu| below this means beyond the bound
 };
 
+// The precisions of a component, computed when a climb first reaches it.
+struct Precisions {
+  Matrix6d precision;              // S^-1
+  Eigen::Matrix3d rotation_precision;  // (S_rr)^-1: the rotation residual's marginal
+};
+
 constexpr double kRejectMahalanobis2 = 50.0;  // exp(-25) ~ 1e-11 of the component's peak
 
-// A hash of the mean translations on a cubic grid of the neighbourhood size: a query visits the
-// 27 cells around the point, so only nearby components are touched.
+// The largest eigenvalue of a symmetric positive semidefinite 3x3 matrix, in closed form (the
+// trigonometric solution of the characteristic cubic; Smith 1961).
+double MaxEigenvalueSymmetric3(const Eigen::Matrix3d& a) {
+  const double off = a(0, 1) * a(0, 1) + a(0, 2) * a(0, 2) + a(1, 2) * a(1, 2);
+  const double q = a.trace() / 3;
+  if (off <= 1e-300) return std::max({a(0, 0), a(1, 1), a(2, 2)});
+  const double d0 = a(0, 0) - q, d1 = a(1, 1) - q, d2 = a(2, 2) - q;
+  const double p = std::sqrt((d0 * d0 + d1 * d1 + d2 * d2 + 2 * off) / 6);
+  const Eigen::Matrix3d b = (a - q * Eigen::Matrix3d::Identity()) / p;
+  const double half_det = std::clamp(b.determinant() / 2, -1.0, 1.0);
+  // The largest root; 1e-12 relative more covers the rounding of the formula, keeping the
+  // bound conservative.
+  return (q + 2 * p * std::cos(std::acos(half_det) / 3)) * (1 + 1e-12);
+}
+
+// Components sorted by the grid cell of their mean translation, so that the components of a cell
+// are contiguous (with their translations and rotations side by side for the first tests); a
+// query visits the 27 cells around the point, so only nearby components are touched.
 class TranslationGrid {
  public:
   TranslationGrid(const std::vector<Prepared>& components, double cell_m) : cell_m_(cell_m) {
-    for (int i = 0; i < static_cast<int>(components.size()); ++i) {
-      cells_[Key(Cell(components[i].mean.translation()))].push_back(i);
+    std::vector<std::pair<std::uint64_t, int>> keyed;
+    keyed.reserve(components.size());
+    for (int i = 0; i < static_cast<int>(components.size()); ++i)
+      keyed.emplace_back(Key(Cell(components[i].mean.translation())), i);
+    std::sort(keyed.begin(), keyed.end());  // by cell, then index: deterministic
+    entries_.reserve(keyed.size());
+    for (std::size_t k = 0; k < keyed.size(); ++k) {
+      const Prepared& c = components[keyed[k].second];
+      entries_.push_back({c.mean.translation(), c.mean.rotation().coeffs(),
+                          c.min_abs_quaternion_dot, keyed[k].second});
+      if (k == 0 || keyed[k].first != keyed[k - 1].first)
+        cells_.emplace(keyed[k].first, std::pair<int, int>(int(k), int(k)));
+      cells_[keyed[k].first].second = int(k) + 1;
     }
   }
-  // Indices of components within radius_m of point, cell by cell in a fixed order (determinism).
-  void Query(const std::vector<Prepared>& components, const Eigen::Vector3d& point,
-             double radius_m, std::vector<int>* out) const {
+  // Indices of components within radius_m of point and (kMopg, when rotation is given) not
+  // beyond the rotation bound, cell by cell in a fixed order (determinism).
+  void Query(const Eigen::Vector3d& point, const Eigen::Quaterniond* rotation, double radius_m,
+             std::vector<int>* out) const {
     out->clear();
     const Eigen::Vector3i center = Cell(point);
     const double radius2 = radius_m * radius_m;
+    const Eigen::Vector4d q = rotation ? rotation->coeffs() : Eigen::Vector4d::Zero();
     for (int dx = -1; dx <= 1; ++dx) {
       for (int dy = -1; dy <= 1; ++dy) {
         for (int dz = -1; dz <= 1; ++dz) {
           const auto it = cells_.find(Key(center + Eigen::Vector3i(dx, dy, dz)));
           if (it == cells_.end()) continue;
-          for (int i : it->second) {
-            if ((components[i].mean.translation() - point).squaredNorm() <= radius2) {
-              out->push_back(i);
-            }
+          for (int k = it->second.first; k < it->second.second; ++k) {
+            const Entry& e = entries_[k];
+            if ((e.translation - point).squaredNorm() > radius2) continue;
+            if (rotation && std::abs(q.dot(e.quaternion)) < e.min_abs_quaternion_dot) continue;
+            out->push_back(e.index);
           }
         }
       }
@@ -74,6 +109,12 @@ class TranslationGrid {
   }
 
  private:
+  struct Entry {
+    Eigen::Vector3d translation;
+    Eigen::Vector4d quaternion;  // coefficients (x, y, z, w)
+    double min_abs_quaternion_dot;
+    int index;
+  };
   Eigen::Vector3i Cell(const Eigen::Vector3d& p) const {
     return (p / cell_m_).array().floor().cast<int>();
   }
@@ -82,7 +123,8 @@ class TranslationGrid {
     return part(c.x()) | (part(c.y()) << 21) | (part(c.z()) << 42);
   }
   double cell_m_;
-  std::unordered_map<std::uint64_t, std::vector<int>> cells_;
+  std::vector<Entry> entries_;
+  std::unordered_map<std::uint64_t, std::pair<int, int>> cells_;  // key -> [begin, end)
 };
 
 struct Evaluation {
@@ -95,25 +137,20 @@ struct Evaluation {
 class ModeSearch {
  public:
   ModeSearch(MixtureKind kind, std::span<const PoseGaussian> mixture, const ModeOptions& options)
-      : kind_(kind), options_(options) {
+      : kind_(kind), options_(options), mixture_(mixture) {
     prepared_.reserve(mixture.size());
+    precisions_.resize(mixture.size());
+    has_precisions_.assign(mixture.size(), false);
     for (const PoseGaussian& g : mixture) {
       POSEBENCH_CHECK(g.weight > 0) << "mixture weight must be > 0, got " << g.weight;
-      const Eigen::LLT<Matrix6d> llt(g.covariance);
-      POSEBENCH_CHECK(llt.info() == Eigen::Success) << "covariance is not positive definite";
+      double log_det = 0;
+      POSEBENCH_CHECK(LogDetSpd6(g.covariance, &log_det)) << "covariance is not positive definite";
       Prepared p;
-      p.precision = llt.solve(Matrix6d::Identity());
-      p.precision = 0.5 * (p.precision + p.precision.transpose());
-      const double log_det = 2.0 * llt.matrixLLT().diagonal().array().log().sum();
       p.log_coefficient = std::log(g.weight) - 0.5 * (6 * kLog2Pi + log_det);
       p.mean = g.mean;
       p.mean_inverse = g.mean.Inverse();
       p.mean_vector = Mog6dVector(g.mean);
-      p.max_rotation_var =
-          Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(g.covariance.bottomRightCorner<3, 3>(),
-                                                         Eigen::EigenvaluesOnly)
-              .eigenvalues()
-              .maxCoeff();
+      p.max_rotation_var = MaxEigenvalueSymmetric3(g.covariance.bottomRightCorner<3, 3>());
       // The relative angle theta = 2 acos|q_x . q_mu|; reject when theta^2 > bound * var.
       const double max_angle = std::sqrt(kRejectMahalanobis2 * std::max(p.max_rotation_var, 0.0));
       p.min_abs_quaternion_dot = max_angle >= std::numbers::pi ? -1.0 : std::cos(0.5 * max_angle);
@@ -124,28 +161,49 @@ class ModeSearch {
 
   const std::vector<Prepared>& prepared() const { return prepared_; }
 
+  const Precisions& PrecisionsOf(int i) {
+    if (!has_precisions_[i]) {
+      const Matrix6d& covariance = mixture_[i].covariance;
+      const Matrix6d precision = covariance.llt().solve(Matrix6d::Identity());
+      precisions_[i].precision = 0.5 * (precision + precision.transpose());
+      precisions_[i].rotation_precision = covariance.bottomRightCorner<3, 3>().inverse();
+      has_precisions_[i] = true;
+    }
+    return precisions_[i];
+  }
+
   // Density and the sums of the fixed point at x (hessian only when asked: it is the costly part).
+  // Components beyond kRejectMahalanobis2 are left out, whichever test finds it: the marginal
+  // Mahalanobis distance of the rotation residual (cheap, before the translation's Jacobian) is
+  // at most the full one.
   Evaluation Evaluate(const Pose& x, bool with_hessian) {
     Evaluation result;
-    grid_->Query(prepared_, x.translation(), options_.neighbourhood_m, &neighbours_);
-    const Vector6d x_vector = kind_ == MixtureKind::kMog6d ? Mog6dVector(x) : Vector6d::Zero();
+    const bool mopg = kind_ == MixtureKind::kMopg;
+    grid_->Query(x.translation(), mopg ? &x.rotation() : nullptr, options_.neighbourhood_m,
+                 &neighbours_);
+    const Vector6d x_vector = mopg ? Vector6d::Zero() : Mog6dVector(x);
     for (int i : neighbours_) {
       const Prepared& p = prepared_[i];
-      if (kind_ == MixtureKind::kMopg) {
-        if (std::abs(x.rotation().dot(p.mean.rotation())) < p.min_abs_quaternion_dot) continue;
-      } else if ((x_vector.tail<3>() - p.mean_vector.tail<3>()).squaredNorm() >
-                 kRejectMahalanobis2 * p.max_rotation_var) {
+      if (!mopg && (x_vector.tail<3>() - p.mean_vector.tail<3>()).squaredNorm() >
+                       kRejectMahalanobis2 * p.max_rotation_var) {
         continue;
       }
-      const Vector6d e =
-          kind_ == MixtureKind::kMog6d ? Vector6d(x_vector - p.mean_vector) : (x * p.mean_inverse).Log();
-      const Vector6d lambda_e = p.precision * e;
-      const double q = std::exp(p.log_coefficient - 0.5 * e.dot(lambda_e));
+      const Precisions& precisions = PrecisionsOf(i);
+      if (mopg) {
+        const Eigen::Vector3d phi = So3Log(x.rotation() * p.mean_inverse.rotation());
+        if (phi.dot(precisions.rotation_precision * phi) > kRejectMahalanobis2) continue;
+      }
+      const Vector6d e = mopg ? (x * p.mean_inverse).Log() : Vector6d(x_vector - p.mean_vector);
+      const Vector6d lambda_e = precisions.precision * e;
+      const double mahalanobis2 = e.dot(lambda_e);
+      if (mahalanobis2 > kRejectMahalanobis2) continue;
+      const double q = std::exp(p.log_coefficient - 0.5 * mahalanobis2);
       if (q == 0) continue;
       result.density += q;
-      result.weighted_precision += q * p.precision;
+      result.weighted_precision += q * precisions.precision;
       result.weighted_residual += q * lambda_e;
-      if (with_hessian) result.hessian += q * (lambda_e * lambda_e.transpose() - p.precision);
+      if (with_hessian)
+        result.hessian += q * (lambda_e * lambda_e.transpose() - precisions.precision);
     }
     return result;
   }
@@ -193,7 +251,10 @@ class ModeSearch {
  private:
   MixtureKind kind_;
   ModeOptions options_;
+  std::span<const PoseGaussian> mixture_;
   std::vector<Prepared> prepared_;
+  std::vector<Precisions> precisions_;  // valid where has_precisions_
+  std::vector<bool> has_precisions_;
   std::unique_ptr<TranslationGrid> grid_;
   std::vector<int> neighbours_;  // scratch
 };
@@ -242,20 +303,25 @@ std::vector<Mode> FindModes(MixtureKind kind, std::span<const PoseGaussian> mixt
   // Cells are 6-D: translation, and the rotation vector in bins of kStartRotationCellRad, so that
   // poses at one place with different rotations (symmetries, two objects) start separately.
   constexpr double kStartRotationCellRad = 20 * std::numbers::pi / 180;
-  std::map<std::array<int, 6>, Cell> cells;
+  std::vector<std::pair<std::array<int, 6>, int>> keyed;  // (cell, component)
+  keyed.reserve(mixture.size());
   for (int i = 0; i < static_cast<int>(mixture.size()); ++i) {
     if (mixture[i].weight < kMinStartWeightFraction * max_weight) continue;
     const Eigen::Vector3i c = (prepared[i].mean.translation() / cell_m).array().floor().cast<int>();
     const Eigen::Vector3i r =
         (prepared[i].mean_vector.tail<3>() / kStartRotationCellRad).array().floor().cast<int>();
-    Cell& cell = cells[{c.x(), c.y(), c.z(), r.x(), r.y(), r.z()}];
+    keyed.push_back({{c.x(), c.y(), c.z(), r.x(), r.y(), r.z()}, i});
+  }
+  std::sort(keyed.begin(), keyed.end());  // by cell, then component index
+  std::vector<Cell> ranked;
+  for (std::size_t k = 0; k < keyed.size(); ++k) {
+    if (k == 0 || keyed[k].first != keyed[k - 1].first) ranked.emplace_back();
+    Cell& cell = ranked.back();
+    const int i = keyed[k].second;
     cell.peak_sum += std::exp(prepared[i].log_coefficient);
     if (cell.best < 0 || prepared[i].log_coefficient > prepared[cell.best].log_coefficient)
-      cell.best = i;  // ties keep the lower index (i increases)
+      cell.best = i;  // ties keep the lower index (i increases within a cell)
   }
-  std::vector<Cell> ranked;
-  ranked.reserve(cells.size());
-  for (const auto& [key, cell] : cells) ranked.push_back(cell);
   std::sort(ranked.begin(), ranked.end(), [](const Cell& a, const Cell& b) {
     return a.peak_sum > b.peak_sum || (a.peak_sum == b.peak_sum && a.best < b.best);
   });
