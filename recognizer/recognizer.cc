@@ -234,15 +234,15 @@ std::vector<Mode> Recognizer::Correlate(const ObjectModel& model, const SceneMod
     if (model_words.empty() || scene_words.empty()) continue;
     collector.Add(model_words, scene_words, weight_scale);
   }
-  const std::vector<PoseGaussian> mixture = collector.Take();
+  const PrunedHypotheses mixture = collector.TakePruned();
   const long long pair_count = collector.pairs();
   const auto correlated = std::chrono::steady_clock::now();
   std::vector<Mode> modes;
-  if (!mixture.empty()) modes = FindModes(model.kind, mixture, options_.modes);
+  if (mixture.size() > 0) modes = FindModes(model.kind, mixture, options_.modes);
   if (cost) {
     const auto done = std::chrono::steady_clock::now();
     cost->pairs += pair_count;
-    cost->hypotheses += (long long)mixture.size();
+    cost->hypotheses += mixture.size();
     cost->evaluated_pairs += collector.evaluated();
     cost->correlation_s += std::chrono::duration<double>(correlated - start).count();
     cost->modes_s += std::chrono::duration<double>(done - correlated).count();

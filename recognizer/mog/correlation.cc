@@ -22,29 +22,32 @@ double LogDet6(const Matrix6d& covariance) {
   return log_det;
 }
 
-// The hypothesis of one (model, scene) pair, weight w_m * w_s (see CrossCorrelate), from each
-// component's covariance in its own frame (F = CapFrameCovariance: Ad(mu^-1) S Ad(mu^-1)^T for
-// kMopg, S for kMog6d). Since Ad(X) = Ad(mu_s) Ad(mu_m^-1), the covariance of C3,
-// S_s + Ad(X) S_m Ad(X)^T, is Ad(mu_s) (F_s + F_m) Ad(mu_s)^T: its determinant is that of
-// F_s + F_m (det Ad = 1), so a pair's peak is known without the adjoint products.
+// A pair's hypothesis (see CrossCorrelate) from each component's covariance in its own frame
+// (F = CapFrameCovariance: Ad(mu^-1) S Ad(mu^-1)^T for kMopg, S for kMog6d). Since
+// Ad(X) = Ad(mu_s) Ad(mu_m^-1), the covariance of C3, S_s + Ad(X) S_m Ad(X)^T, is
+// Ad(mu_s) (F_s + F_m) Ad(mu_s)^T: its determinant is that of F_s + F_m (det Ad = 1), so a pair's
+// peak is known without the adjoint products.
+// Exp(e_s) mu_s mu_m^-1 Exp(-e_m) = Exp(e_s - Ad(X) e_m) X to first order.
+Pose PairMean(const PoseGaussian& m, const PoseGaussian& s) { return s.mean * m.mean.Inverse(); }
+
+Matrix6d PairCovariance(MixtureKind kind, const PoseGaussian& m, const Matrix6d& frame_m,
+                        const PoseGaussian& s, const Matrix6d& frame_s) {
+  if (kind != MixtureKind::kMopg) return s.covariance + m.covariance;
+  const Matrix6d ad = s.mean.Adjoint();
+  const Matrix6d covariance = ad * (frame_s + frame_m) * ad.transpose();
+  return 0.5 * (covariance + covariance.transpose());
+}
+
 PoseGaussian PairHypothesis(MixtureKind kind, const PoseGaussian& m, const Matrix6d& frame_m,
-                            const Pose& keypoint_from_object, const PoseGaussian& s,
-                            const Matrix6d& frame_s) {
+                            const PoseGaussian& s, const Matrix6d& frame_s) {
   PoseGaussian h;
   h.weight = m.weight * s.weight;
-  // Exp(e_s) mu_s mu_m^-1 Exp(-e_m) = Exp(e_s - Ad(X) e_m) X to first order.
-  h.mean = s.mean * keypoint_from_object;
-  if (kind == MixtureKind::kMopg) {
-    const Matrix6d ad = s.mean.Adjoint();
-    h.covariance = ad * (frame_s + frame_m) * ad.transpose();
-    h.covariance = 0.5 * (h.covariance + h.covariance.transpose());
-  } else {
-    h.covariance = s.covariance + m.covariance;
-  }
+  h.mean = PairMean(m, s);
+  h.covariance = PairCovariance(kind, m, frame_m, s, frame_s);
   return h;
 }
 
-// The peak of a pair's hypothesis from the frame covariances (see PairHypothesis).
+// The peak of a pair's hypothesis from the frame covariances (see PairMean).
 double PairPeak(double weight, const Matrix6d& frame_m, const Matrix6d& frame_s) {
   return weight * std::exp(-0.5 * (6 * kLog2Pi + LogDet6(frame_m + frame_s)));
 }
@@ -75,11 +78,10 @@ void CrossCorrelate(const PoseMixture& model, const PoseMixture& scene,
   for (const PoseGaussian& s : scene.components())
     scene_frame.push_back(CapFrameCovariance(kind, s.mean, s.covariance));
   for (const PoseGaussian& m : model.components()) {
-    const Pose keypoint_from_object = m.mean.Inverse();
     const Matrix6d model_frame = CapFrameCovariance(kind, m.mean, m.covariance);
     for (std::size_t j = 0; j < scene.components().size(); ++j)
-      hypotheses->push_back(PairHypothesis(kind, m, model_frame, keypoint_from_object,
-                                           scene.components()[j], scene_frame[j]));
+      hypotheses->push_back(
+          PairHypothesis(kind, m, model_frame, scene.components()[j], scene_frame[j]));
   }
 }
 
@@ -212,7 +214,7 @@ void HypothesisCollector::Compact() {
     cutoff_ = std::max(cutoff_, *std::min_element(peaks_.begin(), peaks_.end()));
 }
 
-std::vector<PoseGaussian> HypothesisCollector::Take() {
+PrunedHypotheses HypothesisCollector::TakePruned() {
   std::vector<long long> histogram(kBoundBins, 0);
   ForEachPair([&](const Word&, std::size_t, std::size_t, long long, double bound) {
     ++histogram[std::min(BoundBin(bound), kBoundBins - 1)];
@@ -250,23 +252,63 @@ std::vector<PoseGaussian> HypothesisCollector::Take() {
     band_top = band_bottom;
   }
   const std::vector<int> order = Survivors(options_, peaks_, pair_index_, /*sorted=*/true);
-  std::vector<PoseGaussian> hypotheses;
-  hypotheses.reserve(order.size());
+  PrunedHypotheses pruned;
+  pruned.kind_ = kind_;
+  pruned.entries_.reserve(order.size());
   for (int k : order) {
     const Candidate& c = candidates_[k];
     const Word& word = words_[c.word];
-    const PoseGaussian& m = word.model->components()[c.model];
-    PoseGaussian h = PairHypothesis(kind_, m, model_frame_[word.model_offset + c.model],
-                                    m.mean.Inverse(), word.scene->components()[c.scene],
-                                    scene_frame_[word.scene_offset + c.scene]);
-    h.weight *= word.weight_scale;
-    hypotheses.push_back(h);
+    PrunedHypotheses::Entry e;
+    e.model = &word.model->components()[c.model];
+    e.scene = &word.scene->components()[c.scene];
+    e.model_frame = static_cast<int>(word.model_offset) + c.model;
+    e.scene_frame = static_cast<int>(word.scene_offset) + c.scene;
+    e.weight = e.model->weight * e.scene->weight * word.weight_scale;
+    e.mean = PairMean(*e.model, *e.scene);
+    e.log_peak = std::log(peaks_[k]);
+    pruned.entries_.push_back(e);
   }
+  pruned.model_frame_ = std::move(model_frame_);
+  pruned.scene_frame_ = std::move(scene_frame_);
+  // The collector is empty again (its counts stay).
+  model_frame_.clear();
+  scene_frame_.clear();
+  model_root_det_.clear();
+  scene_root_det_.clear();
   candidates_.clear();
   peaks_.clear();
   pair_index_.clear();
   words_.clear();
-  return hypotheses;
+  max_peak_ = cutoff_ = 0;
+  return pruned;
+}
+
+double PrunedHypotheses::max_rotation_variance(int i) const {
+  // The rotation block of Ad(mu_s) F Ad(mu_s)^T is R_s F_rr R_s^T: F_rr's eigenvalues.
+  const Entry& e = entries_[i];
+  return MaxEigenvalueSymmetric3(model_frame_[e.model_frame].bottomRightCorner<3, 3>() +
+                                 scene_frame_[e.scene_frame].bottomRightCorner<3, 3>());
+}
+
+Matrix6d PrunedHypotheses::covariance(int i) const {
+  const Entry& e = entries_[i];
+  return PairCovariance(kind_, *e.model, model_frame_[e.model_frame], *e.scene,
+                        scene_frame_[e.scene_frame]);
+}
+
+PoseGaussian PrunedHypotheses::Hypothesis(int i) const {
+  PoseGaussian h;
+  h.weight = entries_[i].weight;
+  h.mean = entries_[i].mean;
+  h.covariance = covariance(i);
+  return h;
+}
+
+std::vector<PoseGaussian> PrunedHypotheses::All() const {
+  std::vector<PoseGaussian> all;
+  all.reserve(entries_.size());
+  for (int i = 0; i < size(); ++i) all.push_back(Hypothesis(i));
+  return all;
 }
 
 }  // namespace posebench::recognizer

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "recognizer/mog/mixture.h"
+#include "recognizer/mog/modes.h"
 
 namespace posebench::recognizer {
 
@@ -34,6 +35,37 @@ double PeakValue(const PoseGaussian& gaussian);
 void PruneHypotheses(MixtureKind kind, const CorrelationOptions& options,
                      std::vector<PoseGaussian>* hypotheses);
 
+// The hypotheses that survive a correlation's pruning, sorted by decreasing peak (ties by pair
+// order), as PruneHypotheses returns them. Weights, means and peaks are known at once; a
+// covariance is built when asked for, since the mode search reaches about one in ten of them.
+// Refers to the correlated mixtures, which must outlive it.
+class PrunedHypotheses : public ModeSource {
+ public:
+  PrunedHypotheses() = default;
+  int size() const override { return static_cast<int>(entries_.size()); }
+  double weight(int i) const override { return entries_[i].weight; }
+  const Pose& mean(int i) const override { return entries_[i].mean; }
+  double log_peak(int i) const override { return entries_[i].log_peak; }
+  double max_rotation_variance(int i) const override;
+  Matrix6d covariance(int i) const override;
+  PoseGaussian Hypothesis(int i) const;  // the whole component, as CrossCorrelate builds it
+  std::vector<PoseGaussian> All() const;
+
+ private:
+  friend class HypothesisCollector;
+  struct Entry {
+    const PoseGaussian* model = nullptr;
+    const PoseGaussian* scene = nullptr;
+    int model_frame = 0, scene_frame = 0;  // into model_frame_, scene_frame_
+    double weight = 0;
+    Pose mean;
+    double log_peak = 0;
+  };
+  MixtureKind kind_ = MixtureKind::kMopg;
+  std::vector<Matrix6d> model_frame_, scene_frame_;
+  std::vector<Entry> entries_;
+};
+
 // Cross-correlates many word pairs into one pruned mixture without building every hypothesis:
 // Take() returns what CrossCorrelate of every pair (weights times weight_scale) followed by
 // PruneHypotheses returns, but pairs that provably cannot survive the pruning are skipped. The
@@ -48,9 +80,10 @@ void PruneHypotheses(MixtureKind kind, const CorrelationOptions& options,
 class HypothesisCollector {
  public:
   HypothesisCollector(MixtureKind kind, const CorrelationOptions& options);
-  // Records the pairs of one word; model and scene must outlive Take().
+  // Records the pairs of one word; model and scene must outlive what Take returns.
   void Add(const PoseMixture& model, const PoseMixture& scene, double weight_scale);
-  std::vector<PoseGaussian> Take();
+  PrunedHypotheses TakePruned();
+  std::vector<PoseGaussian> Take() { return TakePruned().All(); }
   long long pairs() const { return pairs_; }          // every pair offered
   long long evaluated() const { return evaluated_; }  // pairs whose hypothesis was built
 

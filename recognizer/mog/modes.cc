@@ -48,21 +48,6 @@ struct Precisions {
 
 constexpr double kRejectMahalanobis2 = 50.0;  // exp(-25) ~ 1e-11 of the component's peak
 
-// The largest eigenvalue of a symmetric positive semidefinite 3x3 matrix, in closed form (the
-// trigonometric solution of the characteristic cubic; Smith 1961).
-double MaxEigenvalueSymmetric3(const Eigen::Matrix3d& a) {
-  const double off = a(0, 1) * a(0, 1) + a(0, 2) * a(0, 2) + a(1, 2) * a(1, 2);
-  const double q = a.trace() / 3;
-  if (off <= 1e-300) return std::max({a(0, 0), a(1, 1), a(2, 2)});
-  const double d0 = a(0, 0) - q, d1 = a(1, 1) - q, d2 = a(2, 2) - q;
-  const double p = std::sqrt((d0 * d0 + d1 * d1 + d2 * d2 + 2 * off) / 6);
-  const Eigen::Matrix3d b = (a - q * Eigen::Matrix3d::Identity()) / p;
-  const double half_det = std::clamp(b.determinant() / 2, -1.0, 1.0);
-  // The largest root; 1e-12 relative more covers the rounding of the formula, keeping the
-  // bound conservative.
-  return (q + 2 * p * std::cos(std::acos(half_det) / 3)) * (1 + 1e-12);
-}
-
 // Components sorted by the grid cell of their mean translation, so that the components of a cell
 // are contiguous (with their translations and rotations side by side for the first tests); a
 // query visits the 27 cells around the point, so only nearby components are touched.
@@ -136,21 +121,19 @@ struct Evaluation {
 
 class ModeSearch {
  public:
-  ModeSearch(MixtureKind kind, std::span<const PoseGaussian> mixture, const ModeOptions& options)
+  ModeSearch(MixtureKind kind, const ModeSource& mixture, const ModeOptions& options)
       : kind_(kind), options_(options), mixture_(mixture) {
-    prepared_.reserve(mixture.size());
-    precisions_.resize(mixture.size());
-    has_precisions_.assign(mixture.size(), false);
-    for (const PoseGaussian& g : mixture) {
-      POSEBENCH_CHECK(g.weight > 0) << "mixture weight must be > 0, got " << g.weight;
-      double log_det = 0;
-      POSEBENCH_CHECK(LogDetSpd6(g.covariance, &log_det)) << "covariance is not positive definite";
+    const int n = mixture.size();
+    prepared_.reserve(n);
+    precisions_.resize(n);
+    has_precisions_.assign(n, false);
+    for (int i = 0; i < n; ++i) {
       Prepared p;
-      p.log_coefficient = std::log(g.weight) - 0.5 * (6 * kLog2Pi + log_det);
-      p.mean = g.mean;
-      p.mean_inverse = g.mean.Inverse();
-      p.mean_vector = Mog6dVector(g.mean);
-      p.max_rotation_var = MaxEigenvalueSymmetric3(g.covariance.bottomRightCorner<3, 3>());
+      p.log_coefficient = mixture.log_peak(i);
+      p.mean = mixture.mean(i);
+      p.mean_inverse = p.mean.Inverse();
+      p.mean_vector = Mog6dVector(p.mean);
+      p.max_rotation_var = mixture.max_rotation_variance(i);
       // The relative angle theta = 2 acos|q_x . q_mu|; reject when theta^2 > bound * var.
       const double max_angle = std::sqrt(kRejectMahalanobis2 * std::max(p.max_rotation_var, 0.0));
       p.min_abs_quaternion_dot = max_angle >= std::numbers::pi ? -1.0 : std::cos(0.5 * max_angle);
@@ -163,7 +146,7 @@ class ModeSearch {
 
   const Precisions& PrecisionsOf(int i) {
     if (!has_precisions_[i]) {
-      const Matrix6d& covariance = mixture_[i].covariance;
+      const Matrix6d covariance = mixture_.covariance(i);
       const Matrix6d precision = covariance.llt().solve(Matrix6d::Identity());
       precisions_[i].precision = 0.5 * (precision + precision.transpose());
       precisions_[i].rotation_precision = covariance.bottomRightCorner<3, 3>().inverse();
@@ -251,7 +234,7 @@ class ModeSearch {
  private:
   MixtureKind kind_;
   ModeOptions options_;
-  std::span<const PoseGaussian> mixture_;
+  const ModeSource& mixture_;
   std::vector<Prepared> prepared_;
   std::vector<Precisions> precisions_;  // valid where has_precisions_
   std::vector<bool> has_precisions_;
@@ -282,10 +265,60 @@ void ModeOptions::Check() const {
   if (!(merge_rotation_deg >= 0)) fail("merge_rotation_deg", ">= 0", merge_rotation_deg);
 }
 
+namespace {
+
+// Components held in full.
+class SpanSource : public ModeSource {
+ public:
+  explicit SpanSource(std::span<const PoseGaussian> mixture) : mixture_(mixture) {
+    log_peak_.reserve(mixture.size());
+    for (const PoseGaussian& g : mixture) {
+      POSEBENCH_CHECK(g.weight > 0) << "mixture weight must be > 0, got " << g.weight;
+      double log_det = 0;
+      POSEBENCH_CHECK(LogDetSpd6(g.covariance, &log_det)) << "covariance is not positive definite";
+      log_peak_.push_back(std::log(g.weight) - 0.5 * (6 * kLog2Pi + log_det));
+    }
+  }
+  int size() const override { return static_cast<int>(mixture_.size()); }
+  double weight(int i) const override { return mixture_[i].weight; }
+  const Pose& mean(int i) const override { return mixture_[i].mean; }
+  double log_peak(int i) const override { return log_peak_[i]; }
+  double max_rotation_variance(int i) const override {
+    return MaxEigenvalueSymmetric3(mixture_[i].covariance.bottomRightCorner<3, 3>());
+  }
+  Matrix6d covariance(int i) const override { return mixture_[i].covariance; }
+
+ private:
+  std::span<const PoseGaussian> mixture_;
+  std::vector<double> log_peak_;
+};
+
+}  // namespace
+
+double MaxEigenvalueSymmetric3(const Eigen::Matrix3d& a) {
+  const double off = a(0, 1) * a(0, 1) + a(0, 2) * a(0, 2) + a(1, 2) * a(1, 2);
+  const double q = a.trace() / 3;
+  if (off <= 1e-300) return std::max({a(0, 0), a(1, 1), a(2, 2)});
+  const double d0 = a(0, 0) - q, d1 = a(1, 1) - q, d2 = a(2, 2) - q;
+  const double p = std::sqrt((d0 * d0 + d1 * d1 + d2 * d2 + 2 * off) / 6);
+  const Eigen::Matrix3d b = (a - q * Eigen::Matrix3d::Identity()) / p;
+  const double half_det = std::clamp(b.determinant() / 2, -1.0, 1.0);
+  // The largest root; 1e-12 relative more covers the rounding of the formula, keeping the
+  // bound conservative.
+  return (q + 2 * p * std::cos(std::acos(half_det) / 3)) * (1 + 1e-12);
+}
+
+
 std::vector<Mode> FindModes(MixtureKind kind, std::span<const PoseGaussian> mixture,
                             const ModeOptions& options) {
   options.Check();
-  if (mixture.empty()) return {};
+  return FindModes(kind, SpanSource(mixture), options);
+}
+
+std::vector<Mode> FindModes(MixtureKind kind, const ModeSource& mixture,
+                            const ModeOptions& options) {
+  options.Check();
+  if (mixture.size() == 0) return {};
   ModeSearch search(kind, mixture, options);
   const std::vector<Prepared>& prepared = search.prepared();
 
@@ -294,7 +327,7 @@ std::vector<Mode> FindModes(MixtureKind kind, std::span<const PoseGaussian> mixt
   // a start each, at their highest peak. Starting from every centroid (GMmodes) would spend most
   // of the time climbing the same few peaks from hundreds of nearby starts.
   double max_weight = 0;
-  for (const PoseGaussian& g : mixture) max_weight = std::max(max_weight, g.weight);
+  for (int i = 0; i < mixture.size(); ++i) max_weight = std::max(max_weight, mixture.weight(i));
   const double cell_m = 0.5 * options.neighbourhood_m;
   struct Cell {
     double peak_sum = 0;
@@ -305,8 +338,8 @@ std::vector<Mode> FindModes(MixtureKind kind, std::span<const PoseGaussian> mixt
   constexpr double kStartRotationCellRad = 20 * std::numbers::pi / 180;
   std::vector<std::pair<std::array<int, 6>, int>> keyed;  // (cell, component)
   keyed.reserve(mixture.size());
-  for (int i = 0; i < static_cast<int>(mixture.size()); ++i) {
-    if (mixture[i].weight < kMinStartWeightFraction * max_weight) continue;
+  for (int i = 0; i < mixture.size(); ++i) {
+    if (mixture.weight(i) < kMinStartWeightFraction * max_weight) continue;
     const Eigen::Vector3i c = (prepared[i].mean.translation() / cell_m).array().floor().cast<int>();
     const Eigen::Vector3i r =
         (prepared[i].mean_vector.tail<3>() / kStartRotationCellRad).array().floor().cast<int>();

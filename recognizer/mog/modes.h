@@ -34,8 +34,33 @@ struct Mode {
   bool converged = false;       // false: stopped at max_iterations (still a local maximum)
 };
 
+// What the mode search reads of a mixture. It asks for a covariance only when a climb first
+// reaches that component, so a source may build covariances on demand: of a correlation's
+// hypotheses the climbs reach about one in ten in clutter (PrunedHypotheses, correlation.h).
+class ModeSource {
+ public:
+  virtual ~ModeSource() = default;
+  virtual int size() const = 0;
+  virtual double weight(int i) const = 0;  // > 0
+  virtual const Pose& mean(int i) const = 0;
+  // log(w / sqrt((2 pi)^6 |S|)): the log of the component's peak value.
+  virtual double log_peak(int i) const = 0;
+  // The largest eigenvalue of the rotation block of S, rad^2 (for a cheap reject).
+  virtual double max_rotation_variance(int i) const = 0;
+  virtual Matrix6d covariance(int i) const = 0;  // positive definite
+};
+
+// The largest eigenvalue of a symmetric positive semidefinite 3x3 matrix, in closed form (the
+// trigonometric solution of the characteristic cubic; Smith 1961), rounded up by 1e-12 relative
+// so that bounds built on it stay conservative.
+double MaxEigenvalueSymmetric3(const Eigen::Matrix3d& a);
+
 // Modes of sum_m w_m N(.; mu_m, S_m) sorted by decreasing density; saddles/minima (Hessian not
 // negative definite) rejected; duplicates merged. Deterministic and single-threaded.
+std::vector<Mode> FindModes(MixtureKind kind, const ModeSource& mixture,
+                            const ModeOptions& options);
+// The same for components held in full (weights > 0 and covariances positive definite are
+// checked: CheckError).
 std::vector<Mode> FindModes(MixtureKind kind, std::span<const PoseGaussian> mixture,
                             const ModeOptions& options);
 
