@@ -74,14 +74,10 @@ void CrossCorrelate(const PoseMixture& model, const PoseMixture& scene,
       << MixtureKindName(scene.kind()) << " scene";
   const MixtureKind kind = model.kind();
   hypotheses->reserve(hypotheses->size() + model.components().size() * scene.components().size());
-  std::vector<Matrix6d> scene_frame;
-  for (const PoseGaussian& s : scene.components())
-    scene_frame.push_back(CapFrameCovariance(kind, s.mean, s.covariance));
-  for (const PoseGaussian& m : model.components()) {
-    const Matrix6d model_frame = CapFrameCovariance(kind, m.mean, m.covariance);
-    for (std::size_t j = 0; j < scene.components().size(); ++j)
-      hypotheses->push_back(
-          PairHypothesis(kind, m, model_frame, scene.components()[j], scene_frame[j]));
+  for (int i = 0; i < int(model.components().size()); ++i) {
+    for (int j = 0; j < int(scene.components().size()); ++j)
+      hypotheses->push_back(PairHypothesis(kind, model.components()[i], model.frame_covariance(i),
+                                           scene.components()[j], scene.frame_covariance(j)));
   }
 }
 
@@ -121,8 +117,6 @@ void KeepOnly(const std::vector<int>& order, std::vector<T>* values) {
   for (int i : order) kept.push_back((*values)[i]);
   *values = std::move(kept);
 }
-
-double RootDet6(const Matrix6d& covariance) { return std::exp(LogDet6(covariance) / 6.0); }
 
 // Bounds in bins of a quarter octave: for positive doubles the bit pattern grows with the value,
 // so its top 14 bits (sign 0, 11 exponent bits, 2 mantissa bits) order the bins.
@@ -173,14 +167,9 @@ void HypothesisCollector::Add(const PoseMixture& model, const PoseMixture& scene
   word.first_pair = pairs_;
   word.model_offset = model_root_det_.size();
   word.scene_offset = scene_root_det_.size();
-  for (const PoseGaussian& m : ms) {
-    model_frame_.push_back(CapFrameCovariance(kind_, m.mean, m.covariance));
-    model_root_det_.push_back(RootDet6(model_frame_.back()));
-  }
-  for (const PoseGaussian& s : ss) {
-    scene_frame_.push_back(CapFrameCovariance(kind_, s.mean, s.covariance));
-    scene_root_det_.push_back(RootDet6(scene_frame_.back()));
-  }
+  // det(S)^(1/6), the same for the frame covariance (det Ad = 1).
+  for (int i = 0; i < int(ms.size()); ++i) model_root_det_.push_back(std::exp(model.log_det(i) / 6));
+  for (int j = 0; j < int(ss.size()); ++j) scene_root_det_.push_back(std::exp(scene.log_det(j) / 6));
   words_.push_back(word);
   pairs_ += (long long)ms.size() * (long long)ss.size();
 }
@@ -237,8 +226,8 @@ PrunedHypotheses HypothesisCollector::TakePruned() {
       const double weight =
           word.model->components()[i].weight * word.scene->components()[j].weight *
           word.weight_scale;
-      const double peak = PairPeak(weight, model_frame_[word.model_offset + i],
-                                   scene_frame_[word.scene_offset + j]);
+      const double peak = PairPeak(weight, word.model->frame_covariance(int(i)),
+                                   word.scene->frame_covariance(int(j)));
       candidates_.push_back({static_cast<int>(&word - words_.data()), static_cast<int>(i),
                              static_cast<int>(j)});
       peaks_.push_back(peak);
@@ -261,18 +250,14 @@ PrunedHypotheses HypothesisCollector::TakePruned() {
     PrunedHypotheses::Entry e;
     e.model = &word.model->components()[c.model];
     e.scene = &word.scene->components()[c.scene];
-    e.model_frame = static_cast<int>(word.model_offset) + c.model;
-    e.scene_frame = static_cast<int>(word.scene_offset) + c.scene;
+    e.model_frame = &word.model->frame_covariance(c.model);
+    e.scene_frame = &word.scene->frame_covariance(c.scene);
     e.weight = e.model->weight * e.scene->weight * word.weight_scale;
     e.mean = PairMean(*e.model, *e.scene);
     e.log_peak = std::log(peaks_[k]);
     pruned.entries_.push_back(e);
   }
-  pruned.model_frame_ = std::move(model_frame_);
-  pruned.scene_frame_ = std::move(scene_frame_);
   // The collector is empty again (its counts stay).
-  model_frame_.clear();
-  scene_frame_.clear();
   model_root_det_.clear();
   scene_root_det_.clear();
   candidates_.clear();
@@ -286,14 +271,13 @@ PrunedHypotheses HypothesisCollector::TakePruned() {
 double PrunedHypotheses::max_rotation_variance(int i) const {
   // The rotation block of Ad(mu_s) F Ad(mu_s)^T is R_s F_rr R_s^T: F_rr's eigenvalues.
   const Entry& e = entries_[i];
-  return MaxEigenvalueSymmetric3(model_frame_[e.model_frame].bottomRightCorner<3, 3>() +
-                                 scene_frame_[e.scene_frame].bottomRightCorner<3, 3>());
+  return MaxEigenvalueSymmetric3(e.model_frame->bottomRightCorner<3, 3>() +
+                                 e.scene_frame->bottomRightCorner<3, 3>());
 }
 
 Matrix6d PrunedHypotheses::covariance(int i) const {
   const Entry& e = entries_[i];
-  return PairCovariance(kind_, *e.model, model_frame_[e.model_frame], *e.scene,
-                        scene_frame_[e.scene_frame]);
+  return PairCovariance(kind_, *e.model, *e.model_frame, *e.scene, *e.scene_frame);
 }
 
 PoseGaussian PrunedHypotheses::Hypothesis(int i) const {

@@ -56,13 +56,13 @@ class PrunedHypotheses : public ModeSource {
   struct Entry {
     const PoseGaussian* model = nullptr;
     const PoseGaussian* scene = nullptr;
-    int model_frame = 0, scene_frame = 0;  // into model_frame_, scene_frame_
+    const Matrix6d* model_frame = nullptr;  // their covariances in their own frames
+    const Matrix6d* scene_frame = nullptr;
     double weight = 0;
     Pose mean;
     double log_peak = 0;
   };
   MixtureKind kind_ = MixtureKind::kMopg;
-  std::vector<Matrix6d> model_frame_, scene_frame_;
   std::vector<Entry> entries_;
 };
 
@@ -108,9 +108,7 @@ class HypothesisCollector {
     int word, model, scene;  // index into words_, component indices in the word's mixtures
   };
   std::vector<Word> words_;
-  // Per component: the covariance in its own frame (CapFrameCovariance) and det(S)^(1/6).
-  std::vector<Matrix6d> model_frame_, scene_frame_;
-  std::vector<double> model_root_det_, scene_root_det_;
+  std::vector<double> model_root_det_, scene_root_det_;  // det(S)^(1/6) per component
   std::vector<Candidate> candidates_;
   std::vector<double> peaks_;           // the peak of each candidate's hypothesis
   std::vector<long long> pair_index_;   // its pair's index in CrossCorrelate's order (ties)

@@ -333,6 +333,7 @@ PoseMixture::Cache PoseMixture::MakeCache(const PoseGaussian& gaussian) const {
   Cache cache;
   cache.precision = Symmetrized(llt.solve(Matrix6d::Identity()));
   cache.log_det = LogDet(llt);
+  cache.frame_covariance = CapFrameCovariance(kind_, gaussian.mean, gaussian.covariance);
   if (kind_ == MixtureKind::kMog6d) {
     cache.position_var_trace = gaussian.covariance.topLeftCorner<3, 3>().trace();
   } else {

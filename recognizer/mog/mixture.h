@@ -122,6 +122,10 @@ class PoseMixture {
   double TotalWeight() const;
   bool empty() const { return components_.empty(); }
   double Density(const Pose& x) const;  // sum_i w_i N_i(x)  (unnormalised by total weight)
+  // Per component, kept up to date for the correlation: log |S| and the covariance in the
+  // component's own frame (CapFrameCovariance).
+  double log_det(int i) const { return caches_[i].log_det; }
+  const Matrix6d& frame_covariance(int i) const { return caches_[i].frame_covariance; }
 
  private:
   // What the repeated tests need per component, refreshed whenever the component changes.
@@ -129,6 +133,7 @@ class PoseMixture {
     Matrix6d precision;            // covariance^-1
     double log_det = 0;            // log |covariance|
     double position_var_trace = 0; // trace of the (first-order) covariance of the mean's position
+    Matrix6d frame_covariance;     // CapFrameCovariance(kind, mean, covariance)
   };
   Cache MakeCache(const PoseGaussian& gaussian) const;
   // Index of the best merge partner of `candidate` (excluding `skip`), or -1.

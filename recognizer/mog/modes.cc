@@ -32,13 +32,15 @@ struct Prepared {
   double log_coefficient = 0;  // log(w / sqrt((2 pi)^6 |S|))
   Pose mean;
   Pose mean_inverse;  // kMopg: Log(x * mu^-1)
-  Vector6d mean_vector;  // kMog6d: v(mu)
-  // A cheap reject before the 6-D residual: the Mahalanobis distance is at least the rotation
-  // block's, which is at least |e_rot|^2 / max eigenvalue of that block. Components whose rotation
-  // residual alone puts them beyond kRejectMahalanobis2 contribute below exp(-kReject / 2).
-  double max_rotation_var = 0;   // largest eigenvalue of the rotation block, rad^2
-  double min_abs_quaternion_dot = 0;  // kMopg: |q_x . q_mu| below this means beyond the bound
+  Vector6d mean_vector;  // kMog6d only: v(mu)
+  double max_rotation_var = -1;  // largest eigenvalue of the rotation block, rad^2; -1 = not yet
 };
+
+// A cheap reject before the 6-D residual: the Mahalanobis distance is at least the rotation
+// block's, which is at least theta^2 / max eigenvalue of that block (theta = 2 acos|q_x . q_mu|).
+// Components whose rotation residual alone puts them beyond kRejectMahalanobis2 contribute below
+// exp(-kReject / 2): below this |q_x . q_mu| they are left out.
+double MinAbsQuaternionDot(double max_rotation_var);
 
 // The precisions of a component, computed when a climb first reaches it.
 struct Precisions {
@@ -47,6 +49,11 @@ struct Precisions {
 };
 
 constexpr double kRejectMahalanobis2 = 50.0;  // exp(-25) ~ 1e-11 of the component's peak
+
+double MinAbsQuaternionDot(double max_rotation_var) {
+  const double max_angle = std::sqrt(kRejectMahalanobis2 * std::max(max_rotation_var, 0.0));
+  return max_angle >= std::numbers::pi ? -1.0 : std::cos(0.5 * max_angle);
+}
 
 // Components sorted by the grid cell of their mean translation, so that the components of a cell
 // are contiguous (with their translations and rotations side by side for the first tests); a
@@ -63,16 +70,18 @@ class TranslationGrid {
     for (std::size_t k = 0; k < keyed.size(); ++k) {
       const Prepared& c = components[keyed[k].second];
       entries_.push_back({c.mean.translation(), c.mean.rotation().coeffs(),
-                          c.min_abs_quaternion_dot, keyed[k].second});
+                          std::numeric_limits<double>::quiet_NaN(), keyed[k].second});
       if (k == 0 || keyed[k].first != keyed[k - 1].first)
         cells_.emplace(keyed[k].first, std::pair<int, int>(int(k), int(k)));
       cells_[keyed[k].first].second = int(k) + 1;
     }
   }
   // Indices of components within radius_m of point and (kMopg, when rotation is given) not
-  // beyond the rotation bound, cell by cell in a fixed order (determinism).
+  // beyond the rotation bound, cell by cell in a fixed order (determinism). min_abs_dot(i) gives
+  // a component's bound (MinAbsQuaternionDot) the first time it is within the radius.
+  template <typename MinAbsDot>
   void Query(const Eigen::Vector3d& point, const Eigen::Quaterniond* rotation, double radius_m,
-             std::vector<int>* out) const {
+             MinAbsDot&& min_abs_dot, std::vector<int>* out) {
     out->clear();
     const Eigen::Vector3i center = Cell(point);
     const double radius2 = radius_m * radius_m;
@@ -83,9 +92,12 @@ class TranslationGrid {
           const auto it = cells_.find(Key(center + Eigen::Vector3i(dx, dy, dz)));
           if (it == cells_.end()) continue;
           for (int k = it->second.first; k < it->second.second; ++k) {
-            const Entry& e = entries_[k];
+            Entry& e = entries_[k];
             if ((e.translation - point).squaredNorm() > radius2) continue;
-            if (rotation && std::abs(q.dot(e.quaternion)) < e.min_abs_quaternion_dot) continue;
+            if (rotation) {
+              if (std::isnan(e.min_abs_quaternion_dot)) e.min_abs_quaternion_dot = min_abs_dot(e.index);
+              if (std::abs(q.dot(e.quaternion)) < e.min_abs_quaternion_dot) continue;
+            }
             out->push_back(e.index);
           }
         }
@@ -97,7 +109,7 @@ class TranslationGrid {
   struct Entry {
     Eigen::Vector3d translation;
     Eigen::Vector4d quaternion;  // coefficients (x, y, z, w)
-    double min_abs_quaternion_dot;
+    double min_abs_quaternion_dot;  // NaN until first needed
     int index;
   };
   Eigen::Vector3i Cell(const Eigen::Vector3d& p) const {
@@ -132,17 +144,19 @@ class ModeSearch {
       p.log_coefficient = mixture.log_peak(i);
       p.mean = mixture.mean(i);
       p.mean_inverse = p.mean.Inverse();
-      p.mean_vector = Mog6dVector(p.mean);
-      p.max_rotation_var = mixture.max_rotation_variance(i);
-      // The relative angle theta = 2 acos|q_x . q_mu|; reject when theta^2 > bound * var.
-      const double max_angle = std::sqrt(kRejectMahalanobis2 * std::max(p.max_rotation_var, 0.0));
-      p.min_abs_quaternion_dot = max_angle >= std::numbers::pi ? -1.0 : std::cos(0.5 * max_angle);
+      if (kind == MixtureKind::kMog6d) p.mean_vector = Mog6dVector(p.mean);
       prepared_.push_back(p);
     }
     grid_ = std::make_unique<TranslationGrid>(prepared_, options.neighbourhood_m);
   }
 
   const std::vector<Prepared>& prepared() const { return prepared_; }
+
+  double MaxRotationVar(int i) {
+    if (prepared_[i].max_rotation_var < 0)
+      prepared_[i].max_rotation_var = mixture_.max_rotation_variance(i);
+    return prepared_[i].max_rotation_var;
+  }
 
   const Precisions& PrecisionsOf(int i) {
     if (!has_precisions_[i]) {
@@ -163,12 +177,12 @@ class ModeSearch {
     Evaluation result;
     const bool mopg = kind_ == MixtureKind::kMopg;
     grid_->Query(x.translation(), mopg ? &x.rotation() : nullptr, options_.neighbourhood_m,
-                 &neighbours_);
+                 [this](int i) { return MinAbsQuaternionDot(MaxRotationVar(i)); }, &neighbours_);
     const Vector6d x_vector = mopg ? Vector6d::Zero() : Mog6dVector(x);
     for (int i : neighbours_) {
       const Prepared& p = prepared_[i];
       if (!mopg && (x_vector.tail<3>() - p.mean_vector.tail<3>()).squaredNorm() >
-                       kRejectMahalanobis2 * p.max_rotation_var) {
+                       kRejectMahalanobis2 * MaxRotationVar(i)) {
         continue;
       }
       const Precisions& precisions = PrecisionsOf(i);
@@ -336,14 +350,25 @@ std::vector<Mode> FindModes(MixtureKind kind, const ModeSource& mixture,
   // Cells are 6-D: translation, and the rotation vector in bins of kStartRotationCellRad, so that
   // poses at one place with different rotations (symmetries, two objects) start separately.
   constexpr double kStartRotationCellRad = 20 * std::numbers::pi / 180;
-  std::vector<std::pair<std::array<int, 6>, int>> keyed;  // (cell, component)
+  // The cell as one 64-bit key, its fields in order of significance (translation cells clamped
+  // to 16 bits, 819 m at 2.5 cm; rotation cells need 5), so keys sort as the cells would.
+  auto field = [](int v, int bits) {
+    const int half = 1 << (bits - 1);
+    return static_cast<std::uint64_t>(std::clamp(v, -half, half - 1) + half);
+  };
+  std::vector<std::pair<std::uint64_t, int>> keyed;  // (cell, component)
   keyed.reserve(mixture.size());
   for (int i = 0; i < mixture.size(); ++i) {
     if (mixture.weight(i) < kMinStartWeightFraction * max_weight) continue;
     const Eigen::Vector3i c = (prepared[i].mean.translation() / cell_m).array().floor().cast<int>();
-    const Eigen::Vector3i r =
-        (prepared[i].mean_vector.tail<3>() / kStartRotationCellRad).array().floor().cast<int>();
-    keyed.push_back({{c.x(), c.y(), c.z(), r.x(), r.y(), r.z()}, i});
+    const Eigen::Vector3d rotation_vector = kind == MixtureKind::kMog6d
+                                                ? Eigen::Vector3d(prepared[i].mean_vector.tail<3>())
+                                                : So3Log(prepared[i].mean.rotation());
+    const Eigen::Vector3i r = (rotation_vector / kStartRotationCellRad).array().floor().cast<int>();
+    const std::uint64_t key = field(c.x(), 16) << 47 | field(c.y(), 16) << 31 |
+                              field(c.z(), 16) << 15 | field(r.x(), 5) << 10 |
+                              field(r.y(), 5) << 5 | field(r.z(), 5);
+    keyed.push_back({key, i});
   }
   std::sort(keyed.begin(), keyed.end());  // by cell, then component index
   std::vector<Cell> ranked;
