@@ -171,8 +171,8 @@ class ModeSearch {
 
   // Density and the sums of the fixed point at x (hessian only when asked: it is the costly part).
   // Components beyond kRejectMahalanobis2 are left out, whichever test finds it: the marginal
-  // Mahalanobis distance of the rotation residual (cheap, before the translation's Jacobian) is
-  // at most the full one.
+  // Mahalanobis distance of the rotation residual (bounded below cheaply, before the logarithm)
+  // is at most the full one.
   Evaluation Evaluate(const Pose& x, bool with_hessian) {
     Evaluation result;
     const bool mopg = kind_ == MixtureKind::kMopg;
@@ -187,8 +187,11 @@ class ModeSearch {
       }
       const Precisions& precisions = PrecisionsOf(i);
       if (mopg) {
-        const Eigen::Vector3d phi = So3Log(x.rotation() * p.mean_inverse.rotation());
-        if (phi.dot(precisions.rotation_precision * phi) > kRejectMahalanobis2) continue;
+        // The rotation residual is phi = (theta / sin(theta / 2)) v with v the vector part of
+        // q_x q_mu^-1 and theta in [0, pi], so |phi|_A^2 >= 4 |v|_A^2: a lower bound of the
+        // rotation marginal without the angle's atan2.
+        const Eigen::Vector3d v = (x.rotation() * p.mean_inverse.rotation()).vec();
+        if (4 * v.dot(precisions.rotation_precision * v) > kRejectMahalanobis2) continue;
       }
       const Vector6d e = mopg ? (x * p.mean_inverse).Log() : Vector6d(x_vector - p.mean_vector);
       const Vector6d lambda_e = precisions.precision * e;
