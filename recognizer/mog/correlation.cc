@@ -169,7 +169,10 @@ void HypothesisCollector::Add(const PoseMixture& model, const PoseMixture& scene
   word.scene_offset = scene_root_det_.size();
   // det(S)^(1/6), the same for the frame covariance (det Ad = 1).
   for (int i = 0; i < int(ms.size()); ++i) model_root_det_.push_back(std::exp(model.log_det(i) / 6));
-  for (int j = 0; j < int(ss.size()); ++j) scene_root_det_.push_back(std::exp(scene.log_det(j) / 6));
+  for (int j = 0; j < int(ss.size()); ++j) {
+    scene_root_det_.push_back(std::exp(scene.log_det(j) / 6));
+    scene_weight_.push_back(ss[j].weight);
+  }
   words_.push_back(word);
   pairs_ += (long long)ms.size() * (long long)ss.size();
 }
@@ -181,11 +184,12 @@ void HypothesisCollector::ForEachPair(Visit&& visit) const {
     const auto& ss = word.scene->components();
     const double* model_root = model_root_det_.data() + word.model_offset;
     const double* scene_root = scene_root_det_.data() + word.scene_offset;
+    const double* scene_weight = scene_weight_.data() + word.scene_offset;
     long long pair = word.first_pair;
     for (std::size_t i = 0; i < ms.size(); ++i) {
       const double model_weight = ms[i].weight;
       for (std::size_t j = 0; j < ss.size(); ++j, ++pair) {
-        const double weight = model_weight * ss[j].weight * word.weight_scale;
+        const double weight = model_weight * scene_weight[j] * word.weight_scale;
         const double root = model_root[i] + scene_root[j];
         visit(word, i, j, pair, weight * kInvNorm / (root * root * root) * kMargin);
       }
@@ -259,6 +263,7 @@ PrunedHypotheses HypothesisCollector::TakePruned() {
   }
   // The collector is empty again (its counts stay).
   model_root_det_.clear();
+  scene_weight_.clear();
   scene_root_det_.clear();
   candidates_.clear();
   peaks_.clear();

@@ -109,6 +109,7 @@ class HypothesisCollector {
   };
   std::vector<Word> words_;
   std::vector<double> model_root_det_, scene_root_det_;  // det(S)^(1/6) per component
+  std::vector<double> scene_weight_;  // the scene components' weights, side by side
   std::vector<Candidate> candidates_;
   std::vector<double> peaks_;           // the peak of each candidate's hypothesis
   std::vector<long long> pair_index_;   // its pair's index in CrossCorrelate's order (ties)

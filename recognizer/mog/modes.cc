@@ -9,7 +9,6 @@
 #include <numbers>
 #include <sstream>
 #include <string>
-#include <unordered_map>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -55,25 +54,92 @@ double MinAbsQuaternionDot(double max_rotation_var) {
   return max_angle >= std::numbers::pi ? -1.0 : std::cos(0.5 * max_angle);
 }
 
+// A map from 64-bit cell keys to dense slots 0, 1, 2, ... in order of first insertion, by open
+// addressing (std::unordered_map allocates a node per cell; these maps take thousands of cells
+// per mode search).
+class CellTable {
+ public:
+  explicit CellTable(std::size_t expected) {
+    std::size_t capacity = 16;
+    while (capacity < 2 * expected) capacity *= 2;
+    keys_.assign(capacity, 0);
+    slots_.assign(capacity, -1);
+    mask_ = capacity - 1;
+  }
+  // The key's slot, a new one (size() before the call) if it was not there.
+  int Insert(std::uint64_t key) {
+    std::size_t at = Hash(key) & mask_;
+    while (slots_[at] >= 0 && keys_[at] != key) at = (at + 1) & mask_;
+    if (slots_[at] < 0) {
+      if (2 * (size_ + 1) > keys_.size()) Grow();
+      at = Hash(key) & mask_;
+      while (slots_[at] >= 0) at = (at + 1) & mask_;
+      keys_[at] = key;
+      slots_[at] = size_++;
+    }
+    return slots_[at];
+  }
+  int Find(std::uint64_t key) const {  // -1 if absent
+    for (std::size_t at = Hash(key) & mask_;; at = (at + 1) & mask_) {
+      if (slots_[at] < 0) return -1;
+      if (keys_[at] == key) return slots_[at];
+    }
+  }
+  int size() const { return size_; }
+
+ private:
+  static std::size_t Hash(std::uint64_t key) { return static_cast<std::size_t>(Mix(key)); }
+  static std::uint64_t Mix(std::uint64_t x) {  // SplitMix64's finalizer
+    x ^= x >> 30;
+    x *= 0xbf58476d1ce4e5b9ULL;
+    x ^= x >> 27;
+    x *= 0x94d049bb133111ebULL;
+    return x ^ (x >> 31);
+  }
+  void Grow() {
+    std::vector<std::uint64_t> keys = std::move(keys_);
+    std::vector<int> slots = std::move(slots_);
+    keys_.assign(2 * keys.size(), 0);
+    slots_.assign(2 * keys.size(), -1);
+    mask_ = keys_.size() - 1;
+    for (std::size_t k = 0; k < keys.size(); ++k) {
+      if (slots[k] < 0) continue;
+      std::size_t at = Hash(keys[k]) & mask_;
+      while (slots_[at] >= 0) at = (at + 1) & mask_;
+      keys_[at] = keys[k];
+      slots_[at] = slots[k];
+    }
+  }
+  std::vector<std::uint64_t> keys_;
+  std::vector<int> slots_;  // -1 = empty
+  std::size_t mask_ = 0;
+  int size_ = 0;
+};
+
 // Components sorted by the grid cell of their mean translation, so that the components of a cell
 // are contiguous (with their translations and rotations side by side for the first tests); a
 // query visits the 27 cells around the point, so only nearby components are touched.
 class TranslationGrid {
  public:
-  TranslationGrid(const std::vector<Prepared>& components, double cell_m) : cell_m_(cell_m) {
-    std::vector<std::pair<std::uint64_t, int>> keyed;
-    keyed.reserve(components.size());
-    for (int i = 0; i < static_cast<int>(components.size()); ++i)
-      keyed.emplace_back(Key(Cell(components[i].mean.translation())), i);
-    std::sort(keyed.begin(), keyed.end());  // by cell, then index: deterministic
-    entries_.reserve(keyed.size());
-    for (std::size_t k = 0; k < keyed.size(); ++k) {
-      const Prepared& c = components[keyed[k].second];
-      entries_.push_back({c.mean.translation(), c.mean.rotation().coeffs(),
-                          std::numeric_limits<double>::quiet_NaN(), keyed[k].second});
-      if (k == 0 || keyed[k].first != keyed[k - 1].first)
-        cells_.emplace(keyed[k].first, std::pair<int, int>(int(k), int(k)));
-      cells_[keyed[k].first].second = int(k) + 1;
+  TranslationGrid(const std::vector<Prepared>& components, double cell_m)
+      : cell_m_(cell_m), cells_(components.size()) {
+    // Counting sort by cell: a cell's components stay in index order (deterministic).
+    const int n = static_cast<int>(components.size());
+    std::vector<int> slot(n);
+    std::vector<int> counts;
+    for (int i = 0; i < n; ++i) {
+      slot[i] = cells_.Insert(Key(Cell(components[i].mean.translation())));
+      if (slot[i] == int(counts.size())) counts.push_back(0);
+      ++counts[slot[i]];
+    }
+    begin_.assign(counts.size() + 1, 0);
+    for (std::size_t c = 0; c < counts.size(); ++c) begin_[c + 1] = begin_[c] + counts[c];
+    entries_.resize(n);
+    std::vector<int> next(begin_.begin(), begin_.end() - 1);
+    for (int i = 0; i < n; ++i) {
+      const Prepared& p = components[i];
+      entries_[next[slot[i]]++] = {p.mean.translation(), p.mean.rotation().coeffs(),
+                                   std::numeric_limits<double>::quiet_NaN(), i};
     }
   }
   // Indices of components within radius_m of point and (kMopg, when rotation is given) not
@@ -89,9 +155,9 @@ class TranslationGrid {
     for (int dx = -1; dx <= 1; ++dx) {
       for (int dy = -1; dy <= 1; ++dy) {
         for (int dz = -1; dz <= 1; ++dz) {
-          const auto it = cells_.find(Key(center + Eigen::Vector3i(dx, dy, dz)));
-          if (it == cells_.end()) continue;
-          for (int k = it->second.first; k < it->second.second; ++k) {
+          const int cell = cells_.Find(Key(center + Eigen::Vector3i(dx, dy, dz)));
+          if (cell < 0) continue;
+          for (int k = begin_[cell]; k < begin_[cell + 1]; ++k) {
             Entry& e = entries_[k];
             if ((e.translation - point).squaredNorm() > radius2) continue;
             if (rotation) {
@@ -121,7 +187,8 @@ class TranslationGrid {
   }
   double cell_m_;
   std::vector<Entry> entries_;
-  std::unordered_map<std::uint64_t, std::pair<int, int>> cells_;  // key -> [begin, end)
+  CellTable cells_;
+  std::vector<int> begin_;  // a cell's entries are [begin_[slot], begin_[slot + 1])
 };
 
 struct Evaluation {
@@ -353,14 +420,14 @@ std::vector<Mode> FindModes(MixtureKind kind, const ModeSource& mixture,
   // Cells are 6-D: translation, and the rotation vector in bins of kStartRotationCellRad, so that
   // poses at one place with different rotations (symmetries, two objects) start separately.
   constexpr double kStartRotationCellRad = 20 * std::numbers::pi / 180;
-  // The cell as one 64-bit key, its fields in order of significance (translation cells clamped
-  // to 16 bits, 819 m at 2.5 cm; rotation cells need 5), so keys sort as the cells would.
+  // The cell as one 64-bit key (translation cells clamped to 16 bits, 819 m at 2.5 cm; rotation
+  // cells need 5).
   auto field = [](int v, int bits) {
     const int half = 1 << (bits - 1);
     return static_cast<std::uint64_t>(std::clamp(v, -half, half - 1) + half);
   };
-  std::vector<std::pair<std::uint64_t, int>> keyed;  // (cell, component)
-  keyed.reserve(mixture.size());
+  CellTable cell_slot(mixture.size());  // cell key -> index into ranked
+  std::vector<Cell> ranked;
   for (int i = 0; i < mixture.size(); ++i) {
     if (mixture.weight(i) < kMinStartWeightFraction * max_weight) continue;
     const Eigen::Vector3i c = (prepared[i].mean.translation() / cell_m).array().floor().cast<int>();
@@ -371,22 +438,20 @@ std::vector<Mode> FindModes(MixtureKind kind, const ModeSource& mixture,
     const std::uint64_t key = field(c.x(), 16) << 47 | field(c.y(), 16) << 31 |
                               field(c.z(), 16) << 15 | field(r.x(), 5) << 10 |
                               field(r.y(), 5) << 5 | field(r.z(), 5);
-    keyed.push_back({key, i});
-  }
-  std::sort(keyed.begin(), keyed.end());  // by cell, then component index
-  std::vector<Cell> ranked;
-  for (std::size_t k = 0; k < keyed.size(); ++k) {
-    if (k == 0 || keyed[k].first != keyed[k - 1].first) ranked.emplace_back();
-    Cell& cell = ranked.back();
-    const int i = keyed[k].second;
+    const int slot = cell_slot.Insert(key);
+    if (slot == int(ranked.size())) ranked.emplace_back();
+    Cell& cell = ranked[slot];
     cell.peak_sum += std::exp(prepared[i].log_coefficient);
     if (cell.best < 0 || prepared[i].log_coefficient > prepared[cell.best].log_coefficient)
-      cell.best = i;  // ties keep the lower index (i increases within a cell)
+      cell.best = i;  // ties keep the lower index (i increases)
   }
-  std::sort(ranked.begin(), ranked.end(), [](const Cell& a, const Cell& b) {
+  // The best cells; best is unique per cell, so the order is total.
+  const auto higher = [](const Cell& a, const Cell& b) {
     return a.peak_sum > b.peak_sum || (a.peak_sum == b.peak_sum && a.best < b.best);
-  });
-  if (static_cast<int>(ranked.size()) > options.max_starts) ranked.resize(options.max_starts);
+  };
+  const std::size_t kept = std::min(ranked.size(), std::size_t(options.max_starts));
+  std::partial_sort(ranked.begin(), ranked.begin() + kept, ranked.end(), higher);
+  ranked.resize(kept);
   std::vector<int> starts;
   for (const Cell& cell : ranked) starts.push_back(cell.best);
 
