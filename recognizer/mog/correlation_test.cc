@@ -1,5 +1,6 @@
 #include "recognizer/mog/correlation.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -7,6 +8,7 @@
 #include <vector>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <gtest/gtest.h>
 
 #include "core/error.h"
@@ -265,6 +267,65 @@ TEST(HypothesisCollectorTest, EqualsCorrelatingEveryPairThenPruning) {
         EXPECT_LT(collector.evaluated(), pairs) << "the bound skipped nothing";
       }
     }
+  }
+}
+
+// The mode search reads the survivors lazily (covariances built when a climb reaches them); it
+// must find what it finds on the same hypotheses held in full, and here the known transform.
+TEST(PrunedHypothesesTest, LazyModesEqualModesOfTheFullMixture) {
+  std::mt19937_64 rng = TestRng(9);
+  for (MixtureKind kind : {MixtureKind::kMog6d, MixtureKind::kMopg}) {
+    const Pose world_from_object(
+        Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized())),
+        Eigen::Vector3d(0.2, -0.1, 0.9));
+    std::vector<PoseMixture> models, scenes;
+    for (int word = 0; word < 5; ++word) {
+      std::vector<PoseGaussian> m(20), s;
+      for (PoseGaussian& c : m) {
+        c.weight = UniformIn(rng, 0.5, 2);
+        c.mean = Pose::Random(rng, 0.08);
+        c.covariance = KeypointCovariance(0.003, 5 * kDegToRad);
+        // The scene sees each model keypoint where the object puts it, and clutter besides.
+        s.push_back(TransformGaussian(kind, world_from_object, c));
+        PoseGaussian clutter = c;
+        clutter.mean = Pose::Random(rng, 0.5);
+        s.push_back(clutter);
+      }
+      models.emplace_back(kind);
+      scenes.emplace_back(kind);
+      models.back().SetComponents(m);
+      scenes.back().SetComponents(s);
+    }
+    CorrelationOptions options;
+    options.max_hypotheses = 500;
+    HypothesisCollector collector(kind, options);
+    for (std::size_t w = 0; w < models.size(); ++w) collector.Add(models[w], scenes[w], 0.5);
+    const PrunedHypotheses pruned = collector.TakePruned();
+    ASSERT_EQ(pruned.size(), 500);
+    const std::vector<PoseGaussian> full = pruned.All();
+    for (int i = 0; i < pruned.size(); ++i) {
+      EXPECT_NEAR(pruned.max_rotation_variance(i),
+                  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(
+                      full[i].covariance.bottomRightCorner<3, 3>())
+                      .eigenvalues()
+                      .maxCoeff(),
+                  1e-9 * pruned.max_rotation_variance(i));
+      EXPECT_NEAR(pruned.log_peak(i), std::log(PeakValue(full[i])), 1e-9);
+    }
+    const std::vector<Mode> lazy = FindModes(kind, pruned, ModeOptions());
+    const std::vector<Mode> whole = FindModes(kind, full, ModeOptions());
+    ASSERT_EQ(lazy.size(), whole.size());
+    ASSERT_FALSE(lazy.empty());
+    // Modes of equal density (clutter of equal weights) may come in either order.
+    for (std::size_t k = 0; k < lazy.size(); ++k) {
+      const bool found = std::any_of(whole.begin(), whole.end(), [&](const Mode& other) {
+        return PosesNear(lazy[k].pose, other.pose, 1e-9, 1e-9) &&
+               std::abs(lazy[k].density - other.density) <= 1e-9 * other.density;
+      });
+      EXPECT_TRUE(found) << "lazy mode " << k << " is not among the full mixture's";
+    }
+    EXPECT_TRUE(PosesNear(lazy[0].pose, world_from_object, 1e-3, 1e-3))
+        << MixtureKindName(kind) << ": the best mode is not the transform";
   }
 }
 
