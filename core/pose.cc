@@ -27,20 +27,6 @@ Eigen::Matrix3d LeftJacobianSo3(const Eigen::Vector3d& phi) {
   return Eigen::Matrix3d::Identity() + a * k + b * k * k;
 }
 
-// V(phi)^-1 = I - K/2 + (1/th^2)(1 - th sin th / (2 (1 - cos th))) K^2.
-Eigen::Matrix3d InverseLeftJacobianSo3(const Eigen::Vector3d& phi) {
-  const double theta = phi.norm();
-  const Eigen::Matrix3d k = Hat(phi);
-  double c;
-  if (theta < kSmallAngle) {
-    c = 1.0 / 12.0 + theta * theta / 720.0;
-  } else {
-    const double half = 0.5 * theta;  // th sin th / (2 (1 - cos th)) = (th/2) cot(th/2)
-    c = (1.0 - half * std::cos(half) / std::sin(half)) / (theta * theta);
-  }
-  return Eigen::Matrix3d::Identity() - 0.5 * k + c * k * k;
-}
-
 }  // namespace
 
 Eigen::Matrix3d Hat(const Eigen::Vector3d& v) {
@@ -95,10 +81,28 @@ Pose Pose::Exp(const Vector6d& xi) {
   return Pose(So3Exp(phi), LeftJacobianSo3(phi) * rho);
 }
 
+// rho = V(phi)^-1 t with V^-1 = I - K/2 + c K^2, K = [phi]x,
+// c = (1/th^2)(1 - (th/2) cot(th/2)); cot(th/2) = w / |v| comes from the quaternion itself, and
+// the products are cross products (the mode search takes hundreds of thousands of these).
 Vector6d Pose::Log() const {
-  const Eigen::Vector3d phi = So3Log(rotation_);
+  Eigen::Quaterniond q = rotation_.normalized();
+  if (q.w() < 0) q.coeffs() = -q.coeffs();  // same rotation, angle in [0, pi]
+  const Eigen::Vector3d v = q.vec();
+  const double sin_half = v.norm();
+  Eigen::Vector3d phi;
+  double c;
+  if (sin_half < 1e-10) {
+    phi = 2.0 * v / q.w();  // as So3Log
+    c = 1.0 / 12.0 + phi.squaredNorm() / 720.0;
+  } else {
+    const double theta = 2.0 * std::atan2(sin_half, q.w());
+    phi = theta / sin_half * v;
+    c = theta < kSmallAngle ? 1.0 / 12.0 + theta * theta / 720.0
+                            : (1.0 - 0.5 * theta * q.w() / sin_half) / (theta * theta);
+  }
+  const Eigen::Vector3d k_t = phi.cross(translation_);
   Vector6d xi;
-  xi.head<3>() = InverseLeftJacobianSo3(phi) * translation_;
+  xi.head<3>() = translation_ - 0.5 * k_t + c * phi.cross(k_t);
   xi.tail<3>() = phi;
   return xi;
 }
