@@ -265,7 +265,7 @@ int main(int argc, char** argv) {
   recognize_cmd->add_option("--recognize-every", recognize.recognize_every, "0: once per scene, after its last frame, detections reported in every image (default); N: online, after every N frames");
   recognize_cmd->add_flag("--single-frame", recognize.single_frame, "every frame its own scene (no camera poses needed)");
   recognize_cmd->add_option("--scenes", recognize.scene_ids, "scene ids (default all)")->delimiter(',');
-  recognize_cmd->add_option("--max-hypotheses", recognize.max_hypotheses, "hypotheses kept per model after the correlation (default 20000)");
+  recognize_cmd->add_option("--max-hypotheses", recognize.max_hypotheses, "hypotheses kept per model after the correlation (default 10000)");
   recognize_cmd->add_option("--min-score", recognize.min_score, "report modes scoring at least this times the calibrated threshold (default 1)");
   recognize_cmd->add_option("--objects", recognize.obj_ids, "obj_ids of the models to use (default all)")->delimiter(',');
   recognize_cmd->add_option("--threads", recognize.threads, "threads, 0 = one per core");
@@ -282,7 +282,7 @@ int main(int argc, char** argv) {
   compare_cmd->add_option("--seed", compare.seed, "seed of the random rigid transforms (default 0)");
   compare_cmd->add_option("--max-translation", compare.max_translation_m, "their translation range, m (default 0.5)");
   compare_cmd->add_option("--json", compare.out_json, "also write the figures as JSON");
-  compare_cmd->add_option("--max-hypotheses", compare.max_hypotheses, "hypotheses kept per model after the correlation (default 20000)");
+  compare_cmd->add_option("--max-hypotheses", compare.max_hypotheses, "hypotheses kept per model after the correlation (default 10000)");
   compare_cmd->add_option("--threads", compare.threads, "threads, 0 = one per core");
   compare_cmd->add_flag("--quiet", compare.quiet, "no progress bar");
   compare_cmd->callback([&] { run = [&] { posebench::tools::RunCompareModels(compare, std::cout); return 0; }; });

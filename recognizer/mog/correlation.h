@@ -13,7 +13,7 @@ namespace posebench::recognizer {
 struct CorrelationOptions {
   double min_relative_peak = 1e-3;  // [0, 1): drop hypotheses whose peak weight*density-at-mean is
                                     // below this fraction of the largest
-  int max_hypotheses = 20000;       // >= 1: keep at most this many (highest peaks), per Prune call
+  int max_hypotheses = 10000;       // >= 1: keep at most this many (highest peaks), per Prune call
   void Check() const;               // throws InputError naming the bad field
 };
 

@@ -104,17 +104,17 @@ std::optional<MixtureKind> ParseMixtureKind(std::string_view name) {
   return std::nullopt;
 }
 
-bool LogDetSpd6(const Matrix6d& s, double* log_det) {
-  // Lower triangle of the factor, row by row; only the lower triangle of s is read.
-  double l[6][6];
-  double diagonal_product = 1;
+namespace {
+
+// The lower Cholesky factor of s (only its lower triangle is read); false if s is not positive
+// definite.
+bool Cholesky6(const Matrix6d& s, double l[6][6]) {
   for (int j = 0; j < 6; ++j) {
     double d = s(j, j);
     for (int k = 0; k < j; ++k) d -= l[j][k] * l[j][k];
     if (!(d > 0)) return false;
     const double root = std::sqrt(d);
     l[j][j] = root;
-    diagonal_product *= root;
     const double inverse = 1 / root;
     for (int i = j + 1; i < 6; ++i) {
       double v = s(i, j);
@@ -122,6 +122,15 @@ bool LogDetSpd6(const Matrix6d& s, double* log_det) {
       l[i][j] = v * inverse;
     }
   }
+  return true;
+}
+
+}  // namespace
+
+bool LogDetSpd6(const Matrix6d& s, double* log_det) {
+  double l[6][6];
+  if (!Cholesky6(s, l)) return false;
+  const double diagonal_product = l[0][0] * l[1][1] * l[2][2] * l[3][3] * l[4][4] * l[5][5];
   // The product of the six pivots stays within double's range for any covariance in use here;
   // where it would not, the sum of their logs does.
   if (diagonal_product > 1e-300 && diagonal_product < 1e300) {
@@ -130,6 +139,29 @@ bool LogDetSpd6(const Matrix6d& s, double* log_det) {
     double sum = 0;
     for (int j = 0; j < 6; ++j) sum += std::log(l[j][j]);
     *log_det = 2 * sum;
+  }
+  return true;
+}
+
+bool InverseSpd6(const Matrix6d& s, Matrix6d* inverse) {
+  double l[6][6];
+  if (!Cholesky6(s, l)) return false;
+  // m = L^-1 (lower triangular), then S^-1 = m^T m.
+  double m[6][6] = {};
+  for (int j = 0; j < 6; ++j) {
+    m[j][j] = 1 / l[j][j];
+    for (int i = j + 1; i < 6; ++i) {
+      double v = 0;
+      for (int k = j; k < i; ++k) v -= l[i][k] * m[k][j];
+      m[i][j] = v / l[i][i];
+    }
+  }
+  for (int a = 0; a < 6; ++a) {
+    for (int b = 0; b <= a; ++b) {
+      double v = 0;
+      for (int k = a; k < 6; ++k) v += m[k][a] * m[k][b];
+      (*inverse)(a, b) = (*inverse)(b, a) = v;
+    }
   }
   return true;
 }

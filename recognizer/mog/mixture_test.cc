@@ -47,6 +47,31 @@ double RelativeFrobenius(const Matrix6d& estimate, const Matrix6d& truth) {
   return (estimate - truth).norm() / truth.norm();
 }
 
+// The written-out factorization must agree with Eigen's on covariances of the recognizer's scales
+// (mm and degrees: entries from 1e-8 to 1e-2) and refuse what is not positive definite.
+TEST(Spd6Test, LogDetAndInverseAgreeWithEigen) {
+  std::mt19937_64 rng = TestRng(31);
+  for (int trial = 0; trial < 200; ++trial) {
+    const Matrix6d s =
+        RandomCovariance(rng, UniformIn(rng, 1e-4, 1e-1), UniformIn(rng, 1e-3, 0.5));
+    double log_det = 0;
+    ASSERT_TRUE(LogDetSpd6(s, &log_det));
+    EXPECT_NEAR(log_det, std::log(s.determinant()), 1e-9 * std::abs(log_det)) << trial;
+    Matrix6d inverse;
+    ASSERT_TRUE(InverseSpd6(s, &inverse));
+    EXPECT_EQ(inverse, inverse.transpose());
+    const Matrix6d eigen_inverse = s.llt().solve(Matrix6d::Identity());
+    EXPECT_LT((inverse - eigen_inverse).norm(), 1e-9 * eigen_inverse.norm()) << trial;
+  }
+  Matrix6d indefinite = Matrix6d::Identity();
+  indefinite(4, 4) = -1e-6;
+  double log_det = 0;
+  Matrix6d inverse;
+  EXPECT_FALSE(LogDetSpd6(indefinite, &log_det));
+  EXPECT_FALSE(InverseSpd6(indefinite, &inverse));
+  EXPECT_FALSE(LogDetSpd6(Matrix6d::Zero(), &log_det));
+}
+
 TEST(MixtureKindTest, NamesRoundTrip) {
   for (MixtureKind kind : kKinds) EXPECT_EQ(ParseMixtureKind(MixtureKindName(kind)), kind);
   EXPECT_EQ(MixtureKindName(MixtureKind::kMopg), "mopg");

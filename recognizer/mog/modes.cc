@@ -228,8 +228,8 @@ class ModeSearch {
   const Precisions& PrecisionsOf(int i) {
     if (!has_precisions_[i]) {
       const Matrix6d covariance = mixture_.covariance(i);
-      const Matrix6d precision = covariance.llt().solve(Matrix6d::Identity());
-      precisions_[i].precision = 0.5 * (precision + precision.transpose());
+      POSEBENCH_CHECK(InverseSpd6(covariance, &precisions_[i].precision))
+          << "covariance is not positive definite";
       precisions_[i].rotation_precision = covariance.bottomRightCorner<3, 3>().inverse();
       has_precisions_[i] = true;
     }
