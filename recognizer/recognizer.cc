@@ -1,6 +1,7 @@
 #include "recognizer/recognizer.h"
 
 #include <algorithm>
+#include <numeric>
 #include <chrono>
 #include <cstring>
 #include <cmath>
@@ -260,7 +261,20 @@ std::vector<Detection> Recognizer::Recognize(const SceneModel& scene,
   const std::vector<int> candidates = Candidates(scene);
   std::vector<std::vector<Detection>> per_candidate(candidates.size());
   std::vector<CorrelationCost> costs(candidates.size());
-  ParallelFor(int(candidates.size()), options_.threads, [&](int c) {
+  // The costliest candidates first (by component pairs), so that the threads finish together;
+  // each writes its own outputs, merged in candidate order below.
+  std::vector<long long> pairs(candidates.size(), 0);
+  for (std::size_t c = 0; c < candidates.size(); ++c) {
+    const ObjectModel& model = models_[std::size_t(candidates[c])];
+    for (std::size_t w = 0; w < model.words.size(); ++w)
+      pairs[c] += (long long)model.words[w].components().size() *
+                  (long long)scene.words()[w].components().size();
+  }
+  std::vector<int> order(candidates.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return pairs[a] > pairs[b]; });
+  ParallelFor(int(candidates.size()), options_.threads, [&](int k) {
+    const int c = order[std::size_t(k)];
     const ObjectModel& model = models_[std::size_t(candidates[std::size_t(c)])];
     if (model.alpha <= 0) return;
     const std::vector<Mode> modes =
