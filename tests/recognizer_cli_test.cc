@@ -156,6 +156,25 @@ TEST_F(RecognizerCliTest, RecognizeFindsEachObjectInItsSequenceAndEvaluateScores
   EXPECT_FALSE(metrics.empty());
 }
 
+// The benchmark prints both model sets' times and their ratio; it asserts no time.
+TEST_F(RecognizerCliTest, BenchRecognizePrintsBothSetsAndTheirRatio) {
+  CommandResult r = RunPosebench("bench recognize --split train --subset 1 --repeats 1 --models " +
+                                 testing::ShellQuoted(Dir() / "models_mopg") + " --data " +
+                                 testing::ShellQuoted(Dir() / "second"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("6 scene models"), std::string::npos) << r.out;
+  EXPECT_TRUE(std::regex_search(r.out, std::regex(R"(against all 3 models: [0-9.]+ ms per call)")))
+      << r.out;
+  EXPECT_TRUE(std::regex_search(r.out, std::regex(R"(baseline, the first 1 models: [0-9.]+ ms)")))
+      << r.out;
+  EXPECT_TRUE(std::regex_search(r.out, std::regex(R"(ratio all/baseline: [0-9.]+ in time for 3\.00)")))
+      << r.out;
+  r = RunPosebench("bench recognize --subset 0 --models " + testing::ShellQuoted(Dir() / "models_mopg") +
+                   " --data " + testing::ShellQuoted(Dir() / "second"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--subset"), std::string::npos) << r.err;
+}
+
 TEST_F(RecognizerCliTest, BadInputsAreOneLineErrors) {
   TempDir dir;
   // A models folder with no models.

@@ -348,6 +348,16 @@ int main(int argc, char** argv) {
   bench_scene_cmd->add_option("--threads", bench_scene.threads, "threads of the timed run, 0 = one per core");
   bench_scene_cmd->callback([&] { run = [&] { return posebench::sim::RunSceneBenchmark(bench_scene, std::cout); }; });
 
+  posebench::tools::RecognizeBenchmarkOptions bench_recognize;
+  auto* bench_recognize_cmd = bench_cmd->add_subcommand("recognize", "one Recognize call on each scene model of a dataset, against every model and against the first 10");
+  bench_recognize_cmd->add_option("--models", bench_recognize.models_dir, "models folder from posebench train")->required();
+  bench_recognize_cmd->add_option("--data", bench_recognize.data_dir, "BOP dataset with camera poses")->required();
+  bench_recognize_cmd->add_option("--split", bench_recognize.split, "split (default test)");
+  bench_recognize_cmd->add_option("--subset", bench_recognize.subset, "models of the baseline, the first by obj_id (default 10)");
+  bench_recognize_cmd->add_option("--repeats", bench_recognize.repeats, "rounds over the scenes; medians are printed (default 5)");
+  bench_recognize_cmd->add_option("--threads", bench_recognize.threads, "threads, 0 = one per core");
+  bench_recognize_cmd->callback([&] { run = [&] { return posebench::tools::RunRecognizeBenchmark(bench_recognize, std::cout); }; });
+
   // CLI11 would report a mistyped subcommand as "a subcommand is required"; say what is wrong.
   const auto known = app.get_subcommands(
       [&](CLI::App* sub) { return argc > 1 && sub->check_name(argv[1]); });
