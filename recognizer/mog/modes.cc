@@ -14,6 +14,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "core/error.h"
+#include "core/random.h"
 
 namespace posebench::recognizer {
 namespace {
@@ -88,14 +89,7 @@ class CellTable {
   int size() const { return size_; }
 
  private:
-  static std::size_t Hash(std::uint64_t key) { return static_cast<std::size_t>(Mix(key)); }
-  static std::uint64_t Mix(std::uint64_t x) {  // SplitMix64's finalizer
-    x ^= x >> 30;
-    x *= 0xbf58476d1ce4e5b9ULL;
-    x ^= x >> 27;
-    x *= 0x94d049bb133111ebULL;
-    return x ^ (x >> 31);
-  }
+  static std::size_t Hash(std::uint64_t key) { return static_cast<std::size_t>(Mix64(key)); }
   void Grow() {
     std::vector<std::uint64_t> keys = std::move(keys_);
     std::vector<int> slots = std::move(slots_);
