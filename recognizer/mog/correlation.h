@@ -38,7 +38,7 @@ void PruneHypotheses(MixtureKind kind, const CorrelationOptions& options,
 // The hypotheses that survive a correlation's pruning, sorted by decreasing peak (ties by pair
 // order), as PruneHypotheses returns them. Weights, means and peaks are known at once; a
 // covariance is built when asked for, since the mode search reaches about one in ten of them.
-// Refers to the correlated mixtures, which must outlive it.
+// Refers to the correlated mixtures, which must outlive it unchanged.
 class PrunedHypotheses : public ModeSource {
  public:
   PrunedHypotheses() = default;
@@ -80,7 +80,7 @@ class PrunedHypotheses : public ModeSource {
 class HypothesisCollector {
  public:
   HypothesisCollector(MixtureKind kind, const CorrelationOptions& options);
-  // Records the pairs of one word; model and scene must outlive what Take returns.
+  // Records the pairs of one word; model and scene must outlive, unchanged, what Take returns.
   void Add(const PoseMixture& model, const PoseMixture& scene, double weight_scale);
   PrunedHypotheses TakePruned();
   std::vector<PoseGaussian> Take() { return TakePruned().All(); }
