@@ -310,6 +310,33 @@ std::vector<Detection> Recognizer::Recognize(const SceneModel& scene,
 // ---------------------------------------------------------------------------------------------
 // Calibration
 
+double ThresholdFromScores(const std::vector<double>& true_scores,
+                           const std::vector<double>& false_scores) {
+  if (true_scores.empty())  // no false score passes (0 without any score: not calibrated)
+    return false_scores.empty() ? 0 : *std::max_element(false_scores.begin(), false_scores.end());
+  const double true_q10 = Quantile(true_scores, 0.10);
+  if (false_scores.empty()) return 0.5 * true_q10;
+  const double false_q99 = Quantile(false_scores, 0.99);
+  if (true_q10 > false_q99) return std::sqrt(true_q10 * false_q99);
+  // Overlapping: the best Youden's J within [q10 true, q99 false]; ties go to the lowest.
+  std::vector<double> candidates = {true_q10, false_q99};
+  for (const auto* scores : {&true_scores, &false_scores})
+    for (double v : *scores)
+      if (v >= true_q10 && v <= false_q99) candidates.push_back(v);
+  std::sort(candidates.begin(), candidates.end());
+  double kappa = 0, best_j = -2;
+  for (double threshold : candidates) {
+    if (threshold <= 0) continue;
+    const double j = FractionAtLeast(true_scores, threshold) -
+                     FractionAtLeast(false_scores, threshold * (1 + 1e-12));
+    if (j > best_j) {
+      best_j = j;
+      kappa = threshold;
+    }
+  }
+  return kappa;
+}
+
 CalibrationSummary CalibrateThresholds(std::vector<ObjectModel>* models,
                                        const std::vector<CalibrationScene>& views,
                                        const RecognizerOptions& options) {
@@ -359,27 +386,7 @@ CalibrationSummary CalibrateThresholds(std::vector<ObjectModel>* models,
   summary.false_scores = int(false_scores.size());
   summary.true_q10 = Quantile(true_scores, 0.10);
   summary.false_q99 = Quantile(false_scores, 0.99);
-  double kappa = 0;
-  if (false_scores.empty()) {
-    kappa = 0.5 * summary.true_q10;
-  } else if (summary.true_q10 > summary.false_q99) {
-    kappa = std::sqrt(summary.true_q10 * summary.false_q99);
-  } else {
-    // Overlapping: the threshold of best Youden's J = TPR - FPR among the observed scores.
-    std::vector<double> candidates = true_scores;
-    candidates.insert(candidates.end(), false_scores.begin(), false_scores.end());
-    std::sort(candidates.begin(), candidates.end());
-    double best_j = -2;
-    for (double threshold : candidates) {
-      if (threshold <= 0) continue;
-      const double j = FractionAtLeast(true_scores, threshold) -
-                       FractionAtLeast(false_scores, threshold * (1 + 1e-12));
-      if (j > best_j) {
-        best_j = j;
-        kappa = threshold;
-      }
-    }
-  }
+  const double kappa = ThresholdFromScores(true_scores, false_scores);
   summary.kappa = kappa;
   for (ObjectModel& model : *models) model.alpha = kappa * std::max(1, model.ComponentCount());
   summary.train_true_positive_rate = FractionAtLeast(true_scores, kappa);

@@ -211,6 +211,16 @@ struct CalibrationSummary {
   double true_q10 = 0, false_q99 = 0;  // of score / complexity
   double train_true_positive_rate = 0, train_false_positive_rate = 0;
 };
+// kappa from the calibration's true and false scores (each score / complexity). Where the true
+// scores' 10 % quantile lies above the false scores' 99 % quantile, their geometric mean; where
+// they overlap, the threshold of best Youden's J = TPR - FPR among the observed scores and the two
+// quantiles, within [q10 true, q99 false]. The threshold so moves continuously as the two
+// distributions come to overlap (unrestricted, J's best can jump far: a 1.7 % shift of q10 once
+// lowered kappa by 30 %). Half q10 of the true scores when there are no false scores; the
+// largest false score when there are no true ones (0 when there is neither).
+double ThresholdFromScores(const std::vector<double>& true_scores,
+                           const std::vector<double>& false_scores);
+
 // Sets every model's alpha (seed 000 sec. 2.3: proportional to the model's complexity). Each
 // calibration scene is correlated with every model; the best mode of the right model within
 // (2 cm, 15 deg) of the truth is a true score, the best other mode of each model a false score

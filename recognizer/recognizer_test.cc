@@ -2,6 +2,10 @@
 // scene model, cross-correlation, modes, thresholds, files), with known answers.
 #include "recognizer/recognizer.h"
 
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
 #include <fstream>
 #include <numbers>
 
@@ -107,6 +111,45 @@ class RecognizerTest : public ::testing::TestWithParam<MixtureKind> {
   std::vector<ObjectModel> models_;
   CalibrationSummary calibration_;
 };
+
+// The threshold rule: the geometric mean of the two quantiles while they separate, the best
+// Youden J within them once they overlap, and no jump in between.
+TEST(ThresholdFromScoresTest, SeparatedOverlappingAndContinuousBetween) {
+  std::vector<double> falses;
+  for (int i = 0; i < 600; ++i) falses.push_back(1000.0 + 100.0 * std::sin(0.37 * i));  // <= 1100
+  std::vector<double> trues;
+  for (int i = 0; i < 60; ++i) trues.push_back(2000.0 + 20.0 * i);
+  const double q10 = 2000.0 + 20.0 * 5.9;  // interpolated 10 % quantile of trues
+  double q99 = 0;
+  {
+    std::vector<double> sorted = falses;
+    std::sort(sorted.begin(), sorted.end());
+    const double position = 0.99 * 599;
+    const auto low = std::size_t(position);
+    q99 = sorted[low] + (position - double(low)) * (sorted[low + 1] - sorted[low]);
+  }
+  EXPECT_NEAR(ThresholdFromScores(trues, falses), std::sqrt(q10 * q99), 1e-9 * q10);
+
+  // Shift the true scores down through the boundary (q10 crosses q99 at a shift of about 1018):
+  // kappa moves continuously, and once they overlap it stays between the two quantiles.
+  double previous = -1;
+  for (double shift = 950; shift <= 1040; shift += 2) {
+    std::vector<double> shifted = trues;
+    for (double& v : shifted) v -= shift;
+    const double kappa = ThresholdFromScores(shifted, falses);
+    if (previous > 0) EXPECT_LT(std::abs(kappa - previous), 0.03 * previous) << shift;
+    previous = kappa;
+  }
+  std::vector<double> overlapping = trues;
+  for (double& v : overlapping) v -= 1100;  // q10 at 1018, below the false scores' q99
+  const double kappa = ThresholdFromScores(overlapping, falses);
+  EXPECT_GE(kappa, q10 - 1100) << "below the true scores' 10 % quantile";
+  EXPECT_LE(kappa, q99) << "above the false scores' 99 % quantile";
+
+  EXPECT_EQ(ThresholdFromScores({}, {}), 0);
+  EXPECT_DOUBLE_EQ(ThresholdFromScores({}, falses), *std::max_element(falses.begin(), falses.end()));
+  EXPECT_DOUBLE_EQ(ThresholdFromScores(trues, {}), 0.5 * q10);
+}
 
 TEST_P(RecognizerTest, CalibrationSeparatesTrueAndFalseScores) {
   EXPECT_GT(calibration_.kappa, 0);
