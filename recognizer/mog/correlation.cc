@@ -96,17 +96,29 @@ std::vector<int> Survivors(const CorrelationOptions& options, const std::vector<
   if (n == 0) return order;
   const double max_peak = *std::max_element(p.begin(), p.end());
   const double threshold = options.min_relative_peak * max_peak;
-  order.reserve(n);
+  // Sorted as (peak, key, index) records side by side, not through the index (cache misses).
+  struct Record {
+    double peak;
+    long long key;
+    int index;
+  };
+  std::vector<Record> records;
+  records.reserve(n);
   for (int i = 0; i < n; ++i) {
-    if (p[i] >= threshold) order.push_back(i);
+    if (p[i] >= threshold) records.push_back({p[i], key[i], i});
   }
   // The key as the tie-break makes the order total, hence independent of the sort algorithm.
-  auto higher = [&](int a, int b) { return p[a] > p[b] || (p[a] == p[b] && key[a] < key[b]); };
-  if (static_cast<int>(order.size()) > options.max_hypotheses) {
-    std::nth_element(order.begin(), order.begin() + options.max_hypotheses, order.end(), higher);
-    order.resize(options.max_hypotheses);
+  auto higher = [](const Record& a, const Record& b) {
+    return a.peak > b.peak || (a.peak == b.peak && a.key < b.key);
+  };
+  if (static_cast<int>(records.size()) > options.max_hypotheses) {
+    std::nth_element(records.begin(), records.begin() + options.max_hypotheses, records.end(),
+                     higher);
+    records.resize(options.max_hypotheses);
   }
-  if (sorted) std::sort(order.begin(), order.end(), higher);
+  if (sorted) std::sort(records.begin(), records.end(), higher);
+  order.reserve(records.size());
+  for (const Record& r : records) order.push_back(r.index);
   return order;
 }
 

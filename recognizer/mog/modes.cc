@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <deque>
 #include <array>
 #include <limits>
 #include <memory>
@@ -198,8 +199,7 @@ class ModeSearch {
       : kind_(kind), options_(options), mixture_(mixture) {
     const int n = mixture.size();
     prepared_.reserve(n);
-    precisions_.resize(n);
-    has_precisions_.assign(n, false);
+    precision_slot_.assign(n, -1);
     for (int i = 0; i < n; ++i) {
       Prepared p;
       p.log_coefficient = mixture.log_peak(i);
@@ -220,14 +220,17 @@ class ModeSearch {
   }
 
   const Precisions& PrecisionsOf(int i) {
-    if (!has_precisions_[i]) {
+    if (precision_slot_[i] < 0) {
+      // Slots in order of first use: only the components reached take memory (a deque keeps
+      // the references handed out valid).
+      precision_slot_[i] = static_cast<int>(precisions_.size());
+      Precisions& p = precisions_.emplace_back();
       const Matrix6d covariance = mixture_.covariance(i);
-      POSEBENCH_CHECK(InverseSpd6(covariance, &precisions_[i].precision))
+      POSEBENCH_CHECK(InverseSpd6(covariance, &p.precision))
           << "covariance is not positive definite";
-      precisions_[i].rotation_precision = covariance.bottomRightCorner<3, 3>().inverse();
-      has_precisions_[i] = true;
+      p.rotation_precision = covariance.bottomRightCorner<3, 3>().inverse();
     }
-    return precisions_[i];
+    return precisions_[precision_slot_[i]];
   }
 
   // Density and the sums of the fixed point at x (hessian only when asked: it is the costly part).
@@ -314,8 +317,8 @@ class ModeSearch {
   ModeOptions options_;
   const ModeSource& mixture_;
   std::vector<Prepared> prepared_;
-  std::vector<Precisions> precisions_;  // valid where has_precisions_
-  std::vector<bool> has_precisions_;
+  std::deque<Precisions> precisions_;
+  std::vector<int> precision_slot_;  // per component: its index in precisions_, -1 = not yet
   std::unique_ptr<TranslationGrid> grid_;
   std::vector<int> neighbours_;  // scratch
 };
