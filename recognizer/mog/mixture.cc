@@ -128,17 +128,30 @@ bool Cholesky6(const Matrix6d& s, double l[6][6]) {
 }  // namespace
 
 bool LogDetSpd6(const Matrix6d& s, double* log_det) {
-  double l[6][6];
-  if (!Cholesky6(s, l)) return false;
-  const double diagonal_product = l[0][0] * l[1][1] * l[2][2] * l[3][3] * l[4][4] * l[5][5];
-  // The product of the six pivots stays within double's range for any covariance in use here;
-  // where it would not, the sum of their logs does.
-  if (diagonal_product > 1e-300 && diagonal_product < 1e300) {
-    *log_det = 2 * std::log(diagonal_product);
+  // LDL^T by elimination on the lower triangle, without square roots: |S| = prod of the pivots.
+  double a[6][6];
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j <= i; ++j) a[i][j] = s(i, j);
+  double pivots[6];
+  for (int k = 0; k < 6; ++k) {
+    const double d = a[k][k];
+    if (!(d > 0)) return false;
+    pivots[k] = d;
+    const double inverse = 1 / d;
+    for (int i = k + 1; i < 6; ++i) {
+      const double f = a[i][k] * inverse;
+      for (int j = k + 1; j <= i; ++j) a[i][j] -= f * a[j][k];
+    }
+  }
+  const double product = pivots[0] * pivots[1] * pivots[2] * pivots[3] * pivots[4] * pivots[5];
+  // The product stays within double's range for any covariance in use here; where it would not,
+  // the sum of the logs does.
+  if (product > 1e-300 && product < 1e300) {
+    *log_det = std::log(product);
   } else {
     double sum = 0;
-    for (int j = 0; j < 6; ++j) sum += std::log(l[j][j]);
-    *log_det = 2 * sum;
+    for (double d : pivots) sum += std::log(d);
+    *log_det = sum;
   }
   return true;
 }

@@ -68,12 +68,12 @@ double MergeFidelity(MixtureKind kind, const PoseGaussian& a, const PoseGaussian
                      const PoseGaussian& merged);
 
 // Helpers the recognizer may reuse.
-// log |S| of a symmetric 6x6 matrix by a Cholesky factorization written out for this size (the
+// log |S| of a symmetric 6x6 matrix by an LDL^T factorization written out for this size (the
 // correlation and the mode search take hundreds of thousands per recognition; Eigen's LLT loops
 // over dynamic blocks and costs several times more). False when S is not positive definite.
 bool LogDetSpd6(const Matrix6d& s, double* log_det);
-// S^-1 (symmetric) of a symmetric positive definite 6x6 matrix, by the same factorization; false
-// when S is not positive definite.
+// S^-1 (symmetric) of a symmetric positive definite 6x6 matrix, by a Cholesky factorization
+// written out likewise; false when S is not positive definite.
 bool InverseSpd6(const Matrix6d& s, Matrix6d* inverse);
 // v(T) = (t, So3Log(R)) of kMog6d, and its inverse (|rotation vector| < pi).
 Vector6d Mog6dVector(const Pose& pose);
