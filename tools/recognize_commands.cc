@@ -41,6 +41,18 @@ double SecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
+// The camera pose of an image, which a scene model needs; else an error naming the scene's
+// scene_camera.json (`advice` is appended to the reason).
+Pose CamFromWorldOrThrow(const BopReader& reader, const std::string& split, int scene_id,
+                         int im_id, const BopFrame& frame, const std::string& advice = "") {
+  if (!frame.cam_from_world)
+    throw InputError(reader.SceneDir(split, scene_id) / "scene_camera.json",
+                     "image " + std::to_string(im_id) +
+                         " has no camera pose (cam_R_w2c, cam_t_w2c); a scene model needs them" +
+                         advice);
+  return *frame.cam_from_world;
+}
+
 std::string SceneKey(int scene_id) {
   char key[16];
   std::snprintf(key, sizeof(key), "%06d", scene_id);
@@ -438,12 +450,8 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
       if (options.single_frame) {
         scene_model.emplace(recognizer_options.kind, words, recognizer_options);
       } else {
-        if (!frame.cam_from_world)
-          throw InputError(reader.SceneDir(options.split, scene_id) / "scene_camera.json",
-                           "image " + std::to_string(im_id) +
-                               " has no camera pose (cam_R_w2c, cam_t_w2c); a scene model needs "
-                               "them, or use --single-frame");
-        cam_from_world = *frame.cam_from_world;
+        cam_from_world = CamFromWorldOrThrow(reader, options.split, scene_id, im_id, frame,
+                                             ", or use --single-frame");
         if (!scene_model) scene_model.emplace(recognizer_options.kind, words, recognizer_options);
       }
       recognizer::eval::ImageStageTiming stages{scene_id, im_id};
@@ -543,14 +551,11 @@ int RunRecognizeBenchmark(const RecognizeBenchmarkOptions& options, std::ostream
     scene_models.emplace_back(recognizer_options.kind, set.vocabulary.size(), recognizer_options);
     for (int im_id : scene.ImageIds()) {
       const BopFrame frame = reader.ReadFrame(options.split, scene, im_id, parts);
-      if (!frame.cam_from_world)
-        throw InputError(reader.SceneDir(options.split, scene_id) / "scene_camera.json",
-                         "image " + std::to_string(im_id) +
-                             " has no camera pose (cam_R_w2c, cam_t_w2c); a scene model needs them");
+      const Pose cam_from_world = CamFromWorldOrThrow(reader, options.split, scene_id, im_id, frame);
       const RgbdFrame rgbd = ToRgbdFrame(reader, options.split, frame, scene_id);
       scene_models.back().AddFrame(
           recognizer::DescribeFrame(rgbd, set.vocabulary, recognizer_options),
-          frame.cam_from_world->Inverse());
+          cam_from_world.Inverse());
       ++frames;
     }
   }

@@ -4,11 +4,9 @@
 #include <bit>
 #include <cstdint>
 #include <cmath>
-#include <numeric>
 #include <sstream>
 #include <string>
 
-#include <Eigen/Cholesky>
 
 #include "core/error.h"
 

@@ -4,7 +4,6 @@
 #include <cmath>
 #include <cstdint>
 #include <deque>
-#include <array>
 #include <limits>
 #include <memory>
 #include <numbers>
