@@ -379,12 +379,15 @@ class RenderWorld::Impl {
       }
   }
 
-  // The full pass: primary packets, then per hit its instance, normal and shaded color, then
-  // (when asked) a packet of occlusion rays from the projector to the hits. Per packet, the
-  // lookups go lane by lane and the arithmetic after them in loops over the 16 lanes, which the
-  // compiler turns into vector code.
+  // The full pass, a strip of 32 x 4 pixels (a row of 8 packets) at a time: primary packets;
+  // their hits copied into the strip's arrays (index row * 32 + column); per hit its normal and
+  // base color (lookups, pixel by pixel); the shading arithmetic in plain loops over the strip,
+  // which the compiler turns into vector code; the strip's rows written out contiguously; then
+  // (when asked) the projector's occlusion rays, packed densely over the strip's lit hits.
   void TraceFullTile(const FrameSetup& f, const std::vector<FrameObject>& frame_objects,
                      const ShadingSetup& s, int tile, FrameImages& out) const {
+    constexpr int kStripWidth = kTileSide, kStripRows = kPacketSide;
+    constexpr int kStrip = kStripWidth * kStripRows;
     RTCIntersectContext context = CoherentContext();
     // Projector rays get the default context: in Embree 3.13.5 a coherent rtcOccluded16 after a
     // coherent rtcIntersect16 on the same thread never returns (and the flag buys these rays
@@ -396,38 +399,68 @@ class RenderWorld::Impl {
     alignas(64) int shadow_valid[16];
     RTCRayHit16 packet;
     RTCRay16 shadow;
-    // Per lane: the camera-frame direction (x, y; z = 1), the smoothed and the geometric normal
-    // in the camera frame (not yet normalized or turned toward the camera), the base color.
-    alignas(64) float dir_x[16], dir_y[16], hit[16];
-    alignas(64) float n_x[16], n_y[16], n_z[16], g_x[16], g_y[16], g_z[16];
-    alignas(64) float base_b[16], base_g[16], base_r[16];
-    alignas(64) float cos_out[16], light[16], color_b[16], color_g[16], color_r[16];
-    alignas(64) float facing[16];
+    // Per strip pixel: the hit's Z (0 where none) and instance id, the camera-frame ray direction
+    // (x, y; z = 1) and the world-frame one, the smoothed and the geometric normal in the camera
+    // frame (not yet normalized or turned toward the camera), the base color.
+    alignas(64) float z_hit[kStrip], dir_x[kStrip], dir_y[kStrip];
+    alignas(64) float world_x[kStrip], world_y[kStrip], world_z[kStrip];
+    alignas(64) float n_x[kStrip], n_y[kStrip], n_z[kStrip], g_x[kStrip], g_y[kStrip],
+        g_z[kStrip];
+    alignas(64) float base_b[kStrip], base_g[kStrip], base_r[kStrip];
+    alignas(64) float cos_out[kStrip], light[kStrip], facing[kStrip];
+    alignas(64) std::uint8_t color_b[kStrip], color_g[kStrip], color_r[kStrip];
+    alignas(64) std::uint16_t id[kStrip];
+    alignas(64) unsigned prim[kStrip];
+    alignas(64) float hit_u[kStrip], hit_v[kStrip];
+    alignas(64) std::int16_t shadow_pixel[16];
     const int num_lights = static_cast<int>(s.light_in_cam.size());
-    for (int by = r.y; by < r.y + r.height; by += kPacketSide)
-      for (int bx = r.x; bx < r.x + r.width; bx += kPacketSide) {
-        FillPrimaryPacket(f, bx, by, valid, packet);
+    const int width = r.width;
+    for (int sy = r.y; sy < r.y + r.height; sy += kStripRows) {
+      const int rows = std::min(kStripRows, r.y + r.height - sy);
+      if (rows < kStripRows || width < kStripWidth) {
+        // At the image's edge: pixels no packet lane covers are misses, computed and not written.
+        std::fill(std::begin(id), std::end(id), 0);
+        std::fill(std::begin(z_hit), std::end(z_hit), kNoDepth);
+      }
+      for (int bx = r.x; bx < r.x + width; bx += kPacketSide) {
+        FillPrimaryPacket(f, bx, sy, valid, packet);
         rtcIntersect16(valid, scene_, &context, &packet);
-
         for (int lane = 0; lane < 16; ++lane) {
-          const int x = bx + lane % kPacketSide, y = by + lane / kPacketSide;
-          dir_x[lane] = (static_cast<float>(x) - f.cx) * f.inv_fx;
-          dir_y[lane] = (static_cast<float>(y) - f.cy) * f.inv_fy;
+          const int col = bx - r.x + (lane & 3), row = lane >> 2;
+          const int i = row * kStripWidth + col;
+          if (!valid[lane]) continue;
           const unsigned object_index = packet.hit.instID[0][lane];
-          if (!valid[lane] || packet.hit.geomID[lane] == RTC_INVALID_GEOMETRY_ID ||
-              object_index == RTC_INVALID_GEOMETRY_ID) {
-            hit[lane] = 0;
-            n_x[lane] = n_y[lane] = g_x[lane] = g_y[lane] = 0;
-            n_z[lane] = g_z[lane] = -1;
-            base_b[lane] = base_g[lane] = base_r[lane] = 0;
+          const bool is_hit = packet.hit.geomID[lane] != RTC_INVALID_GEOMETRY_ID &&
+                              object_index != RTC_INVALID_GEOMETRY_ID;
+          z_hit[i] = is_hit ? packet.ray.tfar[lane] : kNoDepth;
+          id[i] = is_hit ? static_cast<std::uint16_t>(object_index + 1) : 0;
+          prim[i] = packet.hit.primID[lane];
+          hit_u[i] = packet.hit.u[lane];
+          hit_v[i] = packet.hit.v[lane];
+          g_x[i] = packet.hit.Ng_x[lane];
+          g_y[i] = packet.hit.Ng_y[lane];
+          g_z[i] = packet.hit.Ng_z[lane];
+          world_x[i] = packet.ray.dir_x[lane];
+          world_y[i] = packet.ray.dir_y[lane];
+          world_z[i] = packet.ray.dir_z[lane];
+        }
+      }
+
+      for (int row = 0; row < kStripRows; ++row)
+        for (int col = 0; col < kStripWidth; ++col) {
+          const int i = row * kStripWidth + col;
+          dir_x[i] = (static_cast<float>(r.x + col) - f.cx) * f.inv_fx;
+          dir_y[i] = (static_cast<float>(sy + row) - f.cy) * f.inv_fy;
+          if (id[i] == 0) {
+            n_x[i] = n_y[i] = g_x[i] = g_y[i] = 0;
+            n_z[i] = g_z[i] = -1;
+            base_b[i] = base_g[i] = base_r[i] = 0;
             continue;
           }
-          hit[lane] = 1;
-          const FrameObject& object = frame_objects[object_index];
+          const FrameObject& object = frame_objects[id[i] - 1];
           const MeshRecord& m = *object.mesh;
-          const unsigned prim = packet.hit.primID[lane];
-          const PackedTriangle& t = m.triangles[prim];
-          const float u = packet.hit.u[lane], v = packet.hit.v[lane], w = 1.0f - u - v;
+          const PackedTriangle& t = m.triangles[prim[i]];
+          const float u = hit_u[i], v = hit_v[i], w = 1.0f - u - v;
           const PackedVertex& a = m.vertices[t.vertex[0]];
           const PackedVertex& b = m.vertices[t.vertex[1]];
           const PackedVertex& c = m.vertices[t.vertex[2]];
@@ -440,14 +473,13 @@ class RenderWorld::Impl {
           // Embree's geometric normal of an instance hit is in the object frame, unnormalized,
           // on the counter-clockwise side: (v1 - v0) x (v2 - v0).
           const Eigen::Vector3f g =
-              object.cam_from_object_rotation *
-              Eigen::Vector3f(packet.hit.Ng_x[lane], packet.hit.Ng_y[lane], packet.hit.Ng_z[lane]);
-          n_x[lane] = n.x();
-          n_y[lane] = n.y();
-          n_z[lane] = n.z();
-          g_x[lane] = g.x();
-          g_y[lane] = g.y();
-          g_z[lane] = g.z();
+              object.cam_from_object_rotation * Eigen::Vector3f(g_x[i], g_y[i], g_z[i]);
+          n_x[i] = n.x();
+          n_y[i] = n.y();
+          n_z[i] = n.z();
+          g_x[i] = g.x();
+          g_y[i] = g.y();
+          g_z[i] = g.z();
           const MaterialRecord& material = m.materials[t.material];
           cv::Vec3f base = material.factor_bgr;
           if (material.texture_bgr != nullptr) {
@@ -459,96 +491,121 @@ class RenderWorld::Impl {
             base = base.mul(w * m.vertex_bgr[t.vertex[0]] + u * m.vertex_bgr[t.vertex[1]] +
                             v * m.vertex_bgr[t.vertex[2]]);
           }
-          base_b[lane] = base[0];
-          base_g[lane] = base[1];
-          base_r[lane] = base[2];
+          base_b[i] = base[0];
+          base_g[i] = base[1];
+          base_r[i] = base[2];
         }
 
-        // Two-sided: a back face seen from the camera shades as its front. A smoothed normal
-        // of (near) zero length falls back to the geometric one.
-        for (int i = 0; i < 16; ++i) {
-          const float flip = g_x[i] * dir_x[i] + g_y[i] * dir_y[i] + g_z[i] > 0 ? -1.0f : 1.0f;
-          const float g_length2 = g_x[i] * g_x[i] + g_y[i] * g_y[i] + g_z[i] * g_z[i];
-          const float n_length2 = n_x[i] * n_x[i] + n_y[i] * n_y[i] + n_z[i] * n_z[i];
-          const bool smooth = n_length2 > 1e-12f;
-          const float scale = flip / std::sqrt(std::max(smooth ? n_length2 : g_length2, 1e-30f));
-          n_x[i] = (smooth ? n_x[i] : g_x[i]) * scale;
-          n_y[i] = (smooth ? n_y[i] : g_y[i]) * scale;
-          n_z[i] = (smooth ? n_z[i] : g_z[i]) * scale;
-          g_x[i] *= flip;
-          g_y[i] *= flip;
-          g_z[i] *= flip;
-          const float dir_length2 = dir_x[i] * dir_x[i] + dir_y[i] * dir_y[i] + 1.0f;
-          cos_out[i] = -(n_x[i] * dir_x[i] + n_y[i] * dir_y[i] + n_z[i]) / std::sqrt(dir_length2);
-          light[i] = s.ambient;
-        }
-        for (int l = 0; l < num_lights; ++l) {
-          const Eigen::Vector3f& to_light = s.light_in_cam[l];
-          const float intensity = s.light_intensity[l];
-          for (int i = 0; i < 16; ++i)
-            light[i] += intensity * std::max(0.0f, n_x[i] * to_light.x() + n_y[i] * to_light.y() +
-                                                       n_z[i] * to_light.z());
-        }
-        for (int i = 0; i < 16; ++i) {
-          color_b[i] = std::min(std::max(base_b[i] * light[i] * 255.0f + 0.5f, 0.0f), 255.0f);
-          color_g[i] = std::min(std::max(base_g[i] * light[i] * 255.0f + 0.5f, 0.0f), 255.0f);
-          color_r[i] = std::min(std::max(base_r[i] * light[i] * 255.0f + 0.5f, 0.0f), 255.0f);
-        }
-        if (s.projector_rays) {
-          // The projector lights only the side of the surface it faces; the occlusion ray
-          // decides whether something stands between them.
-          const Eigen::Vector3f& p = s.projector_in_cam;
-          for (int i = 0; i < 16; ++i) {
-            const float z = packet.ray.tfar[i], is_hit = hit[i];
-            const float toward = g_x[i] * (p.x() - z * dir_x[i]) + g_y[i] * (p.y() - z * dir_y[i]) +
-                                 g_z[i] * (p.z() - z);
-            facing[i] = (is_hit > 0) & (toward > 0) ? 1.0f : 0.0f;
-          }
-        }
-
-        bool any_shadow_ray = false;
-        if (s.projector_rays) InitInactiveRays(s.projector_in_world, shadow);
-        for (int lane = 0; lane < 16; ++lane) {
-          shadow_valid[lane] = 0;
-          if (!valid[lane]) continue;
-          const int x = bx + lane % kPacketSide, y = by + lane / kPacketSide;
-          const bool is_hit = hit[lane] > 0;
-          out.depth_m.ptr<float>(y)[x] = is_hit ? packet.ray.tfar[lane] : kNoDepth;
-          out.instance_ids.ptr<std::uint16_t>(y)[x] =
-              is_hit ? static_cast<std::uint16_t>(packet.hit.instID[0][lane] + 1) : 0;
-          out.normals_in_cam.ptr<cv::Vec3f>(y)[x] =
-              is_hit ? cv::Vec3f(n_x[lane], n_y[lane], n_z[lane]) : cv::Vec3f(0, 0, 0);
-          out.cos_incidence.ptr<float>(y)[x] = is_hit ? cos_out[lane] : 0.0f;
-          out.color_bgr.ptr<cv::Vec3b>(y)[x] =
-              is_hit ? cv::Vec3b(static_cast<std::uint8_t>(color_b[lane]),
-                                 static_cast<std::uint8_t>(color_g[lane]),
-                                 static_cast<std::uint8_t>(color_r[lane]))
-                     : s.background_bgr;
-          if (!s.projector_rays) continue;
-          out.projector_visible.ptr<std::uint8_t>(y)[x] = facing[lane] > 0 ? 1 : 0;
-          if (facing[lane] > 0) {
-            shadow_valid[lane] = -1;
-            any_shadow_ray = true;
-            const float z = packet.ray.tfar[lane];
-            // From the projector to the hit: the hit is origin + z * direction.
-            shadow.dir_x[lane] =
-                packet.ray.org_x[lane] + z * packet.ray.dir_x[lane] - s.projector_in_world.x();
-            shadow.dir_y[lane] =
-                packet.ray.org_y[lane] + z * packet.ray.dir_y[lane] - s.projector_in_world.y();
-            shadow.dir_z[lane] =
-                packet.ray.org_z[lane] + z * packet.ray.dir_z[lane] - s.projector_in_world.z();
-            shadow.tfar[lane] = 1.0f - kShadowRayShortening;
-          }
-        }
-        if (any_shadow_ray) {
-          rtcOccluded16(shadow_valid, scene_, &shadow_context, &shadow);
-          for (int lane = 0; lane < 16; ++lane) {
-            // An occluded ray comes back with tfar = -inf.
-            if (shadow_valid[lane] && shadow.tfar[lane] < 0)
-              out.projector_visible.ptr<std::uint8_t>(by + lane / kPacketSide)[bx + lane % 4] = 0;
-          }
+      // Two-sided: a back face seen from the camera shades as its front. A smoothed normal
+      // of (near) zero length falls back to the geometric one.
+      constexpr int n_strip = kStrip;
+      for (int i = 0; i < n_strip; ++i) {
+        const float flip = g_x[i] * dir_x[i] + g_y[i] * dir_y[i] + g_z[i] > 0 ? -1.0f : 1.0f;
+        const float g_length2 = g_x[i] * g_x[i] + g_y[i] * g_y[i] + g_z[i] * g_z[i];
+        const float n_length2 = n_x[i] * n_x[i] + n_y[i] * n_y[i] + n_z[i] * n_z[i];
+        const bool smooth = n_length2 > 1e-12f;
+        const float scale = flip / std::sqrt(std::max(smooth ? n_length2 : g_length2, 1e-30f));
+        n_x[i] = (smooth ? n_x[i] : g_x[i]) * scale;
+        n_y[i] = (smooth ? n_y[i] : g_y[i]) * scale;
+        n_z[i] = (smooth ? n_z[i] : g_z[i]) * scale;
+        g_x[i] *= flip;
+        g_y[i] *= flip;
+        g_z[i] *= flip;
+        const float dir_length2 = dir_x[i] * dir_x[i] + dir_y[i] * dir_y[i] + 1.0f;
+        cos_out[i] = -(n_x[i] * dir_x[i] + n_y[i] * dir_y[i] + n_z[i]) / std::sqrt(dir_length2);
+        light[i] = s.ambient;
+      }
+      for (int l = 0; l < num_lights; ++l) {
+        const Eigen::Vector3f& to_light = s.light_in_cam[l];
+        const float lx = to_light.x(), ly = to_light.y(), lz = to_light.z();
+        const float intensity = s.light_intensity[l];
+        for (int i = 0; i < n_strip; ++i)
+          light[i] += intensity * std::max(0.0f, n_x[i] * lx + n_y[i] * ly + n_z[i] * lz);
+      }
+      for (int i = 0; i < n_strip; ++i) {
+        color_b[i] = static_cast<std::uint8_t>(
+            std::min(std::max(base_b[i] * light[i] * 255.0f + 0.5f, 0.0f), 255.0f));
+        color_g[i] = static_cast<std::uint8_t>(
+            std::min(std::max(base_g[i] * light[i] * 255.0f + 0.5f, 0.0f), 255.0f));
+        color_r[i] = static_cast<std::uint8_t>(
+            std::min(std::max(base_r[i] * light[i] * 255.0f + 0.5f, 0.0f), 255.0f));
+      }
+      if (s.projector_rays) {
+        // The projector lights only the side of the surface it faces; the occlusion ray
+        // decides whether something stands between them.
+        const float px = s.projector_in_cam.x(), py = s.projector_in_cam.y(),
+                    pz = s.projector_in_cam.z();
+        for (int i = 0; i < n_strip; ++i) {
+          const float z = z_hit[i];
+          const float toward =
+              g_x[i] * (px - z * dir_x[i]) + g_y[i] * (py - z * dir_y[i]) + g_z[i] * (pz - z);
+          facing[i] = (id[i] != 0) & (toward > 0) ? 1.0f : 0.0f;
         }
       }
+
+      const cv::Vec3b background = s.background_bgr;
+      for (int row = 0; row < rows; ++row) {
+        const int y = sy + row, o = row * kStripWidth;
+        float* depth_row = out.depth_m.ptr<float>(y) + r.x;
+        std::uint16_t* id_row = out.instance_ids.ptr<std::uint16_t>(y) + r.x;
+        float* normal_row = out.normals_in_cam.ptr<float>(y) + 3 * r.x;
+        float* cos_row = out.cos_incidence.ptr<float>(y) + r.x;
+        std::uint8_t* color_row = out.color_bgr.ptr<std::uint8_t>(y) + 3 * r.x;
+        for (int col = 0; col < width; ++col) {
+          const int i = o + col;
+          const bool is_hit = id[i] != 0;
+          depth_row[col] = z_hit[i];
+          id_row[col] = id[i];
+          normal_row[3 * col] = is_hit ? n_x[i] : 0.0f;
+          normal_row[3 * col + 1] = is_hit ? n_y[i] : 0.0f;
+          normal_row[3 * col + 2] = is_hit ? n_z[i] : 0.0f;
+          cos_row[col] = is_hit ? cos_out[i] : 0.0f;
+          color_row[3 * col] = is_hit ? color_b[i] : background[0];
+          color_row[3 * col + 1] = is_hit ? color_g[i] : background[1];
+          color_row[3 * col + 2] = is_hit ? color_r[i] : background[2];
+        }
+        if (!s.projector_rays) continue;
+        std::uint8_t* lit_row = out.projector_visible.ptr<std::uint8_t>(y) + r.x;
+        for (int col = 0; col < width; ++col) lit_row[col] = facing[o + col] > 0 ? 1 : 0;
+      }
+      if (!s.projector_rays) continue;
+
+      // From the projector to each hit it faces (the hit is origin + z * direction), 16 to a
+      // packet; an occluded ray comes back with tfar = -inf.
+      int lanes = 0;
+      const auto flush = [&] {
+        for (int lane = lanes; lane < 16; ++lane) {
+          shadow_valid[lane] = 0;
+          shadow.dir_x[lane] = 0.0f;
+          shadow.dir_y[lane] = 0.0f;
+          shadow.dir_z[lane] = 1.0f;
+          shadow.tfar[lane] = 0.0f;
+        }
+        rtcOccluded16(shadow_valid, scene_, &shadow_context, &shadow);
+        for (int lane = 0; lane < lanes; ++lane) {
+          if (shadow.tfar[lane] >= 0) continue;
+          const int i = shadow_pixel[lane];
+          out.projector_visible.ptr<std::uint8_t>(sy + i / kStripWidth)[r.x + i % kStripWidth] = 0;
+        }
+        lanes = 0;
+      };
+      InitInactiveRays(s.projector_in_world, shadow);
+      const Eigen::Vector3f& origin = f.cam_center_in_world;
+      for (int row = 0; row < rows; ++row)
+        for (int col = 0; col < width; ++col) {
+          const int i = row * kStripWidth + col;
+          if (!(facing[i] > 0)) continue;
+          const float z = z_hit[i];
+          shadow_valid[lanes] = -1;
+          shadow_pixel[lanes] = static_cast<std::int16_t>(i);
+          shadow.dir_x[lanes] = origin.x() + z * world_x[i] - s.projector_in_world.x();
+          shadow.dir_y[lanes] = origin.y() + z * world_y[i] - s.projector_in_world.y();
+          shadow.dir_z[lanes] = origin.z() + z * world_z[i] - s.projector_in_world.z();
+          shadow.tfar[lanes] = 1.0f - kShadowRayShortening;
+          if (++lanes == 16) flush();
+        }
+      if (lanes > 0) flush();
+    }
   }
 
   // The conservative box of an object's bounding box on the alone-render canvas (frame pixels,
