@@ -4,9 +4,14 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <bit>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <string>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "core/error.h"
 #include "core/parallel.h"
@@ -164,6 +169,48 @@ void InitInactiveRays(const Eigen::Vector3f& origin, RTCRay16& rays) {
     rays.mask[lane] = 0xffffffffu;
     rays.id[lane] = static_cast<unsigned>(lane);
     rays.flags[lane] = 0;
+  }
+}
+
+// n pixels' normals from three arrays into one x y z row; 4 pixels by 4 with SSE shuffles.
+inline void InterleaveNormals(const float* x, const float* y, const float* z, int n, float* out) {
+  int i = 0;
+#if defined(__SSE2__)
+  for (; i + 4 <= n; i += 4) {
+    const __m128 vx = _mm_loadu_ps(x + i), vy = _mm_loadu_ps(y + i), vz = _mm_loadu_ps(z + i);
+    const __m128 xy_low = _mm_unpacklo_ps(vx, vy);   // x0 y0 x1 y1
+    const __m128 xy_high = _mm_unpackhi_ps(vx, vy);  // x2 y2 x3 y3
+    const __m128 z0x1 = _mm_shuffle_ps(vz, xy_low, _MM_SHUFFLE(2, 2, 0, 0));   // z0 z0 x1 x1
+    const __m128 y1z1 = _mm_shuffle_ps(xy_low, vz, _MM_SHUFFLE(1, 1, 3, 3));   // y1 y1 z1 z1
+    const __m128 z2x3 = _mm_shuffle_ps(vz, xy_high, _MM_SHUFFLE(2, 2, 2, 2));  // z2 z2 x3 x3
+    const __m128 y3z3 = _mm_shuffle_ps(xy_high, vz, _MM_SHUFFLE(3, 3, 3, 3));  // y3 y3 z3 z3
+    _mm_storeu_ps(out + 3 * i, _mm_shuffle_ps(xy_low, z0x1, _MM_SHUFFLE(2, 0, 1, 0)));
+    _mm_storeu_ps(out + 3 * i + 4, _mm_shuffle_ps(y1z1, xy_high, _MM_SHUFFLE(1, 0, 2, 0)));
+    _mm_storeu_ps(out + 3 * i + 8, _mm_shuffle_ps(z2x3, y3z3, _MM_SHUFFLE(2, 0, 2, 0)));
+  }
+#endif
+  for (; i < n; ++i) {
+    out[3 * i] = x[i];
+    out[3 * i + 1] = y[i];
+    out[3 * i + 2] = z[i];
+  }
+}
+
+// n pixels' colors (b | g << 8 | r << 16) into one BGR row of bytes; 4 pixels as three 32-bit
+// little-endian words.
+inline void InterleaveColors(const std::uint32_t* bgr, int n, std::uint8_t* out) {
+  int i = 0;
+  if constexpr (std::endian::native == std::endian::little) {
+    for (; i + 4 <= n; i += 4) {
+      const std::uint32_t p0 = bgr[i], p1 = bgr[i + 1], p2 = bgr[i + 2], p3 = bgr[i + 3];
+      const std::uint32_t words[3] = {p0 | p1 << 24, p1 >> 8 | p2 << 16, p2 >> 16 | p3 << 8};
+      std::memcpy(out + 3 * i, words, sizeof(words));
+    }
+  }
+  for (; i < n; ++i) {
+    out[3 * i] = static_cast<std::uint8_t>(bgr[i]);
+    out[3 * i + 1] = static_cast<std::uint8_t>(bgr[i] >> 8);
+    out[3 * i + 2] = static_cast<std::uint8_t>(bgr[i] >> 16);
   }
 }
 
@@ -407,8 +454,8 @@ class RenderWorld::Impl {
     alignas(64) float n_x[kStrip], n_y[kStrip], n_z[kStrip], g_x[kStrip], g_y[kStrip],
         g_z[kStrip];
     alignas(64) float base_b[kStrip], base_g[kStrip], base_r[kStrip];
-    alignas(64) float cos_out[kStrip], light[kStrip], facing[kStrip];
-    alignas(64) std::uint8_t color_b[kStrip], color_g[kStrip], color_r[kStrip];
+    alignas(64) float hit[kStrip], cos_out[kStrip], light[kStrip], facing[kStrip];
+    alignas(64) std::uint32_t bgr[kStrip];  // b | g << 8 | r << 16
     alignas(64) std::uint16_t id[kStrip];
     alignas(64) unsigned prim[kStrip];
     alignas(64) float hit_u[kStrip], hit_v[kStrip];
@@ -451,6 +498,7 @@ class RenderWorld::Impl {
           const int i = row * kStripWidth + col;
           dir_x[i] = (static_cast<float>(r.x + col) - f.cx) * f.inv_fx;
           dir_y[i] = (static_cast<float>(sy + row) - f.cy) * f.inv_fy;
+          hit[i] = id[i] != 0 ? 1.0f : 0.0f;
           if (id[i] == 0) {
             n_x[i] = n_y[i] = g_x[i] = g_y[i] = 0;
             n_z[i] = g_z[i] = -1;
@@ -512,7 +560,13 @@ class RenderWorld::Impl {
         g_y[i] *= flip;
         g_z[i] *= flip;
         const float dir_length2 = dir_x[i] * dir_x[i] + dir_y[i] * dir_y[i] + 1.0f;
-        cos_out[i] = -(n_x[i] * dir_x[i] + n_y[i] * dir_y[i] + n_z[i]) / std::sqrt(dir_length2);
+        const float cos_i = -(n_x[i] * dir_x[i] + n_y[i] * dir_y[i] + n_z[i]) / std::sqrt(dir_length2);
+        // What the images hold where nothing is hit: normal and cosine 0.
+        const bool is_hit = hit[i] > 0;
+        cos_out[i] = is_hit ? cos_i : 0.0f;
+        n_x[i] = is_hit ? n_x[i] : 0.0f;
+        n_y[i] = is_hit ? n_y[i] : 0.0f;
+        n_z[i] = is_hit ? n_z[i] : 0.0f;
         light[i] = s.ambient;
       }
       for (int l = 0; l < num_lights; ++l) {
@@ -522,13 +576,17 @@ class RenderWorld::Impl {
         for (int i = 0; i < n_strip; ++i)
           light[i] += intensity * std::max(0.0f, n_x[i] * lx + n_y[i] * ly + n_z[i] * lz);
       }
+      const float background_b = s.background_bgr[0], background_g = s.background_bgr[1],
+                  background_r = s.background_bgr[2];
       for (int i = 0; i < n_strip; ++i) {
-        color_b[i] = static_cast<std::uint8_t>(
-            std::min(std::max(base_b[i] * light[i] * 255.0f + 0.5f, 0.0f), 255.0f));
-        color_g[i] = static_cast<std::uint8_t>(
-            std::min(std::max(base_g[i] * light[i] * 255.0f + 0.5f, 0.0f), 255.0f));
-        color_r[i] = static_cast<std::uint8_t>(
-            std::min(std::max(base_r[i] * light[i] * 255.0f + 0.5f, 0.0f), 255.0f));
+        const bool is_hit = hit[i] > 0;
+        const float b = std::min(std::max(base_b[i] * light[i] * 255.0f + 0.5f, 0.0f), 255.0f);
+        const float g = std::min(std::max(base_g[i] * light[i] * 255.0f + 0.5f, 0.0f), 255.0f);
+        const float r = std::min(std::max(base_r[i] * light[i] * 255.0f + 0.5f, 0.0f), 255.0f);
+        // Truncated, as the clamped value was before; the background is a whole number.
+        bgr[i] = static_cast<std::uint32_t>(static_cast<int>(is_hit ? b : background_b)) |
+                 static_cast<std::uint32_t>(static_cast<int>(is_hit ? g : background_g)) << 8 |
+                 static_cast<std::uint32_t>(static_cast<int>(is_hit ? r : background_r)) << 16;
       }
       if (s.projector_rays) {
         // The projector lights only the side of the surface it faces; the occlusion ray
@@ -539,11 +597,11 @@ class RenderWorld::Impl {
           const float z = z_hit[i];
           const float toward =
               g_x[i] * (px - z * dir_x[i]) + g_y[i] * (py - z * dir_y[i]) + g_z[i] * (pz - z);
-          facing[i] = (id[i] != 0) & (toward > 0) ? 1.0f : 0.0f;
+          facing[i] = (hit[i] > 0) & (toward > 0) ? 1.0f : 0.0f;
         }
       }
 
-      const cv::Vec3b background = s.background_bgr;
+      // Plain copies and interleavings, which the compiler turns into vector code.
       for (int row = 0; row < rows; ++row) {
         const int y = sy + row, o = row * kStripWidth;
         float* depth_row = out.depth_m.ptr<float>(y) + r.x;
@@ -551,19 +609,11 @@ class RenderWorld::Impl {
         float* normal_row = out.normals_in_cam.ptr<float>(y) + 3 * r.x;
         float* cos_row = out.cos_incidence.ptr<float>(y) + r.x;
         std::uint8_t* color_row = out.color_bgr.ptr<std::uint8_t>(y) + 3 * r.x;
-        for (int col = 0; col < width; ++col) {
-          const int i = o + col;
-          const bool is_hit = id[i] != 0;
-          depth_row[col] = z_hit[i];
-          id_row[col] = id[i];
-          normal_row[3 * col] = is_hit ? n_x[i] : 0.0f;
-          normal_row[3 * col + 1] = is_hit ? n_y[i] : 0.0f;
-          normal_row[3 * col + 2] = is_hit ? n_z[i] : 0.0f;
-          cos_row[col] = is_hit ? cos_out[i] : 0.0f;
-          color_row[3 * col] = is_hit ? color_b[i] : background[0];
-          color_row[3 * col + 1] = is_hit ? color_g[i] : background[1];
-          color_row[3 * col + 2] = is_hit ? color_r[i] : background[2];
-        }
+        for (int col = 0; col < width; ++col) depth_row[col] = z_hit[o + col];
+        for (int col = 0; col < width; ++col) id_row[col] = id[o + col];
+        for (int col = 0; col < width; ++col) cos_row[col] = cos_out[o + col];
+        InterleaveNormals(n_x + o, n_y + o, n_z + o, width, normal_row);
+        InterleaveColors(bgr + o, width, color_row);
         if (!s.projector_rays) continue;
         std::uint8_t* lit_row = out.projector_visible.ptr<std::uint8_t>(y) + r.x;
         for (int col = 0; col < width; ++col) lit_row[col] = facing[o + col] > 0 ? 1 : 0;
