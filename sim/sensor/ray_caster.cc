@@ -52,27 +52,25 @@ struct MaterialRecord {
   const cv::Mat* texture_bgr = nullptr;  // null when untextured (or the mesh has no UVs)
 };
 
-// A mesh's vertex attributes side by side in 16 bytes, so that a hit reads one cache line per
-// vertex and the meshes of a scene stay in cache. Normals as 16-bit fixed point (1/32767 steps:
-// exact for axis-aligned normals, within 2e-5 otherwise).
-struct PackedVertex {
-  std::int16_t normal[3];
-  std::int16_t unused = 0;
-  float uv[2];
+// What shading needs of one triangle, its corners' attributes included, in one cache line: a
+// hit reads one line, which the full pass prefetches while it traces the strip's other packets.
+// Normals as 16-bit fixed point (1/32767 steps: exact for axis-aligned normals, within 2e-5
+// otherwise).
+struct alignas(64) ShadingTriangle {
+  std::int16_t normal[3][3];  // [corner][axis]
+  std::uint16_t unused = 0;
+  std::uint32_t material = 0;
+  float uv[3][2];             // [corner][u, v]
+  std::uint32_t vertex[3];    // for the vertex colors
 };
-
-struct PackedTriangle {
-  std::uint32_t vertex[3];
-  std::uint32_t material;
-};
+static_assert(sizeof(ShadingTriangle) == 64);
 
 struct MeshRecord {
   std::shared_ptr<const Mesh> mesh;
   RTCScene scene = nullptr;
   Eigen::AlignedBox3f box;
-  std::vector<PackedVertex> vertices;
   std::vector<cv::Vec3f> vertex_bgr;  // vertex colors, reordered; empty when the mesh has none
-  std::vector<PackedTriangle> triangles;
+  std::vector<ShadingTriangle> triangles;
   std::vector<MaterialRecord> materials;
   bool vertex_colors = false;
 };
@@ -295,23 +293,23 @@ class RenderWorld::Impl {
     record.mesh = mesh_ptr;
     record.box = mesh.BoundingBox();
     record.vertex_colors = !mesh.vertex_colors.empty();
-    record.vertices.resize(mesh.positions_m.size());
-    for (size_t i = 0; i < mesh.positions_m.size(); ++i) {
-      PackedVertex& v = record.vertices[i];
-      for (int c = 0; c < 3; ++c)
-        v.normal[c] = static_cast<std::int16_t>(
-            std::lround(std::clamp(mesh.normals[i][c], -1.0f, 1.0f) * 32767.0f));
-      v.uv[0] = mesh.uvs.empty() ? 0.0f : mesh.uvs[i].x();
-      v.uv[1] = mesh.uvs.empty() ? 0.0f : mesh.uvs[i].y();
-      if (record.vertex_colors) {
-        const Eigen::Vector3f& rgb = mesh.vertex_colors[i];
+    if (record.vertex_colors) {
+      for (const Eigen::Vector3f& rgb : mesh.vertex_colors)
         record.vertex_bgr.emplace_back(rgb.z(), rgb.y(), rgb.x());
-      }
     }
     record.triangles.resize(mesh.triangles.size());
     for (size_t i = 0; i < mesh.triangles.size(); ++i) {
-      for (int c = 0; c < 3; ++c) record.triangles[i].vertex[c] = mesh.triangles[i][c];
-      record.triangles[i].material = mesh.triangle_materials[i];
+      ShadingTriangle& t = record.triangles[i];
+      t.material = mesh.triangle_materials[i];
+      for (int corner = 0; corner < 3; ++corner) {
+        const std::uint32_t v = mesh.triangles[i][corner];
+        t.vertex[corner] = v;
+        for (int c = 0; c < 3; ++c)
+          t.normal[corner][c] = static_cast<std::int16_t>(
+              std::lround(std::clamp(mesh.normals[v][c], -1.0f, 1.0f) * 32767.0f));
+        t.uv[corner][0] = mesh.uvs.empty() ? 0.0f : mesh.uvs[v].x();
+        t.uv[corner][1] = mesh.uvs.empty() ? 0.0f : mesh.uvs[v].y();
+      }
     }
     for (const Material& material : mesh.materials) {
       MaterialRecord m;
@@ -490,6 +488,8 @@ class RenderWorld::Impl {
           world_x[i] = packet.ray.dir_x[lane];
           world_y[i] = packet.ray.dir_y[lane];
           world_z[i] = packet.ray.dir_z[lane];
+          if (is_hit)
+            __builtin_prefetch(&frame_objects[object_index].mesh->triangles[prim[i]]);
         }
       }
 
@@ -507,16 +507,14 @@ class RenderWorld::Impl {
           }
           const FrameObject& object = frame_objects[id[i] - 1];
           const MeshRecord& m = *object.mesh;
-          const PackedTriangle& t = m.triangles[prim[i]];
+          const ShadingTriangle& t = m.triangles[prim[i]];
           const float u = hit_u[i], v = hit_v[i], w = 1.0f - u - v;
-          const PackedVertex& a = m.vertices[t.vertex[0]];
-          const PackedVertex& b = m.vertices[t.vertex[1]];
-          const PackedVertex& c = m.vertices[t.vertex[2]];
+          const std::int16_t(&normal)[3][3] = t.normal;
           // In units of 1/32767 and not unit length: normalized after the rotation.
           const Eigen::Vector3f normal_in_object(
-              w * a.normal[0] + u * b.normal[0] + v * c.normal[0],
-              w * a.normal[1] + u * b.normal[1] + v * c.normal[1],
-              w * a.normal[2] + u * b.normal[2] + v * c.normal[2]);
+              w * normal[0][0] + u * normal[1][0] + v * normal[2][0],
+              w * normal[0][1] + u * normal[1][1] + v * normal[2][1],
+              w * normal[0][2] + u * normal[1][2] + v * normal[2][2]);
           const Eigen::Vector3f n = object.cam_from_object_rotation * normal_in_object;
           // Embree's geometric normal of an instance hit is in the object frame, unnormalized,
           // on the counter-clockwise side: (v1 - v0) x (v2 - v0).
@@ -532,8 +530,9 @@ class RenderWorld::Impl {
           cv::Vec3f base = material.factor_bgr;
           if (material.texture_bgr != nullptr) {
             const cv::Vec3f texel =
-                SampleBilinearRepeat(*material.texture_bgr, w * a.uv[0] + u * b.uv[0] + v * c.uv[0],
-                                     w * a.uv[1] + u * b.uv[1] + v * c.uv[1]);
+                SampleBilinearRepeat(*material.texture_bgr,
+                                     w * t.uv[0][0] + u * t.uv[1][0] + v * t.uv[2][0],
+                                     w * t.uv[0][1] + u * t.uv[1][1] + v * t.uv[2][1]);
             base = base.mul(texel);
           } else if (m.vertex_colors) {
             base = base.mul(w * m.vertex_bgr[t.vertex[0]] + u * m.vertex_bgr[t.vertex[1]] +
