@@ -143,7 +143,6 @@ void KinectV1Sensor::Apply(const SensorInput& input, int row_begin, int row_end,
   const cv::Mat& depth = input.depth_exact_m;
   const float* depth_data = depth.ptr<float>(0);
   const size_t depth_stride = depth.step1();
-  const auto z_at = [&](int x, int y) { return depth_data[y * depth_stride + x]; };
   const float* cos_data = input.cos_incidence.ptr<float>(0);
   const size_t cos_stride = input.cos_incidence.step1();
   const std::uint8_t* lit_data =
@@ -154,7 +153,9 @@ void KinectV1Sensor::Apply(const SensorInput& input, int row_begin, int row_end,
       u_grazing[kChunkPx], g_color[3 * kChunkPx];
   alignas(64) float q_x[kChunkPx], q_y[kChunkPx], z_sample[kChunkPx], cos_sample[kChunkPx],
       keep[kChunkPx];
-  alignas(64) int s_x[kChunkPx], s_y[kChunkPx];
+  alignas(64) float z00[kChunkPx], z10[kChunkPx], z01[kChunkPx], z11[kChunkPx], lit[kChunkPx];
+  alignas(64) int corner_x[kChunkPx], corner_y[kChunkPx], step_x[kChunkPx], step_y[kChunkPx],
+      near_x[kChunkPx], near_y[kChunkPx];
 
   for (int y = row_begin; y < row_end; ++y) {
     const float* depth_row = depth.ptr<float>(y);
@@ -196,8 +197,27 @@ void KinectV1Sensor::Apply(const SensorInput& input, int row_begin, int row_end,
             std::min(3.0f, lateral_scale * (0.8f + 0.035f * theta / (half_pi - theta)));
         q_x[i] = std::min(std::max(static_cast<float>(x0 + i) + sigma_px * g_x[i], 0.0f), max_x);
         q_y[i] = std::min(std::max(static_cast<float>(y) + sigma_px * g_y[i], 0.0f), max_y);
-        s_x[i] = static_cast<int>(q_x[i] + 0.5f);
-        s_y[i] = static_cast<int>(q_y[i] + 0.5f);
+        // The four pixels around the spot (a, a + step), and which of them is nearest.
+        const int xa = static_cast<int>(q_x[i]), ya = static_cast<int>(q_y[i]);
+        step_x[i] = xa < width - 1 ? 1 : 0;
+        step_y[i] = ya < height - 1 ? 1 : 0;
+        near_x[i] = static_cast<int>(q_x[i] + 0.5f) - xa;
+        near_y[i] = static_cast<int>(q_y[i] + 0.5f) - ya;
+        corner_x[i] = xa;
+        corner_y[i] = ya;
+      }
+
+      // The loads at the spots, pixel by pixel.
+      for (int i = 0; i < n; ++i) {
+        const float* z = depth_data + corner_y[i] * depth_stride + corner_x[i];
+        const size_t dy = step_y[i] * depth_stride;
+        z00[i] = z[0];
+        z10[i] = z[step_x[i]];
+        z01[i] = z[dy];
+        z11[i] = z[dy + step_x[i]];
+        const int sx = corner_x[i] + near_x[i], sy = corner_y[i] + near_y[i];
+        cos_sample[i] = cos_data[sy * cos_stride + sx];
+        lit[i] = !use_projector || lit_data[sy * lit_stride + sx] != 0 ? 1.0f : 0.0f;
       }
 
       // The surface at the shifted spot: the nearest pixel's, or bilinear between the four
@@ -206,22 +226,18 @@ void KinectV1Sensor::Apply(const SensorInput& input, int row_begin, int row_end,
       // is no surface, where the projector does not reach, and (by chance) on edges.
       // (Bitwise logic here: these outcomes are random, so branches would mispredict.)
       for (int i = 0; i < n; ++i) {
-        const int sx = s_x[i], sy = s_y[i];
-        const float zs = z_at(sx, sy);
+        const float zs = near_y[i] ? (near_x[i] ? z11[i] : z01[i]) : (near_x[i] ? z10[i] : z00[i]);
         const float tolerance = edge_jump * zs;
         const auto differs = [&](float zn) {
           return !HasDepth(zn) | (std::abs(zn - zs) > tolerance);
         };
-        const int xa = static_cast<int>(q_x[i]), ya = static_cast<int>(q_y[i]);
-        const int xb = std::min(xa + 1, width - 1), yb = std::min(ya + 1, height - 1);
-        const float z00 = z_at(xa, ya), z10 = z_at(xb, ya), z01 = z_at(xa, yb), z11 = z_at(xb, yb);
-        const bool edge = differs(z00) | differs(z10) | differs(z01) | differs(z11);
-        const bool lit = !use_projector || lit_data[sy * lit_stride + sx] != 0;
-        keep[i] = HasDepth(zs) & lit & !(edge & (u_edge[i] < edge_p)) ? 1.0f : 0.0f;
-        cos_sample[i] = cos_data[sy * cos_stride + sx];
-        const float ax = q_x[i] - static_cast<float>(xa), ay = q_y[i] - static_cast<float>(ya);
-        z_sample[i] =
-            edge ? zs : (1 - ay) * ((1 - ax) * z00 + ax * z10) + ay * ((1 - ax) * z01 + ax * z11);
+        const bool edge = differs(z00[i]) | differs(z10[i]) | differs(z01[i]) | differs(z11[i]);
+        keep[i] = HasDepth(zs) & (lit[i] > 0) & !(edge & (u_edge[i] < edge_p)) ? 1.0f : 0.0f;
+        const float ax = q_x[i] - static_cast<float>(corner_x[i]);
+        const float ay = q_y[i] - static_cast<float>(corner_y[i]);
+        z_sample[i] = edge ? zs
+                           : (1 - ay) * ((1 - ax) * z00[i] + ax * z10[i]) +
+                                 ay * ((1 - ax) * z01[i] + ax * z11[i]);
       }
 
       float* depth_out = depth_m.ptr<float>(y) + x0;
