@@ -37,7 +37,7 @@ posebench_add_library(sim
 # sensor/: the per-pixel loops vectorize only without errno from sqrt and without FP traps
 # (neither changes a result; the frames stay byte-identical on any machine).
 set_source_files_properties(sensor/ray_caster.cc sensor/sensor_model.cc
-  PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math;-g")
+  PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
 
 # Tests (one per source, beside it)
 posebench_add_test(sim/ray_caster_test SOURCES sensor/ray_caster_test.cc LIBS posebench::sim)

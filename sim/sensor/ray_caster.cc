@@ -23,7 +23,8 @@ namespace posebench::sim {
 namespace {
 
 constexpr int kPacketSide = 4;  // rays go in 4 x 4 pixel packets (rtcIntersect16)
-constexpr int kTileSide = 32;   // a thread takes 32 x 32 pixel tiles (64 packets) at a time
+constexpr int kBandRows = 8;     // a thread takes bands of 8 full rows at a time
+constexpr int kStripWidth = 32;  // the full pass shades strips of 32 x 4 pixels (8 packets)
 constexpr int kSensorRowsPerTask = 8;
 constexpr int kAloneRowsPerTask = 16;
 // Projector rays stop this fraction of the way short of the hit, so the hit's own surface does
@@ -95,7 +96,7 @@ struct FrameSetup {
   float inv_fx = 0, inv_fy = 0, cx = 0, cy = 0;
   Eigen::Vector3f cam_center_in_world;
   Eigen::Matrix3f world_from_cam_rotation;
-  int tiles_x = 0, tiles_y = 0;
+  int num_bands = 0;
 
   FrameSetup(const Pose& world_from_cam, const CameraIntrinsics& k)
       : width(k.width_px),
@@ -106,16 +107,15 @@ struct FrameSetup {
         cy(static_cast<float>(k.cy)),
         cam_center_in_world(world_from_cam.translation().cast<float>()),
         world_from_cam_rotation(world_from_cam.RotationMatrix().cast<float>()),
-        tiles_x((k.width_px + kTileSide - 1) / kTileSide),
-        tiles_y((k.height_px + kTileSide - 1) / kTileSide) {}
+        num_bands((k.height_px + kBandRows - 1) / kBandRows) {}
 
   // The camera-frame direction of a pixel's ray, with Z = 1 so that the ray parameter is depth.
   Eigen::Vector3f DirectionInCam(int x, int y) const {
     return {(static_cast<float>(x) - cx) * inv_fx, (static_cast<float>(y) - cy) * inv_fy, 1.0f};
   }
-  cv::Rect Tile(int tile) const {
-    const int x0 = (tile % tiles_x) * kTileSide, y0 = (tile / tiles_x) * kTileSide;
-    return {x0, y0, std::min(kTileSide, width - x0), std::min(kTileSide, height - y0)};
+  cv::Rect Band(int band) const {
+    const int y0 = band * kBandRows;
+    return {0, y0, width, std::min(kBandRows, height - y0)};
   }
 };
 
@@ -406,9 +406,9 @@ class RenderWorld::Impl {
   }
 
   // The bare pass: primary packets, Z only.
-  void TraceDepthTile(const FrameSetup& f, int tile, cv::Mat& depth_m) const {
+  void TraceDepthBand(const FrameSetup& f, int band, cv::Mat& depth_m) const {
     RTCIntersectContext context = CoherentContext();
-    const cv::Rect r = f.Tile(tile);
+    const cv::Rect r = f.Band(band);
     alignas(64) int valid[16];
     RTCRayHit16 packet;
     for (int by = r.y; by < r.y + r.height; by += kPacketSide)
@@ -424,31 +424,24 @@ class RenderWorld::Impl {
       }
   }
 
-  // The full pass, a strip of 32 x 4 pixels (a row of 8 packets) at a time: primary packets;
+  // The full pass over a block of at most 32 columns of a band, a strip of 32 x 4 pixels (a row
+  // of 8 packets) at a time: primary packets;
   // their hits copied into the strip's arrays (index row * 32 + column); per hit its normal and
   // base color (lookups, pixel by pixel); the shading arithmetic in plain loops over the strip,
-  // which the compiler turns into vector code; the strip's rows written out contiguously; then
-  // (when asked) the projector's occlusion rays, packed densely over the strip's lit hits.
-  void TraceFullTile(const FrameSetup& f, const std::vector<FrameObject>& frame_objects,
-                     const ShadingSetup& s, int tile, FrameImages& out) const {
-    constexpr int kStripWidth = kTileSide, kStripRows = kPacketSide;
+  // which the compiler turns into vector code; the strip's rows written out contiguously. Where
+  // the sensor has a projector, the hits that face it are marked; TraceProjectorRows then
+  // decides which of them it sees.
+  void TraceFullBlock(const FrameSetup& f, const std::vector<FrameObject>& frame_objects,
+                      const ShadingSetup& s, const cv::Rect& r, FrameImages& out) const {
+    constexpr int kStripRows = kPacketSide;
     constexpr int kStrip = kStripWidth * kStripRows;
     RTCIntersectContext context = CoherentContext();
-    // Projector rays get the default context: in Embree 3.13.5 a coherent rtcOccluded16 after a
-    // coherent rtcIntersect16 on the same thread never returns (and the flag buys these rays
-    // nothing measurable).
-    RTCIntersectContext shadow_context;
-    rtcInitIntersectContext(&shadow_context);
-    const cv::Rect r = f.Tile(tile);
     alignas(64) int valid[16];
-    alignas(64) int shadow_valid[16];
     RTCRayHit16 packet;
-    RTCRay16 shadow;
     // Per strip pixel: the hit's Z (0 where none) and instance id, the camera-frame ray direction
-    // (x, y; z = 1) and the world-frame one, the smoothed and the geometric normal in the camera
-    // frame (not yet normalized or turned toward the camera), the base color.
+    // (x, y; z = 1), the smoothed and the geometric normal in the camera frame (not yet
+    // normalized or turned toward the camera), the base color.
     alignas(64) float z_hit[kStrip], dir_x[kStrip], dir_y[kStrip];
-    alignas(64) float world_x[kStrip], world_y[kStrip], world_z[kStrip];
     alignas(64) float n_x[kStrip], n_y[kStrip], n_z[kStrip], g_x[kStrip], g_y[kStrip],
         g_z[kStrip];
     alignas(64) float base_b[kStrip], base_g[kStrip], base_r[kStrip];
@@ -457,7 +450,6 @@ class RenderWorld::Impl {
     alignas(64) std::uint16_t id[kStrip];
     alignas(64) unsigned prim[kStrip];
     alignas(64) float hit_u[kStrip], hit_v[kStrip];
-    alignas(64) std::int16_t shadow_pixel[16];
     const int num_lights = static_cast<int>(s.light_in_cam.size());
     const int width = r.width;
     for (int sy = r.y; sy < r.y + r.height; sy += kStripRows) {
@@ -485,9 +477,6 @@ class RenderWorld::Impl {
           g_x[i] = packet.hit.Ng_x[lane];
           g_y[i] = packet.hit.Ng_y[lane];
           g_z[i] = packet.hit.Ng_z[lane];
-          world_x[i] = packet.ray.dir_x[lane];
-          world_y[i] = packet.ray.dir_y[lane];
-          world_z[i] = packet.ray.dir_z[lane];
           if (is_hit)
             __builtin_prefetch(&frame_objects[object_index].mesh->triangles[prim[i]]);
         }
@@ -617,44 +606,196 @@ class RenderWorld::Impl {
         std::uint8_t* lit_row = out.projector_visible.ptr<std::uint8_t>(y) + r.x;
         for (int col = 0; col < width; ++col) lit_row[col] = facing[o + col] > 0 ? 1 : 0;
       }
-      if (!s.projector_rays) continue;
+    }
+  }
 
-      // From the projector to each hit it faces (the hit is origin + z * direction), 16 to a
-      // packet; an occluded ray comes back with tfar = -inf.
+  // Which hits that face the projector it also sees, rows [row_begin, row_end): where
+  // `prove_from_image`, first from the frame's own depth, and by an occlusion ray from the
+  // projector to the hit only where the depth cannot tell.
+  //
+  // Why the depth can tell: with the projector at (b, 0, 0) in the camera frame, the segment
+  // from it to a hit P of pixel row v lies in the plane of that row's camera rays. In image x
+  // (normalized) and inverse depth w = 1/Z the segment is the line w = w_P + (x - x_P) / b,
+  // from P toward the projector's side. A camera ray of the row at x_Q meets the segment in
+  // front of its own first hit Q unless Q is nearer, that is unless w_Q > w_P + (x_Q - x_P) / b,
+  // or, with the projector's image x of a point k = x - b w: k_Q < k_P (b > 0; the inequality
+  // turns for b < 0). So where every hit on the projector's side of P in its row has
+  // k_Q >= k_P, nothing the camera samples stands between P and the projector. Not sampled
+  // are the space between two pixel columns and the space beyond the image's last column.
+  // Between columns, the surface is bounded by the nearer of the two, and P's own gap gets a
+  // ray at a depth jump or a concave crease; what can still slip through is an occluder thinner
+  // than a column's footprint (on tabletop_clutter 4 of 2.46 million pixels differ from tracing
+  // every ray; a test holds the difference under 1e-4). Beyond the last column: the segment
+  // leaves the image at depth 1 / (w_P + (x_edge - x_P) / b), and a ray is traced wherever an
+  // object's bounding box reaches outside that edge nearer than that (`inv_depth_outside`: 1 /
+  // the nearest such box depth, 0 when none does).
+  void TraceProjectorRows(const FrameSetup& f, const ShadingSetup& s, int row_begin, int row_end,
+                          bool prove_from_image, float inv_depth_outside,
+                          FrameImages& out) const {
+    // The default context: in Embree 3.13.5 a coherent rtcOccluded16 after a coherent
+    // rtcIntersect16 on the same thread never returns.
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    alignas(64) int valid[16];
+    int pixel[16];
+    RTCRay16 rays;
+    InitInactiveRays(s.projector_in_world, rays);
+    const Eigen::Matrix3f& r = f.world_from_cam_rotation;
+    const Eigen::Vector3f& origin = f.cam_center_in_world;
+    const float b = s.projector_in_cam.x();
+    // A margin in k (normalized image units; a pixel is 1 / fx): ties count as occluded.
+    constexpr float kMargin = 1e-5f;
+    // Neighbouring columns whose inverse depths differ by more than this fraction are taken to
+    // be on two surfaces (on one surface they differ by 1 % only at about 80 deg incidence).
+    constexpr float kDepthJump = 0.01f;
+    // How much nearer than P's slope predicts (a fraction of P's inverse depth) the next column
+    // may be before it counts as a crease.
+    constexpr float kCrease = 1e-3f;
+    const bool toward_right = b > 0;
+    const float sign = toward_right ? 1.0f : -1.0f;
+    const float x_edge = ((toward_right ? f.width - 1 : 0) - f.cx) * f.inv_fx;
+    constexpr float kInfinity = std::numeric_limits<float>::infinity();
+    const float inv_b = 1 / b;
+    std::vector<float> w_padded(f.width + 2, 0.0f), bound(f.width), passed(f.width),
+        key_margin(f.width), near_end(f.width), far_end(f.width);
+    const float gap_x = f.inv_fx * std::abs(inv_b);  // a column in x over |b|
+    for (int y = row_begin; y < row_end; ++y) {
+      const float* depth = out.depth_m.ptr<float>(y);
+      std::uint8_t* lit = out.projector_visible.ptr<std::uint8_t>(y);
+      const float dy = (static_cast<float>(y) - f.cy) * f.inv_fy;
       int lanes = 0;
+      // An occluded ray comes back with tfar = -inf.
       const auto flush = [&] {
         for (int lane = lanes; lane < 16; ++lane) {
-          shadow_valid[lane] = 0;
-          shadow.dir_x[lane] = 0.0f;
-          shadow.dir_y[lane] = 0.0f;
-          shadow.dir_z[lane] = 1.0f;
-          shadow.tfar[lane] = 0.0f;
+          valid[lane] = 0;
+          rays.dir_x[lane] = 0.0f;
+          rays.dir_y[lane] = 0.0f;
+          rays.dir_z[lane] = 1.0f;
+          rays.tfar[lane] = 0.0f;
         }
-        rtcOccluded16(shadow_valid, scene_, &shadow_context, &shadow);
-        for (int lane = 0; lane < lanes; ++lane) {
-          if (shadow.tfar[lane] >= 0) continue;
-          const int i = shadow_pixel[lane];
-          out.projector_visible.ptr<std::uint8_t>(sy + i / kStripWidth)[r.x + i % kStripWidth] = 0;
-        }
+        rtcOccluded16(valid, scene_, &context, &rays);
+        for (int lane = 0; lane < lanes; ++lane)
+          if (rays.tfar[lane] < 0) lit[pixel[lane]] = 0;
         lanes = 0;
       };
-      InitInactiveRays(s.projector_in_world, shadow);
-      const Eigen::Vector3f& origin = f.cam_center_in_world;
-      for (int row = 0; row < rows; ++row)
-        for (int col = 0; col < width; ++col) {
-          const int i = row * kStripWidth + col;
-          if (!(facing[i] > 0)) continue;
-          const float z = z_hit[i];
-          shadow_valid[lanes] = -1;
-          shadow_pixel[lanes] = static_cast<std::int16_t>(i);
-          shadow.dir_x[lanes] = origin.x() + z * world_x[i] - s.projector_in_world.x();
-          shadow.dir_y[lanes] = origin.y() + z * world_y[i] - s.projector_in_world.y();
-          shadow.dir_z[lanes] = origin.z() + z * world_z[i] - s.projector_in_world.z();
-          shadow.tfar[lanes] = 1.0f - kShadowRayShortening;
-          if (++lanes == 16) flush();
+      // With sign = +1 for b > 0 and -1 for b < 0, a point Q stands in front of P's segment
+      // where sign k_Q < sign k_P. Per column (plain loops, which the compiler turns into vector
+      // code): the inverse depth; the key of the column's hit; and `bound`, the least key of
+      // the column's hit and of the gap to its neighbour on the projector's side, where the
+      // surface is taken to be no nearer than the nearer of the two, carried to this column (an
+      // occluder's edge can lie anywhere in between). Then, from the projector's side inward,
+      // `passed` = the least bound of the columns passed; P needs a ray where that is not above
+      // its key, where its own gap has a depth jump toward the projector or a concave crease
+      // (the next column nearer than P's own slope predicts), or where the segment leaves the
+      // image nearer than an object reaching beyond it.
+      // w_padded[x + 1] is column x's; the columns beyond the image have none.
+      float* w = w_padded.data() + 1;
+      for (int x = 0; x < f.width; ++x) w[x] = HasDepth(depth[x]) ? 1.0f / depth[x] : 0.0f;
+      // Neighbours toward (`ahead`) and away from the projector.
+      const int ahead = toward_right ? 1 : -1;
+      for (int x = 0; x < f.width; ++x) {
+        const float dx = (static_cast<float>(x) - f.cx) * f.inv_fx;
+        const float w_ahead = w[x + ahead], w_behind = w[x - ahead];
+        const float near = std::max(w[x], w_ahead);
+        bound[x] = near > 0 ? sign * (dx - b * near) : kInfinity;
+        key_margin[x] = sign * (dx - b * w[x]) + kMargin;
+        const bool jump = w_ahead - w[x] > kDepthJump * w_ahead;
+        const bool crease = w_ahead - w[x] > w[x] - w_behind + kCrease * w[x];
+        const bool outside = w[x] + (x_edge - dx) * inv_b < inv_depth_outside;
+        // Which part of the segment the image cannot vouch for, as ray parameters from the
+        // projector (0) to P (1): near the projector beyond the image's edge, which it leaves
+        // at t = w_P / (w_P + (x_edge - x_P) / b); near P in its own gap, from the next
+        // column's t on (1 / fx in x).
+        const float t_exit = w[x] / (w[x] + (x_edge - dx) * inv_b);
+        const float t_gap = w[x] / (w[x] + gap_x);
+        const bool gap = jump | crease;
+        near_end[x] = gap ? (outside ? 0.0f : 0.99f * t_gap) : 0.0f;
+        far_end[x] = gap ? 1.0f : (outside ? std::min(1.01f * t_exit, 1.0f) : 0.0f);
+      }
+      float passed_bound = kInfinity;
+      for (int step = 0; step < f.width; ++step) {
+        const int x = toward_right ? f.width - 1 - step : step;
+        passed[x] = passed_bound;
+        passed_bound = std::min(passed_bound, bound[x]);
+      }
+      for (int x = 0; x < f.width; ++x) {
+        if (!HasDepth(depth[x]) || lit[x] == 0) continue;
+        const bool in_front = passed[x] < key_margin[x];
+        if (prove_from_image && !in_front && far_end[x] == 0) continue;
+        const float z = depth[x];
+        const float dx = (static_cast<float>(x) - f.cx) * f.inv_fx;
+        // The hit is origin + z * (its ray's world direction, as the primary packet had it).
+        const float dir_x =
+            origin.x() + z * (r(0, 0) * dx + r(0, 1) * dy + r(0, 2)) - s.projector_in_world.x();
+        const float dir_y =
+            origin.y() + z * (r(1, 0) * dx + r(1, 1) * dy + r(1, 2)) - s.projector_in_world.y();
+        const float dir_z =
+            origin.z() + z * (r(2, 0) * dx + r(2, 1) * dy + r(2, 2)) - s.projector_in_world.z();
+        if (prove_from_image) {
+          // The few rays left are scattered: one at a time beats a packet of unrelated rays.
+          RTCRay ray;
+          ray.org_x = s.projector_in_world.x();
+          ray.org_y = s.projector_in_world.y();
+          ray.org_z = s.projector_in_world.z();
+          ray.dir_x = dir_x;
+          ray.dir_y = dir_y;
+          ray.dir_z = dir_z;
+          ray.tnear = in_front ? 0.0f : near_end[x];
+          ray.tfar = in_front ? 1.0f - kShadowRayShortening
+                              : std::min(far_end[x], 1.0f - kShadowRayShortening);
+          ray.time = 0.0f;
+          ray.mask = 0xffffffffu;
+          ray.id = 0;
+          ray.flags = 0;
+          rtcOccluded1(scene_, &context, &ray);
+          if (ray.tfar < 0) lit[x] = 0;
+          continue;
         }
+        valid[lanes] = -1;
+        pixel[lanes] = x;
+        rays.dir_x[lanes] = dir_x;
+        rays.dir_y[lanes] = dir_y;
+        rays.dir_z[lanes] = dir_z;
+        rays.tfar[lanes] = 1.0f - kShadowRayShortening;
+        if (++lanes == 16) flush();
+      }
       if (lanes > 0) flush();
     }
+  }
+
+  // 1 / the least depth of the part of any object's bounding box beyond the image's last pixel
+  // column on the projector's side (right when `right`): beyond the plane x = x_edge z through
+  // the camera center and that column; infinity when such a part reaches the camera plane,
+  // 0 when no box reaches beyond.
+  float InverseDepthOutside(const Pose& world_from_cam, const CameraIntrinsics& k,
+                            bool right) const {
+    const Pose cam_from_world = world_from_cam.Inverse();
+    const double x_edge = ((right ? k.width_px - 1 : 0) - k.cx) / k.fx;
+    double z_min = std::numeric_limits<double>::infinity();
+    for (const ObjectRecord& object : objects_) {
+      const Pose cam_from_object = cam_from_world * object.world_from_object;
+      const Eigen::AlignedBox3f& box = meshes_[object.mesh_id].box;
+      std::array<Eigen::Vector3d, 8> corners;
+      std::array<double, 8> beyond;  // > 0 beyond the plane
+      for (int c = 0; c < 8; ++c) {
+        corners[c] = cam_from_object *
+                     box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(c)).cast<double>();
+        beyond[c] = (right ? 1 : -1) * (corners[c].x() - x_edge * corners[c].z());
+      }
+      // The box's part beyond the plane is convex: its least depth is at a corner beyond the
+      // plane or where an edge of the box crosses it (corners c and c ^ bit share an edge).
+      for (int c = 0; c < 8; ++c) {
+        if (beyond[c] > 0) z_min = std::min(z_min, corners[c].z());
+        for (int bit = 1; bit < 8; bit <<= 1) {
+          const int d = c ^ bit;
+          if (d < c || (beyond[c] > 0) == (beyond[d] > 0)) continue;
+          const double t = beyond[c] / (beyond[c] - beyond[d]);
+          z_min = std::min(z_min, corners[c].z() + t * (corners[d].z() - corners[c].z()));
+        }
+      }
+    }
+    if (z_min <= 0) return std::numeric_limits<float>::infinity();
+    return std::isinf(z_min) ? 0.0f : static_cast<float>(1 / z_min);
   }
 
   // The conservative box of an object's bounding box on the alone-render canvas (frame pixels,
@@ -788,8 +929,23 @@ class RenderWorld::Impl {
       Reuse(projector_visible, size, CV_8U);
       images.projector_visible = projector_visible;
     }
-    ParallelFor(f.tiles_x * f.tiles_y, threads,
-                [&](int tile) { TraceFullTile(f, frame_objects, s, tile, images); });
+    // The proof of projector visibility from the frame's depth needs the projector on the
+    // camera's x axis.
+    const bool prove = !options.trace_every_projector_ray && s.projector_in_cam.x() != 0 &&
+                       s.projector_in_cam.y() == 0 && s.projector_in_cam.z() == 0;
+    const float inv_depth_outside =
+        s.projector_rays && prove
+            ? InverseDepthOutside(world_from_cam, intrinsics, s.projector_in_cam.x() > 0)
+            : 0;
+    ParallelFor(f.num_bands, threads, [&](int band) {
+      const cv::Rect rows = f.Band(band);
+      for (int x0 = 0; x0 < f.width; x0 += kStripWidth)
+        TraceFullBlock(f, frame_objects, s,
+                       cv::Rect(x0, rows.y, std::min(kStripWidth, f.width - x0), rows.height),
+                       images);
+      if (s.projector_rays)
+        TraceProjectorRows(f, s, rows.y, rows.y + rows.height, prove, inv_depth_outside, images);
+    });
 
     result.frame.intrinsics = intrinsics;
     result.frame.world_from_cam = world_from_cam;
@@ -888,8 +1044,8 @@ class RenderWorld::Impl {
     intrinsics.Check();
     const FrameSetup f(world_from_cam, intrinsics);
     Reuse(depth_m, cv::Size(f.width, f.height), CV_32F);
-    ParallelFor(f.tiles_x * f.tiles_y, ResolveThreadCount(threads),
-                [&](int tile) { TraceDepthTile(f, tile, depth_m); });
+    ParallelFor(f.num_bands, ResolveThreadCount(threads),
+                [&](int band) { TraceDepthBand(f, band, depth_m); });
   }
 
   RTCDevice device_ = nullptr;

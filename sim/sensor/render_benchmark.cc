@@ -131,12 +131,14 @@ int RunRenderBenchmark(const RenderBenchmarkOptions& options, std::ostream& out)
   frame_options.compute_object_renders = false;
   RenderOptions with_objects = frame_options;
   with_objects.compute_object_renders = true;
+  RenderOptions every_ray = frame_options;
+  every_ray.trace_every_projector_ray = true;
 
   using Clock = std::chrono::steady_clock;
   const auto seconds = [](Clock::time_point a, Clock::time_point b) {
     return std::chrono::duration<double>(b - a).count();
   };
-  enum { kBare, kNoProjector, kKinect, kWithObjects, kNumPasses };
+  enum { kBare, kNoProjector, kKinect, kEveryRay, kWithObjects, kNumPasses };
   std::vector<std::vector<double>> times(kNumPasses);
   size_t valid_pixels = 0;
   // Frames are rendered into the same buffers, as a sequence writer would.
@@ -158,8 +160,10 @@ int RunRenderBenchmark(const RenderBenchmarkOptions& options, std::ostream& out)
           const SensorModel& sensor =
               pass == kNoProjector ? static_cast<const SensorModel&>(kinect_no_projector) : kinect;
           scene.world.Render(scene.world_from_cam, intrinsics, sensor,
-                             pass == kWithObjects ? with_objects : frame_options, options.seed,
-                             frame_index, frames[pass]);
+                             pass == kWithObjects ? with_objects
+                             : pass == kEveryRay  ? every_ray
+                                                  : frame_options,
+                             options.seed, frame_index, frames[pass]);
         }
         const auto stop = Clock::now();
         if (i > 0) times[pass].push_back(seconds(start, stop));
@@ -177,7 +181,8 @@ int RunRenderBenchmark(const RenderBenchmarkOptions& options, std::ostream& out)
       << "\n";
   const char* names[kNumPasses] = {
       "bare depth-only packet pass      ", "full frame, no projector rays    ",
-      "full frame, kinect_v1 as shipped ", "kinect_v1 + object renders       "};
+      "full frame, kinect_v1 as shipped ", "kinect_v1, a ray per facing hit  ",
+      "kinect_v1 + object renders       "};
   for (int pass = 0; pass < kNumPasses; ++pass)
     out << names[pass] << Format("%8.1f fps  %7.2f ms/frame", fps[pass], 1000.0 / fps[pass])
         << "\n";
@@ -185,6 +190,8 @@ int RunRenderBenchmark(const RenderBenchmarkOptions& options, std::ostream& out)
       << Format("%.2f (target <= 1.5)", fps[kBare] / fps[kNoProjector]) << "\n";
   out << "ratio full/bare, kinect_v1 as shipped: "
       << Format("%.2f (target <= 2.5)", fps[kBare] / fps[kKinect]) << "\n";
+  out << "ratio full/bare, a ray per facing hit: " << Format("%.2f", fps[kBare] / fps[kEveryRay])
+      << "\n";
   out << "ratio full/bare, with object renders:  " << Format("%.2f", fps[kBare] / fps[kWithObjects])
       << "\n";
   return 0;

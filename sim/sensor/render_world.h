@@ -42,6 +42,11 @@ struct RenderOptions {
   double ambient = 0.3;                // light every surface gets whatever its orientation, >= 0
   cv::Vec3b background_bgr{0, 0, 0};   // color of pixels where no surface is hit, 8-bit BGR
   bool compute_object_renders = true;  // fill RenderedFrame::objects (each object alone)
+  // For a sensor with a projector: trace an occlusion ray from the projector to every hit that
+  // faces it, instead of first proving from the frame's depth that it sees the hit and tracing
+  // only where that fails (the default; the two differ only where an occluder slips between
+  // two pixel columns). Slower; for comparisons.
+  bool trace_every_projector_ray = false;
 
   // Throws InputError naming the field when a value is impossible.
   void Check() const;

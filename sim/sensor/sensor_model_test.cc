@@ -259,6 +259,63 @@ TEST(KinectV1Test, ShadowsFallOnTheSideAwayFromTheProjector) {
   EXPECT_LT(band_valid_fraction(mirrored, false), 0.02);
 }
 
+// The renderer proves from the frame's own depth that the projector sees a hit and traces a
+// ray only where it cannot; on clutter (objects resting on and touching a table that reaches
+// beyond the image, tori with holes, boxes with creases), either side of the camera, the noisy
+// depth it gives matches tracing every ray but for occluders slipping between two columns.
+TEST(KinectV1Test, ProjectorVisibilityFromTheDepthAgreesWithTracingEveryRay) {
+  RenderWorld world;
+  const int table = world.AddMesh(std::make_shared<const Mesh>(MakeBoxMesh({1.2f, 0.9f, 0.04f}, 1)));
+  world.AddObject(table, Pose(Eigen::Quaterniond::Identity(), {0, 0, -0.02}), false);
+  struct Shape {
+    int mesh;
+    double half_height_m;
+  };
+  const Shape shapes[] = {
+      {world.AddMesh(std::make_shared<const Mesh>(MakeIcosphereMesh(0.05f, 3))), 0.05},
+      {world.AddMesh(std::make_shared<const Mesh>(MakeTorusMesh(0.05f, 0.015f, 48, 16))), 0.015},
+      {world.AddMesh(std::make_shared<const Mesh>(MakeBoxMesh({0.07f, 0.05f, 0.12f}, 4))), 0.06}};
+  CounterRng rng(FrameKey(testing::TestSeed(), 0), 0);
+  for (int i = -2; i <= 2; ++i)
+    for (int j = -2; j <= 2; ++j) {
+      const Shape& shape = shapes[rng.NextU64() % 3];
+      const double yaw = 2 * std::numbers::pi * rng.Uniform();
+      world.AddObject(shape.mesh,
+                      Pose(Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ())),
+                           {0.14 * i + 0.04 * (rng.Uniform() - 0.5),
+                            0.14 * j + 0.04 * (rng.Uniform() - 0.5), shape.half_height_m}));
+    }
+  world.Commit();
+  const CameraIntrinsics k = CameraIntrinsics::KinectV1();
+  RenderOptions proof;
+  proof.compute_object_renders = false;
+  RenderOptions every_ray = proof;
+  every_ray.trace_every_projector_ray = true;
+  long differ = 0, shadowed = 0, pixels = 0;
+  for (const double baseline_m : {0.075, -0.075}) {
+    KinectV1Options with_projector, without_projector;
+    with_projector.baseline_m = without_projector.baseline_m = baseline_m;
+    without_projector.projector_shadows = false;
+    for (const Eigen::Vector3d& eye : {Eigen::Vector3d(0, -0.75, 0.75),
+                                       Eigen::Vector3d(0.5, -0.5, 0.6),
+                                       Eigen::Vector3d(-0.3, 0.6, 0.9)}) {
+      const Pose world_from_cam = WorldFromCamLookingAt(eye, Eigen::Vector3d::Zero());
+      const RenderedFrame a =
+          Render(world, world_from_cam, k, KinectV1Sensor(with_projector), proof, 5, 0);
+      const RenderedFrame b =
+          Render(world, world_from_cam, k, KinectV1Sensor(with_projector), every_ray, 5, 0);
+      const RenderedFrame unshadowed =
+          Render(world, world_from_cam, k, KinectV1Sensor(without_projector), proof, 5, 0);
+      differ += cv::countNonZero(a.frame.depth_m != b.frame.depth_m);
+      shadowed += cv::countNonZero(b.frame.depth_m != unshadowed.frame.depth_m);
+      pixels += static_cast<long>(a.frame.depth_m.total());
+    }
+  }
+  // Shadows are there to get wrong: a few percent of the pixels.
+  EXPECT_GT(shadowed, pixels / 100);
+  EXPECT_LE(differ, pixels / 10000) << differ << " of " << pixels << " pixels differ";
+}
+
 TEST(KinectV1Test, ColorNoiseHasItsSigma) {
   Mesh quad = MakeQuadMesh(40, 40);
   quad.materials[0].base_color_factor = Eigen::Vector4f(0.5f, 0.5f, 0.5f, 1);
