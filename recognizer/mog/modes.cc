@@ -72,7 +72,7 @@ class CellTable {
     std::size_t at = Hash(key) & mask_;
     while (slots_[at] >= 0 && keys_[at] != key) at = (at + 1) & mask_;
     if (slots_[at] < 0) {
-      if (2 * (size_ + 1) > keys_.size()) Grow();
+      if (2 * static_cast<std::size_t>(size_ + 1) > keys_.size()) Grow();
       at = Hash(key) & mask_;
       while (slots_[at] >= 0) at = (at + 1) & mask_;
       keys_[at] = key;

@@ -548,7 +548,8 @@ class RenderWorld::Impl {
         g_y[i] *= flip;
         g_z[i] *= flip;
         const float dir_length2 = dir_x[i] * dir_x[i] + dir_y[i] * dir_y[i] + 1.0f;
-        const float cos_i = -(n_x[i] * dir_x[i] + n_y[i] * dir_y[i] + n_z[i]) / std::sqrt(dir_length2);
+        const float cos_i =
+            -(n_x[i] * dir_x[i] + n_y[i] * dir_y[i] + n_z[i]) / std::sqrt(dir_length2);
         // What the images hold where nothing is hit: normal and cosine 0.
         const bool is_hit = hit[i] > 0;
         cos_out[i] = is_hit ? cos_i : 0.0f;
@@ -690,38 +691,40 @@ class RenderWorld::Impl {
       // image nearer than an object reaching beyond it.
       // w_padded[x + 1] is column x's; the columns beyond the image have none.
       float* w = w_padded.data() + 1;
-      for (int x = 0; x < f.width; ++x) w[x] = HasDepth(depth[x]) ? 1.0f / depth[x] : 0.0f;
-      // Neighbours toward (`ahead`) and away from the projector.
-      const int ahead = toward_right ? 1 : -1;
-      for (int x = 0; x < f.width; ++x) {
-        const float dx = (static_cast<float>(x) - f.cx) * f.inv_fx;
-        const float w_ahead = w[x + ahead], w_behind = w[x - ahead];
-        const float near = std::max(w[x], w_ahead);
-        bound[x] = near > 0 ? sign * (dx - b * near) : kInfinity;
-        key_margin[x] = sign * (dx - b * w[x]) + kMargin;
-        const bool jump = w_ahead - w[x] > kDepthJump * w_ahead;
-        const bool crease = w_ahead - w[x] > w[x] - w_behind + kCrease * w[x];
-        const bool outside = w[x] + (x_edge - dx) * inv_b < inv_depth_outside;
-        // Which part of the segment the image cannot vouch for, as ray parameters from the
-        // projector (0) to P (1): near the projector beyond the image's edge, which it leaves
-        // at t = w_P / (w_P + (x_edge - x_P) / b); near P in its own gap, from the next
-        // column's t on (1 / fx in x).
-        const float t_exit = w[x] / (w[x] + (x_edge - dx) * inv_b);
-        const float t_gap = w[x] / (w[x] + gap_x);
-        const bool gap = jump | crease;
-        near_end[x] = gap ? (outside ? 0.0f : 0.99f * t_gap) : 0.0f;
-        far_end[x] = gap ? 1.0f : (outside ? std::min(1.01f * t_exit, 1.0f) : 0.0f);
-      }
-      float passed_bound = kInfinity;
-      for (int step = 0; step < f.width; ++step) {
-        const int x = toward_right ? f.width - 1 - step : step;
-        passed[x] = passed_bound;
-        passed_bound = std::min(passed_bound, bound[x]);
+      if (prove_from_image) {
+        for (int x = 0; x < f.width; ++x) w[x] = HasDepth(depth[x]) ? 1.0f / depth[x] : 0.0f;
+        // Neighbours toward (`ahead`) and away from the projector.
+        const int ahead = toward_right ? 1 : -1;
+        for (int x = 0; x < f.width; ++x) {
+          const float dx = (static_cast<float>(x) - f.cx) * f.inv_fx;
+          const float w_ahead = w[x + ahead], w_behind = w[x - ahead];
+          const float near = std::max(w[x], w_ahead);
+          bound[x] = near > 0 ? sign * (dx - b * near) : kInfinity;
+          key_margin[x] = sign * (dx - b * w[x]) + kMargin;
+          const bool jump = w_ahead - w[x] > kDepthJump * w_ahead;
+          const bool crease = w_ahead - w[x] > w[x] - w_behind + kCrease * w[x];
+          const bool outside = w[x] + (x_edge - dx) * inv_b < inv_depth_outside;
+          // Which part of the segment the image cannot vouch for, as ray parameters from the
+          // projector (0) to P (1): near the projector beyond the image's edge, which it leaves
+          // at t = w_P / (w_P + (x_edge - x_P) / b); near P in its own gap, from the next
+          // column's t on (1 / fx in x).
+          const float t_exit = w[x] / (w[x] + (x_edge - dx) * inv_b);
+          const float t_gap = w[x] / (w[x] + gap_x);
+          const bool gap = jump | crease;
+          near_end[x] = gap ? (outside ? 0.0f : 0.99f * t_gap) : 0.0f;
+          far_end[x] = gap ? 1.0f : (outside ? std::min(1.01f * t_exit, 1.0f) : 0.0f);
+        }
+        float passed_bound = kInfinity;
+        for (int step = 0; step < f.width; ++step) {
+          const int x = toward_right ? f.width - 1 - step : step;
+          passed[x] = passed_bound;
+          passed_bound = std::min(passed_bound, bound[x]);
+        }
       }
       for (int x = 0; x < f.width; ++x) {
         if (!HasDepth(depth[x]) || lit[x] == 0) continue;
-        const bool in_front = passed[x] < key_margin[x];
-        if (prove_from_image && !in_front && far_end[x] == 0) continue;
+        const bool in_front = !prove_from_image || passed[x] < key_margin[x];
+        if (!in_front && far_end[x] == 0) continue;
         const float z = depth[x];
         const float dx = (static_cast<float>(x) - f.cx) * f.inv_fx;
         // The hit is origin + z * (its ray's world direction, as the primary packet had it).

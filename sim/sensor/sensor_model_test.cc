@@ -265,7 +265,8 @@ TEST(KinectV1Test, ShadowsFallOnTheSideAwayFromTheProjector) {
 // depth it gives matches tracing every ray but for occluders slipping between two columns.
 TEST(KinectV1Test, ProjectorVisibilityFromTheDepthAgreesWithTracingEveryRay) {
   RenderWorld world;
-  const int table = world.AddMesh(std::make_shared<const Mesh>(MakeBoxMesh({1.2f, 0.9f, 0.04f}, 1)));
+  const int table =
+      world.AddMesh(std::make_shared<const Mesh>(MakeBoxMesh({1.2f, 0.9f, 0.04f}, 1)));
   world.AddObject(table, Pose(Eigen::Quaterniond::Identity(), {0, 0, -0.02}), false);
   struct Shape {
     int mesh;
