@@ -36,7 +36,8 @@ class SensorModel {
   virtual ~SensorModel() = default;
   // The profile name, as MakeSensorModel takes it ("ideal", "kinect_v1").
   virtual std::string name() const = 0;
-  // True when Render must trace a ray from the projector to every hit (structured light).
+  // True when Render must find which hits the projector sees (structured light):
+  // SensorInput::projector_visible.
   virtual bool NeedsProjectorRays() const { return false; }
   // The projector's center in the camera frame, meters; used when NeedsProjectorRays().
   virtual Eigen::Vector3d ProjectorInCam() const { return Eigen::Vector3d::Zero(); }
