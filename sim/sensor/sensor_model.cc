@@ -142,20 +142,22 @@ void KinectV1Sensor::Apply(const SensorInput& input, int row_begin, int row_end,
   const float* gaussian = GaussianTable();
   const cv::Mat& depth = input.depth_exact_m;
   const float* depth_data = depth.ptr<float>(0);
-  const size_t depth_stride = depth.step1();
+  // Strides in elements, as int: every offset fits (at most 4096 x 4096 pixels).
+  const int depth_stride = static_cast<int>(depth.step1());
   const float* cos_data = input.cos_incidence.ptr<float>(0);
-  const size_t cos_stride = input.cos_incidence.step1();
+  const int cos_stride = static_cast<int>(input.cos_incidence.step1());
   const std::uint8_t* lit_data =
       use_projector ? input.projector_visible.ptr<std::uint8_t>(0) : nullptr;
-  const size_t lit_stride = use_projector ? input.projector_visible.step1() : 0;
+  const int lit_stride = use_projector ? static_cast<int>(input.projector_visible.step1()) : 0;
 
   alignas(64) float g_x[kChunkPx], g_y[kChunkPx], g_z[kChunkPx], u_edge[kChunkPx],
       u_grazing[kChunkPx], g_color[3 * kChunkPx];
   alignas(64) float q_x[kChunkPx], q_y[kChunkPx], z_sample[kChunkPx], cos_sample[kChunkPx],
       keep[kChunkPx];
   alignas(64) float z00[kChunkPx], z10[kChunkPx], z01[kChunkPx], z11[kChunkPx], lit[kChunkPx];
-  alignas(64) int corner_x[kChunkPx], corner_y[kChunkPx], step_x[kChunkPx], step_y[kChunkPx],
-      near_x[kChunkPx], near_y[kChunkPx];
+  alignas(64) float along_x[kChunkPx], along_y[kChunkPx];
+  alignas(64) int corner[kChunkPx], right[kChunkPx], down[kChunkPx], near_x[kChunkPx],
+      near_y[kChunkPx], spot_cos[kChunkPx], spot_lit[kChunkPx];
 
   for (int y = row_begin; y < row_end; ++y) {
     const float* depth_row = depth.ptr<float>(y);
@@ -197,27 +199,34 @@ void KinectV1Sensor::Apply(const SensorInput& input, int row_begin, int row_end,
             std::min(3.0f, lateral_scale * (0.8f + 0.035f * theta / (half_pi - theta)));
         q_x[i] = std::min(std::max(static_cast<float>(x0 + i) + sigma_px * g_x[i], 0.0f), max_x);
         q_y[i] = std::min(std::max(static_cast<float>(y) + sigma_px * g_y[i], 0.0f), max_y);
-        // The four pixels around the spot (a, a + step), and which of them is nearest.
+        // The four pixels around the spot (a, a + step), which of them is nearest, and where
+        // they are in the images (element offsets).
         const int xa = static_cast<int>(q_x[i]), ya = static_cast<int>(q_y[i]);
-        step_x[i] = xa < width - 1 ? 1 : 0;
-        step_y[i] = ya < height - 1 ? 1 : 0;
         near_x[i] = static_cast<int>(q_x[i] + 0.5f) - xa;
         near_y[i] = static_cast<int>(q_y[i] + 0.5f) - ya;
-        corner_x[i] = xa;
-        corner_y[i] = ya;
+        along_x[i] = q_x[i] - static_cast<float>(xa);
+        along_y[i] = q_y[i] - static_cast<float>(ya);
+        corner[i] = ya * depth_stride + xa;
+        right[i] = xa < width - 1 ? 1 : 0;
+        down[i] = ya < height - 1 ? depth_stride : 0;
+        const int sx = xa + near_x[i], sy = ya + near_y[i];
+        spot_cos[i] = sy * cos_stride + sx;
+        spot_lit[i] = sy * lit_stride + sx;
       }
 
       // The loads at the spots, pixel by pixel.
       for (int i = 0; i < n; ++i) {
-        const float* z = depth_data + corner_y[i] * depth_stride + corner_x[i];
-        const size_t dy = step_y[i] * depth_stride;
+        const float* z = depth_data + corner[i];
         z00[i] = z[0];
-        z10[i] = z[step_x[i]];
-        z01[i] = z[dy];
-        z11[i] = z[dy + step_x[i]];
-        const int sx = corner_x[i] + near_x[i], sy = corner_y[i] + near_y[i];
-        cos_sample[i] = cos_data[sy * cos_stride + sx];
-        lit[i] = !use_projector || lit_data[sy * lit_stride + sx] != 0 ? 1.0f : 0.0f;
+        z10[i] = z[right[i]];
+        z01[i] = z[down[i]];
+        z11[i] = z[down[i] + right[i]];
+        cos_sample[i] = cos_data[spot_cos[i]];
+      }
+      if (use_projector) {
+        for (int i = 0; i < n; ++i) lit[i] = lit_data[spot_lit[i]] != 0 ? 1.0f : 0.0f;
+      } else {
+        std::fill(lit, lit + n, 1.0f);
       }
 
       // The surface at the shifted spot: the nearest pixel's, or bilinear between the four
@@ -233,8 +242,7 @@ void KinectV1Sensor::Apply(const SensorInput& input, int row_begin, int row_end,
         };
         const bool edge = differs(z00[i]) | differs(z10[i]) | differs(z01[i]) | differs(z11[i]);
         keep[i] = HasDepth(zs) & (lit[i] > 0) & !(edge & (u_edge[i] < edge_p)) ? 1.0f : 0.0f;
-        const float ax = q_x[i] - static_cast<float>(corner_x[i]);
-        const float ay = q_y[i] - static_cast<float>(corner_y[i]);
+        const float ax = along_x[i], ay = along_y[i];
         z_sample[i] = edge ? zs
                            : (1 - ay) * ((1 - ax) * z00[i] + ax * z10[i]) +
                                  ay * ((1 - ax) * z01[i] + ax * z11[i]);
