@@ -55,14 +55,10 @@ struct MaterialRecord {
 
 // What shading needs of one triangle, its corners' attributes included, in one cache line: a
 // hit reads one line, which the full pass prefetches while it traces the strip's other packets.
-// Normals as 16-bit fixed point (1/32767 steps: exact for axis-aligned normals, within 2e-5
-// otherwise).
 struct alignas(64) ShadingTriangle {
-  std::int16_t normal[3][3];  // [corner][axis]
-  std::uint16_t unused = 0;
+  float normal[3][3];  // [corner][axis], in the object frame
+  float uv[3][2];      // [corner][u, v]
   std::uint32_t material = 0;
-  float uv[3][2];             // [corner][u, v]
-  std::uint32_t vertex[3];    // for the vertex colors
 };
 static_assert(sizeof(ShadingTriangle) == 64);
 
@@ -72,6 +68,7 @@ struct MeshRecord {
   Eigen::AlignedBox3f box;
   std::vector<cv::Vec3f> vertex_bgr;  // vertex colors, reordered; empty when the mesh has none
   std::vector<ShadingTriangle> triangles;
+  std::vector<std::array<std::uint32_t, 3>> corners;  // the vertices, when there are colors
   std::vector<MaterialRecord> materials;
   bool vertex_colors = false;
 };
@@ -296,6 +293,8 @@ class RenderWorld::Impl {
     if (record.vertex_colors) {
       for (const Eigen::Vector3f& rgb : mesh.vertex_colors)
         record.vertex_bgr.emplace_back(rgb.z(), rgb.y(), rgb.x());
+      for (const auto& triangle : mesh.triangles)
+        record.corners.push_back({triangle[0], triangle[1], triangle[2]});
     }
     record.triangles.resize(mesh.triangles.size());
     for (size_t i = 0; i < mesh.triangles.size(); ++i) {
@@ -303,10 +302,7 @@ class RenderWorld::Impl {
       t.material = mesh.triangle_materials[i];
       for (int corner = 0; corner < 3; ++corner) {
         const std::uint32_t v = mesh.triangles[i][corner];
-        t.vertex[corner] = v;
-        for (int c = 0; c < 3; ++c)
-          t.normal[corner][c] = static_cast<std::int16_t>(
-              std::lround(std::clamp(mesh.normals[v][c], -1.0f, 1.0f) * 32767.0f));
+        for (int c = 0; c < 3; ++c) t.normal[corner][c] = mesh.normals[v][c];
         t.uv[corner][0] = mesh.uvs.empty() ? 0.0f : mesh.uvs[v].x();
         t.uv[corner][1] = mesh.uvs.empty() ? 0.0f : mesh.uvs[v].y();
       }
@@ -498,8 +494,8 @@ class RenderWorld::Impl {
           const MeshRecord& m = *object.mesh;
           const ShadingTriangle& t = m.triangles[prim[i]];
           const float u = hit_u[i], v = hit_v[i], w = 1.0f - u - v;
-          const std::int16_t(&normal)[3][3] = t.normal;
-          // In units of 1/32767 and not unit length: normalized after the rotation.
+          const float(&normal)[3][3] = t.normal;
+          // Not of unit length: normalized after the rotation.
           const Eigen::Vector3f normal_in_object(
               w * normal[0][0] + u * normal[1][0] + v * normal[2][0],
               w * normal[0][1] + u * normal[1][1] + v * normal[2][1],
@@ -524,8 +520,9 @@ class RenderWorld::Impl {
                                      w * t.uv[0][1] + u * t.uv[1][1] + v * t.uv[2][1]);
             base = base.mul(texel);
           } else if (m.vertex_colors) {
-            base = base.mul(w * m.vertex_bgr[t.vertex[0]] + u * m.vertex_bgr[t.vertex[1]] +
-                            v * m.vertex_bgr[t.vertex[2]]);
+            const std::array<std::uint32_t, 3>& corner = m.corners[prim[i]];
+            base = base.mul(w * m.vertex_bgr[corner[0]] + u * m.vertex_bgr[corner[1]] +
+                            v * m.vertex_bgr[corner[2]]);
           }
           base_b[i] = base[0];
           base_g[i] = base[1];
@@ -657,8 +654,10 @@ class RenderWorld::Impl {
     const float x_edge = ((toward_right ? f.width - 1 : 0) - f.cx) * f.inv_fx;
     constexpr float kInfinity = std::numeric_limits<float>::infinity();
     const float inv_b = 1 / b;
+    // Per column: 1 = a depth jump or crease in P's own gap, 2 = the segment leaves the image
+    // near an object beyond it, 3 = both; in `candidate` 4 = a sample stands in front.
     std::vector<float> w_padded(f.width + 2, 0.0f), bound(f.width), passed(f.width),
-        key_margin(f.width), near_end(f.width), far_end(f.width);
+        key_margin(f.width), gap_or_outside(f.width), candidate(f.width);
     const float gap_x = f.inv_fx * std::abs(inv_b);  // a column in x over |b|
     for (int y = row_begin; y < row_end; ++y) {
       const float* depth = out.depth_m.ptr<float>(y);
@@ -704,15 +703,7 @@ class RenderWorld::Impl {
           const bool jump = w_ahead - w[x] > kDepthJump * w_ahead;
           const bool crease = w_ahead - w[x] > w[x] - w_behind + kCrease * w[x];
           const bool outside = w[x] + (x_edge - dx) * inv_b < inv_depth_outside;
-          // Which part of the segment the image cannot vouch for, as ray parameters from the
-          // projector (0) to P (1): near the projector beyond the image's edge, which it leaves
-          // at t = w_P / (w_P + (x_edge - x_P) / b); near P in its own gap, from the next
-          // column's t on (1 / fx in x).
-          const float t_exit = w[x] / (w[x] + (x_edge - dx) * inv_b);
-          const float t_gap = w[x] / (w[x] + gap_x);
-          const bool gap = jump | crease;
-          near_end[x] = gap ? (outside ? 0.0f : 0.99f * t_gap) : 0.0f;
-          far_end[x] = gap ? 1.0f : (outside ? std::min(1.01f * t_exit, 1.0f) : 0.0f);
+          gap_or_outside[x] = (jump | crease ? 1.0f : 0.0f) + (outside ? 2.0f : 0.0f);
         }
         float passed_bound = kInfinity;
         for (int step = 0; step < f.width; ++step) {
@@ -720,13 +711,26 @@ class RenderWorld::Impl {
           passed[x] = passed_bound;
           passed_bound = std::min(passed_bound, bound[x]);
         }
+        for (int x = 0; x < f.width; ++x)
+          candidate[x] = passed[x] < key_margin[x] ? 4.0f : gap_or_outside[x];
       }
       for (int x = 0; x < f.width; ++x) {
-        if (!HasDepth(depth[x]) || lit[x] == 0) continue;
-        const bool in_front = !prove_from_image || passed[x] < key_margin[x];
-        if (!in_front && far_end[x] == 0) continue;
+        if ((prove_from_image && candidate[x] == 0) || !HasDepth(depth[x]) || lit[x] == 0)
+          continue;
         const float z = depth[x];
         const float dx = (static_cast<float>(x) - f.cx) * f.inv_fx;
+        // Which part of the segment the image cannot vouch for, as ray parameters from the
+        // projector (0) to P (1): all of it where something stands in front; else near the
+        // projector beyond the image's edge, which it leaves at t = w_P / (w_P + (x_edge -
+        // x_P) / b), and near P in its own gap, from the next column's t on (1 / fx in x).
+        float t_begin = 0.0f, t_end = 1.0f - kShadowRayShortening;
+        if (prove_from_image && candidate[x] < 4) {
+          const bool gap = candidate[x] != 2, outside = candidate[x] >= 2;
+          const float w_p = 1.0f / z;
+          if (gap && !outside) t_begin = 0.99f * w_p / (w_p + gap_x);
+          if (outside && !gap)
+            t_end = std::min(1.01f * w_p / (w_p + (x_edge - dx) * inv_b), t_end);
+        }
         // The hit is origin + z * (its ray's world direction, as the primary packet had it).
         const float dir_x =
             origin.x() + z * (r(0, 0) * dx + r(0, 1) * dy + r(0, 2)) - s.projector_in_world.x();
@@ -743,9 +747,8 @@ class RenderWorld::Impl {
           ray.dir_x = dir_x;
           ray.dir_y = dir_y;
           ray.dir_z = dir_z;
-          ray.tnear = in_front ? 0.0f : near_end[x];
-          ray.tfar = in_front ? 1.0f - kShadowRayShortening
-                              : std::min(far_end[x], 1.0f - kShadowRayShortening);
+          ray.tnear = t_begin;
+          ray.tfar = t_end;
           ray.time = 0.0f;
           ray.mask = 0xffffffffu;
           ray.id = 0;
