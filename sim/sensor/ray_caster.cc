@@ -25,7 +25,7 @@ namespace {
 constexpr int kPacketSide = 4;  // rays go in 4 x 4 pixel packets (rtcIntersect16)
 constexpr int kBandRows = 8;     // a thread takes bands of 8 full rows at a time
 constexpr int kStripWidth = 32;  // the full pass shades strips of 32 x 4 pixels (8 packets)
-constexpr int kSensorRowsPerTask = 8;
+constexpr int kSensorRowsPerTask = 8;  // rows of the sensor model's tasks
 constexpr int kAloneRowsPerTask = 16;
 // Projector rays stop this fraction of the way short of the hit, so the hit's own surface does
 // not count as an occluder (0.1 mm at 1 m).
