@@ -68,7 +68,6 @@ struct MeshRecord {
   Eigen::AlignedBox3f box;
   std::vector<cv::Vec3f> vertex_bgr;  // vertex colors, reordered; empty when the mesh has none
   std::vector<ShadingTriangle> triangles;
-  std::vector<std::array<std::uint32_t, 3>> corners;  // the vertices, when there are colors
   std::vector<MaterialRecord> materials;
   bool vertex_colors = false;
 };
@@ -106,10 +105,11 @@ struct FrameSetup {
         world_from_cam_rotation(world_from_cam.RotationMatrix().cast<float>()),
         num_bands((k.height_px + kBandRows - 1) / kBandRows) {}
 
+  // A pixel column's and row's normalized image coordinates (x / z and y / z of its ray).
+  float ImageX(int x) const { return (static_cast<float>(x) - cx) * inv_fx; }
+  float ImageY(int y) const { return (static_cast<float>(y) - cy) * inv_fy; }
   // The camera-frame direction of a pixel's ray, with Z = 1 so that the ray parameter is depth.
-  Eigen::Vector3f DirectionInCam(int x, int y) const {
-    return {(static_cast<float>(x) - cx) * inv_fx, (static_cast<float>(y) - cy) * inv_fy, 1.0f};
-  }
+  Eigen::Vector3f DirectionInCam(int x, int y) const { return {ImageX(x), ImageY(y), 1.0f}; }
   cv::Rect Band(int band) const {
     const int y0 = band * kBandRows;
     return {0, y0, width, std::min(kBandRows, height - y0)};
@@ -127,8 +127,7 @@ void FillPrimaryPacket(const FrameSetup& f, int block_x, int block_y, int valid[
   for (int lane = 0; lane < 16; ++lane) {
     const int x = block_x + (lane & 3), y = block_y + (lane >> 2);
     valid[lane] = (x < f.width && y < f.height) ? -1 : 0;
-    const float dx = (static_cast<float>(x) - f.cx) * f.inv_fx;
-    const float dy = (static_cast<float>(y) - f.cy) * f.inv_fy;
+    const float dx = f.ImageX(x), dy = f.ImageY(y);
     packet.ray.dir_x[lane] = r00 * dx + r01 * dy + r02;
     packet.ray.dir_y[lane] = r10 * dx + r11 * dy + r12;
     packet.ray.dir_z[lane] = r20 * dx + r21 * dy + r22;
@@ -293,8 +292,6 @@ class RenderWorld::Impl {
     if (record.vertex_colors) {
       for (const Eigen::Vector3f& rgb : mesh.vertex_colors)
         record.vertex_bgr.emplace_back(rgb.z(), rgb.y(), rgb.x());
-      for (const auto& triangle : mesh.triangles)
-        record.corners.push_back({triangle[0], triangle[1], triangle[2]});
     }
     record.triangles.resize(mesh.triangles.size());
     for (size_t i = 0; i < mesh.triangles.size(); ++i) {
@@ -421,12 +418,11 @@ class RenderWorld::Impl {
   }
 
   // The full pass over a block of at most 32 columns of a band, a strip of 32 x 4 pixels (a row
-  // of 8 packets) at a time: primary packets;
-  // their hits copied into the strip's arrays (index row * 32 + column); per hit its normal and
-  // base color (lookups, pixel by pixel); the shading arithmetic in plain loops over the strip,
-  // which the compiler turns into vector code; the strip's rows written out contiguously. Where
-  // the sensor has a projector, the hits that face it are marked; TraceProjectorRows then
-  // decides which of them it sees.
+  // of 8 packets) at a time: primary packets; their hits copied into the strip's arrays (index
+  // row * 32 + column); per hit its normal and base color (lookups, pixel by pixel); the shading
+  // arithmetic in plain loops over the strip, which the compiler turns into vector code; the
+  // strip's rows written out contiguously. Where the sensor has a projector, the hits that face
+  // it are marked; TraceProjectorRows then decides which of them it sees.
   void TraceFullBlock(const FrameSetup& f, const std::vector<FrameObject>& frame_objects,
                       const ShadingSetup& s, const cv::Rect& r, FrameImages& out) const {
     constexpr int kStripRows = kPacketSide;
@@ -481,8 +477,8 @@ class RenderWorld::Impl {
       for (int row = 0; row < kStripRows; ++row)
         for (int col = 0; col < kStripWidth; ++col) {
           const int i = row * kStripWidth + col;
-          dir_x[i] = (static_cast<float>(r.x + col) - f.cx) * f.inv_fx;
-          dir_y[i] = (static_cast<float>(sy + row) - f.cy) * f.inv_fy;
+          dir_x[i] = f.ImageX(r.x + col);
+          dir_y[i] = f.ImageY(sy + row);
           hit[i] = id[i] != 0 ? 1.0f : 0.0f;
           if (id[i] == 0) {
             n_x[i] = n_y[i] = g_x[i] = g_y[i] = 0;
@@ -520,7 +516,7 @@ class RenderWorld::Impl {
                                      w * t.uv[0][1] + u * t.uv[1][1] + v * t.uv[2][1]);
             base = base.mul(texel);
           } else if (m.vertex_colors) {
-            const std::array<std::uint32_t, 3>& corner = m.corners[prim[i]];
+            const std::array<std::uint32_t, 3>& corner = m.mesh->triangles[prim[i]];
             base = base.mul(w * m.vertex_bgr[corner[0]] + u * m.vertex_bgr[corner[1]] +
                             v * m.vertex_bgr[corner[2]]);
           }
@@ -651,7 +647,7 @@ class RenderWorld::Impl {
     constexpr float kCrease = 1e-3f;
     const bool toward_right = b > 0;
     const float sign = toward_right ? 1.0f : -1.0f;
-    const float x_edge = ((toward_right ? f.width - 1 : 0) - f.cx) * f.inv_fx;
+    const float x_edge = f.ImageX(toward_right ? f.width - 1 : 0);
     constexpr float kInfinity = std::numeric_limits<float>::infinity();
     const float inv_b = 1 / b;
     // Per column: 1 = a depth jump or crease in P's own gap, 2 = the segment leaves the image
@@ -662,7 +658,7 @@ class RenderWorld::Impl {
     for (int y = row_begin; y < row_end; ++y) {
       const float* depth = out.depth_m.ptr<float>(y);
       std::uint8_t* lit = out.projector_visible.ptr<std::uint8_t>(y);
-      const float dy = (static_cast<float>(y) - f.cy) * f.inv_fy;
+      const float dy = f.ImageY(y);
       int lanes = 0;
       // An occluded ray comes back with tfar = -inf.
       const auto flush = [&] {
@@ -695,7 +691,7 @@ class RenderWorld::Impl {
         // Neighbours toward (`ahead`) and away from the projector.
         const int ahead = toward_right ? 1 : -1;
         for (int x = 0; x < f.width; ++x) {
-          const float dx = (static_cast<float>(x) - f.cx) * f.inv_fx;
+          const float dx = f.ImageX(x);
           const float w_ahead = w[x + ahead], w_behind = w[x - ahead];
           const float near = std::max(w[x], w_ahead);
           bound[x] = near > 0 ? sign * (dx - b * near) : kInfinity;
@@ -718,7 +714,7 @@ class RenderWorld::Impl {
         if ((prove_from_image && candidate[x] == 0) || !HasDepth(depth[x]) || lit[x] == 0)
           continue;
         const float z = depth[x];
-        const float dx = (static_cast<float>(x) - f.cx) * f.inv_fx;
+        const float dx = f.ImageX(x);
         // Which part of the segment the image cannot vouch for, as ray parameters from the
         // projector (0) to P (1): all of it where something stands in front; else near the
         // projector beyond the image's edge, which it leaves at t = w_P / (w_P + (x_edge -
