@@ -126,6 +126,7 @@ int RunRenderBenchmark(const RenderBenchmarkOptions& options, std::ostream& out)
   no_projector.projector_shadows = false;
   const KinectV1Sensor kinect_no_projector(no_projector);
   const KinectV1Sensor kinect;
+  const IdealSensor ideal;
   RenderOptions frame_options;
   frame_options.threads = threads;
   frame_options.compute_object_renders = false;
@@ -138,7 +139,7 @@ int RunRenderBenchmark(const RenderBenchmarkOptions& options, std::ostream& out)
   const auto seconds = [](Clock::time_point a, Clock::time_point b) {
     return std::chrono::duration<double>(b - a).count();
   };
-  enum { kBare, kNoProjector, kKinect, kEveryRay, kWithObjects, kNumPasses };
+  enum { kBare, kIdeal, kNoProjector, kKinect, kEveryRay, kWithObjects, kNumPasses };
   std::vector<std::vector<double>> times(kNumPasses);
   size_t valid_pixels = 0;
   // Frames are rendered into the same buffers, as a sequence writer would.
@@ -158,7 +159,9 @@ int RunRenderBenchmark(const RenderBenchmarkOptions& options, std::ostream& out)
           scene.world.RenderDepthOnly(scene.world_from_cam, intrinsics, threads, bare_depth);
         } else {
           const SensorModel& sensor =
-              pass == kNoProjector ? static_cast<const SensorModel&>(kinect_no_projector) : kinect;
+              pass == kIdeal         ? static_cast<const SensorModel&>(ideal)
+              : pass == kNoProjector ? static_cast<const SensorModel&>(kinect_no_projector)
+                                     : kinect;
           scene.world.Render(scene.world_from_cam, intrinsics, sensor,
                              pass == kWithObjects ? with_objects
                              : pass == kEveryRay  ? every_ray
@@ -180,12 +183,17 @@ int RunRenderBenchmark(const RenderBenchmarkOptions& options, std::ostream& out)
                 100.0 * valid_pixels / (double(options.width_px) * options.height_px))
       << "\n";
   const char* names[kNumPasses] = {
-      "bare depth-only packet pass      ", "full frame, no projector rays    ",
+      "bare depth-only packet pass      ", "full frame, ideal sensor         ",
+      "full frame, no projector rays    ",
       "full frame, kinect_v1 as shipped ", "kinect_v1, a ray per facing hit  ",
       "kinect_v1 + object renders       "};
   for (int pass = 0; pass < kNumPasses; ++pass)
     out << names[pass] << Format("%8.1f fps  %7.2f ms/frame", fps[pass], 1000.0 / fps[pass])
         << "\n";
+  // The exact images alone (the ideal sensor copies them): what the noise model adds is the
+  // difference to the next line.
+  out << "ratio full/bare, ideal sensor:         " << Format("%.2f", fps[kBare] / fps[kIdeal])
+      << "\n";
   out << "ratio full/bare, no projector rays:    "
       << Format("%.2f (target <= 1.5)", fps[kBare] / fps[kNoProjector]) << "\n";
   out << "ratio full/bare, kinect_v1 as shipped: "
