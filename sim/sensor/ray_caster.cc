@@ -440,39 +440,43 @@ class RenderWorld::Impl {
     alignas(64) float hit[kStrip], cos_out[kStrip], light[kStrip], facing[kStrip];
     alignas(64) std::uint32_t bgr[kStrip];  // b | g << 8 | r << 16
     alignas(64) std::uint16_t id[kStrip];
-    alignas(64) unsigned prim[kStrip];
-    alignas(64) float hit_u[kStrip], hit_v[kStrip];
+    alignas(64) unsigned geom[kStrip], inst[kStrip], prim[kStrip];  // Embree's ids
+    alignas(64) float t_far[kStrip], hit_u[kStrip], hit_v[kStrip];
     const int num_lights = static_cast<int>(s.light_in_cam.size());
     const int width = r.width;
     for (int sy = r.y; sy < r.y + r.height; sy += kStripRows) {
       const int rows = std::min(kStripRows, r.y + r.height - sy);
       if (rows < kStripRows || width < kStripWidth) {
         // At the image's edge: pixels no packet lane covers are misses, computed and not written.
-        std::fill(std::begin(id), std::end(id), 0);
-        std::fill(std::begin(z_hit), std::end(z_hit), kNoDepth);
+        std::fill(std::begin(geom), std::end(geom), RTC_INVALID_GEOMETRY_ID);
       }
       for (int bx = r.x; bx < r.x + width; bx += kPacketSide) {
         FillPrimaryPacket(f, bx, sy, valid, packet);
         rtcIntersect16(valid, scene_, &context, &packet);
-        for (int lane = 0; lane < 16; ++lane) {
-          const int col = bx - r.x + (lane & 3), row = lane >> 2;
-          const int i = row * kStripWidth + col;
-          if (!valid[lane]) continue;
-          const unsigned object_index = packet.hit.instID[0][lane];
-          const bool is_hit = packet.hit.geomID[lane] != RTC_INVALID_GEOMETRY_ID &&
-                              object_index != RTC_INVALID_GEOMETRY_ID;
-          z_hit[i] = is_hit ? packet.ray.tfar[lane] : kNoDepth;
-          id[i] = is_hit ? static_cast<std::uint16_t>(object_index + 1) : 0;
-          prim[i] = packet.hit.primID[lane];
-          hit_u[i] = packet.hit.u[lane];
-          hit_v[i] = packet.hit.v[lane];
-          g_x[i] = packet.hit.Ng_x[lane];
-          g_y[i] = packet.hit.Ng_y[lane];
-          g_z[i] = packet.hit.Ng_z[lane];
-          if (is_hit)
-            __builtin_prefetch(&frame_objects[object_index].mesh->triangles[prim[i]]);
+        // Each packet row is 4 neighbouring pixels of a strip row: plain copies. Lanes outside
+        // the image come back as misses (FillPrimaryPacket marks every lane so, and Embree
+        // leaves inactive lanes alone).
+        for (int row = 0; row < kPacketSide; ++row) {
+          const int i = row * kStripWidth + (bx - r.x), lane = row * kPacketSide;
+          constexpr std::size_t kBytes = kPacketSide * 4;
+          std::memcpy(t_far + i, packet.ray.tfar + lane, kBytes);
+          std::memcpy(geom + i, packet.hit.geomID + lane, kBytes);
+          std::memcpy(inst + i, packet.hit.instID[0] + lane, kBytes);
+          std::memcpy(prim + i, packet.hit.primID + lane, kBytes);
+          std::memcpy(hit_u + i, packet.hit.u + lane, kBytes);
+          std::memcpy(hit_v + i, packet.hit.v + lane, kBytes);
+          std::memcpy(g_x + i, packet.hit.Ng_x + lane, kBytes);
+          std::memcpy(g_y + i, packet.hit.Ng_y + lane, kBytes);
+          std::memcpy(g_z + i, packet.hit.Ng_z + lane, kBytes);
         }
       }
+      for (int i = 0; i < kStrip; ++i) {
+        const bool is_hit = (geom[i] != RTC_INVALID_GEOMETRY_ID) & (inst[i] != RTC_INVALID_GEOMETRY_ID);
+        z_hit[i] = is_hit ? t_far[i] : kNoDepth;
+        id[i] = is_hit ? static_cast<std::uint16_t>(inst[i] + 1) : 0;
+      }
+      for (int i = 0; i < kStrip; ++i)
+        if (id[i] != 0) __builtin_prefetch(&frame_objects[id[i] - 1].mesh->triangles[prim[i]]);
 
       for (int row = 0; row < kStripRows; ++row)
         for (int col = 0; col < kStripWidth; ++col) {
