@@ -90,6 +90,13 @@ double NguyenLateralSigmaPx(double theta_rad) {
 
 KinectV1Sensor::KinectV1Sensor(const KinectV1Options& options) : options_(options) {
   options_.Check();
+  // The color noise of each table entry in whole levels, rounded half up: the noisy level is the
+  // exact one plus this, clamped (beyond +-256 levels every value clamps alike).
+  const float* gaussian = GaussianTable();
+  color_offset_.resize(std::size_t{1} << kGaussianTableBits);
+  for (std::size_t i = 0; i < color_offset_.size(); ++i)
+    color_offset_[i] = static_cast<std::int16_t>(
+        std::clamp(std::floor(options_.color_noise_sigma * gaussian[i] + 0.5), -256.0, 256.0));
 }
 
 namespace {
@@ -113,12 +120,15 @@ void KinectV1Sensor::Apply(const SensorInput& input, int row_begin, int row_end,
   const KinectV1Options& o = options_;
   const CameraIntrinsics& k = input.intrinsics;
   const int width = k.width_px, height = k.height_px;
-  // Disparity in pixels is focal_baseline / Z; in quantization steps, steps_z / Z.
-  const float focal_baseline = static_cast<float>(k.fx * std::abs(o.baseline_m));
+  // Disparity in pixels is focal_baseline / Z; in quantization steps, steps_z / Z. A step is
+  // disparity_step_px * Z^2 / focal_baseline deep, and rounding to steps adds step^2 / 12 of
+  // variance: step_var_per_z4 * Z^4.
+  const double focal_baseline = k.fx * std::abs(o.baseline_m);
   const bool quantize = o.disparity_step_px > 0;
   const float steps_z =
-      quantize ? static_cast<float>(k.fx * std::abs(o.baseline_m) / o.disparity_step_px) : 1;
-  const float step_px = static_cast<float>(o.disparity_step_px);
+      quantize ? static_cast<float>(focal_baseline / o.disparity_step_px) : 1;
+  const float step_var_per_z4 = static_cast<float>(
+      o.disparity_step_px * o.disparity_step_px / (focal_baseline * focal_baseline) / 12);
   // The same as floats, which the vectorized loop below can mix with its comparisons.
   const float quantize_flag = quantize ? 1.0f : 0.0f, min_steps = quantize ? 1.0f : -1.0f;
   const float deg = std::numbers::pi_v<float> / 180;
@@ -133,13 +143,13 @@ void KinectV1Sensor::Apply(const SensorInput& input, int row_begin, int row_end,
   const float max_range = static_cast<float>(o.max_range_m);
   const float edge_jump = static_cast<float>(o.edge_jump_fraction);
   const float edge_p = static_cast<float>(o.edge_dropout_probability);
-  const float color_sigma = static_cast<float>(o.color_noise_sigma);
   const float lateral_scale = static_cast<float>(o.lateral_noise_scale);
   const float axial_scale = static_cast<float>(o.axial_noise_scale);
   const bool use_projector = !input.projector_visible.empty();
   const std::uint64_t key = FrameKey(input.seed, input.frame_index);
   const float max_x = static_cast<float>(width - 1), max_y = static_cast<float>(height - 1);
   const float* gaussian = GaussianTable();
+  const std::int16_t* color_offset = color_offset_.data();
   const cv::Mat& depth = input.depth_exact_m;
   const float* depth_data = depth.ptr<float>(0);
   // Strides in elements, as int: every offset fits (at most 4096 x 4096 pixels).
@@ -151,7 +161,8 @@ void KinectV1Sensor::Apply(const SensorInput& input, int row_begin, int row_end,
   const int lit_stride = use_projector ? static_cast<int>(input.projector_visible.step1()) : 0;
 
   alignas(64) float g_x[kChunkPx], g_y[kChunkPx], g_z[kChunkPx], u_edge[kChunkPx],
-      u_grazing[kChunkPx], g_color[3 * kChunkPx];
+      u_grazing[kChunkPx];
+  alignas(64) std::int16_t color_noise[3 * kChunkPx];
   alignas(64) float q_x[kChunkPx], q_y[kChunkPx], z_sample[kChunkPx], cos_sample[kChunkPx],
       keep[kChunkPx];
   alignas(64) float z00[kChunkPx], z10[kChunkPx], z01[kChunkPx], z11[kChunkPx], lit[kChunkPx];
@@ -175,15 +186,15 @@ void KinectV1Sensor::Apply(const SensorInput& input, int row_begin, int row_end,
         g_z[i] = TableGaussian(gaussian, d0, 2);
         u_edge[i] = FieldUniform(d0, 3);
         u_grazing[i] = FieldUniform(d0, 4);
-        for (int c = 0; c < 3; ++c) g_color[3 * i + c] = TableGaussian(gaussian, d1, c);
+        for (int c = 0; c < 3; ++c)
+          color_noise[3 * i + c] = color_offset[(d1 >> (kGaussianTableBits * c)) & 0xfffu];
       }
 
       const std::uint8_t* color_in = input.color_exact_bgr.ptr<std::uint8_t>(y) + 3 * x0;
       std::uint8_t* color_out = color_bgr.ptr<std::uint8_t>(y) + 3 * x0;
       for (int j = 0; j < 3 * n; ++j) {
-        const float v = static_cast<float>(color_in[j]) + color_sigma * g_color[j] + 0.5f;
-        color_out[j] =
-            static_cast<std::uint8_t>(static_cast<int>(std::min(std::max(v, 0.0f), 255.0f)));
+        const int v = color_in[j] + color_noise[j];
+        color_out[j] = static_cast<std::uint8_t>(std::min(std::max(v, 0), 255));
       }
 
       // Lateral noise: the pattern correlation finds the surface around a shifted spot, with
@@ -261,11 +272,11 @@ void KinectV1Sensor::Apply(const SensorInput& input, int row_begin, int row_end,
         // quantization will add (rounding to a step adds step^2 / 12 of variance), so that the
         // delivered spread is Nguyen's.
         const float rest = half_pi - theta;
-        const float angle_term = 0.0001f / std::sqrt(z) * theta * theta / (rest * rest);
+        const float angle_term = 0.0001f * theta * theta / (std::sqrt(z) * rest * rest);
         const float sigma_m = axial_scale * (0.0012f + 0.0019f * (z - 0.4f) * (z - 0.4f) +
                                              (c < 0.5f ? angle_term : 0.0f));
-        const float step_m = step_px * z * z / focal_baseline;
-        const float pre_var = sigma_m * sigma_m - step_m * step_m * (1.0f / 12);
+        const float z2 = z * z;
+        const float pre_var = sigma_m * sigma_m - step_var_per_z4 * z2 * z2;
         z += std::sqrt(std::max(pre_var, 0.0f)) * noise;
         bool ok = (kept > 0) & (c >= cos_max) & !grazing_drop & (z > 0);
         // Round the disparity to whole steps; zero steps is no disparity, no return.

@@ -13,6 +13,7 @@
 #include <memory>
 #include <opencv2/core.hpp>
 #include <string>
+#include <vector>
 
 #include "core/camera.h"
 
@@ -61,7 +62,8 @@ class IdealSensor : public SensorModel {
 // (by chance), at grazing angles; axial noise (Nguyen's sigma_z, less the variance that
 // quantization adds, so that the delivered depth has Nguyen's spread); disparity quantized to
 // disparity_step_px with the focal length fx and the baseline; the range cut. Color gets
-// Gaussian pixel noise. The normal numbers come from GaussianTable (counter_rng.h).
+// Gaussian pixel noise, rounded to whole levels. The normal numbers come from GaussianTable
+// (counter_rng.h).
 struct KinectV1Options {
   double baseline_m = 0.075;  // projector offset along the camera's +x axis (image right), meters
   bool projector_shadows =
@@ -101,6 +103,7 @@ class KinectV1Sensor : public SensorModel {
 
  private:
   KinectV1Options options_;
+  std::vector<std::int16_t> color_offset_;  // per GaussianTable entry, whole 8-bit levels
 };
 
 // "ideal" or "kinect_v1" with default options. Throws InputError for any other name.
