@@ -208,6 +208,13 @@ inline void InterleaveColors(const std::uint32_t* bgr, int n, std::uint8_t* out)
   }
 }
 
+// Asks for the cache lines of [begin, begin + bytes) ahead of writing them.
+inline void PrefetchForWriting(const void* begin, std::size_t bytes) {
+  const char* p = static_cast<const char*>(begin);
+  for (std::size_t offset = 0; offset < bytes; offset += 64) __builtin_prefetch(p + offset, 1, 3);
+  __builtin_prefetch(p + bytes - 1, 1, 3);
+}
+
 // Allocates m unless it already has this size and type and nobody else holds its data.
 void Reuse(cv::Mat& m, const cv::Size& size, int type) {
   if (m.u != nullptr && m.u->refcount > 1) m.release();
@@ -449,6 +456,19 @@ class RenderWorld::Impl {
       if (rows < kStripRows || width < kStripWidth) {
         // At the image's edge: pixels no packet lane covers are misses, computed and not written.
         std::fill(std::begin(geom), std::end(geom), RTC_INVALID_GEOMETRY_ID);
+      }
+      // The strip's output lines, fetched for writing while its packets are traced: the
+      // frame's images do not stay in the cache from one frame to the next (the scene's BVH
+      // passes through it), and writes to lines not in the cache stall the strip's last step.
+      for (int row = 0; row < rows; ++row) {
+        const int y = sy + row;
+        PrefetchForWriting(out.depth_m.ptr<float>(y) + r.x, sizeof(float) * width);
+        PrefetchForWriting(out.instance_ids.ptr<std::uint16_t>(y) + r.x, 2 * width);
+        PrefetchForWriting(out.cos_incidence.ptr<float>(y) + r.x, sizeof(float) * width);
+        PrefetchForWriting(out.normals_in_cam.ptr<float>(y) + 3 * r.x, 3 * sizeof(float) * width);
+        PrefetchForWriting(out.color_bgr.ptr<std::uint8_t>(y) + 3 * r.x, 3 * width);
+        if (s.projector_rays)
+          PrefetchForWriting(out.projector_visible.ptr<std::uint8_t>(y) + r.x, width);
       }
       for (int bx = r.x; bx < r.x + width; bx += kPacketSide) {
         FillPrimaryPacket(f, bx, sy, valid, packet);
