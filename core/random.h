@@ -14,11 +14,15 @@
 namespace posebench {
 
 // SplitMix64's finalizer: a bijection of 64-bit words with full avalanche.
-constexpr std::uint64_t Mix64(std::uint64_t x) {
-  x += 0x9e3779b97f4a7c15ULL;
+constexpr std::uint64_t SplitMix64Finalizer(std::uint64_t x) {
   x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
   x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
   return x ^ (x >> 31);
+}
+
+// One SplitMix64 step from state x: the golden-ratio increment, then the finalizer.
+constexpr std::uint64_t Mix64(std::uint64_t x) {
+  return SplitMix64Finalizer(x + 0x9e3779b97f4a7c15ULL);
 }
 
 // An independent seed for (seed, a, b): neighbouring inputs give unrelated outputs.

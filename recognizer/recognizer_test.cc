@@ -137,7 +137,9 @@ TEST(ThresholdFromScoresTest, SeparatedOverlappingAndContinuousBetween) {
     std::vector<double> shifted = trues;
     for (double& v : shifted) v -= shift;
     const double kappa = ThresholdFromScores(shifted, falses);
-    if (previous > 0) EXPECT_LT(std::abs(kappa - previous), 0.03 * previous) << shift;
+    if (previous > 0) {
+      EXPECT_LT(std::abs(kappa - previous), 0.03 * previous) << shift;
+    }
     previous = kappa;
   }
   std::vector<double> overlapping = trues;

@@ -9,21 +9,14 @@
 #include <cmath>
 #include <cstdint>
 
-namespace posebench::sim {
+#include "core/random.h"
 
-// SplitMix64's finalizer: a bijection of 64-bit words with full avalanche.
-constexpr std::uint64_t Mix64(std::uint64_t x) {
-  x ^= x >> 30;
-  x *= 0xbf58476d1ce4e5b9ULL;
-  x ^= x >> 27;
-  x *= 0x94d049bb133111ebULL;
-  x ^= x >> 31;
-  return x;
-}
+namespace posebench::sim {
 
 // The key of one frame: neighbouring seeds and frame indices give unrelated keys.
 constexpr std::uint64_t FrameKey(std::uint64_t seed, std::uint64_t frame_index) {
-  return Mix64(Mix64(seed ^ 0x6a09e667f3bcc909ULL) + Mix64(frame_index ^ 0xbb67ae8584caa73bULL));
+  return SplitMix64Finalizer(SplitMix64Finalizer(seed ^ 0x6a09e667f3bcc909ULL) +
+                             SplitMix64Finalizer(frame_index ^ 0xbb67ae8584caa73bULL));
 }
 
 // Natural log for x in (0, 1], accurate to a few float ulps.
@@ -78,7 +71,7 @@ inline void GaussianPair(std::uint64_t bits, float* a, float* b) {
 // that takes n draws per pixel gives pixel p the draws n p ... n p + n - 1, so no two pixels
 // share a draw and no pixel's noise depends on the order pixels are visited in.
 inline std::uint64_t FrameDraw(std::uint64_t frame_key, std::uint64_t index) {
-  return Mix64(frame_key + (index + 1) * 0x9e3779b97f4a7c15ULL);
+  return SplitMix64Finalizer(frame_key + (index + 1) * 0x9e3779b97f4a7c15ULL);
 }
 
 // A table of 4096 standard normal numbers: the means of 4096 equally likely slices of the
@@ -103,11 +96,11 @@ inline float FieldUniform(std::uint64_t bits, int field) {
 class CounterRng {
  public:
   CounterRng(std::uint64_t frame_key, std::uint64_t item_index)
-      : state_(Mix64(frame_key + item_index * kGolden)) {}
+      : state_(SplitMix64Finalizer(frame_key + item_index * kGolden)) {}
 
   std::uint64_t NextU64() {
     state_ += kGolden;
-    return Mix64(state_);
+    return SplitMix64Finalizer(state_);
   }
   // Uniform in [0, 1) with 53 random bits.
   double Uniform() { return static_cast<double>(NextU64() >> 11) * 0x1.0p-53; }
