@@ -85,6 +85,28 @@ struct FrameObject {
   Eigen::Matrix3f cam_from_object_rotation;
   Eigen::Matrix3f object_from_cam_rotation;
   Eigen::Vector3f cam_center_in_object;
+#if defined(__SSE2__)
+  __m128 rotation_columns[3];  // cam_from_object_rotation's columns (fourth lane 0)
+
+  void SetColumns() {
+    for (int c = 0; c < 3; ++c)
+      rotation_columns[c] =
+          _mm_setr_ps(cam_from_object_rotation(0, c), cam_from_object_rotation(1, c),
+                      cam_from_object_rotation(2, c), 0.0f);
+  }
+  // cam_from_object_rotation * (x, y, z) of p, summed as Eigen's 3 x 3 product sums a row:
+  // r0 x + (r1 y + r2 z).
+  __m128 RotateToCam(__m128 p) const {
+    const __m128 x = _mm_shuffle_ps(p, p, _MM_SHUFFLE(0, 0, 0, 0));
+    const __m128 y = _mm_shuffle_ps(p, p, _MM_SHUFFLE(1, 1, 1, 1));
+    const __m128 z = _mm_shuffle_ps(p, p, _MM_SHUFFLE(2, 2, 2, 2));
+    return _mm_add_ps(_mm_mul_ps(rotation_columns[0], x),
+                      _mm_add_ps(_mm_mul_ps(rotation_columns[1], y),
+                                 _mm_mul_ps(rotation_columns[2], z)));
+  }
+#else
+  void SetColumns() {}
+#endif
 };
 
 struct FrameSetup {
@@ -399,6 +421,7 @@ class RenderWorld::Impl {
       const Pose object_from_cam = cam_from_object.Inverse();
       frame_objects[i].mesh = &meshes_[objects_[i].mesh_id];
       frame_objects[i].cam_from_object_rotation = cam_from_object.RotationMatrix().cast<float>();
+      frame_objects[i].SetColumns();
       frame_objects[i].object_from_cam_rotation = object_from_cam.RotationMatrix().cast<float>();
       frame_objects[i].cam_center_in_object = object_from_cam.translation().cast<float>();
     }
@@ -514,15 +537,31 @@ class RenderWorld::Impl {
           const MeshRecord& m = *object.mesh;
           const ShadingTriangle& t = m.triangles[prim[i]];
           const float u = hit_u[i], v = hit_v[i], w = 1.0f - u - v;
+          // The smoothed normal (not of unit length: normalized below) and Embree's geometric
+          // normal, which for an instance hit is in the object frame, unnormalized, on the
+          // counter-clockwise side: (v1 - v0) x (v2 - v0). Both into the camera frame.
+#if defined(__SSE2__)
+          // One corner normal per register (the fourth lane, the next field, is unused); sums
+          // in the order of the scalar code below, so that both give the same bits.
+          const __m128 n_in_object = _mm_add_ps(
+              _mm_add_ps(_mm_mul_ps(_mm_set1_ps(w), _mm_loadu_ps(t.normal[0])),
+                         _mm_mul_ps(_mm_set1_ps(u), _mm_loadu_ps(t.normal[1]))),
+              _mm_mul_ps(_mm_set1_ps(v), _mm_loadu_ps(t.normal[2])));
+          const __m128 n = object.RotateToCam(n_in_object);
+          const __m128 g = object.RotateToCam(_mm_setr_ps(g_x[i], g_y[i], g_z[i], 0.0f));
+          n_x[i] = _mm_cvtss_f32(n);
+          n_y[i] = _mm_cvtss_f32(_mm_shuffle_ps(n, n, _MM_SHUFFLE(1, 1, 1, 1)));
+          n_z[i] = _mm_cvtss_f32(_mm_movehl_ps(n, n));
+          g_x[i] = _mm_cvtss_f32(g);
+          g_y[i] = _mm_cvtss_f32(_mm_shuffle_ps(g, g, _MM_SHUFFLE(1, 1, 1, 1)));
+          g_z[i] = _mm_cvtss_f32(_mm_movehl_ps(g, g));
+#else
           const float(&normal)[3][3] = t.normal;
-          // Not of unit length: normalized after the rotation.
           const Eigen::Vector3f normal_in_object(
               w * normal[0][0] + u * normal[1][0] + v * normal[2][0],
               w * normal[0][1] + u * normal[1][1] + v * normal[2][1],
               w * normal[0][2] + u * normal[1][2] + v * normal[2][2]);
           const Eigen::Vector3f n = object.cam_from_object_rotation * normal_in_object;
-          // Embree's geometric normal of an instance hit is in the object frame, unnormalized,
-          // on the counter-clockwise side: (v1 - v0) x (v2 - v0).
           const Eigen::Vector3f g =
               object.cam_from_object_rotation * Eigen::Vector3f(g_x[i], g_y[i], g_z[i]);
           n_x[i] = n.x();
@@ -531,6 +570,7 @@ class RenderWorld::Impl {
           g_x[i] = g.x();
           g_y[i] = g.y();
           g_z[i] = g.z();
+#endif
           const MaterialRecord& material = m.materials[t.material];
           cv::Vec3f base = material.factor_bgr;
           if (material.texture_bgr != nullptr) {
