@@ -109,6 +109,44 @@ struct FrameObject {
 #endif
 };
 
+// An object's bounding box in the camera frame: center, unit axes (columns), half sizes.
+struct CameraBox {
+  Eigen::Vector3d center;
+  Eigen::Matrix3d axes;
+  Eigen::Vector3d half_size;
+};
+
+// Whether the segment from + t (to - from), t in [t0, t1], meets none of the boxes (slab test
+// in each box's frame).
+bool SegmentMissesBoxes(const std::vector<CameraBox>& boxes, const Eigen::Vector3d& from,
+                        const Eigen::Vector3d& to, double t0, double t1) {
+  for (const CameraBox& box : boxes) {
+    const Eigen::Vector3d start = box.axes.transpose() * (from - box.center);
+    const Eigen::Vector3d along = box.axes.transpose() * (to - from);
+    double t_min = t0, t_max = t1;
+    for (int axis = 0; axis < 3 && t_min <= t_max; ++axis) {
+      const double h = box.half_size[axis], o = start[axis], d = along[axis];
+      if (d == 0) {
+        if (std::abs(o) > h) t_max = -1;  // parallel to this slab and outside it
+        continue;
+      }
+      double ta = (-h - o) / d, tb = (h - o) / d;
+      if (ta > tb) std::swap(ta, tb);
+      t_min = std::max(t_min, ta);
+      t_max = std::min(t_max, tb);
+    }
+    if (t_min <= t_max) return false;
+  }
+  return true;
+}
+
+// What the projector proof needs to know of the space beyond the image's edge on the
+// projector's side (RenderWorld::Impl::ObjectsBeyondEdge).
+struct BeyondEdge {
+  float inv_depth = 0;             // 1 / the least depth of any box's part beyond the edge
+  std::vector<CameraBox> boxes;    // the boxes of the objects that reach beyond it
+};
+
 struct FrameSetup {
   int width = 0, height = 0;
   float inv_fx = 0, inv_fy = 0, cx = 0, cy = 0;
@@ -684,11 +722,11 @@ class RenderWorld::Impl {
   // ray at a depth jump or a concave crease; what can still slip through is an occluder thinner
   // than a column's footprint (on tabletop_clutter 4 of 2.46 million pixels differ from tracing
   // every ray; a test holds the difference under 1e-4). Beyond the last column: the segment
-  // leaves the image at depth 1 / (w_P + (x_edge - x_P) / b), and a ray is traced wherever an
-  // object's bounding box reaches outside that edge nearer than that (`inv_depth_outside`: 1 /
-  // the nearest such box depth, 0 when none does).
+  // leaves the image at depth 1 / (w_P + (x_edge - x_P) / b), and a ray is traced for that part
+  // where it meets the bounding box of an object that reaches beyond the edge (first screened
+  // by `beyond_edge.inv_depth`: 1 / the nearest such box depth, 0 when none does).
   void TraceProjectorRows(const FrameSetup& f, const ShadingSetup& s, int row_begin, int row_end,
-                          bool prove_from_image, float inv_depth_outside,
+                          bool prove_from_image, const BeyondEdge& beyond_edge,
                           FrameImages& out) const {
     // The default context: in Embree 3.13.5 a coherent rtcOccluded16 after a coherent
     // rtcIntersect16 on the same thread never returns.
@@ -762,7 +800,7 @@ class RenderWorld::Impl {
           key_margin[x] = sign * (dx - b * w[x]) + kMargin;
           const bool jump = w_ahead - w[x] > kDepthJump * w_ahead;
           const bool crease = w_ahead - w[x] > w[x] - w_behind + kCrease * w[x];
-          const bool outside = w[x] + (x_edge - dx) * inv_b < inv_depth_outside;
+          const bool outside = w[x] + (x_edge - dx) * inv_b < beyond_edge.inv_depth;
           gap_or_outside[x] = (jump | crease ? 1.0f : 0.0f) + (outside ? 2.0f : 0.0f);
         }
         float passed_bound = kInfinity;
@@ -785,8 +823,18 @@ class RenderWorld::Impl {
         // x_P) / b), and near P in its own gap, from the next column's t on (1 / fx in x).
         float t_begin = 0.0f, t_end = 1.0f - kShadowRayShortening;
         if (prove_from_image && candidate[x] < 4) {
-          const bool gap = candidate[x] != 2, outside = candidate[x] >= 2;
+          bool gap = candidate[x] != 2, outside = candidate[x] >= 2;
           const float w_p = 1.0f / z;
+          if (outside) {
+            // Where the part beyond the edge misses every box that reaches there, nothing
+            // there is in the way.
+            const double t_edge = 1.01 * w_p / (w_p + (x_edge - dx) * inv_b);
+            if (SegmentMissesBoxes(beyond_edge.boxes, s.projector_in_cam.cast<double>(),
+                                   double(z) * Eigen::Vector3d(dx, dy, 1), 0.0, t_edge)) {
+              if (!gap) continue;
+              outside = false;
+            }
+          }
           if (gap && !outside) t_begin = 0.99f * w_p / (w_p + gap_x);
           if (outside && !gap)
             t_end = std::min(1.01f * w_p / (w_p + (x_edge - dx) * inv_b), t_end);
@@ -829,25 +877,29 @@ class RenderWorld::Impl {
     }
   }
 
-  // 1 / the least depth of the part of any object's bounding box beyond the image's last pixel
-  // column on the projector's side (right when `right`): beyond the plane x = x_edge z through
-  // the camera center and that column; infinity when such a part reaches the camera plane,
-  // 0 when no box reaches beyond.
-  float InverseDepthOutside(const Pose& world_from_cam, const CameraIntrinsics& k,
-                            bool right) const {
+  // The objects whose bounding boxes reach beyond the image's last pixel column on the
+  // projector's side (right when `right`): beyond the plane x = x_edge z through the camera
+  // center and that column. `inv_depth` is 1 / the least depth of any box's part beyond it,
+  // infinity when such a part reaches the camera plane, 0 when no box reaches beyond.
+  BeyondEdge ObjectsBeyondEdge(const Pose& world_from_cam, const CameraIntrinsics& k,
+                               bool right) const {
     const Pose cam_from_world = world_from_cam.Inverse();
     const double x_edge = ((right ? k.width_px - 1 : 0) - k.cx) / k.fx;
     double z_min = std::numeric_limits<double>::infinity();
+    BeyondEdge result;
     for (const ObjectRecord& object : objects_) {
       const Pose cam_from_object = cam_from_world * object.world_from_object;
       const Eigen::AlignedBox3f& box = meshes_[object.mesh_id].box;
       std::array<Eigen::Vector3d, 8> corners;
       std::array<double, 8> beyond;  // > 0 beyond the plane
+      bool any_beyond = false;
       for (int c = 0; c < 8; ++c) {
         corners[c] = cam_from_object *
                      box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(c)).cast<double>();
         beyond[c] = (right ? 1 : -1) * (corners[c].x() - x_edge * corners[c].z());
+        any_beyond |= beyond[c] > 0;
       }
+      if (!any_beyond) continue;
       // The box's part beyond the plane is convex: its least depth is at a corner beyond the
       // plane or where an edge of the box crosses it (corners c and c ^ bit share an edge).
       for (int c = 0; c < 8; ++c) {
@@ -859,9 +911,18 @@ class RenderWorld::Impl {
           z_min = std::min(z_min, corners[c].z() + t * (corners[d].z() - corners[c].z()));
         }
       }
+      CameraBox cam_box;
+      cam_box.center = cam_from_object * box.center().cast<double>();
+      cam_box.axes = cam_from_object.RotationMatrix();
+      // A margin far above float rounding: Embree's hits lie within the mesh's box.
+      cam_box.half_size = box.sizes().cast<double>() / 2 +
+                          Eigen::Vector3d::Constant(1e-6 + 1e-5 * cam_box.center.norm());
+      result.boxes.push_back(cam_box);
     }
-    if (z_min <= 0) return std::numeric_limits<float>::infinity();
-    return std::isinf(z_min) ? 0.0f : static_cast<float>(1 / z_min);
+    result.inv_depth = z_min <= 0                ? std::numeric_limits<float>::infinity()
+                       : std::isinf(z_min)       ? 0.0f
+                                                 : static_cast<float>(1 / z_min);
+    return result;
   }
 
   // The conservative box of an object's bounding box on the alone-render canvas (frame pixels,
@@ -999,10 +1060,10 @@ class RenderWorld::Impl {
     // camera's x axis.
     const bool prove = !options.trace_every_projector_ray && s.projector_in_cam.x() != 0 &&
                        s.projector_in_cam.y() == 0 && s.projector_in_cam.z() == 0;
-    const float inv_depth_outside =
+    const BeyondEdge beyond_edge =
         s.projector_rays && prove
-            ? InverseDepthOutside(world_from_cam, intrinsics, s.projector_in_cam.x() > 0)
-            : 0;
+            ? ObjectsBeyondEdge(world_from_cam, intrinsics, s.projector_in_cam.x() > 0)
+            : BeyondEdge();
     ParallelFor(f.num_bands, threads, [&](int band) {
       const cv::Rect rows = f.Band(band);
       for (int x0 = 0; x0 < f.width; x0 += kStripWidth)
@@ -1010,7 +1071,7 @@ class RenderWorld::Impl {
                        cv::Rect(x0, rows.y, std::min(kStripWidth, f.width - x0), rows.height),
                        images);
       if (s.projector_rays)
-        TraceProjectorRows(f, s, rows.y, rows.y + rows.height, prove, inv_depth_outside, images);
+        TraceProjectorRows(f, s, rows.y, rows.y + rows.height, prove, beyond_edge, images);
     });
 
     result.frame.intrinsics = intrinsics;
