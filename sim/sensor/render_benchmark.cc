@@ -141,14 +141,18 @@ int RunRenderBenchmark(const RenderBenchmarkOptions& options, std::ostream& out)
   };
   enum { kBare, kIdeal, kNoProjector, kKinect, kEveryRay, kWithObjects, kNumPasses };
   std::vector<std::vector<double>> times(kNumPasses);
+  // Per pass and round: the round's median frame time, for ratios to the bare pass of the same
+  // round.
+  std::vector<std::vector<double>> round_medians(kNumPasses);
   size_t valid_pixels = 0;
   // Frames are rendered into the same buffers, as a sequence writer would.
   cv::Mat bare_depth;
   std::vector<RenderedFrame> frames(kNumPasses);
   // Each pass renders its frames in a run of its own, as a sequence would, with one warm-up
-  // frame; the runs of the passes alternate over a few rounds and the median frame time is
-  // kept, so that other load on the machine affects the passes alike.
-  constexpr int kRounds = 4;
+  // frame; the runs of the passes alternate over rounds. A ratio is the median over the rounds
+  // of each round's ratio, so that a change in the machine's speed between rounds (this VM's
+  // drifts by up to 30 % within seconds) affects both sides of a ratio alike.
+  constexpr int kRounds = 8;
   const int frames_per_run = (options.frames + kRounds - 1) / kRounds;
   for (int round = 0; round < kRounds; ++round)
     for (int pass = 0; pass < kNumPasses; ++pass)
@@ -170,15 +174,25 @@ int RunRenderBenchmark(const RenderBenchmarkOptions& options, std::ostream& out)
         }
         const auto stop = Clock::now();
         if (i > 0) times[pass].push_back(seconds(start, stop));
+        if (i == frames_per_run)
+          round_medians[pass].push_back(
+              Median(std::vector<double>(times[pass].end() - frames_per_run, times[pass].end())));
       }
   valid_pixels = static_cast<size_t>(cv::countNonZero(bare_depth));
-  std::vector<double> fps(kNumPasses);
-  for (int pass = 0; pass < kNumPasses; ++pass) fps[pass] = 1.0 / Median(times[pass]);
+  std::vector<double> fps(kNumPasses), ratio(kNumPasses);
+  for (int pass = 0; pass < kNumPasses; ++pass) {
+    fps[pass] = 1.0 / Median(times[pass]);
+    std::vector<double> round_ratios;
+    for (int round = 0; round < kRounds; ++round)
+      round_ratios.push_back(round_medians[pass][round] / round_medians[kBare][round]);
+    ratio[pass] = Median(round_ratios);
+  }
 
   out << "render benchmark: " << options.width_px << "x" << options.height_px << ", "
       << scene.num_objects << " objects on a table, " << scene.world.NumSceneTriangles()
       << " triangles, " << threads << " threads, Embree " << EmbreeVersionString() << ", "
-      << kRounds * frames_per_run << " frames per pass (medians), "
+      << kRounds * frames_per_run << " frames per pass in " << kRounds
+      << " rounds (medians; each pass against the bare one as the median over the rounds), "
       << Format("%.0f%% of pixels hit",
                 100.0 * valid_pixels / (double(options.width_px) * options.height_px))
       << "\n";
@@ -192,15 +206,15 @@ int RunRenderBenchmark(const RenderBenchmarkOptions& options, std::ostream& out)
         << "\n";
   // The exact images alone (the ideal sensor copies them): what the noise model adds is the
   // difference to the next line.
-  out << "ratio full/bare, ideal sensor:         " << Format("%.2f", fps[kBare] / fps[kIdeal])
+  out << "ratio full/bare, ideal sensor:         " << Format("%.2f", ratio[kIdeal])
       << "\n";
   out << "ratio full/bare, no projector rays:    "
-      << Format("%.2f (target <= 1.5)", fps[kBare] / fps[kNoProjector]) << "\n";
+      << Format("%.2f (target <= 1.5)", ratio[kNoProjector]) << "\n";
   out << "ratio full/bare, kinect_v1 as shipped: "
-      << Format("%.2f (target <= 2.5)", fps[kBare] / fps[kKinect]) << "\n";
-  out << "ratio full/bare, a ray per facing hit: " << Format("%.2f", fps[kBare] / fps[kEveryRay])
+      << Format("%.2f (target <= 2.5)", ratio[kKinect]) << "\n";
+  out << "ratio full/bare, a ray per facing hit: " << Format("%.2f", ratio[kEveryRay])
       << "\n";
-  out << "ratio full/bare, with object renders:  " << Format("%.2f", fps[kBare] / fps[kWithObjects])
+  out << "ratio full/bare, with object renders:  " << Format("%.2f", ratio[kWithObjects])
       << "\n";
   return 0;
 }
