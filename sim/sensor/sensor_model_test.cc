@@ -317,6 +317,46 @@ TEST(KinectV1Test, ProjectorVisibilityFromTheDepthAgreesWithTracingEveryRay) {
   EXPECT_LE(differ, pixels / 10000) << differ << " of " << pixels << " pixels differ";
 }
 
+// A bar the camera cannot see, just beyond the image's edge on the projector's side, shadows the
+// wall near that edge: the part of the proof that looks beyond the image (object boxes reaching
+// there) must find it. Wall 1.5 m away; bar 0.8 m away, x in [0.50, 0.53] m (the last pixel
+// column ends at x = 0.6095 Z, the bar starts at 0.6135 Z); its shadow falls on the wall at
+// x in [0.87, 0.93] m, of which the image shows up to 0.914 m: about 14 columns.
+TEST(KinectV1Test, AnOccluderBeyondTheImageEdgeCastsItsShadow) {
+  RenderWorld world;
+  world.AddObject(world.AddMesh(std::make_shared<const Mesh>(MakeQuadMesh(6, 6))),
+                  PlaneInFront(1.5), false);
+  const int bar = world.AddMesh(
+      std::make_shared<const Mesh>(MakeBoxMesh(Eigen::Vector3f(0.03f, 0.3f, 0.03f), 2)));
+  for (const double side : {1.0, -1.0})
+    world.AddObject(bar, Pose(Eigen::Quaterniond::Identity(), {side * 0.515, 0, 0.8}));
+  world.Commit();
+  const CameraIntrinsics k = CameraIntrinsics::KinectV1();
+  RenderOptions proof;
+  proof.compute_object_renders = false;
+  RenderOptions every_ray = proof;
+  every_ray.trace_every_projector_ray = true;
+  for (const double baseline_m : {0.075, -0.075}) {
+    KinectV1Options with_projector, without_projector;
+    with_projector.baseline_m = without_projector.baseline_m = baseline_m;
+    without_projector.projector_shadows = false;
+    const RenderedFrame a = Render(world, Pose(), k, KinectV1Sensor(with_projector), proof, 5, 0);
+    const RenderedFrame b =
+        Render(world, Pose(), k, KinectV1Sensor(with_projector), every_ray, 5, 0);
+    const RenderedFrame unshadowed =
+        Render(world, Pose(), k, KinectV1Sensor(without_projector), proof, 5, 0);
+    // The camera sees only the wall.
+    double max_id = 0;
+    cv::minMaxLoc(a.instance_ids, nullptr, &max_id);
+    EXPECT_EQ(max_id, 1) << baseline_m;
+    // Shadowed: depth without the projector, none with it. On the projector's side only.
+    const cv::Mat shadowed = (b.frame.depth_m == 0) & (unshadowed.frame.depth_m != 0);
+    const cv::Rect near_edge(baseline_m > 0 ? k.width_px - 20 : 0, 0, 20, k.height_px);
+    EXPECT_GT(cv::countNonZero(shadowed(near_edge)), 1500) << baseline_m;
+    EXPECT_EQ(cv::countNonZero(a.frame.depth_m != b.frame.depth_m), 0) << baseline_m;
+  }
+}
+
 TEST(KinectV1Test, ColorNoiseHasItsSigma) {
   Mesh quad = MakeQuadMesh(40, 40);
   quad.materials[0].base_color_factor = Eigen::Vector4f(0.5f, 0.5f, 0.5f, 1);
