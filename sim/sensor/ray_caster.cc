@@ -552,7 +552,8 @@ class RenderWorld::Impl {
         }
       }
       for (int i = 0; i < kStrip; ++i) {
-        const bool is_hit = (geom[i] != RTC_INVALID_GEOMETRY_ID) & (inst[i] != RTC_INVALID_GEOMETRY_ID);
+        const bool is_hit =
+            (geom[i] != RTC_INVALID_GEOMETRY_ID) & (inst[i] != RTC_INVALID_GEOMETRY_ID);
         z_hit[i] = is_hit ? t_far[i] : kNoDepth;
         id[i] = is_hit ? static_cast<std::uint16_t>(inst[i] + 1) : 0;
       }
@@ -961,11 +962,13 @@ class RenderWorld::Impl {
 
   // Rows [row_begin, row_end) (frame rows, possibly outside the image) of one object rendered
   // alone, into `alone` (the size of `box`). Where the frame sees this object, alone depth is
-  // the frame's; where it sees nothing, there is nothing behind either; elsewhere (and outside
-  // the image) a ray is traced against the object only.
+  // the frame's; where it sees nothing, there is nothing behind either; where it sees a surface
+  // beyond `far_bound_m` (the greatest Z of the object's bounding box), the object is not there
+  // either, or the frame would see it in front; elsewhere (and outside the image) a ray is
+  // traced against the object only.
   void TraceAloneRows(const FrameSetup& f, const FrameObject& object, std::uint16_t instance_id,
-                      const cv::Rect& box, int row_begin, int row_end, const FrameImages& images,
-                      cv::Mat& alone) const {
+                      const cv::Rect& box, float far_bound_m, int row_begin, int row_end,
+                      const FrameImages& images, cv::Mat& alone) const {
     RTCIntersectContext context = CoherentContext();
     alignas(64) int valid[16];
     RTCRayHit16 packet;
@@ -979,9 +982,10 @@ class RenderWorld::Impl {
           const bool in_image = x >= 0 && y >= 0 && x < f.width && y < f.height;
           const std::uint16_t seen = in_image ? images.instance_ids.ptr<std::uint16_t>(y)[x] : 0;
           float& out = alone.ptr<float>(y - box.y)[x - box.x];
+          const float seen_depth = in_image ? images.depth_m.ptr<float>(y)[x] : kNoDepth;
           if (in_image && seen == instance_id) {
-            out = images.depth_m.ptr<float>(y)[x];
-          } else if (in_image && seen == 0) {
+            out = seen_depth;
+          } else if (in_image && (seen == 0 || seen_depth > far_bound_m)) {
             out = kNoDepth;
           } else {
             valid[lane] = -1;
@@ -1092,6 +1096,7 @@ class RenderWorld::Impl {
     struct AloneJob {
       int object_index;
       cv::Rect box;
+      float far_bound_m;  // above the greatest Z of the object's bounding box
       cv::Mat alone_m;
     };
     std::vector<AloneJob> jobs;
@@ -1105,8 +1110,18 @@ class RenderWorld::Impl {
         if (!objects_[i].render_alone) continue;
         AloneJob job;
         job.object_index = static_cast<int>(i);
-        job.box = ProjectedBox(f, intrinsics, cam_from_world * objects_[i].world_from_object,
-                               meshes_[objects_[i].mesh_id].box);
+        const Pose cam_from_object = cam_from_world * objects_[i].world_from_object;
+        const Eigen::AlignedBox3f& object_box = meshes_[objects_[i].mesh_id].box;
+        job.box = ProjectedBox(f, intrinsics, cam_from_object, object_box);
+        double z_max = 0;
+        for (int c = 0; c < 8; ++c)
+          z_max = std::max(
+              z_max, (cam_from_object *
+                      object_box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(c))
+                          .cast<double>())
+                         .z());
+        // A margin far above float rounding: Embree's hits lie within the mesh's box.
+        job.far_bound_m = static_cast<float>(z_max * (1 + 1e-5) + 1e-6);
         if (!job.box.empty()) job.alone_m.create(job.box.size(), CV_32F);
         const int job_index = static_cast<int>(jobs.size());
         for (int y = job.box.y; y < job.box.y + job.box.height; y += kAloneRowsPerTask)
@@ -1128,8 +1143,8 @@ class RenderWorld::Impl {
       const AloneTask& a = alone_tasks[task - sensor_tasks];
       AloneJob& job = jobs[a.job];
       TraceAloneRows(f, frame_objects[job.object_index],
-                     static_cast<std::uint16_t>(job.object_index + 1), job.box, a.row_begin,
-                     a.row_end, images, job.alone_m);
+                     static_cast<std::uint16_t>(job.object_index + 1), job.box, job.far_bound_m,
+                     a.row_begin, a.row_end, images, job.alone_m);
     });
 
     result.objects.assign(jobs.size(), ObjectRender());

@@ -376,6 +376,52 @@ TEST(RayCasterTest, ObjectRendersEqualRenderingTheObjectAlone) {
   EXPECT_TRUE(gone.objects[1].depth_alone_m.empty());
 }
 
+// Where the frame sees another surface, the object rendered alone can only lie behind it: a
+// ray is needed unless that surface lies beyond the object's bounding box. Here a plate stands
+// inside a tilted bar's depth range, in front of the bar's far end, so the skip must use the
+// box's far bound, not its near one.
+TEST(RayCasterTest, ObjectRendersWhereAnOccluderStandsWithinTheObjectsDepthRange) {
+  const auto bar =
+      std::make_shared<const Mesh>(MakeBoxMesh(Eigen::Vector3f(0.04f, 0.04f, 0.5f), 4));
+  const auto plate =
+      std::make_shared<const Mesh>(MakeBoxMesh(Eigen::Vector3f(0.06f, 0.1f, 0.01f), 2));
+  // The bar's axis turned 0.6 rad about y: its depth spans about 0.85 to 1.35 m.
+  const Pose cam_from_bar(Eigen::Quaterniond(Eigen::AngleAxisd(0.6, Eigen::Vector3d::UnitY())),
+                          {0, 0, 1.1});
+  const Pose cam_from_plate(Eigen::Quaterniond::Identity(), {0.07, 0, 1.12});
+  RenderWorld scene;
+  scene.AddObject(scene.AddMesh(bar), cam_from_bar);
+  scene.AddObject(scene.AddMesh(plate), cam_from_plate);
+  scene.AddObject(scene.AddMesh(std::make_shared<const Mesh>(MakeQuadMesh(4, 4))),
+                  FacingCamera(2.0), false);
+  scene.Commit();
+  const CameraIntrinsics k = CameraIntrinsics::KinectV1();
+  RenderOptions options;
+  options.threads = 2;
+  const RenderedFrame r = Render(scene, Pose(), k, IdealSensor(), options, 1, 0);
+  ASSERT_EQ(r.objects.size(), 2u);
+
+  RenderWorld solo;
+  solo.AddObject(solo.AddMesh(bar), cam_from_bar);
+  solo.Commit();
+  const RenderedFrame s = Render(solo, Pose(), k, IdealSensor(), options, 1, 0);
+  const cv::Mat bar_px = s.depth_exact_m > 0;
+  // The case under test is there: bar pixels where the frame sees the plate, nearer than the
+  // bar there but farther than the bar's nearest point.
+  double bar_near_m = 0;
+  cv::minMaxLoc(s.depth_exact_m, &bar_near_m, nullptr, nullptr, nullptr, bar_px);
+  const cv::Mat plate_over_bar =
+      bar_px & (r.instance_ids == 2) & (r.depth_exact_m > bar_near_m);
+  EXPECT_GT(cv::countNonZero(plate_over_bar), 200);
+
+  const ObjectRender& o = r.objects[0];
+  EXPECT_EQ(o.px_count_all, cv::countNonZero(bar_px));
+  EXPECT_LT(o.px_count_visib, o.px_count_all);
+  EXPECT_EQ(o.bbox_alone, NonzeroBox(bar_px));
+  ASSERT_EQ(o.depth_alone_m.size(), o.bbox_alone.size());
+  EXPECT_LT(cv::norm(o.depth_alone_m, s.depth_exact_m(o.bbox_alone), cv::NORM_INF), 1e-5);
+}
+
 TEST(RayCasterTest, ObjectPoseUpdatesAfterCommit) {
   RenderWorld world;
   world.AddObject(world.AddMesh(std::make_shared<const Mesh>(MakeQuadMesh(1, 1))),
