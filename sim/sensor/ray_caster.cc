@@ -109,6 +109,16 @@ struct FrameObject {
 #endif
 };
 
+// The 8 corners of an object-frame box in the camera frame.
+std::array<Eigen::Vector3d, 8> BoxCornersInCam(const Pose& cam_from_object,
+                                               const Eigen::AlignedBox3f& box) {
+  std::array<Eigen::Vector3d, 8> corners;
+  for (int c = 0; c < 8; ++c)
+    corners[c] = cam_from_object *
+                 box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(c)).cast<double>();
+  return corners;
+}
+
 // An object's bounding box in the camera frame: center, unit axes (columns), half sizes.
 struct CameraBox {
   Eigen::Vector3d center;
@@ -143,8 +153,8 @@ bool SegmentMissesBoxes(const std::vector<CameraBox>& boxes, const Eigen::Vector
 // What the projector proof needs to know of the space beyond the image's edge on the
 // projector's side (RenderWorld::Impl::ObjectsBeyondEdge).
 struct BeyondEdge {
-  float inv_depth = 0;             // 1 / the least depth of any box's part beyond the edge
-  std::vector<CameraBox> boxes;    // the boxes of the objects that reach beyond it
+  float inv_depth = 0;           // 1 / the least depth of any box's part beyond the edge
+  std::vector<CameraBox> boxes;  // the boxes of the objects that reach beyond it
 };
 
 struct FrameSetup {
@@ -891,12 +901,10 @@ class RenderWorld::Impl {
     for (const ObjectRecord& object : objects_) {
       const Pose cam_from_object = cam_from_world * object.world_from_object;
       const Eigen::AlignedBox3f& box = meshes_[object.mesh_id].box;
-      std::array<Eigen::Vector3d, 8> corners;
+      const std::array<Eigen::Vector3d, 8> corners = BoxCornersInCam(cam_from_object, box);
       std::array<double, 8> beyond;  // > 0 beyond the plane
       bool any_beyond = false;
       for (int c = 0; c < 8; ++c) {
-        corners[c] = cam_from_object *
-                     box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(c)).cast<double>();
         beyond[c] = (right ? 1 : -1) * (corners[c].x() - x_edge * corners[c].z());
         any_beyond |= beyond[c] > 0;
       }
@@ -934,10 +942,7 @@ class RenderWorld::Impl {
                         const Eigen::AlignedBox3f& box) const {
     double u_min = 1e30, u_max = -1e30, v_min = 1e30, v_max = -1e30;
     int behind = 0;
-    for (int corner = 0; corner < 8; ++corner) {
-      const Eigen::Vector3d p =
-          cam_from_object *
-          box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(corner)).cast<double>();
+    for (const Eigen::Vector3d& p : BoxCornersInCam(cam_from_object, box)) {
       if (p.z() <= 1e-6) {
         ++behind;
         continue;
@@ -1114,12 +1119,8 @@ class RenderWorld::Impl {
         const Eigen::AlignedBox3f& object_box = meshes_[objects_[i].mesh_id].box;
         job.box = ProjectedBox(f, intrinsics, cam_from_object, object_box);
         double z_max = 0;
-        for (int c = 0; c < 8; ++c)
-          z_max = std::max(
-              z_max, (cam_from_object *
-                      object_box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(c))
-                          .cast<double>())
-                         .z());
+        for (const Eigen::Vector3d& corner : BoxCornersInCam(cam_from_object, object_box))
+          z_max = std::max(z_max, corner.z());
         // A margin far above float rounding: Embree's hits lie within the mesh's box.
         job.far_bound_m = static_cast<float>(z_max * (1 + 1e-5) + 1e-6);
         if (!job.box.empty()) job.alone_m.create(job.box.size(), CV_32F);
