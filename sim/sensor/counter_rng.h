@@ -83,13 +83,18 @@ inline std::uint64_t FrameDraw(std::uint64_t frame_key, std::uint64_t index) {
 const float* GaussianTable();
 inline constexpr int kGaussianTableBits = 12;
 
-// The field-th 12 bits of a draw (field 0..4) as an index into GaussianTable().
+// The field-th 12 bits of a draw (field 0..4), an index into GaussianTable() (or into a table
+// derived from it entry by entry).
+inline std::uint32_t TableIndex(std::uint64_t bits, int field) {
+  return static_cast<std::uint32_t>(bits >> (kGaussianTableBits * field)) & 0xfffu;
+}
+// The field-th 12 bits of a draw as a draw from GaussianTable().
 inline float TableGaussian(const float* table, std::uint64_t bits, int field) {
-  return table[(bits >> (12 * field)) & 0xfffu];
+  return table[TableIndex(bits, field)];
 }
 // The field-th 12 bits of a draw as a uniform in [0, 1), in steps of 1/4096.
 inline float FieldUniform(std::uint64_t bits, int field) {
-  return static_cast<float>((bits >> (12 * field)) & 0xfffu) * (1.0f / 4096);
+  return static_cast<float>(TableIndex(bits, field)) * (1.0f / 4096);
 }
 
 // One stream of draws: the draws of one pixel (or other item) of one frame.

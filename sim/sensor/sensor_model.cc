@@ -187,7 +187,7 @@ void KinectV1Sensor::Apply(const SensorInput& input, int row_begin, int row_end,
         u_edge[i] = FieldUniform(d0, 3);
         u_grazing[i] = FieldUniform(d0, 4);
         for (int c = 0; c < 3; ++c)
-          color_noise[3 * i + c] = color_offset[(d1 >> (kGaussianTableBits * c)) & 0xfffu];
+          color_noise[3 * i + c] = color_offset[TableIndex(d1, c)];
       }
 
       const std::uint8_t* color_in = input.color_exact_bgr.ptr<std::uint8_t>(y) + 3 * x0;

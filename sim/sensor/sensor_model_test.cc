@@ -263,6 +263,26 @@ TEST(KinectV1Test, ShadowsFallOnTheSideAwayFromTheProjector) {
 // ray only where it cannot; on clutter (objects resting on and touching a table that reaches
 // beyond the image, tori with holes, boxes with creases), either side of the camera, the noisy
 // depth it gives matches tracing every ray but for occluders slipping between two columns.
+// One Kinect v1 view with the projector at baseline_m: as shipped (projector visibility proved
+// from the depth), tracing a projector ray for every facing hit, and without projector shadows.
+struct ProjectorFrames {
+  RenderedFrame proof, every_ray, unshadowed;
+};
+ProjectorFrames RenderProjectorFrames(const RenderWorld& world, const Pose& world_from_cam,
+                                      double baseline_m) {
+  const CameraIntrinsics k = CameraIntrinsics::KinectV1();
+  RenderOptions proof;
+  proof.compute_object_renders = false;
+  RenderOptions every_ray = proof;
+  every_ray.trace_every_projector_ray = true;
+  KinectV1Options with_projector, without_projector;
+  with_projector.baseline_m = without_projector.baseline_m = baseline_m;
+  without_projector.projector_shadows = false;
+  return {Render(world, world_from_cam, k, KinectV1Sensor(with_projector), proof, 5, 0),
+          Render(world, world_from_cam, k, KinectV1Sensor(with_projector), every_ray, 5, 0),
+          Render(world, world_from_cam, k, KinectV1Sensor(without_projector), proof, 5, 0)};
+}
+
 TEST(KinectV1Test, ProjectorVisibilityFromTheDepthAgreesWithTracingEveryRay) {
   RenderWorld world;
   const int table =
@@ -287,31 +307,17 @@ TEST(KinectV1Test, ProjectorVisibilityFromTheDepthAgreesWithTracingEveryRay) {
                             0.14 * j + 0.04 * (rng.Uniform() - 0.5), shape.half_height_m}));
     }
   world.Commit();
-  const CameraIntrinsics k = CameraIntrinsics::KinectV1();
-  RenderOptions proof;
-  proof.compute_object_renders = false;
-  RenderOptions every_ray = proof;
-  every_ray.trace_every_projector_ray = true;
   long differ = 0, shadowed = 0, pixels = 0;
-  for (const double baseline_m : {0.075, -0.075}) {
-    KinectV1Options with_projector, without_projector;
-    with_projector.baseline_m = without_projector.baseline_m = baseline_m;
-    without_projector.projector_shadows = false;
+  for (const double baseline_m : {0.075, -0.075})
     for (const Eigen::Vector3d& eye : {Eigen::Vector3d(0, -0.75, 0.75),
                                        Eigen::Vector3d(0.5, -0.5, 0.6),
                                        Eigen::Vector3d(-0.3, 0.6, 0.9)}) {
-      const Pose world_from_cam = WorldFromCamLookingAt(eye, Eigen::Vector3d::Zero());
-      const RenderedFrame a =
-          Render(world, world_from_cam, k, KinectV1Sensor(with_projector), proof, 5, 0);
-      const RenderedFrame b =
-          Render(world, world_from_cam, k, KinectV1Sensor(with_projector), every_ray, 5, 0);
-      const RenderedFrame unshadowed =
-          Render(world, world_from_cam, k, KinectV1Sensor(without_projector), proof, 5, 0);
-      differ += cv::countNonZero(a.frame.depth_m != b.frame.depth_m);
-      shadowed += cv::countNonZero(b.frame.depth_m != unshadowed.frame.depth_m);
-      pixels += static_cast<long>(a.frame.depth_m.total());
+      const ProjectorFrames r = RenderProjectorFrames(
+          world, WorldFromCamLookingAt(eye, Eigen::Vector3d::Zero()), baseline_m);
+      differ += cv::countNonZero(r.proof.frame.depth_m != r.every_ray.frame.depth_m);
+      shadowed += cv::countNonZero(r.every_ray.frame.depth_m != r.unshadowed.frame.depth_m);
+      pixels += static_cast<long>(r.proof.frame.depth_m.total());
     }
-  }
   // Shadows are there to get wrong: a few percent of the pixels.
   EXPECT_GT(shadowed, pixels / 100);
   EXPECT_LE(differ, pixels / 10000) << differ << " of " << pixels << " pixels differ";
@@ -331,29 +337,20 @@ TEST(KinectV1Test, AnOccluderBeyondTheImageEdgeCastsItsShadow) {
   for (const double side : {1.0, -1.0})
     world.AddObject(bar, Pose(Eigen::Quaterniond::Identity(), {side * 0.515, 0, 0.8}));
   world.Commit();
-  const CameraIntrinsics k = CameraIntrinsics::KinectV1();
-  RenderOptions proof;
-  proof.compute_object_renders = false;
-  RenderOptions every_ray = proof;
-  every_ray.trace_every_projector_ray = true;
+  const int width_px = CameraIntrinsics::KinectV1().width_px;
   for (const double baseline_m : {0.075, -0.075}) {
-    KinectV1Options with_projector, without_projector;
-    with_projector.baseline_m = without_projector.baseline_m = baseline_m;
-    without_projector.projector_shadows = false;
-    const RenderedFrame a = Render(world, Pose(), k, KinectV1Sensor(with_projector), proof, 5, 0);
-    const RenderedFrame b =
-        Render(world, Pose(), k, KinectV1Sensor(with_projector), every_ray, 5, 0);
-    const RenderedFrame unshadowed =
-        Render(world, Pose(), k, KinectV1Sensor(without_projector), proof, 5, 0);
+    const ProjectorFrames r = RenderProjectorFrames(world, Pose(), baseline_m);
     // The camera sees only the wall.
     double max_id = 0;
-    cv::minMaxLoc(a.instance_ids, nullptr, &max_id);
+    cv::minMaxLoc(r.proof.instance_ids, nullptr, &max_id);
     EXPECT_EQ(max_id, 1) << baseline_m;
     // Shadowed: depth without the projector, none with it. On the projector's side only.
-    const cv::Mat shadowed = (b.frame.depth_m == 0) & (unshadowed.frame.depth_m != 0);
-    const cv::Rect near_edge(baseline_m > 0 ? k.width_px - 20 : 0, 0, 20, k.height_px);
+    const cv::Mat shadowed =
+        (r.every_ray.frame.depth_m == 0) & (r.unshadowed.frame.depth_m != 0);
+    const cv::Rect near_edge(baseline_m > 0 ? width_px - 20 : 0, 0, 20, shadowed.rows);
     EXPECT_GT(cv::countNonZero(shadowed(near_edge)), 1500) << baseline_m;
-    EXPECT_EQ(cv::countNonZero(a.frame.depth_m != b.frame.depth_m), 0) << baseline_m;
+    EXPECT_EQ(cv::countNonZero(r.proof.frame.depth_m != r.every_ray.frame.depth_m), 0)
+        << baseline_m;
   }
 }
 
