@@ -1,9 +1,11 @@
-# posebench::recognizer: the MoG cross-correlation recognizer of seeds 000/001 and eval/.
-# Never links or includes sim/: it takes RgbdFrame + CameraIntrinsics + camera poses only.
+# posebench::recognizer: the MoG cross-correlation recognizer of seeds 000/001, with its SIFT
+# keypoints (features/), visual vocabulary (vocabulary/) and pose mixtures (mog/); model_files/ is
+# the binary container of the recognizer's files. Uses core/ only: never links or includes sim/,
+# it takes RgbdFrame + CameraIntrinsics + camera poses.
+add_subdirectory(model_files)
 add_subdirectory(features)
 add_subdirectory(vocabulary)
 add_subdirectory(mog)
-add_subdirectory(eval)
 
 posebench_add_library(recognizer
   SOURCES
@@ -12,7 +14,7 @@ posebench_add_library(recognizer
     posebench_recognizer_features
     posebench_recognizer_vocabulary
     posebench_recognizer_mog
-    posebench_recognizer_eval
+    posebench_recognizer_model_files
 )
 
 posebench_add_test(recognizer/recognizer_test SOURCES recognizer_test.cc LIBS posebench::recognizer)

@@ -9,7 +9,7 @@
 
 #include "core/error.h"
 #include "core/parallel.h"
-#include "recognizer/vocabulary/binary_io.h"
+#include "recognizer/model_files/binary_io.h"
 
 namespace posebench::recognizer {
 namespace {

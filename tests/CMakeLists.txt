@@ -8,18 +8,18 @@ target_compile_definitions(posebench_test_support PRIVATE
   POSEBENCH_DEFAULT_BINARY_DIR="${PROJECT_BINARY_DIR}")
 target_compile_options(posebench_test_support PRIVATE ${POSEBENCH_WARNINGS})
 
-posebench_add_test(tests/cli_test SOURCES cli_test.cc LIBS posebench::core)
+posebench_add_test(tests/cli_test SOURCES cli_test.cc LIBS posebench::core_bop)
 add_dependencies(tests_cli_test posebench)
-posebench_add_test(tests/turntable_cli_test SOURCES turntable_cli_test.cc LIBS posebench::core)
+posebench_add_test(tests/turntable_cli_test SOURCES turntable_cli_test.cc LIBS posebench::core_bop)
 add_dependencies(tests_turntable_cli_test posebench)
-posebench_add_test(tests/vocab_test SOURCES vocab_test.cc LIBS posebench::tools opencv_imgcodecs opencv_imgproc)
+posebench_add_test(tests/vocab_test SOURCES vocab_test.cc LIBS posebench::pipelines opencv_imgcodecs opencv_imgproc)
 posebench_add_test(tests/evaluate_test SOURCES evaluate_test.cc
-  LIBS posebench::tools posebench::recognizer_eval posebench::sim nlohmann_json::nlohmann_json)
+  LIBS posebench::pipelines nlohmann_json::nlohmann_json)
 posebench_add_test(tests/recognizer_cli_test SOURCES recognizer_cli_test.cc
-  LIBS posebench::recognizer nlohmann_json::nlohmann_json TIMEOUT 600)
+  LIBS posebench::recognizer posebench::core_bop nlohmann_json::nlohmann_json TIMEOUT 600)
 add_dependencies(tests_recognizer_cli_test posebench)
 posebench_add_test(tests/run_suite_test SOURCES run_suite_test.cc
-  LIBS posebench::tools nlohmann_json::nlohmann_json)
+  LIBS posebench::pipelines nlohmann_json::nlohmann_json)
 # The regression gate (issue 6): the fixed-seed suite must pass its thresholds, so CI fails when
 # accuracy drops. --force: never reuse stages of an earlier build.
 add_test(NAME tests/regression_suite

@@ -4,7 +4,7 @@
 // perfectly; results offset by 5 cm must fail the 0.1 d rule (and pass 0.15 d for the box only:
 // 0.15 x 37.7 cm = 5.7 cm > 5 cm > 3.8 cm = 0.1 x 37.7 cm).
 
-#include "tools/evaluate.h"
+#include "pipelines/evaluate/evaluate.h"
 
 #include <gtest/gtest.h>
 
@@ -13,18 +13,18 @@
 #include <set>
 #include <sstream>
 
-#include "core/bop_dataset.h"
+#include "core/bop/bop_dataset.h"
 #include "core/error.h"
 #include "core/json_field.h"
-#include "core/mesh_io.h"
-#include "recognizer/eval/results_csv.h"
-#include "recognizer/eval/stage_timing.h"
-#include "sim/rigs/bop_frames.h"
-#include "sim/rigs/camera_rig.h"
+#include "core/io/mesh_io.h"
+#include "core/bop/results_csv.h"
+#include "core/bop/stage_timing.h"
+#include "pipelines/datagen/bop_frames.h"
+#include "sim/scene/camera_rig.h"
 #include "sim/sensor/render_world.h"
 #include "sim/sensor/sensor_model.h"
 #include "tests/support/test_support.h"
-#include "tools/report_plots.h"
+#include "eval/report_plots.h"
 
 namespace posebench::tools {
 namespace {

@@ -13,7 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
-#include "recognizer/eval/results_csv.h"
+#include "core/bop/results_csv.h"
 #include "recognizer/vocabulary/vocabulary.h"
 #include "tests/support/test_support.h"
 

@@ -5,7 +5,7 @@
 // missing is redone) and the suite file's errors (unknown key, no threshold, unknown threshold,
 // wrong type: InputError naming the file and key path).
 
-#include "tools/run_suite.h"
+#include "pipelines/suites/run_suite.h"
 
 #include <gtest/gtest.h>
 

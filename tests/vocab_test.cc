@@ -1,5 +1,5 @@
 // tools/vocab (posebench vocab): moved out of recognizer/ so that recognizer/ does not depend on tools/.
-#include "tools/vocab.h"
+#include "pipelines/recognize/vocab.h"
 
 #include "recognizer/vocabulary/vocabulary.h"
 
@@ -17,9 +17,9 @@
 #include "core/error.h"
 #include "core/random.h"
 #include "recognizer/features/keypoints.h"
-#include "recognizer/vocabulary/binary_io.h"
+#include "recognizer/model_files/binary_io.h"
 #include "tests/support/test_support.h"
-#include "tools/vocab.h"
+#include "pipelines/recognize/vocab.h"
 
 namespace posebench::recognizer {
 namespace {

@@ -1,11 +1,11 @@
-# posebench::recognizer_vocabulary: the k-means visual vocabulary and the binary container
-# (binary_io) the recognizer's files use.
+# posebench::recognizer_vocabulary: the k-means visual vocabulary, stored in the recognizer's
+# binary container (model_files/).
 posebench_add_library(recognizer_vocabulary
   SOURCES
     vocabulary.cc
-    binary_io.cc
   PUBLIC_LIBS
     posebench::core
+    posebench::recognizer_model_files
     opencv_core
 )
 

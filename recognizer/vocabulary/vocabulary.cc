@@ -5,7 +5,7 @@
 
 #include "core/error.h"
 #include "core/random.h"
-#include "recognizer/vocabulary/binary_io.h"
+#include "recognizer/model_files/binary_io.h"
 
 namespace posebench::recognizer {
 namespace {

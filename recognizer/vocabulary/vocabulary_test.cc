@@ -14,7 +14,7 @@
 #include "core/error.h"
 #include "core/random.h"
 #include "recognizer/features/keypoints.h"
-#include "recognizer/vocabulary/binary_io.h"
+#include "recognizer/model_files/binary_io.h"
 #include "tests/support/test_support.h"
 
 namespace posebench::recognizer {

@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "core/error.h"
-#include "sim/objects/procedural_objects.h"
+#include "sim/shapes/procedural_objects.h"
 #include "tests/support/test_support.h"
 
 namespace posebench::sim {

@@ -11,7 +11,8 @@
 #include "core/rgbd_frame.h"
 #include "sim/sensor/counter_rng.h"
 #include "sim/sensor/render_world.h"
-#include "sim/sensor/shapes.h"
+#include "sim/scene/camera_rig.h"
+#include "sim/shapes/primitives.h"
 #include "tests/support/test_support.h"
 
 namespace posebench::sim {

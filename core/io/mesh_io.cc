@@ -1,0 +1,140 @@
+#include "core/io/mesh_io.h"
+
+#include <algorithm>
+#include <array>
+#include <cctype>
+#include <cmath>
+#include <fstream>
+#include <map>
+
+#include "core/error.h"
+#include "core/io/mesh_loaders.h"
+
+namespace posebench {
+namespace {
+
+std::string LowerSuffix(const std::filesystem::path& path) {
+  std::string suffix = path.extension().string();
+  std::transform(suffix.begin(), suffix.end(), suffix.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return suffix;
+}
+
+bool StartsWith(const std::string& text, const std::string& prefix) {
+  return text.size() >= prefix.size() && text.compare(0, prefix.size(), prefix) == 0;
+}
+
+// What the first bytes say the content is; empty when they do not say.
+std::string SniffContent(const std::string& head, std::uintmax_t file_size) {
+  if (StartsWith(head, "glTF")) return "GLB";
+  if (StartsWith(head, "ply\n") || StartsWith(head, "ply\r\n")) return "PLY";
+  if (StartsWith(head, "Kaydara FBX Binary")) return "FBX";
+  if (StartsWith(head, "\x89PNG") || StartsWith(head, "\xFF\xD8\xFF")) return "image";
+  if (StartsWith(head, "\x28\xB5\x2F\xFD") || StartsWith(head, "PK\x03\x04") ||
+      StartsWith(head, "\x1F\x8B"))
+    return "archive";
+  size_t i = 0;
+  if (StartsWith(head, "\xEF\xBB\xBF")) i = 3;  // UTF-8 byte order mark
+  while (i < head.size() && std::isspace(static_cast<unsigned char>(head[i]))) ++i;
+  const std::string text = head.substr(i);
+  if (StartsWith(text, "{")) return "glTF";
+  if (StartsWith(text, "<?xml") || StartsWith(text, "<COLLADA")) return "DAE";
+  if (StartsWith(text, "solid")) return "STL";
+  if (StartsWith(text, "; FBX")) return "FBX";  // ASCII FBX opens with a comment naming itself
+  const bool binary = std::any_of(head.begin(), head.end(), [](char c) { return c == '\0'; });
+  // Binary STL: an 80-byte header, a triangle count, 50 bytes per triangle.
+  if (binary && head.size() >= 84) {
+    std::uint32_t count;
+    std::copy_n(head.data() + 80, 4, reinterpret_cast<char*>(&count));
+    if (file_size == 84 + 50ull * count) return "STL";
+  }
+  if (!binary) {
+    // OBJ: lines of statements it knows (v, vt, vn, f, o, g, s, usemtl, mtllib, #).
+    static const std::array<const char*, 10> kObjStarts = {"v ", "vt ", "vn ", "f ", "o ",
+                                                          "g ", "s ", "usemtl ", "mtllib ", "#"};
+    if (std::any_of(kObjStarts.begin(), kObjStarts.end(),
+                    [&](const char* s) { return StartsWith(text, s); }))
+      return "OBJ";
+  }
+  return binary ? "binary" : "";
+}
+
+}  // namespace
+
+void MeshLoadOptions::Check() const {
+  if (!std::isfinite(scale) || scale <= 0)
+    throw InputError("--scale: must be a positive finite number, got " + std::to_string(scale));
+  if (scale > 1e6 || scale < 1e-9)
+    throw InputError("--scale: " + std::to_string(scale) + " is not a plausible unit scale");
+}
+
+std::string DetectMeshFormat(const std::filesystem::path& path) {
+  std::error_code ec;
+  const auto status = std::filesystem::status(path, ec);
+  if (!std::filesystem::exists(status)) throw InputError(path, "no such file");
+  if (std::filesystem::is_directory(status)) throw InputError(path, "is a directory, not a mesh file");
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  if (ec) throw InputError(path, "cannot read its size: " + ec.message());
+  if (size == 0) throw InputError(path, "file is empty");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, "cannot open for reading");
+  std::string head(512, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<size_t>(in.gcount()));
+
+  static const std::map<std::string, std::string> kSuffixFormats = {
+      {".glb", "GLB"}, {".gltf", "glTF"}, {".ply", "PLY"}, {".obj", "OBJ"},
+      {".stl", "STL"}, {".dae", "DAE"},   {".fbx", "FBX"}};
+  const std::string suffix = LowerSuffix(path);
+  const std::string content = SniffContent(head, size);
+  if (content == "image" || content == "archive")
+    throw InputError(path, "content is " + std::string(content == "image" ? "an image" : "an archive") +
+                               ", not a mesh");
+  const auto it = kSuffixFormats.find(suffix);
+  if (it == kSuffixFormats.end()) {
+    if (!content.empty() && content != "binary") return content;
+    return "assimp" + suffix;  // a format only assimp knows (3ds, off, x, ...): let it try
+  }
+  const std::string& claimed = it->second;
+  if (content.empty()) {
+    // Text that no sniffer recognizes; only OBJ is loose enough to be one.
+    if (claimed == "OBJ") return claimed;
+    throw InputError(path, "content is not " + claimed + " (the suffix " + suffix + " says it is)");
+  }
+  if (content == "binary") {
+    if (claimed == "FBX" || claimed == "STL") return claimed;  // assimp will tell if not
+    throw InputError(path, "content is not " + claimed + " (the suffix " + suffix + " says it is)");
+  }
+  if (content != claimed)
+    throw InputError(path, "content is " + content + ", not " + claimed + " as the suffix " +
+                               suffix + " says");
+  return claimed;
+}
+
+Mesh LoadMesh(const std::filesystem::path& path, const MeshLoadOptions& options) {
+  options.Check();
+  const std::string format = DetectMeshFormat(path);
+  Mesh mesh = (format == "GLB" || format == "glTF") ? internal::LoadGltfMesh(path, format == "GLB")
+                                                     : internal::LoadAssimpMesh(path);
+  mesh.source_path = path;
+  mesh.format = format;
+  if (mesh.triangles.empty()) throw InputError(path, "has no triangles");
+  for (size_t i = 0; i < mesh.positions_m.size(); ++i)
+    if (!mesh.positions_m[i].allFinite())
+      throw InputError(path, "vertex " + std::to_string(i) + " has a NaN or infinite coordinate");
+  for (const auto& uv : mesh.uvs)
+    if (!uv.allFinite()) throw InputError(path, "has a NaN or infinite texture coordinate");
+  if (options.scale != 1.0)
+    for (auto& p : mesh.positions_m) p *= static_cast<float>(options.scale);
+  if (mesh.normals.size() != mesh.positions_m.size()) mesh.ComputeVertexNormals();
+  for (auto& n : mesh.normals)
+    if (!n.allFinite() || n.squaredNorm() < 0.5f) n = Eigen::Vector3f::UnitZ();
+  try {
+    mesh.CheckConsistent();
+  } catch (const CheckError& e) {
+    throw InputError(path, std::string("inconsistent mesh data: ") + e.what());
+  }
+  return mesh;
+}
+
+}  // namespace posebench

@@ -1,0 +1,16 @@
+# posebench::eval: grades any recognizer's BOP results against ground truth: pose errors
+# (bop_toolkit definitions), matching, BOP 2019 scores and the report's plots. Uses core/ (with
+# core/bop/); depth renders for VSD are inputs, so it never includes sim/.
+posebench_add_library(eval
+  SOURCES
+    pose_error.cc
+    matching.cc
+    report_plots.cc
+  PUBLIC_LIBS
+    posebench::core_bop
+  PRIVATE_LIBS
+    opencv_imgproc
+)
+
+posebench_add_test(eval/pose_error_test SOURCES pose_error_test.cc LIBS posebench::eval)
+posebench_add_test(eval/matching_test SOURCES matching_test.cc LIBS posebench::eval)

@@ -1,0 +1,734 @@
+#include "pipelines/datagen/turntable.h"
+
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <algorithm>
+#include <atomic>
+#include <exception>
+#include <future>
+#include <mutex>
+#include <thread>
+#include <map>
+#include <memory>
+#include <numbers>
+#include <random>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/atomic_file.h"
+#include "core/bop/bop_dataset.h"
+#include "core/error.h"
+#include "core/random.h"
+#include "core/io/mesh_io.h"
+#include "core/progress.h"
+#include "pipelines/datagen/bop_frames.h"
+#include "core/parallel.h"
+#include "sim/sensor/render_world.h"
+#include "sim/sensor/sensor_model.h"
+#include "sim/scene/camera_rig.h"
+#include "sim/shapes/primitives.h"
+
+namespace posebench::sim {
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+constexpr double kDegToRad = std::numbers::pi / 180.0;
+constexpr double kMmPerM = 1000.0;
+// Frames between rewrites of the scene JSONs and posebench.json: what an interruption can lose.
+constexpr int kFramesPerBatch = 24;
+constexpr float kTurntableSideM = 0.6f;      // the square turntable plate
+constexpr double kTurntableThicknessM = 0.02;  // its top above the room's table (background)
+constexpr int kTextureSizePx = 512;
+constexpr int kClutterCount = 6;
+
+std::string FormatNumber(double value) {
+  std::ostringstream text;
+  text << value;
+  return text.str();
+}
+
+// A wood-like texture with printed blobs, so that the table itself has features.
+cv::Mat MakeTableTexture(std::uint64_t seed, cv::Vec3b base_bgr) {
+  std::mt19937_64 rng(seed);
+  cv::Mat texture(kTextureSizePx, kTextureSizePx, CV_8UC3);
+  const double phase = Uniform01(rng) * 6.28;
+  for (int y = 0; y < texture.rows; ++y) {
+    auto* row = texture.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < texture.cols; ++x) {
+      const double grain = 0.85 + 0.15 * std::sin(0.09 * y + 0.8 * std::sin(0.013 * x + phase));
+      const double speck = 0.9 + 0.1 * Uniform01(rng);
+      for (int c = 0; c < 3; ++c)
+        row[x][c] = cv::saturate_cast<std::uint8_t>(base_bgr[c] * grain * speck);
+    }
+  }
+  for (int i = 0; i < 40; ++i) {
+    const cv::Point center(int(Uniform01(rng) * kTextureSizePx), int(Uniform01(rng) * kTextureSizePx));
+    const int radius = 4 + int(Uniform01(rng) * 18);
+    const cv::Scalar color(Uniform01(rng) * 255, Uniform01(rng) * 255, Uniform01(rng) * 255);
+    cv::circle(texture, center, radius, color, Uniform01(rng) < 0.5 ? -1 : 2, cv::LINE_8);
+  }
+  return texture;
+}
+
+struct SceneryObject {
+  std::shared_ptr<const Mesh> mesh;
+  Pose room_from_object;
+};
+
+// The room's fixed scenery for a background kind (nothing for "none").
+std::vector<SceneryObject> MakeBackground(const std::string& background, std::uint64_t seed) {
+  std::vector<SceneryObject> scenery;
+  if (background == "none") return scenery;
+  // The table the turntable stands on.
+  auto table = std::make_shared<Mesh>(
+      MakeQuadMesh(3.0f, 3.0f, MakeTableTexture(DeriveSeed(seed, 1, 0), {90, 110, 150})));
+  scenery.push_back({table, Pose(Eigen::Quaterniond::Identity(),
+                                 Eigen::Vector3d(0, 0, -kTurntableThicknessM))});
+  // A wall behind the turntable, facing the camera (-y): Rx(90 deg) turns the quad's +z to -y.
+  auto wall = std::make_shared<Mesh>(
+      MakeQuadMesh(3.0f, 2.0f, MakeTableTexture(DeriveSeed(seed, 2, 0), {200, 200, 190})));
+  scenery.push_back({wall, Pose(Eigen::Quaterniond(Eigen::AngleAxisd(std::numbers::pi / 2,
+                                                                      Eigen::Vector3d::UnitX())),
+                                Eigen::Vector3d(0, 1.0, 0.5))});
+  if (background == "clutter") {
+    std::mt19937_64 rng(DeriveSeed(seed, 3, 0));
+    for (int i = 0; i < kClutterCount; ++i) {
+      const Eigen::Vector3f size_m(0.05f + 0.12f * float(Uniform01(rng)),
+                                   0.05f + 0.12f * float(Uniform01(rng)),
+                                   0.05f + 0.25f * float(Uniform01(rng)));
+      const cv::Vec3b a(rng() & 255, rng() & 255, rng() & 255), b(rng() & 255, rng() & 255, rng() & 255);
+      auto box = std::make_shared<Mesh>(MakeBoxMesh(size_m, 2, MakeCheckerTexture(128, 4, a, b)));
+      // Behind the turntable (y > 0 is away from the camera), clear of its plate.
+      const double x = -0.7 + 1.4 * Uniform01(rng);
+      const double y = 0.45 + 0.4 * Uniform01(rng);
+      const double yaw = Uniform01(rng) * 2 * std::numbers::pi;
+      scenery.push_back(
+          {box, Pose(Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ())),
+                     Eigen::Vector3d(x, y, size_m.z() / 2 - kTurntableThicknessM))});
+    }
+  }
+  return scenery;
+}
+
+// One renderable copy of the rig for an object (two are used, so that one renders while the
+// other's frame is encoded).
+struct RigWorld {
+  RenderWorld world;
+  int object_instance = 0;
+  int plate_instance = 0;
+  Pose turntable_from_source;
+};
+
+std::unique_ptr<RigWorld> BuildRigWorld(const std::shared_ptr<const Mesh>& object,
+                                        const Pose& turntable_from_source,
+                                        const std::shared_ptr<const Mesh>& plate,
+                                        const std::vector<SceneryObject>& scenery) {
+  auto rig = std::make_unique<RigWorld>();
+  rig->turntable_from_source = turntable_from_source;
+  const int object_mesh = rig->world.AddMesh(object);
+  rig->object_instance = rig->world.AddObject(object_mesh, turntable_from_source, true);
+  if (plate) rig->plate_instance = rig->world.AddObject(rig->world.AddMesh(plate), Pose(), false);
+  for (const auto& item : scenery)
+    rig->world.AddObject(rig->world.AddMesh(item.mesh), item.room_from_object, false);
+  rig->world.Commit();
+  return rig;
+}
+
+void SetTurntableAngle(RigWorld& rig, const Pose& room_from_turntable) {
+  rig.world.SetObjectPose(rig.object_instance, room_from_turntable * rig.turntable_from_source);
+  if (rig.plate_instance > 0) rig.world.SetObjectPose(rig.plate_instance, room_from_turntable);
+  rig.world.Commit();
+}
+
+// PCD v0.7, binary: x y z (camera frame, meters), rgb (packed as PCL does), normals. A normal
+// is the exact surface's at the pixel; where the exact render has no surface (the sensor's
+// lateral noise moved a depth sample there from a neighbour) it is NaN, PCL's "unknown".
+std::string EncodePcd(const RenderedFrame& rendered) {
+  const cv::Mat& depth = rendered.frame.depth_m;
+  const cv::Mat& color = rendered.frame.color_bgr;
+  const CameraIntrinsics& k = rendered.frame.intrinsics;
+  std::string data;
+  int count = 0;
+  for (int v = 0; v < depth.rows; ++v) {
+    for (int u = 0; u < depth.cols; ++u) {
+      const float z = depth.at<float>(v, u);
+      if (!HasDepth(z)) continue;
+      const Eigen::Vector3d p = k.Unproject(Eigen::Vector2d(u, v), z);
+      const cv::Vec3b bgr = color.at<cv::Vec3b>(v, u);
+      constexpr float kUnknown = std::numeric_limits<float>::quiet_NaN();
+      cv::Vec3f n = rendered.normals_in_cam.empty() ? cv::Vec3f(0, 0, 0)
+                                                    : rendered.normals_in_cam.at<cv::Vec3f>(v, u);
+      if (n == cv::Vec3f(0, 0, 0)) n = cv::Vec3f(kUnknown, kUnknown, kUnknown);
+      const std::uint32_t rgb = (std::uint32_t(bgr[2]) << 16) | (std::uint32_t(bgr[1]) << 8) | bgr[0];
+      float values[7] = {float(p.x()), float(p.y()), float(p.z()), 0.0f, n[0], n[1], n[2]};
+      std::memcpy(&values[3], &rgb, 4);
+      data.append(reinterpret_cast<const char*>(values), sizeof(values));
+      ++count;
+    }
+  }
+  std::ostringstream header;
+  header << "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\n"
+         << "FIELDS x y z rgb normal_x normal_y normal_z\nSIZE 4 4 4 4 4 4 4\n"
+         << "TYPE F F F F F F F\nCOUNT 1 1 1 1 1 1 1\nWIDTH " << count << "\nHEIGHT 1\n"
+         << "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS " << count << "\nDATA binary\n";
+  std::string file = header.str();
+  file.append(data);
+  return file;
+}
+
+
+json PoseJson(const Pose& cam_from_world) {
+  const Eigen::Matrix3d r = cam_from_world.RotationMatrix();
+  json rotation = json::array(), translation = json::array();
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) rotation.push_back(r(i, j));
+  for (int i = 0; i < 3; ++i) translation.push_back(cam_from_world.translation()(i) * kMmPerM);
+  return {{"cam_R_w2c", rotation}, {"cam_t_w2c", translation}};
+}
+
+// Checks that out_dir can be used, writing nothing. Returns whether it holds anything.
+bool CheckOutputFolder(const fs::path& out_dir, bool overwrite, bool resume) {
+  if (out_dir.empty()) throw InputError("--out: no output folder given");
+  std::error_code ec;
+  if (fs::exists(out_dir, ec)) {
+    if (!fs::is_directory(out_dir, ec)) throw InputError(out_dir, "exists and is not a folder");
+    if (access(out_dir.c_str(), W_OK | X_OK) != 0)
+      throw InputError(out_dir, "the output folder is not writable");
+    const bool empty = fs::is_empty(out_dir, ec);
+    if (!empty && !overwrite && !resume)
+      throw InputError(out_dir, "the output folder is not empty (use --overwrite or --resume)");
+    return !empty;
+  }
+  // The nearest existing ancestor must be a writable folder, so that it can be created.
+  fs::path ancestor = fs::absolute(out_dir, ec).parent_path();
+  while (!ancestor.empty() && !fs::exists(ancestor, ec) && ancestor != ancestor.root_path())
+    ancestor = ancestor.parent_path();
+  if (!fs::is_directory(ancestor, ec))
+    throw InputError(out_dir, "cannot be created: " + ancestor.string() + " is not a folder");
+  if (access(ancestor.c_str(), W_OK | X_OK) != 0)
+    throw InputError(out_dir, "cannot be created: " + ancestor.string() + " is not writable");
+  return false;
+}
+
+}  // namespace
+
+void TurntableOptions::Check() const {
+  if (mesh_paths.empty()) throw InputError("--mesh: at least one mesh file is required");
+  if (!std::isfinite(mesh_scale) || mesh_scale <= 0)
+    throw InputError("--scale: must be a positive finite number, got " + FormatNumber(mesh_scale));
+  if (elevations_deg.empty()) throw InputError("--elevations: at least one elevation is required");
+  for (double elevation_deg : elevations_deg)
+    if (!(elevation_deg > 0 && elevation_deg < 90))
+      throw InputError("--elevations: each must be in (0, 90) degrees, got " +
+                       FormatNumber(elevation_deg));
+  if (!std::isfinite(distance_m) || distance_m <= 0)
+    throw InputError("--distance: must be a positive number of meters, got " +
+                     FormatNumber(distance_m));
+  if (frames_per_rev < 1)
+    throw InputError("--frames-per-rev: must be at least 1, got " + std::to_string(frames_per_rev));
+  if (!std::isfinite(start_angle_deg))
+    throw InputError("--start-angle: must be a finite number of degrees");
+  try {
+    MakeSensorModel(sensor);
+  } catch (const InputError& error) {
+    throw InputError(std::string("--sensor: ") + error.what());
+  }
+  if (background != "none" && background != "wall" && background != "clutter")
+    throw InputError("--background: must be none, wall or clutter, got '" + background + "'");
+  if (placements.empty()) throw InputError("--placements: at least one placement is required");
+  for (std::size_t i = 0; i < placements.size(); ++i) {
+    if (placements[i] != "upright" && placements[i] != "side")
+      throw InputError("--placements: each must be upright or side, got '" + placements[i] + "'");
+    if (std::find(placements.begin(), placements.begin() + i, placements[i]) != placements.begin() + i)
+      throw InputError("--placements: '" + placements[i] + "' is listed twice");
+  }
+  if (!std::isfinite(pose_noise_trans_m) || pose_noise_trans_m < 0)
+    throw InputError("--pose-noise-trans-m: must be >= 0, got " + FormatNumber(pose_noise_trans_m));
+  if (!std::isfinite(pose_noise_rot_deg) || pose_noise_rot_deg < 0)
+    throw InputError("--pose-noise-rot-deg: must be >= 0, got " + FormatNumber(pose_noise_rot_deg));
+  try {
+    intrinsics.Check();
+  } catch (const InputError& error) {
+    throw InputError(std::string("--") + error.what());
+  }
+  if (split.empty() || split.find('/') != std::string::npos)
+    throw InputError("--split: must be a folder name, got '" + split + "'");
+  if (threads < 0) throw InputError("--threads: must be >= 0, got " + std::to_string(threads));
+  if (overwrite && resume) throw InputError("--resume: cannot be combined with --overwrite");
+}
+
+Pose TurntableRoomFromCam(double elevation_deg, double distance_m,
+                          const Eigen::Vector3d& target_in_room) {
+  const double elevation_rad = elevation_deg * kDegToRad;
+  const Eigen::Vector3d eye_in_room(0, -distance_m * std::cos(elevation_rad),
+                                    distance_m * std::sin(elevation_rad));
+  return WorldFromCamLookingAt(eye_in_room, target_in_room, Eigen::Vector3d::UnitZ());
+}
+
+Pose TurntableRoomFromTurntable(int frame_index, int frames_per_rev, double start_angle_deg) {
+  // Reduce the index first so that the angle of frame i and i + frames_per_rev agree exactly.
+  const int index = ((frame_index % frames_per_rev) + frames_per_rev) % frames_per_rev;
+  const double angle_rad =
+      start_angle_deg * kDegToRad + 2.0 * std::numbers::pi * index / frames_per_rev;
+  return Pose(Eigen::Quaterniond(Eigen::AngleAxisd(angle_rad, Eigen::Vector3d::UnitZ())),
+              Eigen::Vector3d::Zero());
+}
+
+namespace {
+
+// An object in one placement on the turntable.
+struct Placement {
+  Pose turntable_from_source;
+  Eigen::Vector3d bbox_center_in_turntable;  // of the placed mesh's box in the turntable frame
+};
+
+struct LoadedObject {
+  std::shared_ptr<const Mesh> mesh;
+  std::vector<Placement> placements;  // one per TurntableOptions::placements
+};
+
+Eigen::Quaterniond PlacementRotation(const std::string& placement) {
+  if (placement == "side")
+    return Eigen::Quaterniond(Eigen::AngleAxisd(std::numbers::pi / 2, Eigen::Vector3d::UnitX()));
+  return Eigen::Quaterniond::Identity();  // "upright" (names are checked by Check())
+}
+
+LoadedObject LoadObject(const fs::path& path, double scale,
+                        const std::vector<std::string>& placements) {
+  MeshLoadOptions load;
+  load.scale = scale;
+  auto mesh = std::make_shared<Mesh>(LoadMesh(path, load));
+  if (mesh->positions_m.empty() || mesh->triangles.empty())
+    throw InputError(path, "the mesh has no triangles");
+  LoadedObject object;
+  for (const std::string& name : placements) {
+    const Pose turned(PlacementRotation(name), Eigen::Vector3d::Zero());
+    Eigen::AlignedBox3d box;
+    for (const auto& p : mesh->positions_m) box.extend(turned * p.cast<double>());
+    const Eigen::Vector3d center = box.center();
+    // Centered on the turntable axis, its bounding box bottom on the table surface (z = 0).
+    Placement placement;
+    placement.turntable_from_source =
+        Pose(Eigen::Quaterniond::Identity(), Eigen::Vector3d(-center.x(), -center.y(), -box.min().z())) *
+        turned;
+    placement.bbox_center_in_turntable = Eigen::Vector3d(0, 0, center.z() - box.min().z());
+    object.placements.push_back(placement);
+  }
+  object.mesh = std::move(mesh);
+  return object;
+}
+
+// Throws when the camera, going round the table, would enter the volume the object sweeps.
+void CheckCameraOutsideObject(const TurntableOptions& options, const LoadedObject& object,
+                              const fs::path& path) {
+  double radius_m = 0, height_m = 0;
+  for (const Placement& placement : object.placements) {
+    for (const auto& p : object.mesh->positions_m) {
+      const Eigen::Vector3d q = placement.turntable_from_source * p.cast<double>();
+      radius_m = std::max(radius_m, std::hypot(q.x(), q.y()));
+      height_m = std::max(height_m, q.z());
+    }
+  }
+  for (double elevation_deg : options.elevations_deg) {
+    const double r = options.distance_m * std::cos(elevation_deg * kDegToRad);
+    const double z = options.distance_m * std::sin(elevation_deg * kDegToRad);
+    if (r <= radius_m && z <= height_m) {
+      std::ostringstream message;
+      message << "--distance: " << options.distance_m << " m puts the camera inside "
+              << path.string() << " at elevation " << elevation_deg << " deg (the object reaches "
+              << radius_m << " m from the turntable axis and " << height_m << " m up)";
+      throw InputError(message.str());
+    }
+  }
+}
+
+// The settings that decide the dataset's content, keyed by flag name (for --resume).
+json SettingsJson(const TurntableOptions& o) {
+  json meshes = json::array();
+  for (const auto& path : o.mesh_paths) meshes.push_back(path.string());
+  json settings = {{"mesh", meshes},
+          {"scale", o.mesh_scale},
+          {"elevations", o.elevations_deg},
+          {"distance", o.distance_m},
+          {"frames-per-rev", o.frames_per_rev},
+          {"start-angle", o.start_angle_deg},
+          {"sensor", o.sensor},
+          {"seed", o.seed},
+          {"background", o.background},
+          {"pose-noise-trans-m", o.pose_noise_trans_m},
+          {"pose-noise-rot-deg", o.pose_noise_rot_deg},
+          {"width", o.intrinsics.width_px},
+          {"height", o.intrinsics.height_px},
+          {"fx", o.intrinsics.fx},
+          {"fy", o.intrinsics.fy},
+          {"cx", o.intrinsics.cx},
+          {"cy", o.intrinsics.cy},
+          {"split", o.split},
+          {"write-clouds", o.write_clouds}};
+  // Only when not the default, so that datasets written before placements existed resume.
+  if (o.placements != std::vector<std::string>{"upright"}) settings["placements"] = o.placements;
+  return settings;
+}
+
+void CheckResumeSettings(const fs::path& out_dir, const json& settings) {
+  const fs::path path = out_dir / "posebench.json";
+  if (!fs::exists(path))
+    throw InputError(out_dir, "--resume: not a turntable dataset (no posebench.json)");
+  const json content = json::parse(ReadFileContents(path), nullptr, false);
+  if (content.is_discarded() || !content.is_object() || !content.contains("turntable_settings"))
+    throw InputError(path, "--resume: no turntable_settings recorded");
+  const json& recorded = content["turntable_settings"];
+  std::ostringstream differ;
+  int count = 0;
+  for (const auto& [key, value] : settings.items()) {
+    const bool has = recorded.is_object() && recorded.contains(key);
+    if (has && recorded[key] == value) continue;
+    differ << (count++ ? ", " : "") << "--" << key << " "
+           << (has ? recorded[key].dump() : std::string("(absent)")) << " (now " << value.dump()
+           << ")";
+  }
+  if (count > 0)
+    throw InputError(out_dir.string() + ": --resume: the dataset was written with different settings: " +
+                     differ.str());
+}
+
+// The exact trajectory of a sequence and its perturbed copy (random-walk drift in the camera
+// frame, starting at zero, whose spread after one revolution is the given noise).
+struct Trajectories {
+  std::vector<Pose> exact_cam_from_world;
+  std::vector<Pose> perturbed_cam_from_world;
+};
+
+Trajectories MakeTrajectories(const TurntableOptions& o, const Pose& room_from_cam,
+                              std::uint64_t scene_seed) {
+  Trajectories t;
+  std::mt19937_64 rng(DeriveSeed(scene_seed, 0x7247, 0));
+  const double step_scale = 1.0 / std::sqrt(double(o.frames_per_rev));
+  Vector6d drift = Vector6d::Zero();
+  const Pose cam_from_room = room_from_cam.Inverse();
+  for (int i = 0; i < o.frames_per_rev; ++i) {
+    const Pose cam_from_world = cam_from_room * TurntableRoomFromTurntable(i, o.frames_per_rev, o.start_angle_deg);
+    t.exact_cam_from_world.push_back(cam_from_world);
+    if (i > 0) {
+      for (int a = 0; a < 3; ++a) drift(a) += o.pose_noise_trans_m * step_scale * StandardNormal(rng);
+      for (int a = 3; a < 6; ++a)
+        drift(a) += o.pose_noise_rot_deg * kDegToRad * step_scale * StandardNormal(rng);
+    }
+    t.perturbed_cam_from_world.push_back(Pose::Exp(drift) * cam_from_world);
+  }
+  return t;
+}
+
+}  // namespace
+
+TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log) {
+  options.Check();
+  // Everything that can fail on input is checked before anything is written.
+  std::vector<LoadedObject> objects;
+  for (const auto& path : options.mesh_paths) {
+    objects.push_back(LoadObject(path, options.mesh_scale, options.placements));
+    CheckCameraOutsideObject(options, objects.back(), path);
+  }
+  const bool has_content = CheckOutputFolder(options.out_dir, options.overwrite, options.resume);
+  const json settings = SettingsJson(options);
+  if (options.resume && has_content) CheckResumeSettings(options.out_dir, settings);
+  if (options.overwrite && has_content) {
+    std::error_code ec;
+    for (const char* name : {"models", "posebench.json", "camera.json"})
+      fs::remove_all(options.out_dir / name, ec);
+    fs::remove_all(options.out_dir / options.split, ec);
+  }
+
+  const int num_elevations = int(options.elevations_deg.size());
+  const int num_placements = int(options.placements.size());
+  const int num_scenes = int(objects.size()) * num_placements * num_elevations;
+  TurntableSummary summary;
+  summary.scenes = num_scenes;
+  summary.frames_total = num_scenes * options.frames_per_rev;
+
+  // Frames already done per scene (resume): the frames its JSONs record. A partial scene goes on
+  // after its last recorded frame (BopWriter keeps the recorded entries byte for byte).
+  std::map<int, int> frames_done;
+  if (options.resume && has_content) {
+    BopReader reader(options.out_dir);
+    for (int scene_id : reader.SceneIds(options.split)) {
+      const std::vector<int> ids = reader.ReadScene(options.split, scene_id).ImageIds();
+      // Frames 0..n-1 in order, as this rig writes them; anything else is not ours to continue.
+      for (int i = 0; i < int(ids.size()); ++i)
+        if (ids[i] != i)
+          throw InputError(reader.SceneDir(options.split, scene_id),
+                           "--resume: image ids are not 0.." + std::to_string(ids.size() - 1));
+      frames_done[scene_id] = std::min(int(ids.size()), options.frames_per_rev);
+    }
+  }
+
+  BopWriterOptions writer_options;
+  writer_options.frames_per_flush = 1 << 30;  // we flush per batch, then update posebench.json
+  BopWriter writer(options.out_dir, options.split, writer_options);
+  writer.SetPosebenchField("generator", json(options.generator_version).dump());
+  writer.SetPosebenchField("command_line", json(options.command_line).dump());
+  writer.SetPosebenchField("seed", json(options.seed).dump());
+  writer.SetPosebenchField("sensor", json(options.sensor).dump());
+  writer.SetPosebenchField("turntable_settings", settings.dump());
+
+  std::vector<Pose> model_from_source;
+  for (size_t k = 0; k < objects.size(); ++k)
+    model_from_source.push_back(writer.WriteModel(int(k) + 1, *objects[k].mesh));
+
+  // Scene ids and trajectories, all decided up front from the options.
+  struct SceneInfo {
+    int scene_id, object_index, placement_index;
+    double elevation_deg;
+    Pose room_from_cam;
+    std::uint64_t seed;
+    Trajectories trajectories;
+  };
+  std::vector<SceneInfo> scenes;
+  for (size_t k = 0; k < objects.size(); ++k) {
+    for (int p = 0; p < num_placements; ++p) {
+      for (int e = 0; e < num_elevations; ++e) {
+        SceneInfo s;
+        s.scene_id = (int(k) * num_placements + p) * num_elevations + e + 1;
+        s.object_index = int(k);
+        s.placement_index = p;
+        s.elevation_deg = options.elevations_deg[e];
+        s.room_from_cam = TurntableRoomFromCam(s.elevation_deg, options.distance_m,
+                                               objects[k].placements[p].bbox_center_in_turntable);
+        s.seed = DeriveSeed(options.seed, std::uint64_t(s.scene_id), 0);
+        s.trajectories = MakeTrajectories(options, s.room_from_cam, s.seed);
+        scenes.push_back(std::move(s));
+        summary.frames_resumed +=
+            std::min(frames_done[scenes.back().scene_id], options.frames_per_rev);
+      }
+    }
+  }
+  auto write_trajectories = [&] {
+    json all = json::object();
+    for (const SceneInfo& s : scenes) {
+      json exact = json::array(), perturbed = json::array();
+      for (int i = 0; i < frames_done[s.scene_id]; ++i) {
+        exact.push_back(PoseJson(s.trajectories.exact_cam_from_world[i]));
+        perturbed.push_back(PoseJson(s.trajectories.perturbed_cam_from_world[i]));
+      }
+      char key[16];
+      std::snprintf(key, sizeof(key), "%06d", s.scene_id);
+      all[key] = {{"obj_id", s.object_index + 1},
+                  {"elevation_deg", s.elevation_deg},
+                  {"placement", options.placements[s.placement_index]},
+                  {"frames", frames_done[s.scene_id]},
+                  {"exact", exact},
+                  {"perturbed", perturbed}};
+    }
+    writer.SetPosebenchField(
+        "trajectories_note",
+        json("cam_from_world per im_id, world = the turntable frame; cam_R_w2c row-wise, "
+             "cam_t_w2c in mm; perturbed = exact with random-walk drift (structure from motion)")
+            .dump());
+    writer.SetPosebenchField("trajectories", all.dump());
+  };
+  write_trajectories();
+
+  const auto sensor = MakeSensorModel(options.sensor);
+  const std::shared_ptr<const Mesh> plate = std::make_shared<Mesh>(MakeQuadMesh(
+      kTurntableSideM, kTurntableSideM, MakeTableTexture(DeriveSeed(options.seed, 0, 0), {60, 90, 130})));
+  const std::vector<SceneryObject> scenery = MakeBackground(options.background, options.seed);
+
+  ProgressBar progress(summary.frames_total, "frames", options.quiet);
+  int done_total = summary.frames_resumed;
+  progress.Update(done_total);
+  const auto start = std::chrono::steady_clock::now();
+
+  // Scenes run in parallel, each with its own BopWriter (shards of one dataset: only `writer`
+  // writes models and posebench.json) and its own worlds, so each scene's bytes depend on it
+  // alone. Within a scene the next frame renders while the current one is encoded.
+  std::vector<const SceneInfo*> todo;
+  for (const SceneInfo& s : scenes)
+    if (frames_done[s.scene_id] < options.frames_per_rev) todo.push_back(&s);
+  const int threads = ResolveThreadCount(options.threads);
+  // The frame limit (a test hook) is only meaningful in order: one worker then.
+  const int workers = options.max_frames >= 0
+                          ? 1
+                          : std::clamp(threads, 1, std::max(1, int(todo.size())));
+  RenderOptions render_options;
+  render_options.threads = std::max(1, threads / workers);
+  std::mutex mutex;  // guards writer, frames_done values, progress, summary
+  std::atomic<int> next_scene{0};
+  std::atomic<bool> stop{false};
+  std::exception_ptr error;
+  auto worker = [&] {
+    try {
+      BopWriter scene_writer(options.out_dir, options.split, writer_options);
+      int world_object = -1, world_placement = -1;
+      std::unique_ptr<RigWorld> worlds[2];
+      for (int t = next_scene++; !stop && t < int(todo.size()); t = next_scene++) {
+        const SceneInfo& s = *todo[t];
+        const int k = s.object_index;
+        const Placement& placement = objects[k].placements[s.placement_index];
+        if (world_object != k || world_placement != s.placement_index) {
+          for (auto& world : worlds)
+            world = BuildRigWorld(objects[k].mesh, placement.turntable_from_source, plate, scenery);
+          world_object = k;
+          world_placement = s.placement_index;
+        }
+        int begin = 0;
+        {
+          std::lock_guard lock(mutex);
+          begin = frames_done[s.scene_id];
+        }
+        scene_writer.BeginScene(s.scene_id);
+        POSEBENCH_CHECK(scene_writer.NextImageId() == begin)
+            << "scene " << s.scene_id << " records " << scene_writer.NextImageId()
+            << " frames, resumption expected " << begin;
+        int end = options.frames_per_rev;
+        if (options.max_frames >= 0) {
+          std::lock_guard lock(mutex);
+          end = std::min(end, begin + options.max_frames - summary.frames_written);
+        }
+        auto render = [&](int i) {
+          RigWorld& rig = *worlds[i % 2];
+          SetTurntableAngle(rig, TurntableRoomFromTurntable(i, options.frames_per_rev, options.start_angle_deg));
+          return rig.world.Render(s.room_from_cam, options.intrinsics, *sensor, render_options,
+                                  s.seed, std::uint64_t(i));
+        };
+        std::future<RenderedFrame> pending;
+        if (begin < end) pending = std::async(std::launch::async, render, begin);
+        for (int i = begin; i < end && !stop; ++i) {
+          const RenderedFrame rendered = pending.get();
+          // Render the next frame (in the other world) while this one is encoded and written.
+          if (i + 1 < end) pending = std::async(std::launch::async, render, i + 1);
+          const Pose& cam_from_world = s.trajectories.exact_cam_from_world[i];
+          const Pose cam_from_model =
+              cam_from_world * placement.turntable_from_source * model_from_source[k].Inverse();
+          scene_writer.AddFrame(MakeBopFrame(
+              rendered, i, cam_from_world,
+              {{worlds[i % 2]->object_instance, s.object_index + 1, cam_from_model}}));
+          if (options.write_clouds) {
+            char name[32];
+            std::snprintf(name, sizeof(name), "%06d.pcd", i);
+            WriteFileAtomically(scene_writer.SceneDir() / "cloud" / name, EncodePcd(rendered));
+          }
+          const bool batch_end = (i + 1) % kFramesPerBatch == 0 || i + 1 == end;
+          if (batch_end) scene_writer.Flush();
+          std::lock_guard lock(mutex);
+          ++summary.frames_written;
+          progress.Update(++done_total);
+          if (batch_end) {
+            frames_done[s.scene_id] = i + 1;
+            write_trajectories();
+          }
+        }
+        if (end < options.frames_per_rev) stop = true;
+      }
+    } catch (...) {
+      std::lock_guard lock(mutex);
+      if (!error) error = std::current_exception();
+      stop = true;
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int w = 1; w < workers; ++w) pool.emplace_back(worker);
+  worker();
+  for (auto& thread : pool) thread.join();
+  if (error) std::rethrow_exception(error);
+  writer.Flush();
+  summary.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  progress.Finish();
+  if (log) {
+    rusage usage{};
+    getrusage(RUSAGE_SELF, &usage);
+    const double cpu_s = usage.ru_utime.tv_sec + usage.ru_stime.tv_sec +
+                         1e-6 * (usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
+    char line[256];
+    std::snprintf(line, sizeof(line),
+                  "wrote %d frames (%d scenes, %d frames resumed) in %.2f s: %.1f frames/s "
+                  "(%d threads, process CPU time %.1f s)\n",
+                  summary.frames_written, summary.scenes, summary.frames_resumed, summary.seconds,
+                  summary.FramesPerSecond(), threads, cpu_s);
+    *log << line;
+  }
+  return summary;
+}
+
+void RenderFrameOptions::Check() const {
+  if (mesh_path.empty()) throw InputError("--mesh: a mesh file is required");
+  if (!std::isfinite(mesh_scale) || mesh_scale <= 0)
+    throw InputError("--scale: must be a positive finite number, got " + FormatNumber(mesh_scale));
+  try {
+    MakeSensorModel(sensor);
+  } catch (const InputError& error) {
+    throw InputError(std::string("--sensor: ") + error.what());
+  }
+  try {
+    intrinsics.Check();
+  } catch (const InputError& error) {
+    throw InputError(std::string("--") + error.what());
+  }
+  if (threads < 0) throw InputError("--threads: must be >= 0, got " + std::to_string(threads));
+}
+
+Pose ParseCamFromObject(const std::string& text) {
+  std::istringstream in(text);
+  double v[6];
+  for (double& x : v)
+    if (!(in >> x) || !std::isfinite(x))
+      throw InputError("--cam-from-object: expected 6 numbers \"tx ty tz rx ry rz\" (m, deg), got '" +
+                       text + "'");
+  std::string rest;
+  if (in >> rest) throw InputError("--cam-from-object: expected 6 numbers, got '" + text + "'");
+  const Eigen::Vector3d rotation_vector_rad = Eigen::Vector3d(v[3], v[4], v[5]) * kDegToRad;
+  return Pose(So3Exp(rotation_vector_rad), Eigen::Vector3d(v[0], v[1], v[2]));
+}
+
+void RenderSingleFrame(const RenderFrameOptions& options, std::ostream* log) {
+  options.Check();
+  MeshLoadOptions load;
+  load.scale = options.mesh_scale;
+  auto mesh = std::make_shared<Mesh>(LoadMesh(options.mesh_path, load));
+  // The camera must be outside the object's bounding box (else it sees the inside or nothing).
+  const Eigen::Vector3d eye_in_object = options.cam_from_object.Inverse().translation();
+  if (mesh->BoundingBox().contains(eye_in_object.cast<float>()))
+    throw InputError("--cam-from-object: the camera is inside the bounding box of " +
+                     options.mesh_path.string());
+  const bool has_content = CheckOutputFolder(options.out_dir, options.overwrite, false);
+  if (options.overwrite && has_content) {
+    std::error_code ec;
+    for (const char* name : {"models", "posebench.json", "camera.json", "test"})
+      fs::remove_all(options.out_dir / name, ec);
+  }
+  BopWriter writer(options.out_dir, "test");
+  writer.SetPosebenchField("generator", json(options.generator_version).dump());
+  writer.SetPosebenchField("command_line", json(options.command_line).dump());
+  writer.SetPosebenchField("seed", json(options.seed).dump());
+  writer.SetPosebenchField("sensor", json(options.sensor).dump());
+  const Pose model_from_source = writer.WriteModel(1, *mesh);
+
+  RenderWorld world;
+  const int instance = world.AddObject(world.AddMesh(mesh), Pose(), true);
+  world.Commit();
+  const auto sensor = MakeSensorModel(options.sensor);
+  RenderOptions render_options;
+  render_options.threads = options.threads;
+  // World = object frame here, so that scene_camera's cam_from_world is cam_from_object.
+  const RenderedFrame rendered =
+      world.Render(options.cam_from_object.Inverse(), options.intrinsics, *sensor, render_options,
+                   DeriveSeed(options.seed, 1, 0), 0);
+  writer.BeginScene(1);
+  writer.AddFrame(MakeBopFrame(
+      rendered, 0, options.cam_from_object,
+      {{instance, 1, options.cam_from_object * model_from_source.Inverse()}}));
+  if (options.write_clouds)
+    WriteFileAtomically(writer.SceneDir() / "cloud" / "000000.pcd", EncodePcd(rendered));
+  writer.Flush();
+  if (log) *log << "wrote 1 frame to " << writer.SceneDir().string() << "\n";
+}
+
+}  // namespace posebench::sim

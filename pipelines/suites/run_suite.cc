@@ -1,0 +1,939 @@
+#include "pipelines/suites/run_suite.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <functional>
+#include <limits>
+#include <map>
+#include <set>
+#include <sstream>
+#include <system_error>
+
+#include <nlohmann/json.hpp>
+
+#include "core/atomic_file.h"
+#include "core/bop/bop_dataset.h"
+#include "core/error.h"
+#include "core/json_field.h"
+#include "core/bop/results_csv.h"
+#include "pipelines/datagen/scene_generator.h"
+#include "pipelines/datagen/turntable.h"
+#include "sim/scene/scene_file.h"
+#include "pipelines/version.h"
+#include "recognizer/model_files/binary_io.h"
+
+namespace posebench::tools {
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr const char* kStampFile = "stamp.json";
+
+// ---------------------------------------------------------------------------------------------
+// The suite file.
+
+struct TurntableSection {
+  std::vector<double> elevations_deg = {30, 60};
+  std::vector<std::string> placements = {"upright"};  // TurntableOptions::placements
+  int frames_per_rev = 36;
+  double distance_m = 0.8;
+  std::uint64_t seed = 0;
+  std::string sensor = "kinect_v1";
+  std::string background = "none";
+};
+
+struct RecognizerSection {
+  std::string method = "mopg";
+  double word_ratio = 0.8;
+  double sift_contrast = 0.04;
+  double min_votes = 1;  // posebench train --min-votes
+  int calibration_every = 9;
+};
+
+struct TestSection {
+  fs::path scene_file;  // resolved against the suite's folder
+  int scenes = 1;
+  std::optional<std::uint64_t> seed;  // none = the scene file's
+  int recognize_every = 0;
+  double min_score = 1.0;  // posebench recognize --min-score
+  bool single_frame = false;
+  bool vsd = true;
+  int overlays = 6;
+};
+
+struct CompareSection {
+  int every = 5;
+  std::uint64_t seed = 0;             // the random rigid transforms
+  std::uint64_t turntable_seed = 0;   // the second sequences' noise and textures
+  double start_angle_deg = 0;         // their first turntable angle
+  double max_translation_m = 0.5;
+};
+
+struct Threshold {
+  std::string key;
+  double limit = 0;
+};
+
+struct Suite {
+  fs::path file;
+  json raw;  // the parsed file: its sections go into the stamps verbatim
+  std::vector<fs::path> mesh_paths;  // objects[k] = obj_id k + 1, absolute
+  std::vector<std::string> object_names;
+  double mesh_scale = 1.0;
+  TurntableSection turntable;
+  RecognizerSection recognizer;
+  std::optional<TestSection> test;
+  std::optional<CompareSection> compare;
+  std::vector<Threshold> thresholds;
+  double debug_offset_m = 0;
+  bool debug_oracle = false;
+  json derived_scene;  // the test scene file with the suite's object order (with "test")
+};
+
+// What each threshold bounds: the suite key, the figure's name, min or max, and which section
+// computes it.
+struct ThresholdSpec {
+  const char* key;
+  const char* figure;
+  bool is_minimum;
+  bool from_compare;  // else from the test scenes' evaluation
+};
+constexpr ThresholdSpec kThresholds[] = {
+    {"min_ar_bop19", "BOP19 average recall", true, false},
+    {"min_ar_vsd", "AR VSD", true, false},
+    {"min_ar_mssd", "AR MSSD", true, false},
+    {"min_ar_mspd", "AR MSPD", true, false},
+    {"min_precision_adds_0.1", "precision ADD(-S) < 0.1 d", true, false},
+    {"min_recall_adds_0.1", "recall ADD(-S) < 0.1 d", true, false},
+    {"min_f1_adds_0.1", "F1 ADD(-S) < 0.1 d", true, false},
+    {"min_precision_adds_0.15", "precision ADD(-S) < 0.15 d", true, false},
+    {"min_recall_adds_0.15", "recall ADD(-S) < 0.15 d", true, false},
+    {"min_f1_adds_0.15", "F1 ADD(-S) < 0.15 d", true, false},
+    {"min_recognition_rate", "recognition rate (scenes)", true, false},
+    {"max_median_rot_err_deg", "median rotation error, deg", false, false},
+    {"max_median_trans_err_m", "median translation error, m", false, false},
+    {"min_share_under_5cm_10deg", "share under 5 cm and 10 deg", true, false},
+    {"min_compare_recognition_rate", "recognition rate (compare-models)", true, true},
+    {"max_compare_median_rot_err_deg", "compare median rotation error, deg", false, true},
+    {"max_compare_median_trans_err_m", "compare median translation error, m", false, true},
+};
+
+const ThresholdSpec* FindThreshold(const std::string& key) {
+  for (const ThresholdSpec& spec : kThresholds)
+    if (key == spec.key) return &spec;
+  return nullptr;
+}
+
+double Figure(const std::string& key, const std::optional<EvaluateSummary>& e,
+              const std::optional<CompareModelsSummary>& c) {
+  if (key == "min_compare_recognition_rate") return c ? c->recognition_rate : kNaN;
+  if (key == "max_compare_median_rot_err_deg") return c ? c->median_rotation_error_deg : kNaN;
+  if (key == "max_compare_median_trans_err_m") return c ? c->median_translation_error_m : kNaN;
+  if (!e) return kNaN;
+  if (key == "min_ar_bop19") return e->ar_bop19;
+  if (key == "min_ar_vsd") return e->ar_vsd;
+  if (key == "min_ar_mssd") return e->ar_mssd;
+  if (key == "min_ar_mspd") return e->ar_mspd;
+  if (key == "min_precision_adds_0.1") return e->precision_01;
+  if (key == "min_recall_adds_0.1") return e->recall_01;
+  if (key == "min_f1_adds_0.1") return e->f1_01;
+  if (key == "min_precision_adds_0.15") return e->precision_015;
+  if (key == "min_recall_adds_0.15") return e->recall_015;
+  if (key == "min_f1_adds_0.15") return e->f1_015;
+  if (key == "min_recognition_rate") return e->recognition_rate;
+  if (key == "max_median_rot_err_deg") return e->median_rot_err_deg;
+  if (key == "max_median_trans_err_m") return e->median_trans_err_m;
+  if (key == "min_share_under_5cm_10deg") return e->share_under_5cm_10deg;
+  return kNaN;
+}
+
+std::uint64_t Seed(const JsonField& field) {
+  if (!field.value().is_number_integer() ||
+      (field.value().is_number_integer() && !field.value().is_number_unsigned() &&
+       field.value().get<std::int64_t>() < 0))
+    field.Fail("expected an integer >= 0");
+  return field.value().get<std::uint64_t>();
+}
+
+int PositiveInt(const JsonField& field, int max) {
+  const int value = field.Int();
+  if (value < 1 || value > max)
+    field.Fail("must be in 1.." + std::to_string(max) + ", got " + std::to_string(value));
+  return value;
+}
+
+double PositiveNumber(const JsonField& field) {
+  const double value = field.Number();
+  if (value <= 0) field.Fail("must be positive, got " + std::to_string(value));
+  return value;
+}
+
+// A content fingerprint for stamps (not a security hash; a stamp only has to notice that an
+// input changed).
+std::string HashText(std::string_view bytes) {
+  char text[32];
+  std::snprintf(text, sizeof(text), "fnv1a64:%016llx",
+                static_cast<unsigned long long>(recognizer::Fnv1a64(bytes)));
+  return text;
+}
+
+// The running executable's fingerprint: a rebuilt posebench (a changed recognizer) must not
+// reuse the stages of the old one, even when the version string is the same.
+const std::string& BuildFingerprint() {
+  static const std::string fingerprint = [] {
+    std::error_code ec;
+    const fs::path self = fs::read_symlink("/proc/self/exe", ec);
+    if (ec) return std::string("unknown");
+    try {
+      return HashText(ReadFileContents(self));
+    } catch (const InputError&) {
+      return std::string("unknown");
+    }
+  }();
+  return fingerprint;
+}
+
+bool LooksLikePath(const std::string& name) {
+  return name.find('/') != std::string::npos || name.find('\\') != std::string::npos ||
+         fs::path(name).has_extension();
+}
+
+fs::path Canonical(const fs::path& path) {
+  std::error_code ec;
+  fs::path canonical = fs::weakly_canonical(fs::absolute(path), ec);
+  return ec ? fs::absolute(path).lexically_normal() : canonical;
+}
+
+// The scene file's objects, reordered into the suite's order (see run_suite.h), with absolute
+// paths so that the derived file reads the same from the work folder.
+json DeriveSceneFile(Suite& suite, const JsonField& objects_field_or_test, bool objects_given,
+                     std::ostream& notes) {
+  const fs::path& scene_path = suite.test->scene_file;
+  const sim::SceneConfig config = sim::LoadSceneConfig(scene_path);  // names the scene file
+  json scene = ParseJsonFile(scene_path);
+  const fs::path scene_dir = scene_path.parent_path();
+
+  std::vector<fs::path> scene_meshes;
+  for (const sim::SceneObjectConfig& object : config.objects)
+    scene_meshes.push_back(Canonical(object.mesh_path));
+  if (!objects_given) {
+    for (const sim::SceneObjectConfig& object : config.objects) {
+      suite.mesh_paths.push_back(Canonical(object.mesh_path));
+      suite.object_names.push_back(object.name);
+    }
+  }
+
+  json objects = json::array();
+  std::set<std::size_t> used;
+  for (std::size_t k = 0; k < suite.mesh_paths.size(); ++k) {
+    std::size_t j = 0;
+    while (j < scene_meshes.size() && scene_meshes[j] != suite.mesh_paths[k]) ++j;
+    if (j == scene_meshes.size()) {
+      objects_field_or_test.At(k).Fail("not in the test scene file " + scene_path.string() +
+                                       ": the test scenes must contain every object of the suite");
+    }
+    used.insert(j);
+    json entry = scene["objects"][j];
+    entry["mesh"] = suite.mesh_paths[k].string();
+    if (!entry.contains("name")) entry["name"] = config.objects[j].name;
+    if (std::abs(config.objects[j].scale - suite.mesh_scale) > 1e-12) {
+      throw InputError(suite.file, "mesh_scale: " + std::to_string(suite.mesh_scale) +
+                                       " differs from the scale " +
+                                       std::to_string(config.objects[j].scale) + " of " +
+                                       scene_path.string() + " objects[" + std::to_string(j) +
+                                       "]; the turntable and the scenes must agree");
+    }
+    entry["scale"] = suite.mesh_scale;
+    objects.push_back(entry);
+  }
+  for (std::size_t j = 0; j < config.objects.size(); ++j) {
+    if (!used.count(j))
+      notes << "note: " << scene_path.string() << " objects[" << j << "] (" << config.objects[j].name
+            << ") is not a suite object and is left out of the test scenes\n";
+  }
+  scene["objects"] = objects;
+  // A table texture image is relative to the scene file; the derived file lives elsewhere.
+  if (scene.contains("support") && scene["support"].contains("table") &&
+      scene["support"]["table"].contains("texture")) {
+    const std::string texture = scene["support"]["table"]["texture"].get<std::string>();
+    if (texture != "wood" && texture != "checker" && texture != "plain")
+      scene["support"]["table"]["texture"] = Canonical(scene_dir / texture).string();
+  }
+  return scene;
+}
+
+Suite LoadSuite(const fs::path& path, std::ostream& notes) {
+  Suite suite;
+  suite.file = path;
+  suite.raw = ParseJsonFile(path);
+  const JsonField root(suite.raw, path, "");
+  root.CheckKeys({"description", "objects", "mesh_scale", "turntable", "recognizer", "test",
+                  "compare", "thresholds", "debug_offset_m", "debug_oracle"});
+  if (root.Has("description")) root.Get("description").String();
+  const fs::path suite_dir = fs::absolute(path).parent_path();
+
+  if (root.Has("mesh_scale")) suite.mesh_scale = PositiveNumber(root.Get("mesh_scale"));
+  const bool objects_given = root.Has("objects");
+  if (objects_given) {
+    const JsonField objects = root.Get("objects");
+    if (objects.ArraySize() == 0) objects.Fail("must name at least one object");
+    for (std::size_t k = 0; k < objects.ArraySize(); ++k) {
+      const JsonField item = objects.At(k);
+      const std::string name = item.String();
+      const fs::path mesh = LooksLikePath(name) ? suite_dir / name
+                                                : sim::DefaultObjectsDir() / (name + ".glb");
+      std::error_code ec;
+      if (!fs::is_regular_file(mesh, ec)) {
+        item.Fail(LooksLikePath(name)
+                      ? "no such mesh file " + mesh.string()
+                      : "no default object '" + name + "' (no " + mesh.string() + ")");
+      }
+      const fs::path canonical = Canonical(mesh);
+      for (const fs::path& other : suite.mesh_paths)
+        if (other == canonical) item.Fail("the same mesh is named twice");
+      suite.mesh_paths.push_back(canonical);
+      suite.object_names.push_back(fs::path(name).stem().string());
+    }
+  }
+
+  if (root.Has("turntable")) {
+    const JsonField t = root.Get("turntable");
+    t.CheckKeys({"elevations_deg", "placements", "frames_per_rev", "distance_m", "seed",
+                 "sensor", "background"});
+    if (t.Has("placements")) {
+      const JsonField p = t.Get("placements");
+      if (p.ArraySize() == 0) p.Fail("must list at least one placement");
+      suite.turntable.placements.clear();
+      for (std::size_t i = 0; i < p.ArraySize(); ++i) {
+        const std::string value = p.At(i).String();
+        if (value != "upright" && value != "side") p.At(i).Fail("must be upright or side");
+        if (std::find(suite.turntable.placements.begin(), suite.turntable.placements.end(),
+                      value) != suite.turntable.placements.end())
+          p.At(i).Fail("is listed twice");
+        suite.turntable.placements.push_back(value);
+      }
+    }
+    if (t.Has("elevations_deg")) {
+      const JsonField e = t.Get("elevations_deg");
+      if (e.ArraySize() == 0) e.Fail("must list at least one elevation");
+      suite.turntable.elevations_deg.clear();
+      for (std::size_t i = 0; i < e.ArraySize(); ++i) {
+        const double value = e.At(i).Number();
+        if (value <= 0 || value >= 90) e.At(i).Fail("must be in (0, 90) degrees");
+        suite.turntable.elevations_deg.push_back(value);
+      }
+    }
+    if (t.Has("frames_per_rev"))
+      suite.turntable.frames_per_rev = PositiveInt(t.Get("frames_per_rev"), 3600);
+    if (t.Has("distance_m")) suite.turntable.distance_m = PositiveNumber(t.Get("distance_m"));
+    if (t.Has("seed")) suite.turntable.seed = Seed(t.Get("seed"));
+    suite.turntable.sensor = t.StringOr("sensor", suite.turntable.sensor);
+    suite.turntable.background = t.StringOr("background", suite.turntable.background);
+    if (suite.turntable.background != "none" && suite.turntable.background != "wall" &&
+        suite.turntable.background != "clutter")
+      t.Get("background").Fail("must be none, wall or clutter");
+  }
+
+  if (root.Has("recognizer")) {
+    const JsonField r = root.Get("recognizer");
+    r.CheckKeys({"method", "word_ratio", "sift_contrast", "min_votes", "calibration_every"});
+    suite.recognizer.method = r.StringOr("method", suite.recognizer.method);
+    if (suite.recognizer.method != "mopg" && suite.recognizer.method != "mog6d")
+      r.Get("method").Fail("must be mopg or mog6d");
+    suite.recognizer.word_ratio = r.NumberOr("word_ratio", suite.recognizer.word_ratio);
+    if (suite.recognizer.word_ratio <= 0 || suite.recognizer.word_ratio > 1)
+      r.Get("word_ratio").Fail("must be in (0, 1]");
+    if (r.Has("sift_contrast")) suite.recognizer.sift_contrast = PositiveNumber(r.Get("sift_contrast"));
+    if (r.Has("min_votes")) suite.recognizer.min_votes = PositiveNumber(r.Get("min_votes"));
+    if (r.Has("calibration_every"))
+      suite.recognizer.calibration_every = PositiveInt(r.Get("calibration_every"), 1000);
+  }
+
+  if (root.Has("test")) {
+    const JsonField t = root.Get("test");
+    t.CheckKeys({"scene_file", "scenes", "seed", "recognize_every", "single_frame", "min_score",
+                 "vsd", "overlays"});
+    TestSection test;
+    const JsonField scene_file = t.Get("scene_file");
+    test.scene_file = Canonical(suite_dir / scene_file.String());
+    std::error_code ec;
+    if (!fs::is_regular_file(test.scene_file, ec))
+      scene_file.Fail("no such scene file " + test.scene_file.string());
+    if (t.Has("scenes")) test.scenes = PositiveInt(t.Get("scenes"), 100000);
+    if (t.Has("seed")) test.seed = Seed(t.Get("seed"));
+    if (t.Has("min_score")) test.min_score = PositiveNumber(t.Get("min_score"));
+    if (t.Has("recognize_every")) {
+      test.recognize_every = t.Get("recognize_every").Int();
+      if (test.recognize_every < 0)
+        t.Get("recognize_every").Fail("must be 0 (once per scene) or a positive number of frames");
+    }
+    test.single_frame = t.BoolOr("single_frame", false);
+    test.vsd = t.BoolOr("vsd", true);
+    if (t.Has("overlays")) {
+      test.overlays = t.Get("overlays").Int();
+      if (test.overlays < 0) t.Get("overlays").Fail("must be >= 0");
+    }
+    suite.test = test;
+  }
+  if (!objects_given && !suite.test)
+    root.Fail("missing key 'objects' (it may only be left out when \"test\" names a scene file)");
+
+  if (root.Has("compare")) {
+    const JsonField c = root.Get("compare");
+    c.CheckKeys({"every", "seed", "turntable_seed", "start_angle_deg", "max_translation_m"});
+    CompareSection compare;
+    if (c.Has("every")) compare.every = PositiveInt(c.Get("every"), 100000);
+    if (c.Has("seed")) compare.seed = Seed(c.Get("seed"));
+    // By default the second sequences differ in noise and see the views halfway between the
+    // first ones, as the seed 000 protocol asks (no evaluation view is a training view).
+    compare.turntable_seed = c.Has("turntable_seed") ? Seed(c.Get("turntable_seed"))
+                                                     : suite.turntable.seed + 1;
+    compare.start_angle_deg =
+        c.NumberOr("start_angle_deg", 180.0 / suite.turntable.frames_per_rev);
+    if (c.Has("max_translation_m"))
+      compare.max_translation_m = PositiveNumber(c.Get("max_translation_m"));
+    suite.compare = compare;
+  }
+  if (!suite.test && !suite.compare)
+    root.Fail("needs a \"test\" section, a \"compare\" section or both (nothing to gate on)");
+
+  if (root.Has("debug_offset_m")) {
+    suite.debug_offset_m = root.Get("debug_offset_m").Number();
+    if (!suite.test) root.Get("debug_offset_m").Fail("only applies with a \"test\" section");
+  }
+
+  if (root.Has("debug_oracle")) {
+    suite.debug_oracle = root.Get("debug_oracle").Bool();
+    if (!suite.test) root.Get("debug_oracle").Fail("only applies with a \"test\" section");
+  }
+
+  const JsonField thresholds = root.Get("thresholds");
+  if (!thresholds.value().is_object()) thresholds.Fail("expected an object");
+  if (thresholds.value().empty()) thresholds.Fail("must set at least one threshold");
+  for (const auto& [key, value] : thresholds.value().items()) {
+    const JsonField field = thresholds.Get(key);
+    const ThresholdSpec* spec = FindThreshold(key);
+    (void)value;
+    if (!spec) {
+      std::string known;
+      for (const ThresholdSpec& s : kThresholds) known += (known.empty() ? "" : ", ") + std::string(s.key);
+      field.Fail("unknown threshold (known: " + known + ")");
+    }
+    const double limit = field.Number();
+    if (spec->from_compare && !suite.compare) field.Fail("needs a \"compare\" section");
+    if (!spec->from_compare && !suite.test) field.Fail("needs a \"test\" section");
+    if (key == "min_ar_vsd" && suite.test && !suite.test->vsd)
+      field.Fail("needs VSD (test.vsd is false)");
+    suite.thresholds.push_back({key, limit});
+  }
+  // The table lists figures in kThresholds' order (evaluation first, then compare-models), not
+  // in the JSON reader's alphabetical order.
+  std::sort(suite.thresholds.begin(), suite.thresholds.end(),
+            [](const Threshold& a, const Threshold& b) {
+              return FindThreshold(a.key) < FindThreshold(b.key);
+            });
+
+  if (suite.test)
+    suite.derived_scene = DeriveSceneFile(
+        suite, objects_given ? root.Get("objects") : root.Get("test"), objects_given, notes);
+  return suite;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Stages.
+
+struct StageState {
+  std::string name;
+  fs::path dir;
+  std::string stamp_hash;
+  bool ran = false;  // redone in this run
+};
+
+class StageRunner {
+ public:
+  StageRunner(fs::path work_dir, bool force, std::ostream& out, RunSuiteSummary& summary)
+      : work_dir_(std::move(work_dir)), force_(force), out_(out), summary_(summary) {}
+
+  // Runs `body(tmp_dir)` unless the stage can be reused; `outputs` are paths relative to the
+  // stage folder that must exist for reuse.
+  StageState Run(const std::string& name, json inputs, const std::vector<const StageState*>& deps,
+                 const std::vector<std::string>& outputs,
+                 const std::function<void(const fs::path&)>& body) {
+    StageState state;
+    state.name = name;
+    state.dir = work_dir_ / name;
+    json stamp = {{"stage", name},
+                  {"posebench", Version()},
+                  {"build", BuildFingerprint()},
+                  {"inputs", std::move(inputs)}};
+    bool deps_ran = false;
+    for (const StageState* dep : deps) {
+      stamp["depends_on"][dep->name] = dep->stamp_hash;
+      deps_ran = deps_ran || dep->ran;
+    }
+    const std::string stamp_text = stamp.dump(2) + "\n";
+    state.stamp_hash = HashText(stamp_text);
+
+    std::error_code ec;
+    bool reusable = !force_ && !deps_ran && fs::is_regular_file(state.dir / kStampFile, ec);
+    if (reusable) reusable = ReadFileContents(state.dir / kStampFile) == stamp_text;
+    for (const std::string& output : outputs)
+      reusable = reusable && fs::exists(state.dir / output, ec);
+    SuiteStageResult result{name, reusable, 0, state.dir};
+    if (reusable) {
+      out_ << "[" << name << "] reused " << state.dir.string() << "\n";
+      summary_.stages.push_back(result);
+      return state;
+    }
+    out_ << "[" << name << "] running\n" << std::flush;
+    const auto start = std::chrono::steady_clock::now();
+    const fs::path tmp = work_dir_ / ("." + name + ".partial");
+    fs::remove_all(tmp, ec);
+    fs::create_directories(tmp, ec);
+    if (ec) throw InputError(tmp, "cannot create the stage folder: " + ec.message());
+    body(tmp);
+    WriteFileAtomically(tmp / kStampFile, stamp_text);  // last: the stage is now complete
+    // The old folder steps aside before the new one moves in, so that at no time is there a
+    // half-removed stage folder; an interruption leaves either folder whole (or none: rerun).
+    const fs::path old = work_dir_ / ("." + name + ".old");
+    fs::remove_all(old, ec);
+    if (fs::exists(state.dir, ec)) fs::rename(state.dir, old, ec);
+    if (ec) throw InputError(state.dir, "cannot move the previous stage aside: " + ec.message());
+    fs::rename(tmp, state.dir, ec);
+    if (ec) throw InputError(state.dir, "cannot move the finished stage into place: " + ec.message());
+    fs::remove_all(old, ec);
+    result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    char line[64];
+    std::snprintf(line, sizeof(line), "%.1f s", result.seconds);
+    out_ << "[" << name << "] done in " << line << "\n";
+    state.ran = true;
+    summary_.stages.push_back(result);
+    return state;
+  }
+
+  static std::string Version() {
+    const std::string text = VersionText();
+    return text.substr(0, text.find('\n'));
+  }
+
+ private:
+  fs::path work_dir_;
+  bool force_;
+  std::ostream& out_;
+  RunSuiteSummary& summary_;
+};
+
+json MeshFingerprints(const Suite& suite) {
+  json meshes = json::array();
+  for (const fs::path& mesh : suite.mesh_paths)
+    meshes.push_back({{"path", mesh.string()}, {"content", HashText(ReadFileContents(mesh))}});
+  return meshes;
+}
+
+json Nullable(double value) { return std::isfinite(value) ? json(value) : json(nullptr); }
+double FromNullable(const json& value) {
+  return value.is_number() ? value.get<double>() : kNaN;
+}
+
+// The figures the gate needs are saved beside each stage's outputs, so a reused stage still
+// gives them without rerunning (or re-parsing another command's report format).
+json EvaluateToJson(const EvaluateSummary& s) {
+  return {{"ar_bop19", Nullable(s.ar_bop19)},
+          {"ar_vsd", Nullable(s.ar_vsd)},
+          {"ar_mssd", Nullable(s.ar_mssd)},
+          {"ar_mspd", Nullable(s.ar_mspd)},
+          {"precision_01", Nullable(s.precision_01)},
+          {"recall_01", Nullable(s.recall_01)},
+          {"f1_01", Nullable(s.f1_01)},
+          {"precision_015", Nullable(s.precision_015)},
+          {"recall_015", Nullable(s.recall_015)},
+          {"f1_015", Nullable(s.f1_015)},
+          {"recognition_rate", Nullable(s.recognition_rate)},
+          {"median_rot_err_deg", Nullable(s.median_rot_err_deg)},
+          {"median_trans_err_m", Nullable(s.median_trans_err_m)},
+          {"share_under_5cm_10deg", Nullable(s.share_under_5cm_10deg)},
+          {"mean_time_per_image_s", Nullable(s.mean_time_per_image_s)},
+          {"estimates", s.estimates},
+          {"gt_instances", s.gt_instances},
+          {"valid_gt_instances", s.valid_gt_instances}};
+}
+EvaluateSummary EvaluateFromJson(const json& j) {
+  EvaluateSummary s;
+  s.ar_bop19 = FromNullable(j.at("ar_bop19"));
+  s.ar_vsd = FromNullable(j.at("ar_vsd"));
+  s.ar_mssd = FromNullable(j.at("ar_mssd"));
+  s.ar_mspd = FromNullable(j.at("ar_mspd"));
+  s.precision_01 = FromNullable(j.at("precision_01"));
+  s.recall_01 = FromNullable(j.at("recall_01"));
+  s.f1_01 = FromNullable(j.at("f1_01"));
+  s.precision_015 = FromNullable(j.at("precision_015"));
+  s.recall_015 = FromNullable(j.at("recall_015"));
+  s.f1_015 = FromNullable(j.at("f1_015"));
+  s.recognition_rate = FromNullable(j.at("recognition_rate"));
+  s.median_rot_err_deg = FromNullable(j.at("median_rot_err_deg"));
+  s.median_trans_err_m = FromNullable(j.at("median_trans_err_m"));
+  s.share_under_5cm_10deg = FromNullable(j.at("share_under_5cm_10deg"));
+  s.mean_time_per_image_s = FromNullable(j.at("mean_time_per_image_s"));
+  s.estimates = j.at("estimates").get<int>();
+  s.gt_instances = j.at("gt_instances").get<int>();
+  s.valid_gt_instances = j.at("valid_gt_instances").get<int>();
+  return s;
+}
+json CompareToJson(const CompareModelsSummary& s) {
+  return {{"trials", s.trials},
+          {"correct", s.correct},
+          {"recognition_rate", Nullable(s.recognition_rate)},
+          {"median_translation_error_m", Nullable(s.median_translation_error_m)},
+          {"median_rotation_error_deg", Nullable(s.median_rotation_error_deg)}};
+}
+CompareModelsSummary CompareFromJson(const json& j) {
+  CompareModelsSummary s;
+  s.trials = j.at("trials").get<int>();
+  s.correct = j.at("correct").get<int>();
+  s.recognition_rate = FromNullable(j.at("recognition_rate"));
+  s.median_translation_error_m = FromNullable(j.at("median_translation_error_m"));
+  s.median_rotation_error_deg = FromNullable(j.at("median_rotation_error_deg"));
+  return s;
+}
+
+json ReadSavedJson(const fs::path& path) {
+  try {
+    return json::parse(ReadFileContents(path));
+  } catch (const json::exception& e) {
+    throw InputError(path, std::string("unreadable (delete the work folder or use --force): ") +
+                               e.what());
+  }
+}
+
+std::string FormatValue(double value) {
+  if (std::isnan(value)) return "n/a";
+  char text[32];
+  std::snprintf(text, sizeof(text), "%.4g", value);
+  return text;
+}
+
+void PrintGate(const RunSuiteSummary& summary, std::ostream& out) {
+  // The figures the suite does not gate are shown too (threshold "-"), so the table is the
+  // run's summary, not only its verdict.
+  std::vector<const ThresholdSpec*> ungated;
+  for (const ThresholdSpec& spec : kThresholds) {
+    const bool gated = std::any_of(summary.checks.begin(), summary.checks.end(),
+                                   [&](const GateCheck& c) { return c.threshold == spec.key; });
+    const double value = Figure(spec.key, summary.evaluation, summary.comparison);
+    if (!gated && std::isfinite(value)) ungated.push_back(&spec);
+  }
+  std::size_t width = 6;
+  for (const GateCheck& check : summary.checks)
+    width = std::max(width, check.threshold.size() + check.figure.size() + 3);
+  for (const ThresholdSpec* spec : ungated)
+    width = std::max(width, std::string(spec->figure).size());
+  auto pad = [](std::string text, std::size_t n) {
+    if (text.size() < n) text.append(n - text.size(), ' ');
+    return text;
+  };
+  out << "\n" << pad("figure", width) << " | " << pad("value", 10) << " | "
+      << pad("threshold", 12) << " | result\n";
+  out << std::string(width, '-') << "-|-" << std::string(10, '-') << "-|-" << std::string(12, '-')
+      << "-|-------\n";
+  for (const GateCheck& check : summary.checks) {
+    out << pad(check.figure + " (" + check.threshold + ")", width) << " | "
+        << pad(FormatValue(check.value), 10) << " | "
+        << pad((check.is_minimum ? ">= " : "<= ") + FormatValue(check.limit), 12) << " | "
+        << (check.passed ? "pass" : "FAIL") << "\n";
+  }
+  for (const ThresholdSpec* spec : ungated)
+    out << pad(spec->figure, width) << " | "
+        << pad(FormatValue(Figure(spec->key, summary.evaluation, summary.comparison)), 10) << " | "
+        << pad("-", 12) << " |\n";
+  const int failed = static_cast<int>(std::count_if(
+      summary.checks.begin(), summary.checks.end(), [](const GateCheck& c) { return !c.passed; }));
+  out << "\n" << (summary.all_passed ? "PASSED" : "FAILED") << ": "
+      << summary.checks.size() - failed << " of " << summary.checks.size()
+      << " thresholds met\n";
+  if (!summary.report_html.empty()) out << "report: " << summary.report_html.string() << "\n";
+}
+
+// Test hook "debug_oracle": a perfect recognizer, one estimate at each ground-truth pose (score
+// 1), so that the gate can be tested independently of how well the real recognizer does.
+void WriteOracleResults(const fs::path& data_dir, const fs::path& out_csv) {
+  const BopReader reader(data_dir);
+  std::vector<recognizer::eval::BopResult> rows;
+  for (int scene_id : reader.SceneIds("test")) {
+    const BopScene scene = reader.ReadScene("test", scene_id);
+    for (const auto& [im_id, gts] : scene.gt) {
+      for (const BopGroundTruth& gt : gts) {
+        recognizer::eval::BopResult row;
+        row.scene_id = scene_id;
+        row.im_id = im_id;
+        row.obj_id = gt.obj_id;
+        row.score = 1;
+        row.cam_from_model = gt.cam_from_model;
+        rows.push_back(row);
+      }
+    }
+  }
+  recognizer::eval::WriteBopResults(out_csv, rows);
+}
+
+class NullBuffer : public std::streambuf {
+ protected:
+  int overflow(int c) override { return c; }
+};
+
+}  // namespace
+
+void RunSuiteOptions::Check() const {
+  if (suite_path.empty()) throw InputError("SUITE.json: no suite file given");
+  if (threads < 0) throw InputError("--threads: must be >= 0, got " + std::to_string(threads));
+}
+
+const SuiteStageResult* RunSuiteSummary::Stage(const std::string& name) const {
+  for (const SuiteStageResult& stage : stages)
+    if (stage.name == name) return &stage;
+  return nullptr;
+}
+
+void ValidateSuiteFile(const fs::path& suite_path) {
+  std::ostringstream notes;
+  LoadSuite(suite_path, notes);
+}
+
+RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
+  options.Check();
+  const auto start = std::chrono::steady_clock::now();
+  const Suite suite = LoadSuite(options.suite_path, out);
+
+  RunSuiteSummary summary;
+  summary.work_dir = options.work_dir.empty()
+                         ? fs::current_path() / "work" / options.suite_path.stem()
+                         : fs::absolute(options.work_dir);
+  std::error_code ec;
+  fs::create_directories(summary.work_dir, ec);
+  if (ec) throw InputError(summary.work_dir, "cannot create the work folder: " + ec.message());
+  out << "suite " << options.suite_path.string() << ": " << suite.mesh_paths.size()
+      << " objects, work folder " << summary.work_dir.string() << "\n";
+
+  // The stages' own logs and progress bars go to out unless quiet.
+  NullBuffer null_buffer;
+  std::ostream null_stream(&null_buffer);
+  std::ostream& log = options.quiet ? null_stream : out;
+  std::ostream* log_ptr = options.quiet ? nullptr : &out;
+  const std::string command_line = "posebench run " + options.suite_path.string();
+  const std::string version = StageRunner::Version();
+
+  StageRunner runner(summary.work_dir, options.force, out, summary);
+  const json meshes = MeshFingerprints(suite);
+  const json turntable_section = suite.raw.value("turntable", json::object());
+
+  auto turntable_options = [&](const fs::path& out_dir, std::uint64_t seed,
+                               double start_angle_deg) {
+    sim::TurntableOptions t;
+    t.mesh_paths = suite.mesh_paths;
+    t.mesh_scale = suite.mesh_scale;
+    t.out_dir = out_dir;
+    t.elevations_deg = suite.turntable.elevations_deg;
+    t.placements = suite.turntable.placements;
+    t.distance_m = suite.turntable.distance_m;
+    t.frames_per_rev = suite.turntable.frames_per_rev;
+    t.start_angle_deg = start_angle_deg;
+    t.sensor = suite.turntable.sensor;
+    t.seed = seed;
+    t.background = suite.turntable.background;
+    t.quiet = options.quiet;
+    t.threads = options.threads;
+    t.command_line = command_line;
+    t.generator_version = version;
+    return t;
+  };
+  auto turntable_inputs = [&](std::uint64_t seed, double start_angle_deg) {
+    return json{{"meshes", meshes},
+                {"mesh_scale", suite.mesh_scale},
+                {"elevations_deg", suite.turntable.elevations_deg},
+                {"distance_m", suite.turntable.distance_m},
+                {"frames_per_rev", suite.turntable.frames_per_rev},
+                {"start_angle_deg", start_angle_deg},
+                {"sensor", suite.turntable.sensor},
+                {"seed", seed},
+                {"background", suite.turntable.background},
+                {"suite_section", turntable_section}};
+  };
+
+  const StageState train_data = runner.Run(
+      "train_data", turntable_inputs(suite.turntable.seed, 0), {}, {"posebench.json"},
+      [&](const fs::path& tmp) {
+        sim::RunTurntable(turntable_options(tmp, suite.turntable.seed, 0), log_ptr);
+      });
+
+  const json recognizer_section = suite.raw.value("recognizer", json::object());
+  const StageState models = runner.Run(
+      "models",
+      {{"method", suite.recognizer.method},
+       {"word_ratio", suite.recognizer.word_ratio},
+       {"sift_contrast_threshold", suite.recognizer.sift_contrast},
+       {"min_votes", suite.recognizer.min_votes},
+       {"calibration_every", suite.recognizer.calibration_every},
+       {"vocabulary", DefaultVocabularyPath().string()},
+       {"vocabulary_content", HashText(ReadFileContents(DefaultVocabularyPath()))},
+       {"suite_section", recognizer_section}},
+      {&train_data}, {"models.json"}, [&](const fs::path& tmp) {
+        TrainOptions train;
+        train.data_dir = train_data.dir;
+        train.out_dir = tmp;
+        train.method = suite.recognizer.method;
+        train.word_ratio = suite.recognizer.word_ratio;
+        train.sift_contrast_threshold = suite.recognizer.sift_contrast;
+        train.min_votes = suite.recognizer.min_votes;
+        train.calibration_every = suite.recognizer.calibration_every;
+        train.threads = options.threads;
+        train.quiet = options.quiet;
+        RunTrain(train, log_ptr);
+      });
+
+  if (suite.compare) {
+    const CompareSection& c = *suite.compare;
+    const StageState compare_data = runner.Run(
+        "compare_data", turntable_inputs(c.turntable_seed, c.start_angle_deg), {},
+        {"posebench.json"}, [&](const fs::path& tmp) {
+          sim::RunTurntable(turntable_options(tmp, c.turntable_seed, c.start_angle_deg), log_ptr);
+        });
+    const StageState compare = runner.Run(
+        "compare",
+        {{"every", c.every},
+         {"seed", c.seed},
+         {"max_translation_m", c.max_translation_m},
+         {"suite_section", suite.raw.at("compare")}},
+        {&models, &compare_data}, {"summary.json", "compare.json"}, [&](const fs::path& tmp) {
+          CompareModelsOptions compare_options;
+          compare_options.models_dir = models.dir;
+          compare_options.data_dir = compare_data.dir;
+          compare_options.every = c.every;
+          compare_options.seed = c.seed;
+          compare_options.max_translation_m = c.max_translation_m;
+          compare_options.out_json = tmp / "compare.json";
+          compare_options.threads = options.threads;
+          compare_options.quiet = options.quiet;
+          const CompareModelsSummary result = RunCompareModels(compare_options, log);
+          WriteFileAtomically(tmp / "summary.json", CompareToJson(result).dump(2) + "\n");
+        });
+    summary.comparison = CompareFromJson(ReadSavedJson(compare.dir / "summary.json"));
+  }
+
+  if (suite.test) {
+    const TestSection& t = *suite.test;
+    // The derived scene file sits in the work folder, outside the stage folder (the scene
+    // generator wants an empty output folder); it is a function of the suite alone.
+    const fs::path scene_file = summary.work_dir / "test_scene.json";
+    const std::string scene_text = suite.derived_scene.dump(2) + "\n";
+    std::error_code read_ec;
+    if (!fs::is_regular_file(scene_file, read_ec) || ReadFileContents(scene_file) != scene_text)
+      WriteFileAtomically(scene_file, scene_text);
+    const StageState test_data = runner.Run(
+        "test_data",
+        {{"scene", suite.derived_scene},
+         {"meshes", meshes},
+         {"scenes", t.scenes},
+         {"seed", t.seed ? json(*t.seed) : json(nullptr)}},
+        {}, {"posebench.json"}, [&](const fs::path& tmp) {
+          sim::SceneGenerationOptions scene;
+          scene.config_path = scene_file;
+          scene.out_dir = tmp;
+          scene.scenes = t.scenes;
+          scene.seed = t.seed;
+          scene.quiet = options.quiet;
+          scene.threads = options.threads;
+          sim::GenerateScenes(scene, log_ptr);
+        });
+    const StageState results = runner.Run(
+        "results",
+        {{"recognize_every", t.recognize_every},
+         {"single_frame", t.single_frame},
+         {"min_score", t.min_score},
+         {"debug_oracle", suite.debug_oracle}},
+        {&models, &test_data}, {"results.csv"}, [&](const fs::path& tmp) {
+          if (suite.debug_oracle) {
+            WriteOracleResults(test_data.dir, tmp / "results.csv");
+            return;
+          }
+          RecognizeOptions recognize;
+          recognize.models_dir = models.dir;
+          recognize.data_dir = test_data.dir;
+          recognize.out_csv = tmp / "results.csv";
+          recognize.recognize_every = t.recognize_every;
+          recognize.single_frame = t.single_frame;
+          recognize.min_score = t.min_score;
+          recognize.threads = options.threads;
+          recognize.quiet = options.quiet;
+          RunRecognize(recognize, log_ptr);
+        });
+    const StageState report = runner.Run(
+        "report",
+        {{"vsd", t.vsd}, {"overlays", t.overlays}, {"debug_offset_m", suite.debug_offset_m}},
+        {&test_data, &results}, {"summary.json", "report.html"}, [&](const fs::path& tmp) {
+          fs::path results_csv = results.dir / "results.csv";
+          if (suite.debug_offset_m != 0) {
+            // Test hook: a deliberately broken recognizer, every pose moved along the camera's
+            // x axis, to show that the gate catches it.
+            std::vector<recognizer::eval::BopResult> rows =
+                recognizer::eval::ReadBopResults(results_csv);
+            for (recognizer::eval::BopResult& row : rows) {
+              row.cam_from_model =
+                  Pose(row.cam_from_model.rotation(),
+                       row.cam_from_model.translation() +
+                           Eigen::Vector3d(suite.debug_offset_m, 0, 0));
+            }
+            results_csv = tmp / "results_debug_offset.csv";
+            recognizer::eval::WriteBopResults(results_csv, rows);
+          }
+          EvaluateOptions evaluate;
+          evaluate.data_dir = test_data.dir;
+          evaluate.results_csv = results_csv;
+          evaluate.out_dir = tmp;
+          evaluate.overlay_images = t.overlays;
+          evaluate.vsd = t.vsd;
+          evaluate.threads = options.threads;
+          evaluate.quiet = options.quiet;
+          // Its lines name the report folder by its final path, not the stage's temporary one.
+          std::ostringstream evaluate_log;
+          const EvaluateSummary result = RunEvaluate(evaluate, evaluate_log);
+          std::string text = evaluate_log.str();
+          const std::string from = tmp.string(), to = (summary.work_dir / "report").string();
+          for (std::size_t at = text.find(from); at != std::string::npos;
+               at = text.find(from, at + to.size()))
+            text.replace(at, from.size(), to);
+          log << text;
+          WriteFileAtomically(tmp / "summary.json", EvaluateToJson(result).dump(2) + "\n");
+        });
+    summary.evaluation = EvaluateFromJson(ReadSavedJson(report.dir / "summary.json"));
+    summary.report_html = report.dir / "report.html";
+  }
+
+  summary.all_passed = true;
+  for (const Threshold& threshold : suite.thresholds) {
+    const ThresholdSpec* spec = FindThreshold(threshold.key);
+    GateCheck check;
+    check.threshold = threshold.key;
+    check.figure = spec->figure;
+    check.value = Figure(threshold.key, summary.evaluation, summary.comparison);
+    check.limit = threshold.limit;
+    check.is_minimum = spec->is_minimum;
+    // NaN (no estimate at all, say) fails either way.
+    check.passed = std::isfinite(check.value) &&
+                   (spec->is_minimum ? check.value >= check.limit : check.value <= check.limit);
+    summary.all_passed = summary.all_passed && check.passed;
+    summary.checks.push_back(check);
+  }
+  summary.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  PrintGate(summary, out);
+  char line[64];
+  std::snprintf(line, sizeof(line), "%.1f s", summary.seconds);
+  out << "total " << line << "\n";
+  return summary;
+}
+
+}  // namespace posebench::tools

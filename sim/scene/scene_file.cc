@@ -1,0 +1,321 @@
+#include "sim/scene/scene_file.h"
+
+#include <cmath>
+#include <cstdlib>
+#include <set>
+
+#include "core/error.h"
+#include "core/json_field.h"
+#include "core/io/mesh_io.h"
+#include "sim/sensor/sensor_model.h"
+
+#ifndef POSEBENCH_DEFAULT_MESHES_DIR
+#define POSEBENCH_DEFAULT_MESHES_DIR "meshes"
+#endif
+
+namespace posebench::sim {
+namespace {
+
+// Share of a bin's inner volume that loosely dropped objects can fill (random loose packing of
+// boxes and cylinders is near 0.6; their bounding boxes overstate them, so this is lenient).
+constexpr double kMaxBinFill = 0.6;
+
+double Positive(const JsonField& field) {
+  const double value = field.Number();
+  if (value <= 0) field.Fail("must be positive, got " + std::to_string(value));
+  return value;
+}
+
+double InRange(const JsonField& field, double low, double high) {
+  const double value = field.Number();
+  if (value < low || value > high)
+    field.Fail("must be in [" + std::to_string(low) + ", " + std::to_string(high) + "], got " +
+               std::to_string(value));
+  return value;
+}
+
+Eigen::Vector2d Vector2(const JsonField& field) {
+  const auto n = field.Numbers(2);
+  return {n[0], n[1]};
+}
+
+Eigen::Vector3d Vector3(const JsonField& field) {
+  const auto n = field.Numbers(3);
+  return {n[0], n[1], n[2]};
+}
+
+std::vector<double> NumberList(const JsonField& field) {
+  std::vector<double> values;
+  for (size_t i = 0; i < field.ArraySize(); ++i) values.push_back(field.At(i).Number());
+  if (values.empty()) field.Fail("must not be empty");
+  return values;
+}
+
+SceneObjectConfig ParseObject(const JsonField& field) {
+  field.CheckKeys({"name", "mesh", "count", "scale", "mass_kg", "friction", "restitution"});
+  SceneObjectConfig object;
+  const bool has_mesh = field.Has("mesh"), has_name = field.Has("name");
+  if (!has_mesh && !has_name) field.Fail("needs \"mesh\" (a file) or \"name\" (a default object)");
+  if (has_mesh) {
+    const JsonField mesh = field.Get("mesh");
+    object.mesh_path = (field.file().parent_path() / mesh.String()).lexically_normal();
+    if (!std::filesystem::exists(object.mesh_path))
+      mesh.Fail("mesh file not found: " + object.mesh_path.string());
+    object.name = has_name ? field.Get("name").String() : object.mesh_path.stem().string();
+  } else {
+    const JsonField name = field.Get("name");
+    object.name = name.String();
+    object.mesh_path = DefaultObjectsDir() / (object.name + ".glb");
+    if (!std::filesystem::exists(object.mesh_path))
+      name.Fail("no default object '" + object.name + "' (looked for " +
+                object.mesh_path.string() + ")");
+  }
+  if (field.Has("count")) {
+    const JsonField count = field.Get("count");
+    object.count = count.Int();
+    if (object.count < 1) count.Fail("must be at least 1, got " + std::to_string(object.count));
+    if (object.count > 500) count.Fail("must be at most 500, got " + std::to_string(object.count));
+  }
+  if (field.Has("scale")) object.scale = Positive(field.Get("scale"));
+  if (field.Has("mass_kg")) object.mass_kg = Positive(field.Get("mass_kg"));
+  if (field.Has("friction")) object.friction = InRange(field.Get("friction"), 0.0, 10.0);
+  if (field.Has("restitution")) object.restitution = InRange(field.Get("restitution"), 0.0, 1.0);
+  // Load once: a broken mesh is reported against this file, and the size feeds the bin check.
+  MeshLoadOptions load;
+  load.scale = object.scale;
+  try {
+    object.size_m = LoadMesh(object.mesh_path, load).BoundingBox().sizes().cast<double>();
+  } catch (const InputError& e) {
+    field.Fail(std::string("cannot load the mesh: ") + e.what());
+  }
+  return object;
+}
+
+Waypoint ParseWaypoint(const JsonField& field) {
+  field.CheckKeys({"eye_m", "target_m"});
+  return {Vector3(field.Get("eye_m")), Vector3(field.Get("target_m"))};
+}
+
+void ParseCamera(const JsonField& field, CameraRigConfig& camera) {
+  field.CheckKeys({"orbit", "poses", "trajectory"});
+  const int kinds = field.Has("orbit") + field.Has("poses") + field.Has("trajectory");
+  if (kinds != 1) field.Fail("needs exactly one of \"orbit\", \"poses\", \"trajectory\"");
+  if (field.Has("orbit")) {
+    const JsonField orbit = field.Get("orbit");
+    orbit.CheckKeys({"elevations_deg", "azimuths_deg", "distance_m", "target_m"});
+    camera.kind = CameraRigConfig::Kind::kOrbit;
+    if (orbit.Has("elevations_deg")) {
+      camera.elevations_deg = NumberList(orbit.Get("elevations_deg"));
+      for (size_t i = 0; i < camera.elevations_deg.size(); ++i)
+        if (camera.elevations_deg[i] <= 0 || camera.elevations_deg[i] >= 90)
+          orbit.Get("elevations_deg").At(i).Fail("elevation must be in (0, 90) degrees");
+    }
+    if (orbit.Has("azimuths_deg")) camera.azimuths_deg = NumberList(orbit.Get("azimuths_deg"));
+    if (orbit.Has("distance_m")) camera.distance_m = Positive(orbit.Get("distance_m"));
+    if (orbit.Has("target_m")) camera.target_m = Vector3(orbit.Get("target_m"));
+  } else if (field.Has("poses")) {
+    const JsonField poses = field.Get("poses");
+    camera.kind = CameraRigConfig::Kind::kPoses;
+    for (size_t i = 0; i < poses.ArraySize(); ++i) {
+      const JsonField pose = poses.At(i);
+      pose.CheckKeys({"eye_m", "target_m", "R_world_from_cam", "t_world_from_cam_m"});
+      if (pose.Has("eye_m")) {
+        const Waypoint w = ParseWaypoint(pose);
+        if ((w.eye_in_world - w.target_in_world).norm() < 1e-6) pose.Fail("eye and target coincide");
+        Eigen::Vector3d forward = (w.target_in_world - w.eye_in_world).normalized();
+        if (std::abs(forward.z()) > 0.9999) pose.Fail("looks straight up or down; give R_world_from_cam");
+        camera.world_from_cams.push_back(WorldFromCamLookingAt(w.eye_in_world, w.target_in_world));
+      } else {
+        camera.world_from_cams.push_back(Pose(pose.Get("R_world_from_cam").Rotation(),
+                                              Vector3(pose.Get("t_world_from_cam_m"))));
+      }
+    }
+    if (camera.world_from_cams.empty()) poses.Fail("must not be empty");
+  } else {
+    const JsonField trajectory = field.Get("trajectory");
+    trajectory.CheckKeys({"waypoints", "fps", "duration_s"});
+    camera.kind = CameraRigConfig::Kind::kTrajectory;
+    const JsonField waypoints = trajectory.Get("waypoints");
+    for (size_t i = 0; i < waypoints.ArraySize(); ++i) camera.waypoints.push_back(ParseWaypoint(waypoints.At(i)));
+    if (camera.waypoints.size() < 2) waypoints.Fail("needs at least 2 waypoints");
+    if (trajectory.Has("fps")) camera.fps = Positive(trajectory.Get("fps"));
+    if (trajectory.Has("duration_s")) camera.duration_s = Positive(trajectory.Get("duration_s"));
+    if (camera.fps * camera.duration_s > 10000) trajectory.Fail("more than 10000 frames");
+  }
+}
+
+}  // namespace
+
+std::vector<Pose> CameraRigConfig::WorldFromCams() const {
+  switch (kind) {
+    case Kind::kOrbit:
+      return OrbitCameras(target_m, elevations_deg, azimuths_deg, distance_m);
+    case Kind::kPoses:
+      return world_from_cams;
+    case Kind::kTrajectory:
+      return SampleTrajectory(waypoints, fps, duration_s);
+  }
+  return {};
+}
+
+int SceneConfig::TotalInstances() const {
+  int total = 0;
+  for (const auto& o : objects) total += o.count;
+  return total;
+}
+
+std::filesystem::path DefaultObjectsDir() {
+  if (const char* env = std::getenv("POSEBENCH_MESHES_DIR")) return env;
+  return POSEBENCH_DEFAULT_MESHES_DIR;
+}
+
+SceneConfig LoadSceneConfig(const std::filesystem::path& path) {
+  const nlohmann::json document = ParseJsonFile(path);
+  const JsonField root(document, path, "");
+  root.CheckKeys({"description", "seed", "objects", "support", "drop", "camera", "sensor", "lights",
+                  "ambient", "target"});
+  SceneConfig config;
+  config.file = path;
+  if (root.Has("description")) root.Get("description").String();
+  if (root.Has("seed")) {
+    const JsonField seed = root.Get("seed");
+    const double value = seed.Number();
+    if (value < 0 || value != std::floor(value) || value > 9007199254740992.0)
+      seed.Fail("must be a non-negative integer");
+    config.seed = static_cast<std::uint64_t>(value);
+  }
+
+  const JsonField objects = root.Get("objects");
+  for (size_t i = 0; i < objects.ArraySize(); ++i) config.objects.push_back(ParseObject(objects.At(i)));
+  if (config.objects.empty()) objects.Fail("must list at least one object");
+  std::set<std::string> names;
+  for (size_t i = 0; i < config.objects.size(); ++i)
+    if (!names.insert(config.objects[i].name).second)
+      objects.At(i).Fail("name '" + config.objects[i].name + "' is used twice; raise its count instead");
+
+  const JsonField support = root.Get("support");
+  support.CheckKeys({"table", "bin"});
+  if (support.Has("table")) {
+    const JsonField table = support.Get("table");
+    table.CheckKeys({"size_m", "texture"});
+    TableConfig t;
+    if (table.Has("size_m")) {
+      t.size_m = Vector2(table.Get("size_m"));
+      if (t.size_m.minCoeff() <= 0) table.Get("size_m").Fail("sizes must be positive");
+    }
+    t.texture = table.StringOr("texture", t.texture);
+    if (t.texture != "wood" && t.texture != "checker" && t.texture != "plain") {
+      const auto image = (path.parent_path() / t.texture).lexically_normal();
+      if (!std::filesystem::exists(image)) table.Get("texture").Fail("image not found: " + image.string());
+      t.texture = image.string();
+    }
+    config.table = t;
+  }
+  if (support.Has("bin")) {
+    const JsonField bin = support.Get("bin");
+    bin.CheckKeys({"inner_size_m", "wall_height_m", "wall_thickness_m"});
+    BinConfig b;
+    if (bin.Has("inner_size_m")) {
+      b.inner_size_m = Vector2(bin.Get("inner_size_m"));
+      if (b.inner_size_m.minCoeff() <= 0) bin.Get("inner_size_m").Fail("sizes must be positive");
+    }
+    if (bin.Has("wall_height_m")) b.wall_height_m = Positive(bin.Get("wall_height_m"));
+    if (bin.Has("wall_thickness_m")) b.wall_thickness_m = Positive(bin.Get("wall_thickness_m"));
+    // Too small: an object whose smallest footprint does not fit, or more volume than fits.
+    double volume_m3 = 0;
+    for (const auto& o : config.objects) {
+      Eigen::Vector3d s = o.size_m;
+      std::sort(s.data(), s.data() + 3);
+      const Eigen::Vector2d inner_sorted = b.inner_size_m.minCoeff() == b.inner_size_m.x()
+                                               ? b.inner_size_m
+                                               : Eigen::Vector2d(b.inner_size_m.y(), b.inner_size_m.x());
+      if (s[0] > inner_sorted[0] || s[1] > inner_sorted[1])
+        bin.Get("inner_size_m").Fail("bin too small: object '" + o.name + "' does not fit its floor");
+      volume_m3 += o.count * s.prod();
+    }
+    const double capacity_m3 = b.inner_size_m.prod() * b.wall_height_m * kMaxBinFill;
+    if (volume_m3 > capacity_m3)
+      bin.Fail("bin too small to hold the objects: their boxes take " +
+               std::to_string(volume_m3 * 1000) + " L, the bin holds " +
+               std::to_string(capacity_m3 * 1000) + " L at " +
+               std::to_string(int(kMaxBinFill * 100)) + " % fill");
+    config.bin = b;
+  }
+  if (!config.table && !config.bin) support.Fail("needs \"table\", \"bin\" or both");
+
+  if (root.Has("drop")) {
+    const JsonField drop = root.Get("drop");
+    drop.CheckKeys({"region_m", "height_m", "random_orientation", "mode"});
+    DropConfig& d = config.drop;
+    if (drop.Has("region_m")) {
+      const JsonField region = drop.Get("region_m");
+      if (region.ArraySize() != 2) region.Fail("expected [[min_x, min_y], [max_x, max_y]]");
+      d.region_min_m = Vector2(region.At(0));
+      d.region_max_m = Vector2(region.At(1));
+      if ((d.region_max_m - d.region_min_m).minCoeff() < 0) region.Fail("min exceeds max");
+    }
+    if (drop.Has("height_m")) {
+      const auto h = drop.Get("height_m").Numbers(2);
+      if (h[0] < 0 || h[1] < h[0]) drop.Get("height_m").Fail("expected [min, max] with 0 <= min <= max");
+      d.min_height_m = h[0];
+      d.max_height_m = h[1];
+    }
+    d.random_orientation = drop.BoolOr("random_orientation", d.random_orientation);
+    if (drop.Has("mode")) {
+      const std::string mode = drop.Get("mode").String();
+      if (mode != "one_after_another" && mode != "all_at_once")
+        drop.Get("mode").Fail("must be \"one_after_another\" or \"all_at_once\"");
+      d.one_after_another = mode == "one_after_another";
+    }
+    // The region must lie over the support, or objects fall off.
+    const Eigen::Vector2d half = config.bin ? Eigen::Vector2d(0.5 * config.bin->inner_size_m)
+                                            : Eigen::Vector2d(0.5 * config.table->size_m);
+    if (d.region_min_m.x() < -half.x() || d.region_min_m.y() < -half.y() ||
+        d.region_max_m.x() > half.x() || d.region_max_m.y() > half.y())
+      drop.Fail("region_m reaches beyond the " + std::string(config.bin ? "bin's floor" : "table"));
+  }
+
+  if (root.Has("camera")) ParseCamera(root.Get("camera"), config.camera);
+
+  if (root.Has("sensor")) {
+    const JsonField sensor = root.Get("sensor");
+    sensor.CheckKeys({"profile", "width_px", "height_px", "fx", "fy", "cx", "cy"});
+    config.sensor_profile = sensor.StringOr("profile", config.sensor_profile);
+    CameraIntrinsics& k = config.intrinsics;
+    k.width_px = sensor.IntOr("width_px", k.width_px);
+    k.height_px = sensor.IntOr("height_px", k.height_px);
+    k.fx = sensor.NumberOr("fx", k.fx);
+    k.fy = sensor.NumberOr("fy", k.fy);
+    // A resolution given without a principal point keeps it centered.
+    k.cx = sensor.NumberOr("cx", (k.width_px - 1) / 2.0);
+    k.cy = sensor.NumberOr("cy", (k.height_px - 1) / 2.0);
+    try {
+      k.Check();
+      MakeSensorModel(config.sensor_profile);
+    } catch (const InputError& e) {
+      sensor.Fail(e.what());
+    }
+  }
+
+  if (root.Has("lights")) {
+    const JsonField lights = root.Get("lights");
+    for (size_t i = 0; i < lights.ArraySize(); ++i) {
+      const JsonField light = lights.At(i);
+      light.CheckKeys({"direction", "intensity"});
+      LightConfig l;
+      l.direction_in_world = Vector3(light.Get("direction"));
+      if (l.direction_in_world.norm() < 1e-9) light.Get("direction").Fail("must not be zero");
+      l.intensity = InRange(light.Get("intensity"), 0.0, 100.0);
+      config.lights.push_back(l);
+    }
+  }
+  if (root.Has("ambient")) config.ambient = InRange(root.Get("ambient"), 0.0, 10.0);
+  if (root.Has("target")) {
+    const JsonField target = root.Get("target");
+    config.target = target.String();
+    if (!names.count(config.target)) target.Fail("no object named '" + config.target + "' in objects");
+  }
+  return config;
+}
+
+}  // namespace posebench::sim

@@ -1,0 +1,120 @@
+#include "sim/scene/scene_file.h"
+
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+#include "tests/support/test_support.h"
+
+namespace posebench::sim {
+namespace {
+
+using testing::TempDir;
+using testing::WriteFile;
+
+std::string ErrorOf(const std::filesystem::path& file) {
+  try {
+    LoadSceneConfig(file);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(SceneFileTest, ShippedScenesLoad) {
+  const auto scenes = testing::SourceDir() / "scenes";
+  const SceneConfig demo = LoadSceneConfig(scenes / "demo.json");
+  EXPECT_EQ(demo.objects.size(), 5u);
+  EXPECT_TRUE(demo.table.has_value());
+  EXPECT_EQ(demo.camera.WorldFromCams().size(), 8u);
+  EXPECT_GT(demo.objects[0].size_m.minCoeff(), 0.03);
+
+  const SceneConfig clutter = LoadSceneConfig(scenes / "tabletop_clutter.json");
+  EXPECT_GE(clutter.TotalInstances(), 12);
+  EXPECT_LE(clutter.TotalInstances(), 15);
+  EXPECT_TRUE(std::any_of(clutter.objects.begin(), clutter.objects.end(),
+                          [](const auto& o) { return o.count > 1; }));
+
+  const SceneConfig bin = LoadSceneConfig(scenes / "bin_picking.json");
+  ASSERT_EQ(bin.objects.size(), 1u);
+  EXPECT_EQ(bin.objects[0].count, 20);
+  EXPECT_TRUE(bin.bin.has_value());
+  EXPECT_EQ(bin.camera.WorldFromCams().size(), 3u);
+
+  const SceneConfig sweep = LoadSceneConfig(scenes / "occlusion_sweep.json");
+  EXPECT_EQ(sweep.target, "obj_05_mug");
+}
+
+class BadSceneTest : public ::testing::Test {
+ protected:
+  // A valid scene with `edit` applied to its JSON text, written beside a mesh of the default set.
+  std::filesystem::path Write(const std::string& json) {
+    const auto path = dir_ / "scene.json";
+    WriteFile(path, json);
+    return path;
+  }
+  static std::string Scene(const std::string& objects, const std::string& extra = "",
+                           const std::string& support = R"({"table": {}})") {
+    return R"({"objects": )" + objects + R"(, "support": )" + support + extra + "}";
+  }
+  void ExpectError(const std::string& json, const std::string& needle) {
+    const auto path = Write(json);
+    const std::string error = ErrorOf(path);
+    EXPECT_NE(error.find(path.string()), std::string::npos) << error;
+    EXPECT_NE(error.find(needle), std::string::npos) << "wanted '" << needle << "' in: " << error;
+    EXPECT_EQ(error.find('\n'), std::string::npos) << error;
+  }
+  TempDir dir_;
+};
+
+TEST_F(BadSceneTest, ValidMinimalSceneLoadsWithDefaults) {
+  const SceneConfig c = LoadSceneConfig(Write(Scene(R"([{"name": "obj_02_can"}])")));
+  EXPECT_EQ(c.objects[0].count, 1);
+  EXPECT_DOUBLE_EQ(c.objects[0].mass_kg, 0.2);
+  EXPECT_EQ(c.sensor_profile, "kinect_v1");
+  EXPECT_EQ(c.camera.WorldFromCams().size(), 16u);
+}
+
+TEST_F(BadSceneTest, UnknownKeysAndWrongTypes) {
+  ExpectError(Scene(R"([{"name": "obj_02_can"}])", R"(, "sede": 3)"), "sede: unknown key");
+  ExpectError(Scene(R"([{"name": "obj_02_can", "mass": 1}])"), "objects[0].mass: unknown key");
+  ExpectError(Scene(R"([{"name": "obj_02_can", "count": "two"}])"), "objects[0].count: expected a number");
+  ExpectError(Scene(R"({"name": "obj_02_can"})"), "objects: expected an array");
+  ExpectError(R"({"objects": [{"name": "obj_02_can"}]})", "missing key 'support'");
+  ExpectError("{\"objects\": [", "not valid JSON");
+}
+
+TEST_F(BadSceneTest, MissingMeshes) {
+  ExpectError(Scene(R"([{"mesh": "nowhere/thing.glb"}])"), "objects[0].mesh: mesh file not found");
+  ExpectError(Scene(R"([{"name": "obj_99_unicorn"}])"), "no default object 'obj_99_unicorn'");
+  WriteFile(dir_ / "broken.obj", "");
+  ExpectError(Scene(R"([{"mesh": "broken.obj"}])"), "cannot load the mesh");
+}
+
+TEST_F(BadSceneTest, ImpossibleValues) {
+  ExpectError(Scene(R"([{"name": "obj_02_can", "count": -2}])"), "objects[0].count: must be at least 1");
+  ExpectError(Scene(R"([{"name": "obj_02_can", "count": 0}])"), "objects[0].count: must be at least 1");
+  ExpectError(Scene(R"([{"name": "obj_02_can", "mass_kg": 0}])"), "objects[0].mass_kg: must be positive");
+  ExpectError(Scene(R"([{"name": "obj_02_can", "scale": -1}])"), "objects[0].scale: must be positive");
+  ExpectError(Scene(R"([{"name": "obj_02_can", "restitution": 1.5}])"), "restitution: must be in");
+  ExpectError(Scene(R"([{"name": "obj_02_can"}])", "", R"({})"), "support: needs");
+  ExpectError(Scene(R"([{"name": "obj_02_can", "count": 200}])", "",
+                    R"({"bin": {"inner_size_m": [0.2, 0.2], "wall_height_m": 0.1}})"),
+              "bin too small to hold the objects");
+  ExpectError(Scene(R"([{"name": "obj_01_box"}])", "",
+                    R"({"bin": {"inner_size_m": [0.05, 0.05], "wall_height_m": 0.1}})"),
+              "does not fit its floor");
+  ExpectError(Scene(R"([{"name": "obj_02_can"}])", R"(, "camera": {"orbit": {"elevations_deg": [95]}})"),
+              "camera.orbit.elevations_deg[0]: elevation must be in (0, 90)");
+  ExpectError(Scene(R"([{"name": "obj_02_can"}])", R"(, "sensor": {"profile": "lidar"})"),
+              "unknown sensor profile 'lidar'");
+  ExpectError(Scene(R"([{"name": "obj_02_can"}])", R"(, "sensor": {"width_px": 0})"), "width");
+  ExpectError(Scene(R"([{"name": "obj_02_can"}])", R"(, "target": "obj_05_mug")"),
+              "target: no object named 'obj_05_mug'");
+  ExpectError(Scene(R"([{"name": "obj_02_can"}])", R"(, "drop": {"region_m": [[-2, -2], [2, 2]]})"),
+              "region_m reaches beyond the table");
+  ExpectError(Scene(R"([{"name": "obj_02_can"}])", R"(, "camera": {"orbit": {}, "poses": []})"),
+              "exactly one of");
+}
+
+}  // namespace
+}  // namespace posebench::sim

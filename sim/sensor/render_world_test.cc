@@ -1,0 +1,527 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <memory>
+#include <numbers>
+
+#include "core/error.h"
+#include "sim/sensor/render_world.h"
+#include "sim/sensor/sensor_model.h"
+#include "sim/scene/camera_rig.h"
+#include "sim/shapes/primitives.h"
+#include "tests/support/test_support.h"
+
+namespace posebench::sim {
+namespace {
+
+// Ambient light only: the rendered color is the base color itself.
+RenderOptions UnlitOptions() {
+  RenderOptions options;
+  options.lights.clear();
+  options.ambient = 1.0;
+  return options;
+}
+
+bool SameBytes(const cv::Mat& a, const cv::Mat& b) {
+  if (a.size() != b.size() || a.type() != b.type()) return false;
+  for (int y = 0; y < a.rows; ++y)
+    if (std::memcmp(a.ptr(y), b.ptr(y), a.cols * a.elemSize()) != 0) return false;
+  return true;
+}
+
+// The tight box of a mask's nonzero pixels.
+cv::Rect NonzeroBox(const cv::Mat& mask) {
+  std::vector<cv::Point> points;
+  cv::findNonZero(mask, points);
+  if (points.empty()) return {};
+  int x0 = mask.cols, y0 = mask.rows, x1 = -1, y1 = -1;
+  for (const cv::Point& p : points) {
+    x0 = std::min(x0, p.x);
+    y0 = std::min(y0, p.y);
+    x1 = std::max(x1, p.x);
+    y1 = std::max(y1, p.y);
+  }
+  return {x0, y0, x1 - x0 + 1, y1 - y0 + 1};
+}
+
+// A quad whose front faces a camera at the origin looking along +z, object +y up in the image,
+// its center at distance_m on the optical axis.
+Pose FacingCamera(double distance_m) {
+  // Rotation by pi about x: object +z -> camera -z (toward the camera), object +y -> camera -y.
+  return Pose(Eigen::Quaterniond(Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX())),
+              Eigen::Vector3d(0, 0, distance_m));
+}
+
+TEST(RayCasterTest, EmbreeVersionIsThree) { EXPECT_EQ(EmbreeVersionString().substr(0, 2), "3."); }
+
+// A tilted plane at a known distance renders at the analytic depth at every pixel, seen from
+// either side, with the analytic normal.
+TEST(RayCasterTest, TiltedPlaneMatchesAnalyticDepthAtEveryPixel) {
+  for (bool from_behind : {false, true}) {
+    RenderWorld world;
+    const int mesh = world.AddMesh(std::make_shared<const Mesh>(MakeQuadMesh(30.0f, 30.0f)));
+    const Pose world_from_cam =
+        WorldFromCamLookingAt({0.4, -1.3, 0.9}, {0.1, 0.2, 0.3}, Eigen::Vector3d::UnitZ());
+    // The plane through a point 1.7 m ahead, tilted 35 deg about the camera's y axis and 20 deg
+    // about its x axis.
+    const Eigen::Quaterniond tilt(Eigen::AngleAxisd(0.61, Eigen::Vector3d::UnitY()) *
+                                  Eigen::AngleAxisd(0.35, Eigen::Vector3d::UnitX()));
+    Pose cam_from_plane = Pose(tilt, {0.05, -0.02, 1.7}) * FacingCamera(0.0);
+    if (from_behind)
+      cam_from_plane =
+          cam_from_plane *
+          Pose(Eigen::Quaterniond(Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX())),
+               Eigen::Vector3d::Zero());
+    world.AddObject(mesh, world_from_cam * cam_from_plane);
+    world.Commit();
+
+    const CameraIntrinsics k = CameraIntrinsics::KinectV1();
+    RenderOptions options;
+    options.threads = 2;
+    const RenderedFrame r = Render(world, world_from_cam, k, IdealSensor(), options, 1, 0);
+
+    const Eigen::Vector3d point_in_cam = cam_from_plane.translation();
+    Eigen::Vector3d normal_in_cam = cam_from_plane.RotationMatrix() * Eigen::Vector3d::UnitZ();
+    if (normal_in_cam.z() > 0) normal_in_cam = -normal_in_cam;  // the side facing the camera
+    double max_error_m = 0, max_normal_error = 0;
+    int wrong_ids = 0;
+    for (int v = 0; v < k.height_px; ++v)
+      for (int u = 0; u < k.width_px; ++u) {
+        const Eigen::Vector3d ray((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0);
+        const double z = normal_in_cam.dot(point_in_cam) / normal_in_cam.dot(ray);
+        max_error_m = std::max(max_error_m, std::abs(r.depth_exact_m.at<float>(v, u) - z));
+        const cv::Vec3f n = r.normals_in_cam.at<cv::Vec3f>(v, u);
+        max_normal_error =
+            std::max(max_normal_error, (Eigen::Vector3d(n[0], n[1], n[2]) - normal_in_cam).norm());
+        wrong_ids += r.instance_ids.at<std::uint16_t>(v, u) != 1;
+      }
+    EXPECT_LT(max_error_m, 1e-5) << "from behind: " << from_behind;
+    EXPECT_LT(max_normal_error, 1e-5);
+    EXPECT_EQ(wrong_ids, 0);
+    // The ideal sensor delivers the exact depth.
+    EXPECT_TRUE(SameBytes(r.frame.depth_m, r.depth_exact_m));
+    EXPECT_TRUE(SameBytes(r.frame.color_bgr, r.color_exact_bgr));
+    ASSERT_TRUE(r.frame.world_from_cam.has_value());
+    EXPECT_EQ(r.frame.intrinsics, k);
+  }
+}
+
+// An object cut by the image border: its render alone covers bop_toolkit's 3x canvas, so
+// px_count_all and the alone depth equal what a camera seeing that whole canvas renders.
+TEST(RayCasterTest, ObjectCutByTheBorderIsRenderedAloneOnTheThreeTimesCanvas) {
+  RenderWorld world;
+  const int mesh = world.AddMesh(std::make_shared<const Mesh>(MakeIcosphereMesh(0.15f, 4)));
+  const Pose world_from_cam = WorldFromCamLookingAt({1, 2, 3}, {1, 3, 3});
+  CameraIntrinsics k;  // 640 x 480, cx 319.5
+  // The center projects onto the left border (u = 0): about half the sphere is outside.
+  const double z_m = 1.1;
+  world.AddObject(mesh, world_from_cam * Pose(Eigen::Quaterniond::Identity(),
+                                              Eigen::Vector3d(-k.cx / k.fx * z_m, 0.05, z_m)));
+  world.Commit();
+  const RenderedFrame r = Render(world, world_from_cam, k, IdealSensor(), RenderOptions(), 1, 0);
+  CameraIntrinsics canvas = k;
+  canvas.width_px = 3 * k.width_px;
+  canvas.height_px = 3 * k.height_px;
+  canvas.cx = k.cx + k.width_px;
+  canvas.cy = k.cy + k.height_px;
+  RenderOptions depth_only;
+  depth_only.compute_object_renders = false;
+  const RenderedFrame big = Render(world, world_from_cam, canvas, IdealSensor(), depth_only, 1, 0);
+  ASSERT_EQ(r.objects.size(), 1u);
+  const ObjectRender& o = r.objects[0];
+  const int in_image_px = cv::countNonZero(r.instance_ids == 1);
+  const int canvas_px = cv::countNonZero(big.instance_ids == 1);
+  EXPECT_EQ(o.px_count_visib, in_image_px);
+  EXPECT_EQ(o.px_count_all, canvas_px);
+  EXPECT_GT(o.px_count_all, 1.8 * in_image_px);  // about half is outside
+  const cv::Rect big_box = NonzeroBox(big.instance_ids == 1);
+  EXPECT_EQ(o.bbox_alone, big_box - cv::Point(k.width_px, k.height_px));
+  EXPECT_LT(o.bbox_alone.x, 0);
+  ASSERT_EQ(o.depth_alone_m.size(), big_box.size());
+  EXPECT_LT(cv::norm(o.depth_alone_m, big.depth_exact_m(big_box), cv::NORM_INF), 1e-5);
+}
+
+// A sphere on the optical axis covers pi fx fy tan^2(alpha) pixels, sin(alpha) = r / d.
+TEST(RayCasterTest, SphereSilhouetteAreaMatchesAnalytic) {
+  RenderWorld world;
+  const double radius_m = 0.2, distance_m = 1.1;
+  const int mesh =
+      world.AddMesh(std::make_shared<const Mesh>(MakeIcosphereMesh(float(radius_m), 5)));
+  const Pose world_from_cam = WorldFromCamLookingAt({1, 2, 3}, {1, 3, 3});
+  world.AddObject(mesh, world_from_cam * Pose(Eigen::Quaterniond(0.3, 0.5, -0.2, 0.6),
+                                              Eigen::Vector3d(0, 0, distance_m)));
+  world.Commit();
+  CameraIntrinsics k;
+  k.fx = 525;
+  k.fy = 560;  // unequal, so a swapped fx / fy would show
+  const RenderedFrame r = Render(world, world_from_cam, k, IdealSensor(), RenderOptions(), 1, 0);
+  const double sin_alpha = radius_m / distance_m;
+  const double tan2_alpha = sin_alpha * sin_alpha / (1 - sin_alpha * sin_alpha);
+  const double expected_px = std::numbers::pi * k.fx * k.fy * tan2_alpha;
+  const int area_px = cv::countNonZero(r.instance_ids == 1);
+  EXPECT_NEAR(area_px, expected_px, 0.005 * expected_px);
+  EXPECT_EQ(cv::countNonZero(r.depth_exact_m > 0), area_px);
+  ASSERT_EQ(r.objects.size(), 1u);
+  EXPECT_EQ(r.objects[0].px_count_visib, area_px);
+  EXPECT_EQ(r.objects[0].px_count_all, area_px);
+  // The nearest point is on the axis, at d - r.
+  EXPECT_NEAR(r.depth_exact_m.at<float>(240, 320), distance_m - radius_m, 2e-3);
+}
+
+// Model vertices that are visible (decided analytically, not from the render) land on pixels
+// whose instance id is their object, at their depth.
+TEST(RayCasterTest, VisibleVerticesLandOnTheirObject) {
+  struct Ball {
+    float radius_m;
+    Eigen::Vector3d center_in_cam;
+  };
+  const std::vector<Ball> balls = {
+      {0.10f, {0.02, 0.01, 1.0}}, {0.07f, {0.12, 0.06, 0.8}}, {0.08f, {-0.12, -0.05, 0.9}}};
+  RenderWorld world;
+  const Pose world_from_cam = WorldFromCamLookingAt({0.3, -0.8, 0.6}, {0, 0, 0.1});
+  std::vector<std::shared_ptr<const Mesh>> meshes;
+  std::vector<Pose> cam_from_objects;
+  std::mt19937_64 rng = testing::TestRng(11);
+  for (const Ball& ball : balls) {
+    meshes.push_back(std::make_shared<const Mesh>(MakeIcosphereMesh(ball.radius_m, 3)));
+    const Pose random = Pose::Random(rng, 0.0);
+    cam_from_objects.push_back(Pose(random.rotation(), ball.center_in_cam));
+    world.AddObject(world.AddMesh(meshes.back()), world_from_cam * cam_from_objects.back());
+  }
+  const int wall = world.AddMesh(std::make_shared<const Mesh>(MakeQuadMesh(5, 5)));
+  world.AddObject(wall, world_from_cam * FacingCamera(1.6), false);
+  world.Commit();
+  const CameraIntrinsics k = CameraIntrinsics::KinectV1();
+  const RenderedFrame r = Render(world, world_from_cam, k, IdealSensor(), RenderOptions(), 1, 0);
+
+  for (size_t i = 0; i < balls.size(); ++i) {
+    int checked = 0, wrong_id = 0, wrong_depth = 0;
+    for (size_t vi = 0; vi < meshes[i]->positions_m.size(); ++vi) {
+      const Eigen::Vector3d p = cam_from_objects[i] * meshes[i]->positions_m[vi].cast<double>();
+      const Eigen::Vector3d n =
+          cam_from_objects[i].RotationMatrix() * meshes[i]->normals[vi].cast<double>();
+      // Facing the camera, well away from the silhouette.
+      if (n.dot(p.normalized()) > -0.3) continue;
+      // Not behind another ball (its sphere, grown by a margin for the half-pixel offset).
+      bool occluded = false;
+      for (size_t j = 0; j < balls.size(); ++j) {
+        if (j == i) continue;
+        const Eigen::Vector3d c = balls[j].center_in_cam;
+        const double s = std::clamp(c.dot(p) / p.squaredNorm(), 0.0, 1.0);
+        if ((s * p - c).norm() < balls[j].radius_m + 0.01) occluded = true;
+      }
+      if (occluded) continue;
+      const Eigen::Vector2d uv = k.Project(p);
+      const int u = static_cast<int>(std::lround(uv.x())),
+                v = static_cast<int>(std::lround(uv.y()));
+      if (u < 0 || v < 0 || u >= k.width_px || v >= k.height_px) continue;
+      ++checked;
+      wrong_id += r.instance_ids.at<std::uint16_t>(v, u) != i + 1;
+      wrong_depth += std::abs(r.depth_exact_m.at<float>(v, u) - p.z()) > 4e-3;
+    }
+    EXPECT_GT(checked, 80) << "ball " << i;
+    EXPECT_EQ(wrong_id, 0) << "ball " << i;
+    EXPECT_EQ(wrong_depth, 0) << "ball " << i;
+  }
+  // The wall is scenery: no object render for it.
+  ASSERT_EQ(r.objects.size(), balls.size());
+}
+
+cv::Mat QuadrantTexture() {
+  // Top-left red, top-right green, bottom-left blue, bottom-right white (BGR), 64 px each.
+  cv::Mat texture(128, 128, CV_8UC3);
+  texture(cv::Rect(0, 0, 64, 64)).setTo(cv::Scalar(0, 0, 255));
+  texture(cv::Rect(64, 0, 64, 64)).setTo(cv::Scalar(0, 255, 0));
+  texture(cv::Rect(0, 64, 64, 64)).setTo(cv::Scalar(255, 0, 0));
+  texture(cv::Rect(64, 64, 64, 64)).setTo(cv::Scalar(255, 255, 255));
+  return texture;
+}
+
+// The texture's top-left shows at the quad's top-left as seen upright: no flipped UVs.
+TEST(RayCasterTest, TexturePatternShowsAtExpectedPixels) {
+  Mesh quad = MakeQuadMesh(0.4f, 0.4f, QuadrantTexture());
+  RenderWorld world;
+  world.AddObject(world.AddMesh(std::make_shared<const Mesh>(quad)), FacingCamera(1.0));
+  quad.materials[0].base_color_factor = Eigen::Vector4f(0.5f, 1.0f, 1.0f, 1.0f);
+  const int tinted = world.AddMesh(std::make_shared<const Mesh>(quad));
+  world.Commit();
+  const CameraIntrinsics k = CameraIntrinsics::KinectV1();
+  // The quad spans u, v in 319.5 +- 105 px; quadrant centers at +-52 px from the middle.
+  const RenderedFrame r = Render(world, Pose(), k, IdealSensor(), UnlitOptions(), 1, 0);
+  EXPECT_EQ(r.color_exact_bgr.at<cv::Vec3b>(187, 267), cv::Vec3b(0, 0, 255));
+  EXPECT_EQ(r.color_exact_bgr.at<cv::Vec3b>(187, 372), cv::Vec3b(0, 255, 0));
+  EXPECT_EQ(r.color_exact_bgr.at<cv::Vec3b>(292, 267), cv::Vec3b(255, 0, 0));
+  EXPECT_EQ(r.color_exact_bgr.at<cv::Vec3b>(292, 372), cv::Vec3b(255, 255, 255));
+  EXPECT_EQ(r.color_exact_bgr.at<cv::Vec3b>(20, 20), cv::Vec3b(0, 0, 0));  // background
+
+  // The base color factor multiplies (RGBA; red halved here).
+  world.SetObjectPose(1, Pose(Eigen::Quaterniond::Identity(), {0, 0, -5}));
+  world.AddObject(tinted, FacingCamera(1.0));
+  world.Commit();
+  const RenderedFrame tinted_frame = Render(world, Pose(), k, IdealSensor(), UnlitOptions(), 1, 0);
+  EXPECT_EQ(tinted_frame.color_exact_bgr.at<cv::Vec3b>(187, 267), cv::Vec3b(0, 0, 128));
+  EXPECT_EQ(tinted_frame.color_exact_bgr.at<cv::Vec3b>(292, 372), cv::Vec3b(255, 255, 128));
+  EXPECT_EQ(tinted_frame.instance_ids.at<std::uint16_t>(240, 320), 2);
+}
+
+// Bilinear filtering between texel centers, and repeat wrap at the texture's edge.
+TEST(RayCasterTest, TextureIsBilinearWithRepeatWrap) {
+  cv::Mat texture(1, 2, CV_8UC3);
+  texture.at<cv::Vec3b>(0, 0) = cv::Vec3b(0, 0, 0);
+  texture.at<cv::Vec3b>(0, 1) = cv::Vec3b(200, 200, 200);
+  RenderWorld world;
+  world.AddObject(world.AddMesh(std::make_shared<const Mesh>(MakeQuadMesh(0.4f, 0.4f, texture))),
+                  FacingCamera(1.0));
+  world.Commit();
+  const CameraIntrinsics k = CameraIntrinsics::KinectV1();
+  const RenderedFrame r = Render(world, Pose(), k, IdealSensor(), UnlitOptions(), 1, 0);
+  const double left_px = k.cx - 0.2 * k.fx, width_px = 0.4 * k.fx;
+  for (int u : {230, 280, 319, 330, 380, 420}) {
+    const double tex_u = (u - left_px) / width_px;
+    // Texel centers at u = 0.25 (black) and 0.75 (gray 200); beyond them the lookup wraps.
+    const double x = tex_u * 2 - 0.5;
+    double expected;
+    if (x < 0)
+      expected = 200 * -x;  // between texel 1 wrapped to the left and texel 0
+    else if (x < 1)
+      expected = 200 * x;
+    else
+      expected = 200 * (2 - x);  // between texel 1 and texel 0 wrapped to the right
+    EXPECT_NEAR(r.color_exact_bgr.at<cv::Vec3b>(240, u)[1], expected, 1.0) << "u = " << u;
+  }
+}
+
+TEST(RayCasterTest, VertexColorsWithoutTexture) {
+  Mesh quad = MakeQuadMesh(0.4f, 0.4f);
+  quad.vertex_colors.assign(quad.positions_m.size(), Eigen::Vector3f(1.0f, 0.5f, 0.0f));  // RGB
+  RenderWorld world;
+  world.AddObject(world.AddMesh(std::make_shared<const Mesh>(quad)), FacingCamera(1.0));
+  world.Commit();
+  const RenderedFrame r =
+      Render(world, Pose(), CameraIntrinsics::KinectV1(), IdealSensor(), UnlitOptions(), 1, 0);
+  EXPECT_EQ(r.color_exact_bgr.at<cv::Vec3b>(240, 320), cv::Vec3b(0, 128, 255));
+}
+
+// Lambert: base * (ambient + intensity * cos(angle to the light)).
+TEST(RayCasterTest, LambertianShading) {
+  Mesh quad = MakeQuadMesh(1.0f, 1.0f);
+  quad.materials[0].base_color_factor = Eigen::Vector4f(0.8f, 0.8f, 0.8f, 1.0f);
+  RenderWorld world;
+  world.AddObject(world.AddMesh(std::make_shared<const Mesh>(quad)), FacingCamera(1.0));
+  world.Commit();
+  RenderOptions options;
+  options.ambient = 0.2;
+  // Light travelling along the camera's +z and +x at 60 deg from the normal: cos = 0.5.
+  options.lights = {Light{
+      Eigen::Vector3d(std::sin(std::numbers::pi / 3), 0, std::cos(std::numbers::pi / 3)), 0.6}};
+  const CameraIntrinsics k = CameraIntrinsics::KinectV1();
+  const RenderedFrame lit = Render(world, Pose(), k, IdealSensor(), options, 1, 0);
+  EXPECT_NEAR(lit.color_exact_bgr.at<cv::Vec3b>(240, 320)[0], 0.8 * (0.2 + 0.6 * 0.5) * 255, 1.0);
+  // A light from behind the surface adds nothing.
+  options.lights[0].direction_in_world = -options.lights[0].direction_in_world;
+  const RenderedFrame unlit = Render(world, Pose(), k, IdealSensor(), options, 1, 0);
+  EXPECT_NEAR(unlit.color_exact_bgr.at<cv::Vec3b>(240, 320)[0], 0.8 * 0.2 * 255, 1.0);
+}
+
+// Each object rendered alone in the scene equals a world holding that object only.
+TEST(RayCasterTest, ObjectRendersEqualRenderingTheObjectAlone) {
+  const auto front = std::make_shared<const Mesh>(MakeIcosphereMesh(0.08f, 3));
+  const auto back = std::make_shared<const Mesh>(MakeTorusMesh(0.1f, 0.04f, 48, 24));
+  const Pose world_from_cam = WorldFromCamLookingAt({0, -1, 0.5}, {0, 0, 0.2});
+  const Pose cam_from_front(Eigen::Quaterniond::Identity(), {0.05, 0.0, 0.8});
+  const Pose cam_from_back(Eigen::Quaterniond(Eigen::AngleAxisd(1.0, Eigen::Vector3d::UnitX())),
+                           {-0.03, 0.02, 1.1});
+  RenderWorld scene;
+  scene.AddObject(scene.AddMesh(front), world_from_cam * cam_from_front);
+  scene.AddObject(scene.AddMesh(back), world_from_cam * cam_from_back);
+  const int wall = scene.AddMesh(std::make_shared<const Mesh>(MakeQuadMesh(4, 4)));
+  scene.AddObject(wall, world_from_cam * FacingCamera(1.5), false);
+  scene.Commit();
+  const CameraIntrinsics k = CameraIntrinsics::KinectV1();
+  RenderOptions options;
+  options.threads = 2;
+  const RenderedFrame r = Render(scene, world_from_cam, k, IdealSensor(), options, 1, 0);
+  ASSERT_EQ(r.objects.size(), 2u);
+
+  const std::vector<std::pair<std::shared_ptr<const Mesh>, Pose>> alone = {{front, cam_from_front},
+                                                                           {back, cam_from_back}};
+  for (int i = 0; i < 2; ++i) {
+    RenderWorld solo;
+    solo.AddObject(solo.AddMesh(alone[i].first), world_from_cam * alone[i].second);
+    solo.Commit();
+    const RenderedFrame s = Render(solo, world_from_cam, k, IdealSensor(), options, 1, 0);
+    const ObjectRender& o = r.objects[i];
+    EXPECT_EQ(o.instance_id, i + 1);
+    EXPECT_EQ(o.px_count_all, cv::countNonZero(s.depth_exact_m > 0));
+    EXPECT_EQ(o.px_count_visib, cv::countNonZero(r.instance_ids == i + 1));
+    EXPECT_EQ(o.bbox_alone, NonzeroBox(s.depth_exact_m > 0));
+    ASSERT_EQ(o.depth_alone_m.size(), o.bbox_alone.size());
+    cv::Mat expected = s.depth_exact_m(o.bbox_alone);
+    // Alone rays go through our object-frame transform, the solo render through Embree's
+    // instance transform: equal up to float rounding.
+    EXPECT_LT(cv::norm(o.depth_alone_m, expected, cv::NORM_INF), 1e-5);
+    EXPECT_EQ(cv::countNonZero(o.depth_alone_m > 0), cv::countNonZero(expected > 0));
+  }
+  // The sphere in front hides part of the torus.
+  EXPECT_EQ(r.objects[0].px_count_visib, r.objects[0].px_count_all);
+  EXPECT_LT(r.objects[1].px_count_visib, r.objects[1].px_count_all);
+  EXPECT_GT(r.objects[1].px_count_visib, 0);
+
+  // Out of view: empty box, no pixels.
+  scene.SetObjectPose(2, world_from_cam * Pose(Eigen::Quaterniond::Identity(), {0, 0, -2}));
+  scene.Commit();
+  const RenderedFrame gone = Render(scene, world_from_cam, k, IdealSensor(), options, 1, 0);
+  EXPECT_EQ(gone.objects[1].px_count_all, 0);
+  EXPECT_TRUE(gone.objects[1].bbox_alone.empty());
+  EXPECT_TRUE(gone.objects[1].depth_alone_m.empty());
+}
+
+// Where the frame sees another surface, the object rendered alone can only lie behind it: a
+// ray is needed unless that surface lies beyond the object's bounding box. Here a plate stands
+// inside a tilted bar's depth range, in front of the bar's far end, so the skip must use the
+// box's far bound, not its near one.
+TEST(RayCasterTest, ObjectRendersWhereAnOccluderStandsWithinTheObjectsDepthRange) {
+  const auto bar =
+      std::make_shared<const Mesh>(MakeBoxMesh(Eigen::Vector3f(0.04f, 0.04f, 0.5f), 4));
+  const auto plate =
+      std::make_shared<const Mesh>(MakeBoxMesh(Eigen::Vector3f(0.06f, 0.1f, 0.01f), 2));
+  // The bar's axis turned 0.6 rad about y: its depth spans about 0.85 to 1.35 m.
+  const Pose cam_from_bar(Eigen::Quaterniond(Eigen::AngleAxisd(0.6, Eigen::Vector3d::UnitY())),
+                          {0, 0, 1.1});
+  const Pose cam_from_plate(Eigen::Quaterniond::Identity(), {0.07, 0, 1.12});
+  RenderWorld scene;
+  scene.AddObject(scene.AddMesh(bar), cam_from_bar);
+  scene.AddObject(scene.AddMesh(plate), cam_from_plate);
+  scene.AddObject(scene.AddMesh(std::make_shared<const Mesh>(MakeQuadMesh(4, 4))),
+                  FacingCamera(2.0), false);
+  scene.Commit();
+  const CameraIntrinsics k = CameraIntrinsics::KinectV1();
+  RenderOptions options;
+  options.threads = 2;
+  const RenderedFrame r = Render(scene, Pose(), k, IdealSensor(), options, 1, 0);
+  ASSERT_EQ(r.objects.size(), 2u);
+
+  RenderWorld solo;
+  solo.AddObject(solo.AddMesh(bar), cam_from_bar);
+  solo.Commit();
+  const RenderedFrame s = Render(solo, Pose(), k, IdealSensor(), options, 1, 0);
+  const cv::Mat bar_px = s.depth_exact_m > 0;
+  // The case under test is there: bar pixels where the frame sees the plate, nearer than the
+  // bar there but farther than the bar's nearest point.
+  double bar_near_m = 0;
+  cv::minMaxLoc(s.depth_exact_m, &bar_near_m, nullptr, nullptr, nullptr, bar_px);
+  const cv::Mat plate_over_bar =
+      bar_px & (r.instance_ids == 2) & (r.depth_exact_m > bar_near_m);
+  EXPECT_GT(cv::countNonZero(plate_over_bar), 200);
+
+  const ObjectRender& o = r.objects[0];
+  EXPECT_EQ(o.px_count_all, cv::countNonZero(bar_px));
+  EXPECT_LT(o.px_count_visib, o.px_count_all);
+  EXPECT_EQ(o.bbox_alone, NonzeroBox(bar_px));
+  ASSERT_EQ(o.depth_alone_m.size(), o.bbox_alone.size());
+  EXPECT_LT(cv::norm(o.depth_alone_m, s.depth_exact_m(o.bbox_alone), cv::NORM_INF), 1e-5);
+}
+
+TEST(RayCasterTest, ObjectPoseUpdatesAfterCommit) {
+  RenderWorld world;
+  world.AddObject(world.AddMesh(std::make_shared<const Mesh>(MakeQuadMesh(1, 1))),
+                  FacingCamera(1.0));
+  world.Commit();
+  const CameraIntrinsics k = CameraIntrinsics::KinectV1();
+  EXPECT_NEAR(world.RenderDepthOnly(Pose(), k, 1).at<float>(240, 320), 1.0, 1e-6);
+  world.SetObjectPose(1, FacingCamera(2.5));
+  EXPECT_THROW(world.RenderDepthOnly(Pose(), k, 1), CheckError);  // not committed
+  EXPECT_THROW(Render(world, Pose(), k, IdealSensor(), RenderOptions(), 1, 0), CheckError);
+  world.Commit();
+  const cv::Mat depth = world.RenderDepthOnly(Pose(), k, 2);
+  EXPECT_NEAR(depth.at<float>(240, 320), 2.5, 1e-6);
+  EXPECT_EQ(depth.at<float>(0, 0), kNoDepth);  // the quad spans only +-105 px at 2.5 m
+}
+
+TEST(RayCasterTest, AnyResolutionUpToTheMaximum) {
+  RenderWorld world;
+  world.AddObject(world.AddMesh(std::make_shared<const Mesh>(MakeQuadMesh(50, 50))),
+                  FacingCamera(2.0));
+  world.Commit();
+  CameraIntrinsics k;
+  k.width_px = k.height_px = CameraIntrinsics::kMaxSizePx;
+  k.fx = k.fy = 3000;
+  k.cx = k.cy = (k.width_px - 1) / 2.0;
+  RenderOptions options;
+  options.compute_object_renders = false;
+  const RenderedFrame r = Render(world, Pose(), k, IdealSensor(), options, 1, 0);
+  ASSERT_EQ(r.depth_exact_m.size(), cv::Size(k.width_px, k.height_px));
+  EXPECT_EQ(cv::countNonZero(r.instance_ids == 1), k.width_px * k.height_px);
+  for (const auto& [u, v] : {std::pair{0, 0}, {4095, 0}, {0, 4095}, {4095, 4095}, {2048, 1000}})
+    EXPECT_NEAR(r.depth_exact_m.at<float>(v, u), 2.0, 1e-6);
+
+  // Odd sizes leave partial packets and tiles at the borders.
+  k.width_px = 37;
+  k.height_px = 5;
+  k.cx = 18;
+  k.cy = 2;
+  EXPECT_EQ(cv::countNonZero(world.RenderDepthOnly(Pose(), k) == 2.0f), 37 * 5);
+  k.width_px = CameraIntrinsics::kMaxSizePx + 1;
+  EXPECT_THROW(Render(world, Pose(), k, IdealSensor(), options, 1, 0), InputError);
+}
+
+TEST(RayCasterTest, SameFrameOnAnyThreadCount) {
+  RenderWorld world;
+  const auto ball = std::make_shared<const Mesh>(
+      MakeIcosphereMesh(0.05f, 3, MakeCheckerTexture(64, 4, {10, 200, 30}, {240, 30, 90})));
+  const int mesh = world.AddMesh(ball);
+  for (int i = 0; i < 12; ++i)
+    world.AddObject(mesh, Pose(Eigen::Quaterniond(Eigen::AngleAxisd(i, Eigen::Vector3d::UnitZ())),
+                               {0.07 * (i % 4) - 0.1, 0.07 * (i / 4) - 0.07, 0.8 + 0.03 * i}));
+  world.Commit();
+  const CameraIntrinsics k = CameraIntrinsics::KinectV1();
+  RenderOptions one, two;
+  one.threads = 1;
+  two.threads = 2;
+  const RenderedFrame a = Render(world, Pose(), k, IdealSensor(), one, 5, 9);
+  const RenderedFrame b = Render(world, Pose(), k, IdealSensor(), two, 5, 9);
+  EXPECT_TRUE(SameBytes(a.depth_exact_m, b.depth_exact_m));
+  EXPECT_TRUE(SameBytes(a.color_exact_bgr, b.color_exact_bgr));
+  EXPECT_TRUE(SameBytes(a.instance_ids, b.instance_ids));
+  EXPECT_TRUE(SameBytes(a.normals_in_cam, b.normals_in_cam));
+  ASSERT_EQ(a.objects.size(), 12u);
+  for (size_t i = 0; i < a.objects.size(); ++i) {
+    EXPECT_EQ(a.objects[i].px_count_all, b.objects[i].px_count_all);
+    EXPECT_TRUE(SameBytes(a.objects[i].depth_alone_m, b.objects[i].depth_alone_m));
+  }
+  // The bare pass sees the same depth as the full one.
+  EXPECT_TRUE(SameBytes(world.RenderDepthOnly(Pose(), k, 2), a.depth_exact_m));
+}
+
+TEST(RayCasterTest, BadArgumentsThrow) {
+  RenderWorld world;
+  EXPECT_THROW(world.AddObject(0, Pose()), CheckError);  // no such mesh
+  Mesh broken = MakeQuadMesh(1, 1);
+  broken.normals.pop_back();
+  EXPECT_THROW(world.AddMesh(std::make_shared<const Mesh>(broken)), CheckError);
+  EXPECT_THROW(world.SetObjectPose(1, Pose()), CheckError);
+
+  RenderOptions options;
+  options.ambient = -0.1;
+  try {
+    options.Check();
+    ADD_FAILURE() << "negative ambient accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("ambient"), std::string::npos);
+  }
+  options = RenderOptions();
+  options.lights[1].direction_in_world.setZero();
+  EXPECT_THROW(options.Check(), InputError);
+  options = RenderOptions();
+  options.threads = -1;
+  EXPECT_THROW(Render(world, Pose(), CameraIntrinsics(), IdealSensor(), options, 1, 0), InputError);
+  // An empty world renders as background.
+  const RenderedFrame empty =
+      Render(world, Pose(), CameraIntrinsics(), IdealSensor(), RenderOptions(), 1, 0);
+  EXPECT_EQ(cv::countNonZero(empty.depth_exact_m), 0);
+  EXPECT_TRUE(empty.objects.empty());
+}
+
+}  // namespace
+}  // namespace posebench::sim
