@@ -10,6 +10,7 @@ posebench_add_library(core
     atomic_file.cc
     progress.cc
     parallel.cc
+    util.cc
   PUBLIC_LIBS
     Eigen3::Eigen
     opencv_core
@@ -22,6 +23,7 @@ posebench_add_library(core
 
 posebench_add_test(core/pose_test SOURCES pose_test.cc LIBS posebench::core)
 posebench_add_test(core/mesh_test SOURCES mesh_test.cc LIBS posebench::core)
+posebench_add_test(core/util_test SOURCES util_test.cc LIBS posebench::core)
 posebench_add_test(core/json_field_test SOURCES json_field_test.cc LIBS posebench::core)
 
 add_subdirectory(io)

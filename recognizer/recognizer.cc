@@ -9,12 +9,12 @@
 
 #include "core/error.h"
 #include "core/parallel.h"
+#include "core/util.h"
 #include "recognizer/model_files/binary_io.h"
 
 namespace posebench::recognizer {
 namespace {
 
-constexpr double kDegToRad = std::numbers::pi / 180.0;
 // Calibration: a mode of the right model this close to the truth is a true detection.
 constexpr double kCalibrationMaxTranslationM = 0.02;
 constexpr double kCalibrationMaxRotationDeg = 15.0;
@@ -417,9 +417,7 @@ RecognizerOptions ApplyModelSettings(const std::vector<ObjectModel>& models,
 // Files
 
 std::filesystem::path ObjectModelPath(const std::filesystem::path& models_dir, int obj_id) {
-  char name[32];
-  std::snprintf(name, sizeof(name), "obj_%06d.pbmodel", obj_id);
-  return models_dir / name;
+  return models_dir / ("obj_" + Id06(obj_id) + ".pbmodel");
 }
 
 std::filesystem::path VocabularyPathIn(const std::filesystem::path& models_dir) {

@@ -14,6 +14,7 @@
 #include <opencv2/core.hpp>
 
 #include "core/bop/results_csv.h"
+#include "core/util.h"
 #include "recognizer/vocabulary/vocabulary.h"
 #include "tests/support/test_support.h"
 
@@ -94,8 +95,7 @@ TEST_F(RecognizerCliTest, TrainWritesModelsWithTheirSize) {
   for (const char* method : {"mopg", "mog6d"}) {
     const fs::path models = Dir() / (std::string("models_") + method);
     for (int obj_id = 1; obj_id <= 3; ++obj_id) {
-      char name[32];
-      std::snprintf(name, sizeof(name), "obj_%06d.pbmodel", obj_id);
+      const std::string name = "obj_" + Id06(obj_id) + ".pbmodel";
       ASSERT_TRUE(fs::exists(models / name)) << name;
       EXPECT_LT(fs::file_size(models / name), 1u << 20) << "a model is over 1 MB";
     }

@@ -11,11 +11,11 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "core/util.h"
 
 namespace posebench::recognizer {
 namespace {
 
-constexpr double kDegToRad = std::numbers::pi / 180.0;
 
 void CheckOddWindow(int width_px, const char* field) {
   if (width_px < 1 || width_px % 2 == 0 || width_px > 101) {

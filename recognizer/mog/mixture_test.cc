@@ -13,6 +13,7 @@
 
 #include "core/error.h"
 #include "core/random.h"
+#include "core/util.h"
 #include "recognizer/mog/mog_test_util.h"
 #include "tests/support/test_support.h"
 
@@ -26,7 +27,6 @@ using test_util::SampleNormal;
 using testing::PosesNear;
 using testing::TestRng;
 
-constexpr double kDegToRad = std::numbers::pi / 180;
 constexpr MixtureKind kKinds[] = {MixtureKind::kMog6d, MixtureKind::kMopg};
 
 // A sample of the component's own distribution (its chart around the mean).

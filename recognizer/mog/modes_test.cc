@@ -12,6 +12,7 @@
 
 #include "core/error.h"
 #include "core/random.h"
+#include "core/util.h"
 #include "recognizer/mog/mog_test_util.h"
 #include "tests/support/test_support.h"
 
@@ -24,7 +25,6 @@ using test_util::SampleNormal;
 using testing::PosesNear;
 using testing::TestRng;
 
-constexpr double kDegToRad = std::numbers::pi / 180;
 constexpr MixtureKind kKinds[] = {MixtureKind::kMog6d, MixtureKind::kMopg};
 
 // `count` components jittered around `truth` (jitter 3 mm / 2 deg, each 5 mm / 3 deg wide).

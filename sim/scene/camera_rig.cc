@@ -3,11 +3,11 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/util.h"
 
 namespace posebench::sim {
 namespace {
 
-constexpr double kDegToRad = M_PI / 180.0;
 
 // Centripetal-free uniform Catmull-Rom between p1 and p2 at s in [0, 1].
 Eigen::Vector3d CatmullRom(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,

@@ -1,0 +1,22 @@
+#pragma once
+// Small utilities that every layer uses, each defined once: angle constants, the median, and BOP's
+// zero-padded ids.
+
+#include <numbers>
+#include <string>
+#include <vector>
+
+namespace posebench {
+
+// Radians per degree. (Code that writes deg * pi / 180 inline rounds differently; keep such
+// expressions as they are where outputs depend on the last bit.)
+inline constexpr double kDegToRad = std::numbers::pi / 180.0;
+
+// The median: the middle value, or the mean of the two middle values for an even count; NaN for
+// no values.
+double Median(std::vector<double> values);
+
+// BOP's six-digit zero-padded id ("000042"), as in obj_000042.ply and scene folder names.
+std::string Id06(int id);
+
+}  // namespace posebench
