@@ -16,7 +16,7 @@ esac
 
 # Every dependency is a Debian 12 package (see CMakeLists.txt).
 packages=(
-  cmake ninja-build g++ pkg-config
+  cmake ninja-build g++ pkg-config clang-format
   libeigen3-dev libopencv-dev libopencv-contrib-dev libpcl-dev
   libembree-dev libbullet-dev libassimp-dev libtinygltf-dev
   nlohmann-json3-dev libcli11-dev libspdlog-dev libtbb-dev
