@@ -8,27 +8,20 @@
 namespace posebench {
 namespace {
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
+using testing::InputErrorOf;
 
 TEST(JsonFieldTest, ErrorsNameTheFileAndTheKeyPath) {
   const auto doc = nlohmann::json::parse(R"({"objects": [{"mass_kg": "heavy", "count": 2.5}], "seed": 1})");
   const JsonField root(doc, "scenes/x.json", "");
-  EXPECT_EQ(ErrorOf([&] { root.Get("objects").At(0).Get("mass_kg").Number(); }),
+  EXPECT_EQ(InputErrorOf([&] { root.Get("objects").At(0).Get("mass_kg").Number(); }),
             "scenes/x.json: objects[0].mass_kg: expected a number");
-  EXPECT_EQ(ErrorOf([&] { root.Get("objects").At(0).Get("count").Int(); }),
+  EXPECT_EQ(InputErrorOf([&] { root.Get("objects").At(0).Get("count").Int(); }),
             "scenes/x.json: objects[0].count: expected an integer");
-  EXPECT_EQ(ErrorOf([&] { root.Get("support"); }), "scenes/x.json: missing key 'support'");
-  EXPECT_EQ(ErrorOf([&] { root.Get("objects").At(3); }), "scenes/x.json: objects: no element 3");
-  EXPECT_EQ(ErrorOf([&] { root.CheckKeys({"objects"}); }),
+  EXPECT_EQ(InputErrorOf([&] { root.Get("support"); }), "scenes/x.json: missing key 'support'");
+  EXPECT_EQ(InputErrorOf([&] { root.Get("objects").At(3); }), "scenes/x.json: objects: no element 3");
+  EXPECT_EQ(InputErrorOf([&] { root.CheckKeys({"objects"}); }),
             "scenes/x.json: seed: unknown key (known here: objects)");
-  EXPECT_EQ(ErrorOf([&] { root.Get("seed").String(); }), "scenes/x.json: seed: expected a string");
+  EXPECT_EQ(InputErrorOf([&] { root.Get("seed").String(); }), "scenes/x.json: seed: expected a string");
 }
 
 TEST(JsonFieldTest, OptionalMembersTakeTheirDefaultOnlyWhenAbsent) {
@@ -48,9 +41,9 @@ TEST(JsonFieldTest, OptionalMembersTakeTheirDefaultOnlyWhenAbsent) {
 TEST(JsonFieldTest, ParseJsonFileReportsSyntaxErrorsAndMissingFiles) {
   testing::TempDir dir;
   testing::WriteFile(dir / "bad.json", "{\"a\": [1, 2,}");
-  const std::string error = ErrorOf([&] { ParseJsonFile(dir / "bad.json"); });
+  const std::string error = InputErrorOf([&] { ParseJsonFile(dir / "bad.json"); });
   EXPECT_NE(error.find("bad.json: not valid JSON"), std::string::npos) << error;
-  EXPECT_NE(ErrorOf([&] { ParseJsonFile(dir / "none.json"); }).find("none.json: missing"),
+  EXPECT_NE(InputErrorOf([&] { ParseJsonFile(dir / "none.json"); }).find("none.json: missing"),
             std::string::npos);
 }
 

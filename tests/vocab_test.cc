@@ -27,9 +27,7 @@ namespace {
 using ::posebench::testing::TempDir;
 
 using ::posebench::testing::InputErrorOf;
-bool Contains(const std::string& text, const std::string& part) {
-  return text.find(part) != std::string::npos;
-}
+using ::posebench::testing::Contains;
 
 // A small random texture image (coarse noise, upsampled) that SIFT finds keypoints in.
 void WriteTextureImage(std::mt19937_64& rng, const std::filesystem::path& path) {

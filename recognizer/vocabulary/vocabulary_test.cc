@@ -23,9 +23,7 @@ namespace {
 using ::posebench::testing::TempDir;
 
 using ::posebench::testing::InputErrorOf;
-bool Contains(const std::string& text, const std::string& part) {
-  return text.find(part) != std::string::npos;
-}
+using ::posebench::testing::Contains;
 
 // `clusters` random centres in `dims` dimensions (coordinates in [0, 1)), `per_cluster` points
 // each, with uniform noise of +-noise per coordinate.

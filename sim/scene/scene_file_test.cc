@@ -12,12 +12,7 @@ using testing::TempDir;
 using testing::WriteFile;
 
 std::string ErrorOf(const std::filesystem::path& file) {
-  try {
-    LoadSceneConfig(file);
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no error)";
+  return testing::InputErrorOf([&] { LoadSceneConfig(file); });
 }
 
 TEST(SceneFileTest, ShippedScenesLoad) {

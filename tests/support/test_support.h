@@ -66,6 +66,11 @@ std::string InputErrorOf(F&& body) {
   return "(no exception)";
 }
 
+// Whether text contains part (for messages checked with EXPECT_TRUE).
+inline bool Contains(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
+
 // The posebench executable run with `arguments` (shell words), its exit code and output.
 struct CommandResult {
   int exit_code;
