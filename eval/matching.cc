@@ -311,12 +311,15 @@ Bop19Scores ComputeBop19Scores(const ErrorTable& table) {
   return scores;
 }
 
+std::vector<GtMatch> MatchAddDetections(const ErrorTable& table, double k) {
+  // Every instance may be matched and every estimate counts (n_top 0); see matching.h.
+  return GreedyMatch(table, ErrorType::kAddOrAddS, k, 0, 0, [](int) { return true; });
+}
+
 DetectionScores ComputeAddDetectionScores(const ErrorTable& table, double k) {
   DetectionScores scores;
   scores.k = k;
-  // Every instance may be matched and every estimate counts (n_top 0); see matching.h.
-  const std::vector<GtMatch> matches =
-      GreedyMatch(table, ErrorType::kAddOrAddS, k, 0, 0, [](int) { return true; });
+  const std::vector<GtMatch> matches = MatchAddDetections(table, k);
   int valid_count = 0, matched_estimates = 0;
   for (const GtMatch& m : matches) {
     if (m.valid) ++valid_count;

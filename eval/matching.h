@@ -188,5 +188,8 @@ struct DetectionScores {
   double f1 = 0;             // 2 P R / (P + R), 0 when both are 0
 };
 DetectionScores ComputeAddDetectionScores(const ErrorTable& table, double k);
+// Its matching: rule 3 for ADD(-S) < k * diameter over every estimate (no top-k) and every
+// instance, valid or not. One GtMatch per gt, in ErrorTable::gts order.
+std::vector<GtMatch> MatchAddDetections(const ErrorTable& table, double k);
 
 }  // namespace posebench::recognizer::eval

@@ -11,7 +11,6 @@
 #include <opencv2/imgproc.hpp>
 #include <set>
 #include <sstream>
-#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -74,46 +73,12 @@ class ModelRenderer {
   std::map<int, sim::RenderWorld> worlds_;
 };
 
-// Greedy ADD(-S) matching exactly as ComputeAddDetectionScores does it (every instance may be
-// matched, every estimate counts): per image and object, estimates by decreasing score (stable),
-// each takes the unmatched instance with the lowest normalised ADD(-S) strictly below k (ties:
-// the lower gt index). Returns the matched gt index per estimate, -1 when none. k = infinity gives
-// the association used for the error medians.
-std::vector<int> MatchDetections(const ev::ErrorTable& table, double k, bool valid_only) {
-  const int n_est = static_cast<int>(table.estimates.size());
-  std::vector<std::vector<int>> pairs_of_est(n_est);
-  for (int p = 0; p < static_cast<int>(table.pairs.size()); ++p)
-    pairs_of_est[table.pairs[p].est_index].push_back(p);
-  std::map<std::tuple<int, int, int>, std::vector<int>> groups;
-  for (int e = 0; e < n_est; ++e) {
-    const ev::BopResult& r = table.estimates[e];
-    groups[{r.scene_id, r.im_id, r.obj_id}].push_back(e);
-  }
-  std::vector<int> gt_of_est(n_est, -1);
-  std::vector<bool> taken(table.gts.size(), false);
-  for (auto& [key, ests] : groups) {
-    std::stable_sort(ests.begin(), ests.end(), [&](int a, int b) {
-      return table.estimates[a].score > table.estimates[b].score;
-    });
-    for (const int e : ests) {
-      int best_gt = -1;
-      double best_error = k;
-      for (const int p : pairs_of_est[e]) {
-        const ev::PairErrors& pair = table.pairs[p];
-        if (taken[pair.gt_index]) continue;
-        if (valid_only && table.gts[pair.gt_index].visib_fract < table.visib_gt_min) continue;
-        const double error = ev::NormalizedError(pair, ev::ErrorType::kAddOrAddS);
-        if (error < best_error) {
-          best_error = error;
-          best_gt = pair.gt_index;
-        }
-      }
-      if (best_gt >= 0) {
-        taken[best_gt] = true;
-        gt_of_est[e] = best_gt;
-      }
-    }
-  }
+// The matched instance of each estimate (-1 when none), from the matches of eval/ (one per
+// instance).
+std::vector<int> GtOfEstimate(const std::vector<ev::GtMatch>& matches, size_t estimate_count) {
+  std::vector<int> gt_of_est(estimate_count, -1);
+  for (const ev::GtMatch& m : matches)
+    if (m.est_index >= 0) gt_of_est[m.est_index] = m.gt_index;
   return gt_of_est;
 }
 
@@ -454,17 +419,13 @@ void ComputeScores(Evaluation& state) {
   state.bop = ev::ComputeBop19Scores(table);
   state.det10 = ev::ComputeAddDetectionScores(table, 0.1);
   state.det15 = ev::ComputeAddDetectionScores(table, 0.15);
-  state.gt_of_est_10 = MatchDetections(table, 0.1, false);
+  // The per-object figures come from the matching of ComputeAddDetectionScores.
+  state.gt_of_est_10 = GtOfEstimate(ev::MatchAddDetections(table, 0.1), state.ests.size());
   const std::vector<int> outcome10 = EstimateOutcomes(table, state.gt_of_est_10);
   state.counts10 = CountDetections(table, outcome10);
-  state.counts15 =
-      CountDetections(table, EstimateOutcomes(table, MatchDetections(table, 0.15, false)));
-  // Our matching must be ComputeAddDetectionScores's: the per-object figures rely on it.
-  POSEBENCH_CHECK(state.counts10.at(0).tp == state.det10.true_positives &&
-                  state.counts10.at(0).fp == state.det10.false_positives &&
-                  state.counts15.at(0).tp == state.det15.true_positives &&
-                  state.counts15.at(0).fp == state.det15.false_positives)
-      << "detection matching disagrees with eval/";
+  state.counts15 = CountDetections(
+      table, EstimateOutcomes(table, GtOfEstimate(ev::MatchAddDetections(table, 0.15),
+                                                  state.ests.size())));
 
   // Precision-recall over the score at 0.1 d, one matching for all: a point per distinct score.
   const std::vector<ev::BopResult>& ests = state.ests;
@@ -572,7 +533,12 @@ void ComputeErrorStats(Evaluation& state) {
     state.correct_re_deg.push_back(pair.re_deg);
     state.correct_te_mm.push_back(pair.te_m * 1000);
   }
-  const std::vector<int> associated = MatchDetections(table, kInf, true);
+  // The association: per image and object, estimates by decreasing score, each takes the valid
+  // instance with the lowest ADD(-S), no threshold (n_top 0: every estimate).
+  const std::vector<int> associated =
+      GtOfEstimate(ev::MatchPoses(table, ev::ErrorType::kAddOrAddS, kInf, 0,
+                                  ev::MatchingOptions{.n_top = 0}),
+                   state.ests.size());
   for (int e = 0; e < static_cast<int>(state.ests.size()); ++e) {
     if (associated[e] < 0) continue;
     const ev::PairErrors& pair = table.pairs[state.pair_of.at({e, associated[e]})];
