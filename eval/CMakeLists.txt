@@ -1,10 +1,13 @@
 # posebench::eval: grades any recognizer's BOP results against ground truth: pose errors
-# (bop_toolkit definitions), matching, BOP 2019 scores and the report's plots. Uses core/ (with
-# core/bop/); depth renders for VSD are inputs, so it never includes sim/.
+# (bop_toolkit definitions), matching, BOP 2019 scores, the evaluation's metrics and its report
+# (metrics.json, plots, overlays, report.html). Uses core/ (with core/bop/); depth renders for VSD
+# and the overlays come in as a callback, so it never includes sim/.
 posebench_add_library(eval
   SOURCES
     pose_error.cc
     matching.cc
+    metrics.cc
+    report.cc
     report_plots.cc
   PUBLIC_LIBS
     posebench::core_bop

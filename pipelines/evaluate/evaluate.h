@@ -35,7 +35,7 @@
 #include <ostream>
 #include <string>
 
-#include "core/bop/stage_timing.h"
+#include "eval/metrics.h"
 
 namespace posebench::tools {
 
@@ -52,26 +52,8 @@ struct EvaluateOptions {
   void Check() const;
 };
 
-// The headline figures (all of them, per object too, are in metrics.json).
-struct EvaluateSummary {
-  double ar_bop19 = 0;  // mean of AR_VSD, AR_MSSD, AR_MSPD (of MSSD, MSPD without VSD)
-  double ar_vsd = 0;    // NaN without VSD
-  double ar_mssd = 0;
-  double ar_mspd = 0;
-  double precision_01 = 0, recall_01 = 0, f1_01 = 0;     // ADD(-S) < 0.1 d
-  double precision_015 = 0, recall_015 = 0, f1_015 = 0;  // ADD(-S) < 0.15 d
-  double recognition_rate = 0;
-  double median_rot_err_deg = 0;  // of the associated estimates; NaN when there is none
-  double median_trans_err_m = 0;
-  double share_under_5cm_10deg = 0;   // of valid instances
-  double mean_time_per_image_s = -1;  // -1 when the CSV has no times
-  // From the results' stage timing file (core/bop/stage_timing.h), when there is one.
-  bool has_stage_timing = false;
-  recognizer::eval::StageTimingSummary stages;
-  int estimates = 0;
-  int gt_instances = 0;  // all instances of the split (valid or not)
-  int valid_gt_instances = 0;
-};
+// The headline figures (eval/metrics.h).
+using recognizer::eval::EvaluateSummary;
 
 // Runs the evaluation and writes the report. Bad input (malformed CSV, an obj_id not in
 // models_info.json, a row for an image not in the split, a dataset without models_info.json)
