@@ -2,10 +2,10 @@
 # (tools/), the tests and later the Python module call alike. Uses everything below it: core/,
 # sim/, recognizer/, eval/.
 #   datagen/     turntable, single-frame render, settled scenes, occlusion sweep, make-scene
-#   recognize/   train, recognize, compare-models, vocab
+#   recognize/   train, recognize, compare-models, vocab (and dataset_frames: what they share)
 #   evaluate/    posebench evaluate (metrics.json, plots, overlays, report.html)
 #   suites/      posebench run SUITE.json and its pass/fail gate
-#   benchmarks/  posebench bench load|render|settle|scene (recognize: recognize/)
+#   benchmarks/  posebench bench load|render|settle|scene|recognize
 #   inspect/     mesh-info, preview
 posebench_add_library(pipelines
   SOURCES
@@ -15,7 +15,10 @@ posebench_add_library(pipelines
     datagen/scene_generator.cc
     datagen/occlusion_sweep.cc
     datagen/make_scene.cc
-    recognize/recognize_commands.cc
+    recognize/dataset_frames.cc
+    recognize/train.cc
+    recognize/recognize.cc
+    recognize/compare.cc
     recognize/vocab.cc
     evaluate/evaluate.cc
     suites/run_suite.cc
@@ -23,6 +26,7 @@ posebench_add_library(pipelines
     benchmarks/render_benchmark.cc
     benchmarks/settle_benchmark.cc
     benchmarks/scene_benchmark.cc
+    benchmarks/recognize_benchmark.cc
     inspect/mesh_info.cc
     inspect/preview.cc
   PUBLIC_LIBS
@@ -45,7 +49,7 @@ set_property(SOURCE version.cc APPEND PROPERTY COMPILE_DEFINITIONS
   POSEBENCH_VERSION="${PROJECT_VERSION}"
   POSEBENCH_EMBREE_VERSION="${embree_VERSION}"
   POSEBENCH_PCL_VERSION="${PCL_VERSION}")
-set_property(SOURCE recognize/recognize_commands.cc APPEND PROPERTY COMPILE_DEFINITIONS
+set_property(SOURCE recognize/dataset_frames.cc APPEND PROPERTY COMPILE_DEFINITIONS
   POSEBENCH_DEFAULT_VOCABULARY="${PROJECT_SOURCE_DIR}/recognizer/data/vocabulary_200.pbvocab")
 
 posebench_add_test(pipelines/turntable_test SOURCES datagen/turntable_test.cc

@@ -47,7 +47,7 @@
 #include <vector>
 
 #include "pipelines/evaluate/evaluate.h"
-#include "pipelines/recognize/recognize_commands.h"
+#include "pipelines/recognize/compare.h"
 
 namespace posebench::tools {
 

@@ -1,0 +1,79 @@
+#include "pipelines/recognize/dataset_frames.h"
+
+#include <cstdio>
+#include <cstdlib>
+
+#include "core/error.h"
+
+namespace posebench::tools {
+namespace fs = std::filesystem;
+
+fs::path DefaultVocabularyPath() {
+  if (const char* env = std::getenv("POSEBENCH_VOCABULARY")) return env;
+  return POSEBENCH_DEFAULT_VOCABULARY;
+}
+
+namespace internal {
+
+double SecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+std::string Format(const char* format, double value) {
+  char text[64];
+  std::snprintf(text, sizeof(text), format, value);
+  return text;
+}
+
+Pose CamFromWorldOrThrow(const BopReader& reader, const std::string& split, int scene_id,
+                         int im_id, const BopFrame& frame, const std::string& advice) {
+  if (!frame.cam_from_world)
+    throw InputError(reader.SceneDir(split, scene_id) / "scene_camera.json",
+                     "image " + std::to_string(im_id) +
+                         " has no camera pose (cam_R_w2c, cam_t_w2c); a scene model needs them" +
+                         advice);
+  return *frame.cam_from_world;
+}
+
+std::vector<ObjectFrame> FramesOfObject(const std::map<int, BopScene>& scenes, int obj_id) {
+  std::vector<ObjectFrame> frames;
+  for (const auto& [scene_id, scene] : scenes) {
+    for (int im_id : scene.ImageIds()) {
+      const auto gt = scene.gt.find(im_id);
+      if (gt == scene.gt.end()) continue;
+      for (int g = 0; g < int(gt->second.size()); ++g) {
+        if (gt->second[std::size_t(g)].obj_id == obj_id) {
+          frames.push_back({scene_id, im_id, g});
+          break;
+        }
+      }
+    }
+  }
+  return frames;
+}
+
+std::map<int, BopScene> ReadScenes(const BopReader& reader, const std::string& split) {
+  std::map<int, BopScene> scenes;
+  for (int scene_id : reader.SceneIds(split)) scenes[scene_id] = reader.ReadScene(split, scene_id);
+  return scenes;
+}
+
+RgbdFrame ToRgbdFrame(const BopReader& reader, const std::string& split, const BopFrame& frame,
+                      int scene_id) {
+  const fs::path scene_dir = reader.SceneDir(split, scene_id);
+  char name[32];
+  std::snprintf(name, sizeof(name), "%06d.png", frame.im_id);
+  if (frame.depth_m.empty())
+    throw InputError(scene_dir / "depth" / name, "missing: the recognizer needs depth images");
+  if (frame.color_bgr.empty())
+    throw InputError(scene_dir / "rgb" / name, "missing: the recognizer needs color images");
+  RgbdFrame rgbd;
+  rgbd.color_bgr = frame.color_bgr;
+  rgbd.depth_m = frame.depth_m;
+  rgbd.intrinsics = frame.intrinsics;
+  if (frame.cam_from_world) rgbd.world_from_cam = frame.cam_from_world->Inverse();
+  return rgbd;
+}
+
+}  // namespace internal
+}  // namespace posebench::tools

@@ -1,0 +1,51 @@
+#pragma once
+// What `posebench train`, `recognize`, `compare-models` and `bench recognize` share: the shipped
+// vocabulary and the reading of BOP datasets. Reading datasets is orchestration and lives in
+// pipelines/, so that recognizer/ only sees RgbdFrames and poses.
+
+#include <chrono>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "core/bop/bop_dataset.h"
+#include "core/pose.h"
+#include "core/rgbd_frame.h"
+
+namespace posebench::tools {
+
+// The vocabulary shipped with the project (POSEBENCH_VOCABULARY overrides it).
+std::filesystem::path DefaultVocabularyPath();
+
+namespace internal {
+
+double SecondsSince(std::chrono::steady_clock::time_point start);
+
+// `value` printed with a printf format of one number ("%.1f").
+std::string Format(const char* format, double value);
+
+// The camera pose of an image, which a scene model needs; else an error naming the scene's
+// scene_camera.json (`advice` is appended to the reason).
+Pose CamFromWorldOrThrow(const BopReader& reader, const std::string& split, int scene_id,
+                         int im_id, const BopFrame& frame, const std::string& advice = "");
+
+// A frame of one object in a dataset: where it is and which annotation is the object.
+struct ObjectFrame {
+  int scene_id = 0;
+  int im_id = 0;
+  int gt_index = 0;
+};
+
+// Every frame showing obj_id in a split, in (scene, image) order.
+std::vector<ObjectFrame> FramesOfObject(const std::map<int, BopScene>& scenes, int obj_id);
+
+// Every scene of a split, by scene_id.
+std::map<int, BopScene> ReadScenes(const BopReader& reader, const std::string& split);
+
+// The images of a frame as the recognizer takes them; a missing depth or color image is bad input.
+RgbdFrame ToRgbdFrame(const BopReader& reader, const std::string& split, const BopFrame& frame,
+                      int scene_id);
+
+}  // namespace internal
+}  // namespace posebench::tools

@@ -1,0 +1,37 @@
+#pragma once
+// `posebench recognize`: the trained objects detected and localized in every scene of a BOP
+// dataset, written as a BOP results CSV (and its stage timing).
+
+#include <filesystem>
+#include <ostream>
+#include <string>
+#include <vector>
+
+namespace posebench::tools {
+
+struct RecognizeOptions {
+  std::filesystem::path models_dir;  // from posebench train
+  std::filesystem::path data_dir;    // a BOP dataset (any split)
+  std::filesystem::path out_csv;     // BOP results CSV
+  std::string split = "test";
+  // 0: recognize once, after the last frame of a scene, and report those detections in every
+  // image of it (the scene model's best answer). N >= 1: online, after every N frames; each image
+  // gets the latest detections (none before the first recognition).
+  int recognize_every = 0;
+  bool single_frame = false;         // every frame its own scene (no camera poses needed)
+  std::vector<int> scene_ids;        // empty = all scenes of the split
+  std::vector<int> obj_ids;          // models to use (empty = every model of the folder)
+  double min_score = 1.0;            // report modes with density / alpha >= this (1 = alpha)
+  int max_hypotheses = 0;            // kept after the correlation of each model, 0 = default
+  int threads = 0;
+  bool quiet = false;
+  void Check() const;
+};
+struct RecognizeSummary {
+  int scenes = 0, images = 0, detections = 0;
+  double seconds = 0;
+  double mean_recognition_ms = 0;  // the Recognize call alone, per call
+};
+RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log);
+
+}  // namespace posebench::tools

@@ -1,0 +1,291 @@
+#include "pipelines/recognize/train.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+
+#include <nlohmann/json.hpp>
+
+#include "core/atomic_file.h"
+#include "core/bop/bop_dataset.h"
+#include "core/error.h"
+#include "core/json_field.h"
+#include "core/parallel.h"
+#include "core/progress.h"
+#include "pipelines/recognize/dataset_frames.h"
+#include "recognizer/recognizer.h"
+
+namespace posebench::tools {
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+using internal::Format;
+using internal::FramesOfObject;
+using internal::ObjectFrame;
+using internal::ReadScenes;
+using internal::SecondsSince;
+using internal::ToRgbdFrame;
+using recognizer::CalibrationScene;
+using recognizer::FrameWords;
+using recognizer::ObjectModel;
+using recognizer::RecognizerOptions;
+
+namespace {
+
+std::string SceneKey(int scene_id) {
+  char key[16];
+  std::snprintf(key, sizeof(key), "%06d", scene_id);
+  return key;
+}
+
+// posebench.json's perturbed trajectories: cam_from_world per (scene, image).
+std::map<int, std::vector<Pose>> ReadPerturbedTrajectories(const BopReader& reader) {
+  const fs::path path = reader.root() / "posebench.json";
+  const std::string text = reader.ReadPosebenchJson();
+  if (text.empty())
+    throw InputError(path, "--use-noisy-poses: no posebench.json (not a posebench turntable)");
+  json document;
+  try {
+    document = json::parse(text);
+  } catch (const json::exception& e) {
+    throw InputError(path, std::string("not JSON: ") + e.what());
+  }
+  const JsonField root(document, path, "");
+  if (!root.Has("trajectories"))
+    throw InputError(path, "--use-noisy-poses: no 'trajectories' (written by posebench turntable)");
+  const JsonField trajectories = root.Get("trajectories");
+  std::map<int, std::vector<Pose>> out;
+  for (const auto& [key, value] : document["trajectories"].items()) {
+    const JsonField scene = trajectories.Get(key);
+    const JsonField perturbed = scene.Get("perturbed");
+    std::vector<Pose> poses;
+    for (std::size_t i = 0; i < perturbed.ArraySize(); ++i) {
+      const JsonField entry = perturbed.At(i);
+      const std::vector<double> t_mm = entry.Get("cam_t_w2c").Numbers(3);
+      poses.emplace_back(entry.Get("cam_R_w2c").Rotation(),
+                         Eigen::Vector3d(t_mm[0], t_mm[1], t_mm[2]) * 1e-3);
+    }
+    out[std::atoi(key.c_str())] = std::move(poses);
+  }
+  return out;
+}
+
+std::string ObjectName(const std::map<int, BopModelSource>& sources, int obj_id) {
+  const auto source = sources.find(obj_id);
+  if (source != sources.end() && !source->second.source.empty())
+    return fs::path(source->second.source).stem().string();
+  return "obj_" + SceneKey(obj_id);
+}
+
+void CheckOutputFolder(const fs::path& out_dir, bool overwrite) {
+  if (out_dir.empty()) throw InputError("--out: no models folder given");
+  std::error_code ec;
+  if (fs::exists(out_dir, ec)) {
+    if (!fs::is_directory(out_dir, ec)) throw InputError(out_dir, "exists and is not a folder");
+    if (!fs::is_empty(out_dir, ec) && !overwrite)
+      throw InputError(out_dir, "is not empty (use --overwrite to replace the models in it)");
+  }
+}
+
+}  // namespace
+
+void TrainOptions::Check() const {
+  if (data_dir.empty()) throw InputError("--data: no dataset given");
+  if (!recognizer::ParseMixtureKind(method))
+    throw InputError("--method: must be mog6d or mopg, got '" + method + "'");
+  if (calibration_every < 2) throw InputError("--calibration-every: must be at least 2");
+  if (calibration_views < 1) throw InputError("--calibration-views: must be at least 1");
+  if (threads < 0) throw InputError("--threads: must be >= 0");
+}
+
+TrainSummary RunTrain(const TrainOptions& options, std::ostream* log) {
+  options.Check();
+  CheckOutputFolder(options.out_dir, options.overwrite);
+  const BopReader reader(options.data_dir);
+  const fs::path vocabulary_path =
+      options.vocabulary.empty() ? DefaultVocabularyPath() : options.vocabulary;
+  const recognizer::Vocabulary vocabulary = recognizer::Vocabulary::Load(vocabulary_path);
+  if (vocabulary.descriptor_size() != recognizer::kSiftDescriptorSize)
+    throw InputError(vocabulary_path, "its words have " + std::to_string(vocabulary.descriptor_size()) +
+                                          " numbers, SIFT descriptors " +
+                                          std::to_string(recognizer::kSiftDescriptorSize));
+  RecognizerOptions recognizer_options;
+  recognizer_options.kind = *recognizer::ParseMixtureKind(options.method);
+  recognizer_options.max_word_ratio = options.word_ratio;
+  recognizer_options.keypoints.sift_contrast_threshold = options.sift_contrast_threshold;
+  recognizer_options.min_model_votes = options.min_votes;
+  recognizer_options.threads = options.threads;
+  recognizer_options.Check();
+
+  const std::map<int, BopScene> scenes = ReadScenes(reader, options.split);
+  if (scenes.empty())
+    throw InputError(reader.root() / options.split, "no scenes in split '" + options.split + "'");
+  std::vector<int> obj_ids = options.obj_ids.empty() ? reader.ObjectIds() : options.obj_ids;
+  const std::map<int, BopModelSource> sources = reader.ReadModelSources();
+  std::map<int, std::vector<Pose>> perturbed;
+  if (options.use_noisy_poses) perturbed = ReadPerturbedTrajectories(reader);
+
+  std::vector<std::vector<ObjectFrame>> frames_by_object;
+  std::int64_t total_frames = 0;
+  for (int obj_id : obj_ids) {
+    frames_by_object.push_back(FramesOfObject(scenes, obj_id));
+    if (frames_by_object.back().empty())
+      throw InputError(reader.root() / options.split,
+                       "no frame shows obj_id " + std::to_string(obj_id));
+    total_frames += std::int64_t(frames_by_object.back().size());
+  }
+
+  TrainSummary summary;
+  const auto start = std::chrono::steady_clock::now();
+  ProgressBar progress(total_frames, "frames", options.quiet);
+  std::int64_t done = 0;
+  std::vector<ObjectModel> models;
+  std::vector<CalibrationScene> calibration;
+  const int threads = ResolveThreadCount(options.threads);
+  for (std::size_t o = 0; o < obj_ids.size(); ++o) {
+    const int obj_id = obj_ids[o];
+    const std::vector<ObjectFrame>& frames = frames_by_object[o];
+    recognizer::ObjectModelBuilder builder(obj_id, ObjectName(sources, obj_id), vocabulary,
+                                           recognizer_options);
+    // Frames are described in parallel batches and integrated in order (the output does not
+    // depend on the thread count).
+    const int batch = 2 * threads;
+    for (std::size_t first = 0; first < frames.size(); first += std::size_t(batch)) {
+      const int count = int(std::min<std::size_t>(std::size_t(batch), frames.size() - first));
+      struct Described {
+        FrameWords words;
+        Pose cam_from_model;
+        cv::Mat depth_m, mask;
+        CameraIntrinsics intrinsics;
+      };
+      std::vector<Described> described(static_cast<std::size_t>(count));
+      ParallelFor(count, threads, [&](int k) {
+        const ObjectFrame& ref = frames[first + std::size_t(k)];
+        const BopScene& scene = scenes.at(ref.scene_id);
+        BopFrame frame = reader.ReadFrame(options.split, scene, ref.im_id);
+        RgbdFrame rgbd = ToRgbdFrame(reader, options.split, frame, ref.scene_id);
+        if (frame.masks_visib.size() <= std::size_t(ref.gt_index))
+          throw InputError(reader.SceneDir(options.split, ref.scene_id) / "mask_visib",
+                           "missing masks of image " + std::to_string(ref.im_id) +
+                               " (training needs the object's visible mask)");
+        Described& d = described[std::size_t(k)];
+        d.mask = frame.masks_visib[std::size_t(ref.gt_index)];
+        d.cam_from_model = frame.gt[std::size_t(ref.gt_index)].cam_from_model;
+        if (options.use_noisy_poses) {
+          const auto trajectory = perturbed.find(ref.scene_id);
+          if (trajectory == perturbed.end() || std::size_t(ref.im_id) >= trajectory->second.size() ||
+              !frame.cam_from_world)
+            throw InputError(reader.root() / "posebench.json",
+                             "--use-noisy-poses: no perturbed pose of scene " +
+                                 std::to_string(ref.scene_id) + " image " + std::to_string(ref.im_id));
+          // The object is fixed in the world; only the camera trajectory is perturbed.
+          const Pose world_from_model = frame.cam_from_world->Inverse() * d.cam_from_model;
+          d.cam_from_model = trajectory->second[std::size_t(ref.im_id)] * world_from_model;
+        }
+        d.words = recognizer::DescribeFrame(rgbd, vocabulary, recognizer_options, d.mask);
+        d.depth_m = rgbd.depth_m;
+        d.intrinsics = rgbd.intrinsics;
+      });
+      for (int k = 0; k < count; ++k) {
+        Described& d = described[std::size_t(k)];
+        const std::size_t index = first + std::size_t(k);
+        if (int(index % std::size_t(options.calibration_every)) == options.calibration_every / 2) {
+          // Consecutive held-out frames of one object form a calibration scene.
+          if (calibration.empty() || calibration.back().model_index != int(models.size()) ||
+              int(calibration.back().views.size()) >= options.calibration_views)
+            calibration.push_back({int(models.size()), {}, {}});
+          calibration.back().views.push_back(std::move(d.words));
+          calibration.back().cam_from_model.push_back(d.cam_from_model);
+          ++summary.calibration_frames;
+        } else {
+          builder.AddView(d.words, d.cam_from_model, d.depth_m, d.mask, d.intrinsics);
+          ++summary.frames;
+          const recognizer::FrameFeatures& f = d.words.features;
+          summary.detected += f.detected;
+          summary.dropped_no_depth += f.dropped_no_depth;
+          summary.dropped_grazing += f.dropped_grazing;
+          summary.dropped_edge += f.dropped_edge;
+          const int voting = d.words.VotingKeypoints();
+          summary.votes += voting;
+          summary.ambiguous += int(f.keypoints.size()) - voting;
+        }
+      }
+      done += count;
+      progress.Update(done);
+    }
+    models.push_back(builder.Finish());
+  }
+  progress.Finish();
+  summary.seconds = SecondsSince(start);
+  summary.objects = int(models.size());
+
+  const auto calibration_start = std::chrono::steady_clock::now();
+  const recognizer::CalibrationSummary calibrated =
+      recognizer::CalibrateThresholds(&models, calibration, recognizer_options);
+  summary.calibration_seconds = SecondsSince(calibration_start);
+
+  fs::create_directories(options.out_dir);
+  vocabulary.Save(recognizer::VocabularyPathIn(options.out_dir));
+  json manifest = {{"method", options.method},
+                   {"data", options.data_dir.string()},
+                   {"split", options.split},
+                   {"noisy_poses", options.use_noisy_poses},
+                   {"word_ratio", options.word_ratio},
+                   {"sift_contrast", options.sift_contrast_threshold},
+                   {"min_votes", options.min_votes},
+                   {"vocabulary", vocabulary_path.string()},
+                   {"vocabulary_provenance", vocabulary.provenance()},
+                   {"kappa", calibrated.kappa},
+                   {"calibration",
+                    {{"scenes", int(calibration.size())},
+                     {"frames", summary.calibration_frames},
+                     {"true_scores", calibrated.true_scores},
+                     {"false_scores", calibrated.false_scores},
+                     {"true_q10", calibrated.true_q10},
+                     {"false_q99", calibrated.false_q99},
+                     {"train_true_positive_rate", calibrated.train_true_positive_rate},
+                     {"train_false_positive_rate", calibrated.train_false_positive_rate}}},
+                   {"objects", json::array()}};
+  for (const ObjectModel& model : models) {
+    const fs::path model_path = recognizer::ObjectModelPath(options.out_dir, model.obj_id);
+    recognizer::SaveObjectModel(model, model_path);
+    const std::size_t bytes = fs::file_size(model_path);  // the file just written, not re-encoded
+    manifest["objects"].push_back({{"obj_id", model.obj_id},
+                                   {"name", model.name},
+                                   {"frames", model.training_frames},
+                                   {"votes", model.training_votes},
+                                   {"components", model.ComponentCount()},
+                                   {"words", model.NonEmptyWords()},
+                                   {"alpha", model.alpha},
+                                   {"bytes", bytes}});
+    if (log)
+      *log << "obj " << model.obj_id << " " << model.name << ": " << model.training_frames
+           << " frames, " << model.training_votes << " votes, " << model.ComponentCount()
+           << " components in " << model.NonEmptyWords() << " words, "
+           << Format("%.1f", double(bytes) / 1024.0) << " KiB\n";
+  }
+  WriteFileAtomically(options.out_dir / "models.json", manifest.dump(2) + "\n");
+  if (log)
+    *log << "keypoints per training frame: " << Format("%.1f", double(summary.detected) / std::max(1, summary.frames))
+         << " SIFT in the mask, dropped " << Format("%.1f", double(summary.dropped_no_depth) / std::max(1, summary.frames))
+         << " without depth, " << Format("%.1f", double(summary.dropped_grazing) / std::max(1, summary.frames))
+         << " grazing, " << Format("%.1f", double(summary.dropped_edge) / std::max(1, summary.frames))
+         << " on depth edges, " << Format("%.1f", double(summary.ambiguous) / std::max(1, summary.frames))
+         << " ambiguous words; " << Format("%.1f", double(summary.votes) / std::max(1, summary.frames))
+         << " votes\n";
+  if (log)
+    *log << "trained " << summary.objects << " " << options.method << " models from "
+         << summary.frames << " frames in " << Format("%.1f", summary.seconds) << " s ("
+         << Format("%.1f", summary.FramesPerSecond()) << " frames/s); calibrated on "
+         << summary.calibration_frames << " held-out frames in "
+         << Format("%.1f", summary.calibration_seconds) << " s: kappa "
+         << Format("%.4g", calibrated.kappa) << ", training TPR "
+         << Format("%.2f", calibrated.train_true_positive_rate) << ", FPR "
+         << Format("%.2f", calibrated.train_false_positive_rate) << "; models in "
+         << options.out_dir.string() << "\n";
+  return summary;
+}
+
+}  // namespace posebench::tools

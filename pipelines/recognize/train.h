@@ -1,0 +1,44 @@
+#pragma once
+// `posebench train`: one MoG model per object from turntable sequences (a BOP dataset), with
+// the thresholds calibrated on held-out frames.
+
+#include <filesystem>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "pipelines/recognize/dataset_frames.h"  // DefaultVocabularyPath
+
+namespace posebench::tools {
+
+struct TrainOptions {
+  std::filesystem::path data_dir;    // a BOP dataset written by `posebench turntable`
+  std::filesystem::path out_dir;     // the models folder
+  std::string method = "mopg";       // mog6d (seed 000) | mopg (seed 001)
+  std::filesystem::path vocabulary;  // empty = DefaultVocabularyPath()
+  std::string split = "train";       // the split holding the training sequences
+  bool use_noisy_poses = false;      // camera poses from posebench.json's perturbed trajectory
+  double word_ratio = 0.8;           // a keypoint votes when its nearest word is d1 <= ratio * d2
+  double sift_contrast_threshold = 0.04;  // SIFT's contrast threshold (OpenCV default 0.04)
+  double min_votes = 1;              // components of fewer votes are dropped from the models
+  int calibration_every = 9;         // one frame in this many is held out to calibrate alpha
+  int calibration_views = 4;         // held-out frames (consecutive) per calibration scene
+  std::vector<int> obj_ids;          // objects to train (empty = all of models_info.json)
+  int threads = 0;                   // 0 = one per core; never changes the output
+  bool overwrite = false;            // allow a non-empty out_dir
+  bool quiet = false;                // no progress bar
+  void Check() const;
+};
+struct TrainSummary {
+  int objects = 0, frames = 0, calibration_frames = 0;
+  // Keypoints of the training frames: SIFT detections inside the masks, the drops of the 6-DoF
+  // lift, the ambiguous word assignments, and the votes that remain.
+  long long detected = 0, dropped_no_depth = 0, dropped_grazing = 0, dropped_edge = 0;
+  long long ambiguous = 0, votes = 0;
+  double seconds = 0;       // wall time of reading, features and integration (not calibration)
+  double calibration_seconds = 0;
+  double FramesPerSecond() const { return seconds > 0 ? frames / seconds : 0; }
+};
+TrainSummary RunTrain(const TrainOptions& options, std::ostream* log);
+
+}  // namespace posebench::tools
