@@ -4,7 +4,7 @@
 #   datagen/     turntable, single-frame render, settled scenes, occlusion sweep, make-scene
 #   recognize/   train, recognize, compare-models, vocab (and dataset_frames: what they share)
 #   evaluate/    posebench evaluate (metrics.json, plots, overlays, report.html)
-#   suites/      posebench run SUITE.json and its pass/fail gate
+#   suites/      posebench run SUITE.json (suite_file: reading it) and its pass/fail gate
 #   benchmarks/  posebench bench load|render|settle|scene|recognize
 #   inspect/     mesh-info, preview
 posebench_add_library(pipelines
@@ -21,6 +21,7 @@ posebench_add_library(pipelines
     recognize/compare.cc
     recognize/vocab.cc
     evaluate/evaluate.cc
+    suites/suite_file.cc
     suites/run_suite.cc
     benchmarks/load_benchmark.cc
     benchmarks/render_benchmark.cc

@@ -7,8 +7,6 @@
 #include <cstdio>
 #include <functional>
 #include <limits>
-#include <map>
-#include <set>
 #include <sstream>
 #include <system_error>
 
@@ -17,14 +15,13 @@
 #include "core/atomic_file.h"
 #include "core/bop/bop_dataset.h"
 #include "core/error.h"
-#include "core/json_field.h"
 #include "core/bop/results_csv.h"
 #include "pipelines/datagen/scene_generator.h"
 #include "pipelines/datagen/turntable.h"
 #include "pipelines/recognize/dataset_frames.h"
 #include "pipelines/recognize/recognize.h"
 #include "pipelines/recognize/train.h"
-#include "sim/scene/scene_file.h"
+#include "pipelines/suites/suite_file.h"
 #include "pipelines/version.h"
 #include "recognizer/model_files/binary_io.h"
 
@@ -33,104 +30,16 @@ namespace {
 
 namespace fs = std::filesystem;
 using json = nlohmann::json;
+using internal::CompareSection;
+using internal::FindThreshold;
+using internal::kThresholds;
+using internal::Suite;
+using internal::TestSection;
+using internal::Threshold;
+using internal::ThresholdSpec;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr const char* kStampFile = "stamp.json";
-
-// ---------------------------------------------------------------------------------------------
-// The suite file.
-
-struct TurntableSection {
-  std::vector<double> elevations_deg = {30, 60};
-  std::vector<std::string> placements = {"upright"};  // TurntableOptions::placements
-  int frames_per_rev = 36;
-  double distance_m = 0.8;
-  std::uint64_t seed = 0;
-  std::string sensor = "kinect_v1";
-  std::string background = "none";
-};
-
-struct RecognizerSection {
-  std::string method = "mopg";
-  double word_ratio = 0.8;
-  double sift_contrast = 0.04;
-  double min_votes = 1;  // posebench train --min-votes
-  int calibration_every = 9;
-};
-
-struct TestSection {
-  fs::path scene_file;  // resolved against the suite's folder
-  int scenes = 1;
-  std::optional<std::uint64_t> seed;  // none = the scene file's
-  int recognize_every = 0;
-  double min_score = 1.0;  // posebench recognize --min-score
-  bool single_frame = false;
-  bool vsd = true;
-  int overlays = 6;
-};
-
-struct CompareSection {
-  int every = 5;
-  std::uint64_t seed = 0;             // the random rigid transforms
-  std::uint64_t turntable_seed = 0;   // the second sequences' noise and textures
-  double start_angle_deg = 0;         // their first turntable angle
-  double max_translation_m = 0.5;
-};
-
-struct Threshold {
-  std::string key;
-  double limit = 0;
-};
-
-struct Suite {
-  fs::path file;
-  json raw;  // the parsed file: its sections go into the stamps verbatim
-  std::vector<fs::path> mesh_paths;  // objects[k] = obj_id k + 1, absolute
-  std::vector<std::string> object_names;
-  double mesh_scale = 1.0;
-  TurntableSection turntable;
-  RecognizerSection recognizer;
-  std::optional<TestSection> test;
-  std::optional<CompareSection> compare;
-  std::vector<Threshold> thresholds;
-  double debug_offset_m = 0;
-  bool debug_oracle = false;
-  json derived_scene;  // the test scene file with the suite's object order (with "test")
-};
-
-// What each threshold bounds: the suite key, the figure's name, min or max, and which section
-// computes it.
-struct ThresholdSpec {
-  const char* key;
-  const char* figure;
-  bool is_minimum;
-  bool from_compare;  // else from the test scenes' evaluation
-};
-constexpr ThresholdSpec kThresholds[] = {
-    {"min_ar_bop19", "BOP19 average recall", true, false},
-    {"min_ar_vsd", "AR VSD", true, false},
-    {"min_ar_mssd", "AR MSSD", true, false},
-    {"min_ar_mspd", "AR MSPD", true, false},
-    {"min_precision_adds_0.1", "precision ADD(-S) < 0.1 d", true, false},
-    {"min_recall_adds_0.1", "recall ADD(-S) < 0.1 d", true, false},
-    {"min_f1_adds_0.1", "F1 ADD(-S) < 0.1 d", true, false},
-    {"min_precision_adds_0.15", "precision ADD(-S) < 0.15 d", true, false},
-    {"min_recall_adds_0.15", "recall ADD(-S) < 0.15 d", true, false},
-    {"min_f1_adds_0.15", "F1 ADD(-S) < 0.15 d", true, false},
-    {"min_recognition_rate", "recognition rate (scenes)", true, false},
-    {"max_median_rot_err_deg", "median rotation error, deg", false, false},
-    {"max_median_trans_err_m", "median translation error, m", false, false},
-    {"min_share_under_5cm_10deg", "share under 5 cm and 10 deg", true, false},
-    {"min_compare_recognition_rate", "recognition rate (compare-models)", true, true},
-    {"max_compare_median_rot_err_deg", "compare median rotation error, deg", false, true},
-    {"max_compare_median_trans_err_m", "compare median translation error, m", false, true},
-};
-
-const ThresholdSpec* FindThreshold(const std::string& key) {
-  for (const ThresholdSpec& spec : kThresholds)
-    if (key == spec.key) return &spec;
-  return nullptr;
-}
 
 double Figure(const std::string& key, const std::optional<EvaluateSummary>& e,
               const std::optional<CompareModelsSummary>& c) {
@@ -153,27 +62,6 @@ double Figure(const std::string& key, const std::optional<EvaluateSummary>& e,
   if (key == "max_median_trans_err_m") return e->median_trans_err_m;
   if (key == "min_share_under_5cm_10deg") return e->share_under_5cm_10deg;
   return kNaN;
-}
-
-std::uint64_t Seed(const JsonField& field) {
-  if (!field.value().is_number_integer() ||
-      (field.value().is_number_integer() && !field.value().is_number_unsigned() &&
-       field.value().get<std::int64_t>() < 0))
-    field.Fail("expected an integer >= 0");
-  return field.value().get<std::uint64_t>();
-}
-
-int PositiveInt(const JsonField& field, int max) {
-  const int value = field.Int();
-  if (value < 1 || value > max)
-    field.Fail("must be in 1.." + std::to_string(max) + ", got " + std::to_string(value));
-  return value;
-}
-
-double PositiveNumber(const JsonField& field) {
-  const double value = field.Number();
-  if (value <= 0) field.Fail("must be positive, got " + std::to_string(value));
-  return value;
 }
 
 // A content fingerprint for stamps (not a security hash; a stamp only has to notice that an
@@ -199,252 +87,6 @@ const std::string& BuildFingerprint() {
     }
   }();
   return fingerprint;
-}
-
-bool LooksLikePath(const std::string& name) {
-  return name.find('/') != std::string::npos || name.find('\\') != std::string::npos ||
-         fs::path(name).has_extension();
-}
-
-fs::path Canonical(const fs::path& path) {
-  std::error_code ec;
-  fs::path canonical = fs::weakly_canonical(fs::absolute(path), ec);
-  return ec ? fs::absolute(path).lexically_normal() : canonical;
-}
-
-// The scene file's objects, reordered into the suite's order (see run_suite.h), with absolute
-// paths so that the derived file reads the same from the work folder.
-json DeriveSceneFile(Suite& suite, const JsonField& objects_field_or_test, bool objects_given,
-                     std::ostream& notes) {
-  const fs::path& scene_path = suite.test->scene_file;
-  const sim::SceneConfig config = sim::LoadSceneConfig(scene_path);  // names the scene file
-  json scene = ParseJsonFile(scene_path);
-  const fs::path scene_dir = scene_path.parent_path();
-
-  std::vector<fs::path> scene_meshes;
-  for (const sim::SceneObjectConfig& object : config.objects)
-    scene_meshes.push_back(Canonical(object.mesh_path));
-  if (!objects_given) {
-    for (const sim::SceneObjectConfig& object : config.objects) {
-      suite.mesh_paths.push_back(Canonical(object.mesh_path));
-      suite.object_names.push_back(object.name);
-    }
-  }
-
-  json objects = json::array();
-  std::set<std::size_t> used;
-  for (std::size_t k = 0; k < suite.mesh_paths.size(); ++k) {
-    std::size_t j = 0;
-    while (j < scene_meshes.size() && scene_meshes[j] != suite.mesh_paths[k]) ++j;
-    if (j == scene_meshes.size()) {
-      objects_field_or_test.At(k).Fail("not in the test scene file " + scene_path.string() +
-                                       ": the test scenes must contain every object of the suite");
-    }
-    used.insert(j);
-    json entry = scene["objects"][j];
-    entry["mesh"] = suite.mesh_paths[k].string();
-    if (!entry.contains("name")) entry["name"] = config.objects[j].name;
-    if (std::abs(config.objects[j].scale - suite.mesh_scale) > 1e-12) {
-      throw InputError(suite.file, "mesh_scale: " + std::to_string(suite.mesh_scale) +
-                                       " differs from the scale " +
-                                       std::to_string(config.objects[j].scale) + " of " +
-                                       scene_path.string() + " objects[" + std::to_string(j) +
-                                       "]; the turntable and the scenes must agree");
-    }
-    entry["scale"] = suite.mesh_scale;
-    objects.push_back(entry);
-  }
-  for (std::size_t j = 0; j < config.objects.size(); ++j) {
-    if (!used.count(j))
-      notes << "note: " << scene_path.string() << " objects[" << j << "] (" << config.objects[j].name
-            << ") is not a suite object and is left out of the test scenes\n";
-  }
-  scene["objects"] = objects;
-  // A table texture image is relative to the scene file; the derived file lives elsewhere.
-  if (scene.contains("support") && scene["support"].contains("table") &&
-      scene["support"]["table"].contains("texture")) {
-    const std::string texture = scene["support"]["table"]["texture"].get<std::string>();
-    if (texture != "wood" && texture != "checker" && texture != "plain")
-      scene["support"]["table"]["texture"] = Canonical(scene_dir / texture).string();
-  }
-  return scene;
-}
-
-Suite LoadSuite(const fs::path& path, std::ostream& notes) {
-  Suite suite;
-  suite.file = path;
-  suite.raw = ParseJsonFile(path);
-  const JsonField root(suite.raw, path, "");
-  root.CheckKeys({"description", "objects", "mesh_scale", "turntable", "recognizer", "test",
-                  "compare", "thresholds", "debug_offset_m", "debug_oracle"});
-  if (root.Has("description")) root.Get("description").String();
-  const fs::path suite_dir = fs::absolute(path).parent_path();
-
-  if (root.Has("mesh_scale")) suite.mesh_scale = PositiveNumber(root.Get("mesh_scale"));
-  const bool objects_given = root.Has("objects");
-  if (objects_given) {
-    const JsonField objects = root.Get("objects");
-    if (objects.ArraySize() == 0) objects.Fail("must name at least one object");
-    for (std::size_t k = 0; k < objects.ArraySize(); ++k) {
-      const JsonField item = objects.At(k);
-      const std::string name = item.String();
-      const fs::path mesh = LooksLikePath(name) ? suite_dir / name
-                                                : sim::DefaultObjectsDir() / (name + ".glb");
-      std::error_code ec;
-      if (!fs::is_regular_file(mesh, ec)) {
-        item.Fail(LooksLikePath(name)
-                      ? "no such mesh file " + mesh.string()
-                      : "no default object '" + name + "' (no " + mesh.string() + ")");
-      }
-      const fs::path canonical = Canonical(mesh);
-      for (const fs::path& other : suite.mesh_paths)
-        if (other == canonical) item.Fail("the same mesh is named twice");
-      suite.mesh_paths.push_back(canonical);
-      suite.object_names.push_back(fs::path(name).stem().string());
-    }
-  }
-
-  if (root.Has("turntable")) {
-    const JsonField t = root.Get("turntable");
-    t.CheckKeys({"elevations_deg", "placements", "frames_per_rev", "distance_m", "seed",
-                 "sensor", "background"});
-    if (t.Has("placements")) {
-      const JsonField p = t.Get("placements");
-      if (p.ArraySize() == 0) p.Fail("must list at least one placement");
-      suite.turntable.placements.clear();
-      for (std::size_t i = 0; i < p.ArraySize(); ++i) {
-        const std::string value = p.At(i).String();
-        if (value != "upright" && value != "side") p.At(i).Fail("must be upright or side");
-        if (std::find(suite.turntable.placements.begin(), suite.turntable.placements.end(),
-                      value) != suite.turntable.placements.end())
-          p.At(i).Fail("is listed twice");
-        suite.turntable.placements.push_back(value);
-      }
-    }
-    if (t.Has("elevations_deg")) {
-      const JsonField e = t.Get("elevations_deg");
-      if (e.ArraySize() == 0) e.Fail("must list at least one elevation");
-      suite.turntable.elevations_deg.clear();
-      for (std::size_t i = 0; i < e.ArraySize(); ++i) {
-        const double value = e.At(i).Number();
-        if (value <= 0 || value >= 90) e.At(i).Fail("must be in (0, 90) degrees");
-        suite.turntable.elevations_deg.push_back(value);
-      }
-    }
-    if (t.Has("frames_per_rev"))
-      suite.turntable.frames_per_rev = PositiveInt(t.Get("frames_per_rev"), 3600);
-    if (t.Has("distance_m")) suite.turntable.distance_m = PositiveNumber(t.Get("distance_m"));
-    if (t.Has("seed")) suite.turntable.seed = Seed(t.Get("seed"));
-    suite.turntable.sensor = t.StringOr("sensor", suite.turntable.sensor);
-    suite.turntable.background = t.StringOr("background", suite.turntable.background);
-    if (suite.turntable.background != "none" && suite.turntable.background != "wall" &&
-        suite.turntable.background != "clutter")
-      t.Get("background").Fail("must be none, wall or clutter");
-  }
-
-  if (root.Has("recognizer")) {
-    const JsonField r = root.Get("recognizer");
-    r.CheckKeys({"method", "word_ratio", "sift_contrast", "min_votes", "calibration_every"});
-    suite.recognizer.method = r.StringOr("method", suite.recognizer.method);
-    if (suite.recognizer.method != "mopg" && suite.recognizer.method != "mog6d")
-      r.Get("method").Fail("must be mopg or mog6d");
-    suite.recognizer.word_ratio = r.NumberOr("word_ratio", suite.recognizer.word_ratio);
-    if (suite.recognizer.word_ratio <= 0 || suite.recognizer.word_ratio > 1)
-      r.Get("word_ratio").Fail("must be in (0, 1]");
-    if (r.Has("sift_contrast")) suite.recognizer.sift_contrast = PositiveNumber(r.Get("sift_contrast"));
-    if (r.Has("min_votes")) suite.recognizer.min_votes = PositiveNumber(r.Get("min_votes"));
-    if (r.Has("calibration_every"))
-      suite.recognizer.calibration_every = PositiveInt(r.Get("calibration_every"), 1000);
-  }
-
-  if (root.Has("test")) {
-    const JsonField t = root.Get("test");
-    t.CheckKeys({"scene_file", "scenes", "seed", "recognize_every", "single_frame", "min_score",
-                 "vsd", "overlays"});
-    TestSection test;
-    const JsonField scene_file = t.Get("scene_file");
-    test.scene_file = Canonical(suite_dir / scene_file.String());
-    std::error_code ec;
-    if (!fs::is_regular_file(test.scene_file, ec))
-      scene_file.Fail("no such scene file " + test.scene_file.string());
-    if (t.Has("scenes")) test.scenes = PositiveInt(t.Get("scenes"), 100000);
-    if (t.Has("seed")) test.seed = Seed(t.Get("seed"));
-    if (t.Has("min_score")) test.min_score = PositiveNumber(t.Get("min_score"));
-    if (t.Has("recognize_every")) {
-      test.recognize_every = t.Get("recognize_every").Int();
-      if (test.recognize_every < 0)
-        t.Get("recognize_every").Fail("must be 0 (once per scene) or a positive number of frames");
-    }
-    test.single_frame = t.BoolOr("single_frame", false);
-    test.vsd = t.BoolOr("vsd", true);
-    if (t.Has("overlays")) {
-      test.overlays = t.Get("overlays").Int();
-      if (test.overlays < 0) t.Get("overlays").Fail("must be >= 0");
-    }
-    suite.test = test;
-  }
-  if (!objects_given && !suite.test)
-    root.Fail("missing key 'objects' (it may only be left out when \"test\" names a scene file)");
-
-  if (root.Has("compare")) {
-    const JsonField c = root.Get("compare");
-    c.CheckKeys({"every", "seed", "turntable_seed", "start_angle_deg", "max_translation_m"});
-    CompareSection compare;
-    if (c.Has("every")) compare.every = PositiveInt(c.Get("every"), 100000);
-    if (c.Has("seed")) compare.seed = Seed(c.Get("seed"));
-    // By default the second sequences differ in noise and see the views halfway between the
-    // first ones, as the seed 000 protocol asks (no evaluation view is a training view).
-    compare.turntable_seed = c.Has("turntable_seed") ? Seed(c.Get("turntable_seed"))
-                                                     : suite.turntable.seed + 1;
-    compare.start_angle_deg =
-        c.NumberOr("start_angle_deg", 180.0 / suite.turntable.frames_per_rev);
-    if (c.Has("max_translation_m"))
-      compare.max_translation_m = PositiveNumber(c.Get("max_translation_m"));
-    suite.compare = compare;
-  }
-  if (!suite.test && !suite.compare)
-    root.Fail("needs a \"test\" section, a \"compare\" section or both (nothing to gate on)");
-
-  if (root.Has("debug_offset_m")) {
-    suite.debug_offset_m = root.Get("debug_offset_m").Number();
-    if (!suite.test) root.Get("debug_offset_m").Fail("only applies with a \"test\" section");
-  }
-
-  if (root.Has("debug_oracle")) {
-    suite.debug_oracle = root.Get("debug_oracle").Bool();
-    if (!suite.test) root.Get("debug_oracle").Fail("only applies with a \"test\" section");
-  }
-
-  const JsonField thresholds = root.Get("thresholds");
-  if (!thresholds.value().is_object()) thresholds.Fail("expected an object");
-  if (thresholds.value().empty()) thresholds.Fail("must set at least one threshold");
-  for (const auto& [key, value] : thresholds.value().items()) {
-    const JsonField field = thresholds.Get(key);
-    const ThresholdSpec* spec = FindThreshold(key);
-    (void)value;
-    if (!spec) {
-      std::string known;
-      for (const ThresholdSpec& s : kThresholds) known += (known.empty() ? "" : ", ") + std::string(s.key);
-      field.Fail("unknown threshold (known: " + known + ")");
-    }
-    const double limit = field.Number();
-    if (spec->from_compare && !suite.compare) field.Fail("needs a \"compare\" section");
-    if (!spec->from_compare && !suite.test) field.Fail("needs a \"test\" section");
-    if (key == "min_ar_vsd" && suite.test && !suite.test->vsd)
-      field.Fail("needs VSD (test.vsd is false)");
-    suite.thresholds.push_back({key, limit});
-  }
-  // The table lists figures in kThresholds' order (evaluation first, then compare-models), not
-  // in the JSON reader's alphabetical order.
-  std::sort(suite.thresholds.begin(), suite.thresholds.end(),
-            [](const Threshold& a, const Threshold& b) {
-              return FindThreshold(a.key) < FindThreshold(b.key);
-            });
-
-  if (suite.test)
-    suite.derived_scene = DeriveSceneFile(
-        suite, objects_given ? root.Get("objects") : root.Get("test"), objects_given, notes);
-  return suite;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -703,13 +345,13 @@ const SuiteStageResult* RunSuiteSummary::Stage(const std::string& name) const {
 
 void ValidateSuiteFile(const fs::path& suite_path) {
   std::ostringstream notes;
-  LoadSuite(suite_path, notes);
+  internal::LoadSuite(suite_path, notes);
 }
 
 RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
   options.Check();
   const auto start = std::chrono::steady_clock::now();
-  const Suite suite = LoadSuite(options.suite_path, out);
+  const Suite suite = internal::LoadSuite(options.suite_path, out);
 
   RunSuiteSummary summary;
   summary.work_dir = options.work_dir.empty()

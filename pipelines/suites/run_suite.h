@@ -1,44 +1,9 @@
 #pragma once
-// `posebench run SUITE.json`: the whole pipeline from one file, ending in a pass/fail gate.
-//
-// A suite file (format: scenes/SUITES.md) names the objects, the training turntable, the
-// recognizer settings, the test scenes and/or the second-sequence comparison, and thresholds on
-// the figures. RunSuite runs these stages, each into its own folder of the work folder:
-//
-//   train_data    RunTurntable: the training sequences (BOP, split train)
-//   models        RunTrain on train_data
-//   compare_data  RunTurntable again, another seed and start angle   (only with "compare")
-//   compare       RunCompareModels of compare_data against models    (only with "compare")
-//   test_data     GenerateScenes from the suite's scene file          (only with "test")
-//   results       RunRecognize on test_data: results.csv (BOP)        (only with "test")
-//   report        RunEvaluate: metrics.json, plots, report.html       (only with "test")
-//
-// Then every threshold is compared with its figure; all_passed is the gate.
-//
-// Object ids: the suite's objects[k] is obj_id k + 1 everywhere. The turntable numbers its meshes
-// that way; the scene generator numbers a scene file's objects in file order, so the test stage
-// writes a derived scene file (work/test_scene.json) with the scene file's objects reordered into
-// the suite's order (absolute mesh paths, everything else unchanged). Every suite object must be
-// in the scene file; the scene file's objects that the suite does not name are left out of the
-// test scenes (they would be untrained, so every instance of them would count as a miss), and a
-// note says so. Without "objects" the suite takes the scene file's objects in its order.
-//
-// Reuse: each stage folder holds stamp.json, the exact inputs of the stage (the options that
-// change its output, the suite section it comes from, content hashes of the meshes, the
-// posebench version, and the hashes of the stamps of the stages it reads). A stage is reused
-// (printed "reused") when its stamp equals the one this run computes, its outputs are there, and
-// no stage it reads was redone in this run; otherwise it is redone, and so is everything after it.
-// Thresholds are in no stamp: changing them reruns nothing. `force` redoes every stage.
-// Stages are deterministic (the same inputs give the same bytes), so a reused stage holds
-// exactly what a redone one would.
-//
-// Test hooks (documented as such in scenes/SUITES.md): "debug_offset_m" moves every estimate
-// along the camera's x axis before evaluation (a broken recognizer the gate must catch);
-// "debug_oracle" replaces the recognizer's estimates by the ground truth (a perfect one).
-//
-// Nothing half done looks done: a stage runs into a hidden sibling folder (.NAME.partial,
-// removed first if an interrupted run left one), writes its stamp last, and only then replaces
-// NAME by a rename. A run killed at any moment leaves each stage either complete or absent.
+// `posebench run SUITE.json`: the whole pipeline from one file, ending in a pass/fail gate. The
+// suite file's format, the stages and their folders, the reuse of stages (stamps), the object ids,
+// the test hooks and why a killed run leaves no half-done stage: scenes/SUITES.md. The suite
+// file is read in suite_file.cc; this runs the stages (RunTurntable, RunTrain, RunCompareModels,
+// GenerateScenes, RunRecognize, RunEvaluate) and compares every threshold with its figure.
 
 #include <filesystem>
 #include <optional>

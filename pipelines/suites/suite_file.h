@@ -1,0 +1,110 @@
+#pragma once
+// The suite file of `posebench run` (format and meaning: scenes/SUITES.md), read and validated
+// before any stage runs. Internal to pipelines/suites/.
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace posebench::tools::internal {
+
+struct TurntableSection {
+  std::vector<double> elevations_deg = {30, 60};
+  std::vector<std::string> placements = {"upright"};  // TurntableOptions::placements
+  int frames_per_rev = 36;
+  double distance_m = 0.8;
+  std::uint64_t seed = 0;
+  std::string sensor = "kinect_v1";
+  std::string background = "none";
+};
+
+struct RecognizerSection {
+  std::string method = "mopg";
+  double word_ratio = 0.8;
+  double sift_contrast = 0.04;
+  double min_votes = 1;  // posebench train --min-votes
+  int calibration_every = 9;
+};
+
+struct TestSection {
+  std::filesystem::path scene_file;  // resolved against the suite's folder
+  int scenes = 1;
+  std::optional<std::uint64_t> seed;  // none = the scene file's
+  int recognize_every = 0;
+  double min_score = 1.0;  // posebench recognize --min-score
+  bool single_frame = false;
+  bool vsd = true;
+  int overlays = 6;
+};
+
+struct CompareSection {
+  int every = 5;
+  std::uint64_t seed = 0;             // the random rigid transforms
+  std::uint64_t turntable_seed = 0;   // the second sequences' noise and textures
+  double start_angle_deg = 0;         // their first turntable angle
+  double max_translation_m = 0.5;
+};
+
+struct Threshold {
+  std::string key;
+  double limit = 0;
+};
+
+struct Suite {
+  std::filesystem::path file;
+  nlohmann::json raw;  // the parsed file: its sections go into the stamps verbatim
+  std::vector<std::filesystem::path> mesh_paths;  // objects[k] = obj_id k + 1, absolute
+  std::vector<std::string> object_names;
+  double mesh_scale = 1.0;
+  TurntableSection turntable;
+  RecognizerSection recognizer;
+  std::optional<TestSection> test;
+  std::optional<CompareSection> compare;
+  std::vector<Threshold> thresholds;
+  double debug_offset_m = 0;
+  bool debug_oracle = false;
+  nlohmann::json derived_scene;  // the test scene file with the suite's object order (with "test")
+};
+
+// What each threshold bounds: the suite key, the figure's name, min or max, and which section
+// computes it.
+struct ThresholdSpec {
+  const char* key;
+  const char* figure;
+  bool is_minimum;
+  bool from_compare;  // else from the test scenes' evaluation
+};
+inline constexpr ThresholdSpec kThresholds[] = {
+    {"min_ar_bop19", "BOP19 average recall", true, false},
+    {"min_ar_vsd", "AR VSD", true, false},
+    {"min_ar_mssd", "AR MSSD", true, false},
+    {"min_ar_mspd", "AR MSPD", true, false},
+    {"min_precision_adds_0.1", "precision ADD(-S) < 0.1 d", true, false},
+    {"min_recall_adds_0.1", "recall ADD(-S) < 0.1 d", true, false},
+    {"min_f1_adds_0.1", "F1 ADD(-S) < 0.1 d", true, false},
+    {"min_precision_adds_0.15", "precision ADD(-S) < 0.15 d", true, false},
+    {"min_recall_adds_0.15", "recall ADD(-S) < 0.15 d", true, false},
+    {"min_f1_adds_0.15", "F1 ADD(-S) < 0.15 d", true, false},
+    {"min_recognition_rate", "recognition rate (scenes)", true, false},
+    {"max_median_rot_err_deg", "median rotation error, deg", false, false},
+    {"max_median_trans_err_m", "median translation error, m", false, false},
+    {"min_share_under_5cm_10deg", "share under 5 cm and 10 deg", true, false},
+    {"min_compare_recognition_rate", "recognition rate (compare-models)", true, true},
+    {"max_compare_median_rot_err_deg", "compare median rotation error, deg", false, true},
+    {"max_compare_median_trans_err_m", "compare median translation error, m", false, true},
+};
+
+// The entry of kThresholds of that key, or nullptr.
+const ThresholdSpec* FindThreshold(const std::string& key);
+
+// Reads and validates the suite file (and, with "test", its scene file and meshes) and derives
+// the test scene file; notes (a scene file object the suite leaves out) go to `notes`. Bad input
+// throws InputError "<suite>: <key path>: <reason>".
+Suite LoadSuite(const std::filesystem::path& path, std::ostream& notes);
+
+}  // namespace posebench::tools::internal
