@@ -4,7 +4,7 @@
 #
 #   core/  <-  core/io/  <-  core/bop/          core/ includes nothing above it
 #   sim/, recognizer/, eval/  use core/         recognizer/ and eval/ never include sim/
-#   pipelines/  uses all of the above           tools/ uses pipelines/ and core/ only
+#   pipelines/  uses all of the above           tools/ uses pipelines/, core/ and its own headers
 #
 # Inside sim/ the order is sensor/ < shapes/ < physics/ < scene/ (a folder uses those before it).
 # Tests (*_test.cc) may also include tests/support/ and, inside sim/, any sim/ folder.
@@ -31,7 +31,7 @@ allowed() {
     recognizer/*) echo "core/ core/io/ core/bop/ recognizer/ $support" ;;
     eval/*) echo "core/ core/io/ core/bop/ eval/ $support" ;;
     pipelines/*) echo "core/ core/io/ core/bop/ sim/ recognizer/ eval/ pipelines/ $support" ;;
-    tools/*) echo "core/ pipelines/" ;;
+    tools/*) echo "core/ pipelines/ tools/" ;;
     tests/*) echo "core/ core/io/ core/bop/ sim/ recognizer/ eval/ pipelines/ tests/" ;;
     python/*) echo "core/ core/io/ core/bop/ pipelines/" ;;
     *) echo "?" ;;
