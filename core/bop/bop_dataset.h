@@ -234,7 +234,8 @@ class BopReader {
 
   std::map<int, BopModelInfo> ReadModelsInfo() const;
   std::vector<int> ObjectIds() const;  // the keys of models_info.json
-  // models/obj_{obj_id:06d}.ply as a Mesh in meters in the model frame (see ReadBopPly).
+  // models/obj_{obj_id:06d}.ply as a Mesh in meters in the model frame (see ReadBopPly in
+  // core/io/ply.h).
   Mesh ReadModel(int obj_id) const;
   std::filesystem::path ModelPath(int obj_id) const;
   // posebench.json's model records; empty when the file is absent (not our dataset).
@@ -256,12 +257,5 @@ class BopReader {
  private:
   std::filesystem::path root_;
 };
-
-// Reads a PLY mesh (ascii or binary, the properties bop_toolkit's load_ply knows: x y z, nx ny
-// nz, red green blue, texture_u texture_v, "comment TextureFile") into a Mesh with positions in
-// meters (meters_per_unit = 0.001 for BOP's mm). v is flipped to the Mesh convention (top-left
-// origin). Normals are computed when absent. Throws InputError naming the file.
-// posebench::LoadMesh (assimp) reads the same files too.
-Mesh ReadBopPly(const std::filesystem::path& path, double meters_per_unit = 0.001);
 
 }  // namespace posebench

@@ -12,6 +12,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/io/mesh_io.h"
+#include "core/io/ply.h"
 #include "tests/support/test_support.h"
 
 namespace posebench {

@@ -6,6 +6,9 @@ posebench_add_library(core_io
     gltf_loader.cc
     assimp_loader.cc
     glb_writer.cc
+    image_file.cc
+    ply_reader.cc
+    ply_writer.cc
   PUBLIC_LIBS
     posebench::core
   PRIVATE_LIBS
