@@ -2,14 +2,17 @@
 # (results CSV and the per-stage timing beside it). Uses core/ and core/io/.
 posebench_add_library(core_bop
   SOURCES
-    bop_dataset.cc
+    bop_json.cc
+    bop_images.cc
+    gt_info.cc
+    bop_writer.cc
+    bop_reader.cc
     results_csv.cc
     stage_timing.cc
   PUBLIC_LIBS
     posebench::core_io
   PRIVATE_LIBS
     opencv_imgcodecs
-    opencv_imgproc
     nlohmann_json::nlohmann_json
 )
 

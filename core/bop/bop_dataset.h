@@ -1,25 +1,6 @@
 #pragma once
-// BOP datasets: writing and reading exactly the layout bop_toolkit reads
-// (bop_toolkit docs/bop_datasets_format.md, bop_toolkit_lib/inout.py):
-//
-//   {root}/camera.json                        fx, fy, cx, cy, width, height, depth_scale
-//   {root}/models/obj_{obj_id:06d}.ply        mm, normals, texture_u/v + "comment TextureFile"
-//   {root}/models/obj_{obj_id:06d}.png        the texture, when the model is textured
-//   {root}/models/models_info.json            diameter, min_x/y/z, size_x/y/z, symmetries
-//   {root}/{split}/{scene_id:06d}/rgb/{im_id:06d}.png           8-bit color
-//   {root}/{split}/{scene_id:06d}/depth/{im_id:06d}.png         uint16, Z in mm = value * depth_scale
-//   {root}/{split}/{scene_id:06d}/mask/{im_id:06d}_{gt_id:06d}.png         full silhouette, 0/255
-//   {root}/{split}/{scene_id:06d}/mask_visib/{im_id:06d}_{gt_id:06d}.png   visible part, 0/255
-//   {root}/{split}/{scene_id:06d}/scene_camera.json, scene_gt.json, scene_gt_info.json
-//   {root}/posebench.json                     our additions (never inside BOP files)
-//
-// Units and frames: inside the program lengths are meters and poses are Pose; only the files are
-// in millimeters. The model frame is BOP's: the source mesh translated so that the center of its
-// bounding box is the origin (many meshes, the YCB ones among them, are not centered). Every
-// cam_from_model refers to that frame; posebench.json records each model's model_from_source.
-//
-// Image ids of a scene are the keys of scene_camera.json: the writer renames it last, so a run
-// killed between the renames leaves scene_gt*.json with a few extra frames that are ignored.
+// BOP datasets: the types of the files, the writer and the reader of exactly the layout
+// bop_toolkit reads. The layout, units and frames: core/bop/README.md.
 
 #include <array>
 #include <filesystem>
@@ -39,8 +20,6 @@ namespace posebench {
 
 // BOP's depth unit: depth PNG value 1 = 0.1 mm, so the range is 6.5535 m.
 inline constexpr double kBopDepthScaleMm = 0.1;
-// bop_toolkit's visibility tolerance (calc_gt_info.py / calc_gt_masks.py, delta = 15 mm).
-inline constexpr double kBopVisibilityDeltaM = 0.015;
 
 // One annotated object instance of an image (scene_gt.json).
 struct BopGroundTruth {
@@ -116,28 +95,6 @@ struct BopScene {
 
 // The recentring BOP asks for: a pure translation moving the bounding-box center to the origin.
 Pose BopModelFromSource(const Mesh& mesh_in_source);
-
-// Masks and scene_gt_info values of one instance, computed as bop_toolkit does
-// (scripts/calc_gt_info.py, calc_gt_masks.py, bop_toolkit_lib/visibility.py, visib_mode 'bop19'):
-// both depth maps are turned into distances from the camera center (misc.depth_im_to_dist_im);
-// an object pixel is visible where the scene has no depth or dist_object - dist_scene <= delta.
-//  - scene_depth_m: CV_32F frame-sized scene depth, 0 = none. It is first rounded to the stored
-//    depth PNG unit (depth_scale_mm; 0 = no rounding) so that the result equals what bop_toolkit
-//    computes from the written files.
-//  - object_depth_m: CV_32F depth of the object rendered alone, 0 where it is not, over any
-//    rectangle of the image plane: the frame's top-left pixel is at frame_origin_px in it (may
-//    be negative or beyond it); frame pixels it does not cover have no object; empty = no
-//    silhouette. px_count_all and bbox_obj count all of it: bop_toolkit renders a 3x canvas
-//    (frame at (width, height)) so that they include the silhouette outside the image; a
-//    frame-sized render with origin (0, 0) counts only what is inside.
-//  - mask, mask_visib (optional): frame-sized CV_8U 0/255 outputs.
-// As in calc_gt_info.py, bbox_obj stays -1s when no pixel is visible, and w = max_x - min_x.
-BopGroundTruthInfo ComputeGroundTruthInfo(const cv::Mat& scene_depth_m,
-                                          const cv::Mat& object_depth_m,
-                                          const CameraIntrinsics& intrinsics, cv::Mat* mask,
-                                          cv::Mat* mask_visib, cv::Point frame_origin_px = {0, 0},
-                                          double delta_m = kBopVisibilityDeltaM,
-                                          double depth_scale_mm = kBopDepthScaleMm);
 
 struct BopWriterOptions {
   int frames_per_flush = 20;  // frames between rewrites of the scene JSONs (>= 1)

@@ -1,4 +1,5 @@
 #include "core/bop/bop_dataset.h"
+#include "core/bop/gt_info.h"
 
 #include <algorithm>
 #include <cmath>

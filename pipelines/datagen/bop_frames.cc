@@ -1,5 +1,6 @@
 #include "pipelines/datagen/bop_frames.h"
 
+#include "core/bop/gt_info.h"
 #include "core/error.h"
 
 namespace posebench::sim {
