@@ -1,5 +1,6 @@
 # Shared test support and the end-to-end / CLI tests.
-add_library(posebench_test_support STATIC support/test_support.cc support/test_main.cc)
+add_library(posebench_test_support STATIC support/test_support.cc support/test_data.cc
+  support/test_main.cc)
 add_library(posebench::test_support ALIAS posebench_test_support)
 target_include_directories(posebench_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(posebench_test_support PUBLIC posebench::core GTest::gtest GTest::gmock)

@@ -18,5 +18,6 @@ posebench_add_library(core_bop
 
 posebench_add_test(core/bop_dataset_test SOURCES bop_dataset_test.cc
   LIBS posebench::core_bop posebench::core_io)
+posebench_add_test(core/gt_info_test SOURCES gt_info_test.cc LIBS posebench::core_bop)
 posebench_add_test(core/results_csv_test SOURCES results_csv_test.cc LIBS posebench::core_bop)
 posebench_add_test(core/stage_timing_test SOURCES stage_timing_test.cc LIBS posebench::core_bop)

@@ -1,5 +1,4 @@
 #include "core/bop/bop_dataset.h"
-#include "core/bop/gt_info.h"
 
 #include <algorithm>
 #include <cmath>
@@ -13,7 +12,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/io/mesh_io.h"
-#include "core/io/ply.h"
+#include "tests/support/test_data.h"
 #include "tests/support/test_support.h"
 
 namespace posebench {
@@ -21,54 +20,12 @@ namespace {
 
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
+using testing::MakeTexturedBox;
+using testing::MaxAbsDifference;
+using testing::RandomImage;
 
 // ---------------------------------------------------------------------------------------------
 // Fixtures.
-
-// An axis-aligned box from min_m to max_m with 4 vertices per face (so UVs can differ per face),
-// counter-clockwise from outside, each face mapping the whole texture.
-Mesh MakeTexturedBox(const Eigen::Vector3f& min_m, const Eigen::Vector3f& max_m,
-                     const cv::Mat& texture_bgr) {
-  Mesh mesh;
-  const Eigen::Vector3f center = (min_m + max_m) / 2, half = (max_m - min_m) / 2;
-  // (normal, u axis, v axis) with u x v = normal; axes 1, 2, 3 = x, y, z, negative = minus.
-  const int faces[6][3] = {{1, 2, 3}, {-1, 3, 2}, {2, 3, 1}, {-2, 1, 3}, {3, 1, 2}, {-3, 2, 1}};
-  auto axis = [](int signed_axis) {
-    Eigen::Vector3f a = Eigen::Vector3f::Zero();
-    a[std::abs(signed_axis) - 1] = signed_axis < 0 ? -1.0f : 1.0f;
-    return a;
-  };
-  for (const auto& face : faces) {
-    const Eigen::Vector3f n = axis(face[0]), u = axis(face[1]), v = axis(face[2]);
-    const std::uint32_t base = static_cast<std::uint32_t>(mesh.positions_m.size());
-    const float corners[4][2] = {{-1, -1}, {1, -1}, {1, 1}, {-1, 1}};
-    for (const auto& corner : corners) {
-      const Eigen::Vector3f offset = n + corner[0] * u + corner[1] * v;
-      mesh.positions_m.push_back(center + offset.cwiseProduct(half));
-      mesh.normals.push_back(n);
-      mesh.uvs.emplace_back((corner[0] + 1) / 2, (1 - corner[1]) / 2);
-    }
-    mesh.triangles.push_back({base, base + 1, base + 2});
-    mesh.triangles.push_back({base, base + 2, base + 3});
-  }
-  mesh.triangle_materials.assign(mesh.triangles.size(), 0);
-  Material material;
-  material.name = "box";
-  material.base_color_bgr = texture_bgr;
-  material.texture_source = "embedded";
-  mesh.materials.push_back(material);
-  mesh.source_path = "test/box.glb";
-  mesh.format = "GLB";
-  mesh.CheckConsistent();
-  return mesh;
-}
-
-cv::Mat RandomImage(std::mt19937_64& rng, int rows, int cols, int type) {
-  cv::Mat image(rows, cols, type);
-  cv::RNG cv_rng(rng());
-  cv_rng.fill(image, cv::RNG::UNIFORM, 0, 256);
-  return image;
-}
 
 CameraIntrinsics SmallCamera() {
   CameraIntrinsics camera;
@@ -115,8 +72,6 @@ BopFrame RandomFrame(std::mt19937_64& rng, int n_gt) {
   }
   return frame;
 }
-
-double MaxAbsDifference(const cv::Mat& a, const cv::Mat& b) { return cv::norm(a, b, cv::NORM_INF); }
 
 void ExpectFramesEqual(const BopFrame& written, const BopFrame& read) {
   EXPECT_EQ(read.im_id, written.im_id);
@@ -340,30 +295,6 @@ TEST(BopDatasetTest, ModelIsRecentredInMillimetersWithItsTexture) {
   EXPECT_TRUE(testing::PosesNear(sources.at(1).model_from_source, model_from_source, 1e-12, 1e-12));
 }
 
-TEST(BopDatasetTest, AssimpReadsTheWrittenModelAsOurReaderDoes) {
-  testing::TempDir dir;
-  auto rng = testing::TestRng(12);
-  const Mesh box = MakeTexturedBox({0.01f, 0.02f, 0.0f}, {0.05f, 0.08f, 0.03f},
-                                   RandomImage(rng, 8, 16, CV_8UC3));
-  {
-    BopWriter writer(dir.path(), "test");
-    writer.WriteModel(1, box);
-  }
-  const fs::path path = dir.path() / "models" / "obj_000001.ply";
-  MeshLoadOptions millimeters;
-  millimeters.scale = 0.001;
-  const Mesh assimp = LoadMesh(path, millimeters);
-  const Mesh ours = ReadBopPly(path);
-  ASSERT_EQ(assimp.positions_m.size(), ours.positions_m.size());
-  ASSERT_EQ(assimp.triangles.size(), ours.triangles.size());
-  ASSERT_TRUE(assimp.IsTextured());
-  EXPECT_EQ(fs::path(assimp.materials.at(0).texture_source).filename(), "obj_000001.png");
-  for (size_t i = 0; i < ours.positions_m.size(); ++i) {
-    EXPECT_LT((assimp.positions_m[i] - ours.positions_m[i]).norm(), 1e-7);
-    EXPECT_LT((assimp.uvs[i] - ours.uvs[i]).norm(), 1e-6);
-  }
-}
-
 TEST(BopDatasetTest, YcbModelIsRecentredAndKeepsItsTexture) {
   POSEBENCH_REQUIRE_SHARED_MESHES(meshes);
   const fs::path source = meshes / "ycb-005_tomato_soup_can" / "textured.obj";
@@ -426,146 +357,6 @@ TEST(BopDatasetTest, DiameterIsTheLargestVertexDistanceInMillimeters) {
   EXPECT_NEAR(read.vertex_colors[0].x(), 128 / 255.0, 1e-6);
   EXPECT_NEAR(read.vertex_colors[0].y(), 64 / 255.0, 1e-6);
   EXPECT_NEAR(read.vertex_colors[0].z(), 128 / 255.0, 1e-6);
-}
-
-TEST(BopDatasetTest, SeveralMaterialsShareOneAtlasTexture) {
-  testing::TempDir dir;
-  auto rng = testing::TestRng(6);
-  const cv::Mat texture = RandomImage(rng, 8, 16, CV_8UC3);
-  Mesh mesh = MakeTexturedBox({0, 0, 0}, {0.1f, 0.1f, 0.1f}, texture);
-  // Faces 0-1 (triangles 0-3) untextured red; the others tile the texture twice along u.
-  Material red;
-  red.base_color_factor = Eigen::Vector4f(1, 0, 0, 1);
-  mesh.materials.push_back(red);
-  for (int t = 0; t < 4; ++t) mesh.triangle_materials[t] = 1;
-  for (size_t v = 8; v < mesh.uvs.size(); ++v) mesh.uvs[v].x() *= 2;
-  {
-    BopWriter writer(dir.path(), "test");
-    writer.WriteModel(3, mesh);
-  }
-  const Mesh read = BopReader(dir.path()).ReadModel(3);
-  const cv::Mat& atlas = read.materials[0].base_color_bgr;
-  // The texture tiled twice, above a 4-pixel patch of red.
-  ASSERT_EQ(atlas.cols, 32);
-  ASSERT_EQ(atlas.rows, 12);
-  EXPECT_EQ(MaxAbsDifference(atlas(cv::Rect(0, 0, 16, 8)), texture), 0.0);
-  EXPECT_EQ(MaxAbsDifference(atlas(cv::Rect(16, 0, 16, 8)), texture), 0.0);
-  auto sample = [&](const Eigen::Vector2f& uv) {
-    return atlas.at<cv::Vec3b>(std::min(int(uv.y() * atlas.rows), atlas.rows - 1),
-                               std::min(int(uv.x() * atlas.cols), atlas.cols - 1));
-  };
-  for (size_t v = 0; v < 8; ++v) EXPECT_EQ(sample(read.uvs[v]), cv::Vec3b(0, 0, 255)) << v;
-  // Textured vertices map into the tiled band: u halves (two tiles), v scales to its 8 rows.
-  for (size_t v = 8; v < mesh.uvs.size(); ++v) {
-    EXPECT_NEAR(read.uvs[v].x(), mesh.uvs[v].x() / 2, 1e-6) << v;
-    EXPECT_NEAR(read.uvs[v].y() * atlas.rows, mesh.uvs[v].y() * texture.rows, 1e-4) << v;
-  }
-}
-
-// ---------------------------------------------------------------------------------------------
-// Visibility as bop_toolkit computes it.
-
-CameraIntrinsics TinyCamera() {
-  CameraIntrinsics camera;
-  camera.fx = camera.fy = 10;
-  camera.cx = 20;
-  camera.cy = 10;
-  camera.width_px = 41;
-  camera.height_px = 21;
-  return camera;
-}
-
-TEST(BopDatasetTest, OccluderOverHalfTheObjectGivesHalfVisible) {
-  const CameraIntrinsics camera = TinyCamera();
-  cv::Mat object(21, 41, CV_32F, cv::Scalar(0));
-  object(cv::Rect(10, 5, 10, 10)).setTo(1.0);
-  cv::Mat scene = object.clone();
-  scene.setTo(2.0, object == 0);                    // a wall behind
-  scene(cv::Rect(10, 5, 5, 10)).setTo(0.5);         // occluder over the left half
-  cv::Mat mask, mask_visib;
-  const BopGroundTruthInfo info = ComputeGroundTruthInfo(scene, object, camera, &mask, &mask_visib);
-  EXPECT_EQ(info.px_count_all, 100);
-  EXPECT_EQ(info.px_count_valid, 100);
-  EXPECT_EQ(info.px_count_visib, 50);
-  EXPECT_DOUBLE_EQ(info.visib_fract, 0.5);
-  EXPECT_EQ(info.bbox_obj, (std::array<int, 4>{10, 5, 9, 9}));  // w = max - min, as BOP
-  EXPECT_EQ(info.bbox_visib, (std::array<int, 4>{15, 5, 4, 9}));
-  EXPECT_EQ(cv::countNonZero(mask), 100);
-  EXPECT_EQ(cv::countNonZero(mask_visib), 50);
-  EXPECT_EQ(mask_visib.at<std::uint8_t>(5, 15), 255);
-  EXPECT_EQ(mask_visib.at<std::uint8_t>(5, 14), 0);
-}
-
-TEST(BopDatasetTest, MissingSceneDepthCountsAsVisibleButNotValid) {
-  const CameraIntrinsics camera = TinyCamera();
-  cv::Mat object(21, 41, CV_32F, cv::Scalar(0));
-  object(cv::Rect(10, 5, 10, 10)).setTo(1.0);
-  cv::Mat scene(21, 41, CV_32F, cv::Scalar(0.5));
-  scene(cv::Rect(10, 5, 10, 10)).setTo(0);  // no depth where the object is
-  scene.at<float>(5, 10) = 0.5f;            // except one occluded pixel
-  const BopGroundTruthInfo info = ComputeGroundTruthInfo(scene, object, camera, nullptr, nullptr);
-  EXPECT_EQ(info.px_count_all, 100);
-  EXPECT_EQ(info.px_count_valid, 1);
-  EXPECT_EQ(info.px_count_visib, 99);
-  EXPECT_DOUBLE_EQ(info.visib_fract, 0.99);
-  // And no depth map at all: everything visible.
-  EXPECT_EQ(ComputeGroundTruthInfo(cv::Mat(), object, camera, nullptr, nullptr).px_count_visib, 100);
-}
-
-TEST(BopDatasetTest, VisibilityTestsDistancesAlongTheRayWithFifteenMillimeters) {
-  const CameraIntrinsics camera = TinyCamera();
-  cv::Mat object(21, 41, CV_32F, cv::Scalar(0));
-  cv::Mat scene(21, 41, CV_32F, cv::Scalar(0));
-  // At the principal point distance = depth; at column 30 the ray is sqrt(2) longer than Z.
-  object.at<float>(10, 20) = object.at<float>(10, 30) = 1.0f;
-  scene.at<float>(10, 20) = scene.at<float>(10, 30) = 0.988f;  // 12 mm in Z
-  cv::Mat mask_visib;
-  BopGroundTruthInfo info = ComputeGroundTruthInfo(scene, object, camera, nullptr, &mask_visib);
-  EXPECT_EQ(mask_visib.at<std::uint8_t>(10, 20), 255);  // 12 mm <= 15 mm
-  EXPECT_EQ(mask_visib.at<std::uint8_t>(10, 30), 0);    // 12 * sqrt(2) = 17 mm > 15 mm
-  EXPECT_EQ(info.px_count_visib, 1);
-  // The threshold itself: 14.9 mm visible, 15.1 mm not (at the principal point).
-  object.at<float>(10, 30) = 0;
-  scene.at<float>(10, 20) = 1.0f - 0.0149f;
-  EXPECT_EQ(ComputeGroundTruthInfo(scene, object, camera, nullptr, nullptr).px_count_visib, 1);
-  scene.at<float>(10, 20) = 1.0f - 0.0151f;
-  info = ComputeGroundTruthInfo(scene, object, camera, nullptr, nullptr);
-  EXPECT_EQ(info.px_count_visib, 0);
-  // Nothing visible: both boxes stay -1, as calc_gt_info.py leaves them.
-  EXPECT_EQ(info.bbox_obj, (std::array<int, 4>{-1, -1, -1, -1}));
-  EXPECT_EQ(info.bbox_visib, (std::array<int, 4>{-1, -1, -1, -1}));
-  EXPECT_EQ(info.visib_fract, 0.0);
-}
-
-TEST(BopDatasetTest, TruncatedObjectCountsItsWholeSilhouetteOnALargerCanvas) {
-  const CameraIntrinsics camera = TinyCamera();
-  // bop_toolkit's canvas: 3x the frame, the frame at (width, height).
-  cv::Mat canvas(63, 123, CV_32F, cv::Scalar(0));
-  // 10 x 10 object whose left 4 columns are left of the image.
-  canvas(cv::Rect(41 - 4, 21 + 5, 10, 10)).setTo(1.0);
-  const cv::Mat scene(21, 41, CV_32F, cv::Scalar(0));
-  cv::Mat mask;
-  const BopGroundTruthInfo info =
-      ComputeGroundTruthInfo(scene, canvas, camera, &mask, nullptr, cv::Point(41, 21));
-  EXPECT_EQ(info.px_count_all, 100);
-  EXPECT_EQ(info.px_count_visib, 60);
-  EXPECT_DOUBLE_EQ(info.visib_fract, 0.6);
-  EXPECT_EQ(info.bbox_obj, (std::array<int, 4>{-4, 5, 9, 9}));
-  EXPECT_EQ(info.bbox_visib, (std::array<int, 4>{0, 5, 5, 9}));
-  EXPECT_EQ(cv::countNonZero(mask), 60);
-  // The same object as its tight box only (what the renderer hands over): the frame's origin
-  // lies inside the box, the box covers part of the frame, the rest of the frame has no object.
-  const cv::Mat box(10, 10, CV_32F, cv::Scalar(1.0));
-  cv::Mat box_mask;
-  const BopGroundTruthInfo from_box =
-      ComputeGroundTruthInfo(scene, box, camera, &box_mask, nullptr, cv::Point(4, -5));
-  EXPECT_EQ(from_box.px_count_all, 100);
-  EXPECT_EQ(from_box.px_count_visib, 60);
-  EXPECT_EQ(from_box.bbox_obj, info.bbox_obj);
-  EXPECT_EQ(from_box.bbox_visib, info.bbox_visib);
-  EXPECT_EQ(cv::countNonZero(box_mask != mask), 0);
-  // No silhouette at all: an empty render.
-  EXPECT_EQ(ComputeGroundTruthInfo(scene, cv::Mat(), camera, nullptr, nullptr).px_count_all, 0);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -24,3 +24,4 @@ posebench_add_library(core_io
 posebench_add_test(core/mesh_io_test SOURCES mesh_io_test.cc LIBS posebench_assimp posebench::core_io)
 posebench_add_test(core/glb_writer_test SOURCES glb_writer_test.cc
   LIBS posebench::core_io nlohmann_json::nlohmann_json)
+posebench_add_test(core/ply_test SOURCES ply_test.cc LIBS posebench::core_io opencv_imgcodecs)
