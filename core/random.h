@@ -5,9 +5,11 @@
 // the project goes through these, seeded from (global seed, scene index, frame index, purpose).
 
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <numbers>
 #include <random>
+#include <vector>
 
 #include <Eigen/Geometry>
 
@@ -38,6 +40,21 @@ inline double Uniform01(std::mt19937_64& rng) {
 // Uniform in [low, high).
 inline double UniformIn(std::mt19937_64& rng, double low, double high) {
   return low + (high - low) * Uniform01(rng);
+}
+
+// Uniform integer in [low, high], low <= high: one draw modulo the range's size (the bias is
+// below 2^-40 for ranges of up to 2^24 values).
+inline int UniformInt(std::mt19937_64& rng, int low, int high) {
+  return low + static_cast<int>(rng() % static_cast<std::uint64_t>(high - low + 1));
+}
+
+// True with probability p (one draw).
+inline bool Chance(std::mt19937_64& rng, double p) { return Uniform01(rng) < p; }
+
+// A uniformly chosen element of a non-empty vector (one draw).
+template <typename T>
+const T& Pick(std::mt19937_64& rng, const std::vector<T>& items) {
+  return items[static_cast<std::size_t>(UniformInt(rng, 0, static_cast<int>(items.size()) - 1))];
 }
 
 // Standard normal (Box-Muller, one of the pair).

@@ -33,34 +33,14 @@ constexpr int kMaxTextureSizePx = 8192;
 constexpr char kObjectsJson[] = "objects.json";
 
 // ---------------------------------------------------------------------------------------------
-// Randomness: raw mt19937_64 output only, turned into numbers here, so every standard library
-// gives the same objects.
-
+// Randomness: raw mt19937_64 output only, turned into numbers by core/random.h, so every
+// standard library gives the same objects.
 
 std::uint64_t ObjectSeed(std::uint64_t set_seed, int index) {
   return Mix64(Mix64(set_seed) ^
                     (0xD1B54A32D192ED03ull * (static_cast<std::uint64_t>(index) + 1)));
 }
 
-class Random {
- public:
-  explicit Random(std::uint64_t seed) : engine_(seed) {}
-  // Uniform in [0, 1) from the top 53 bits.
-  double Unit() { return static_cast<double>(engine_() >> 11) * 0x1.0p-53; }
-  double Uniform(double lo, double hi) { return lo + (hi - lo) * Unit(); }
-  // Uniform integer in [lo, hi]; the modulo bias is below 2^-40 for the ranges used here.
-  int Int(int lo, int hi) {
-    return lo + static_cast<int>(engine_() % static_cast<std::uint64_t>(hi - lo + 1));
-  }
-  bool Chance(double p) { return Unit() < p; }
-  template <typename T>
-  const T& Pick(const std::vector<T>& items) {
-    return items[static_cast<size_t>(Int(0, static_cast<int>(items.size()) - 1))];
-  }
-
- private:
-  std::mt19937_64 engine_;
-};
 
 // ---------------------------------------------------------------------------------------------
 // Mesh assembly.
@@ -571,11 +551,11 @@ const std::vector<int> kFonts = {cv::FONT_HERSHEY_SIMPLEX,        cv::FONT_HERSH
                                  cv::FONT_HERSHEY_TRIPLEX,        cv::FONT_HERSHEY_COMPLEX_SMALL,
                                  cv::FONT_HERSHEY_SCRIPT_SIMPLEX, cv::FONT_HERSHEY_SCRIPT_COMPLEX};
 
-std::string MadeUpWord(Random& rng) {
+std::string MadeUpWord(std::mt19937_64& rng) {
   std::string word;
-  const int syllables = rng.Int(2, 4);
-  for (int i = 0; i < syllables; ++i) word += rng.Pick(kSyllables);
-  if (rng.Chance(0.5)) {
+  const int syllables = UniformInt(rng, 2, 4);
+  for (int i = 0; i < syllables; ++i) word += Pick(rng, kSyllables);
+  if (Chance(rng, 0.5)) {
     for (char& c : word) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
   } else {
     word[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(word[0])));
@@ -583,29 +563,29 @@ std::string MadeUpWord(Random& rng) {
   return word;
 }
 
-std::string Digits(Random& rng, int count) {
+std::string Digits(std::mt19937_64& rng, int count) {
   std::string s;
-  for (int i = 0; i < count; ++i) s += static_cast<char>('0' + rng.Int(0, 9));
+  for (int i = 0; i < count; ++i) s += static_cast<char>('0' + UniformInt(rng, 0, 9));
   return s;
 }
 
-std::string RandomText(Random& rng) {
-  switch (rng.Int(0, 7)) {
+std::string RandomText(std::mt19937_64& rng) {
+  switch (UniformInt(rng, 0, 7)) {
     case 0:
-      return rng.Pick(kWords);
+      return Pick(rng, kWords);
     case 1:
       return MadeUpWord(rng) + " " + MadeUpWord(rng);
     case 2:
-      return "NET WT " + std::to_string(rng.Int(1, 99)) + " OZ (" + Digits(rng, 3) + " g)";
+      return "NET WT " + std::to_string(UniformInt(rng, 1, 99)) + " OZ (" + Digits(rng, 3) + " g)";
     case 3:
-      return std::to_string(rng.Int(1, 19)) + "." + Digits(rng, 2);
+      return std::to_string(UniformInt(rng, 1, 19)) + "." + Digits(rng, 2);
     case 4:
       return "No. " + Digits(rng, 5);
     case 5:
-      return "EXP 20" + Digits(rng, 2) + "-0" + std::to_string(rng.Int(1, 9)) + "-" +
+      return "EXP 20" + Digits(rng, 2) + "-0" + std::to_string(UniformInt(rng, 1, 9)) + "-" +
              Digits(rng, 2);
     case 6:
-      return std::to_string(rng.Int(1, 99)) + "% " + rng.Pick(kWords);
+      return std::to_string(UniformInt(rng, 1, 99)) + "% " + Pick(rng, kWords);
     default:
       return MadeUpWord(rng);
   }
@@ -613,7 +593,7 @@ std::string RandomText(Random& rng) {
 
 class LabelPainter {
  public:
-  LabelPainter(Random& rng, const std::vector<cv::Scalar>& palette)
+  LabelPainter(std::mt19937_64& rng, const std::vector<cv::Scalar>& palette)
       : rng_(rng), palette_(palette) {}
 
   // canvas: the padded region; inner: the region its UVs cover, in canvas coordinates.
@@ -622,18 +602,20 @@ class LabelPainter {
     canvas_ = canvas;
     inner_ = inner;
     wrap_ = wrap_u;
-    background_ = rng_.Pick(palette_);
+    background_ = Pick(rng_, palette_);
     canvas_.setTo(background_);
     const int w = inner.width, h = inner.height;
     // A few background bands: long straight edges, and large areas of a second color.
-    const int bands = rng_.Int(0, 3);
+    const int bands = UniformInt(rng_, 0, 3);
     for (int i = 0; i < bands; ++i) {
-      const cv::Scalar color = rng_.Pick(palette_);
-      if (rng_.Chance(0.6)) {
-        const int y0 = rng_.Int(0, std::max(0, h - 1)), bh = rng_.Int(2, std::max(3, h / 4));
+      const cv::Scalar color = Pick(rng_, palette_);
+      if (Chance(rng_, 0.6)) {
+        const int y0 = UniformInt(rng_, 0, std::max(0, h - 1)),
+                  bh = UniformInt(rng_, 2, std::max(3, h / 4));
         Rect(cv::Rect(-w, y0, 3 * w, bh), color, -1);
       } else {
-        const int x0 = rng_.Int(0, std::max(0, w - 1)), bw = rng_.Int(2, std::max(3, w / 4));
+        const int x0 = UniformInt(rng_, 0, std::max(0, w - 1)),
+                  bw = UniformInt(rng_, 2, std::max(3, w / 4));
         Rect(cv::Rect(x0, -h, bw, 3 * h), color, -1);
       }
     }
@@ -645,15 +627,15 @@ class LabelPainter {
 
  private:
   cv::Scalar Contrasting() {
-    cv::Scalar color = rng_.Pick(palette_);
+    cv::Scalar color = Pick(rng_, palette_);
     for (int tries = 0; tries < 8 && std::abs(Luma(color) - Luma(background_)) < 70; ++tries)
-      color = rng_.Pick(palette_);
+      color = Pick(rng_, palette_);
     if (std::abs(Luma(color) - Luma(background_)) < 70)
       color = Luma(background_) > 128 ? cv::Scalar(20, 20, 20) : cv::Scalar(245, 245, 245);
     return color;
   }
   cv::Point RandomPoint() {
-    return cv::Point(rng_.Int(0, inner_.width - 1), rng_.Int(0, inner_.height - 1));
+    return cv::Point(UniformInt(rng_, 0, inner_.width - 1), UniformInt(rng_, 0, inner_.height - 1));
   }
   int MaxExtent() const { return std::max(4, std::min(inner_.width, inner_.height)); }
 
@@ -685,32 +667,33 @@ class LabelPainter {
   }
 
   void Item() {
-    const int kind = rng_.Int(0, 99);
+    const int kind = UniformInt(rng_, 0, 99);
     const cv::Scalar color = Contrasting();
     const cv::Point p = RandomPoint();
     const int m = MaxExtent();
     if (kind < 34) {  // text of many sizes and fonts
       const std::string text = RandomText(rng_);
-      const int font = rng_.Pick(kFonts) | (rng_.Chance(0.2) ? cv::FONT_ITALIC : 0);
-      const int height = rng_.Int(8, std::max(9, std::min(70, m / 3)));
-      Text(text, p, font, ScaleFor(text, font, height), color, height > 30 ? rng_.Int(1, 3) : 1);
+      const int font = Pick(rng_, kFonts) | (Chance(rng_, 0.2) ? cv::FONT_ITALIC : 0);
+      const int height = UniformInt(rng_, 8, std::max(9, std::min(70, m / 3)));
+      Text(text, p, font, ScaleFor(text, font, height), color,
+           height > 30 ? UniformInt(rng_, 1, 3) : 1);
     } else if (kind < 44) {  // a block of small print
-      const int rows = rng_.Int(2, 6), height = rng_.Int(7, 11);
+      const int rows = UniformInt(rng_, 2, 6), height = UniformInt(rng_, 7, 11);
       for (int r = 0; r < rows; ++r) {
         std::string line = MadeUpWord(rng_);
-        for (int k = rng_.Int(1, 4); k > 0; --k)
-          line += (rng_.Chance(0.3) ? ", " + Digits(rng_, 2) + "%" : " ") + MadeUpWord(rng_);
+        for (int k = UniformInt(rng_, 1, 4); k > 0; --k)
+          line += (Chance(rng_, 0.3) ? ", " + Digits(rng_, 2) + "%" : " ") + MadeUpWord(rng_);
         Text(line, p + cv::Point(0, r * (height + 4)), cv::FONT_HERSHEY_SIMPLEX,
              ScaleFor(line, cv::FONT_HERSHEY_SIMPLEX, height), color, 1);
       }
     } else if (kind < 50) {  // barcode with digits
-      const int height = rng_.Int(16, std::max(17, std::min(60, m / 2)));
+      const int height = UniformInt(rng_, 16, std::max(17, std::min(60, m / 2)));
       const cv::Scalar ink(15, 15, 15), paper(250, 250, 250);
       int x = 0;
-      const int bars = rng_.Int(20, 40);
+      const int bars = UniformInt(rng_, 20, 40);
       std::vector<std::pair<int, int>> runs;
       for (int i = 0; i < bars; ++i) {
-        const int bar = rng_.Int(1, 4), space = rng_.Int(1, 3);
+        const int bar = UniformInt(rng_, 1, 4), space = UniformInt(rng_, 1, 3);
         runs.push_back({x, bar});
         x += bar + space;
       }
@@ -721,32 +704,35 @@ class LabelPainter {
            ScaleFor(digits, cv::FONT_HERSHEY_PLAIN, 8), ink, 1);
     } else if (kind < 62) {  // rectangles, filled or outlined
       const cv::Rect rect(
-          p, cv::Size(rng_.Int(6, std::max(7, m / 3)), rng_.Int(6, std::max(7, m / 3))));
-      Rect(rect, color, rng_.Chance(0.6) ? -1 : rng_.Int(1, 4));
+          p, cv::Size(UniformInt(rng_, 6, std::max(7, m / 3)),
+                      UniformInt(rng_, 6, std::max(7, m / 3))));
+      Rect(rect, color, Chance(rng_, 0.6) ? -1 : UniformInt(rng_, 1, 4));
     } else if (kind < 68) {  // checker patch
-      const int cell = rng_.Int(3, 10), n = rng_.Int(3, 6);
+      const int cell = UniformInt(rng_, 3, 10), n = UniformInt(rng_, 3, 6);
       const cv::Scalar other = Contrasting();
       for (int r = 0; r < n; ++r)
         for (int c = 0; c < n; ++c)
           Rect(cv::Rect(p.x + c * cell, p.y + r * cell, cell, cell), (r + c) % 2 ? color : other,
                -1);
     } else if (kind < 84) {  // blobs: discs and ellipses
-      const int radius = rng_.Int(3, std::max(4, std::min(50, m / 4)));
-      if (rng_.Chance(0.5)) {
+      const int radius = UniformInt(rng_, 3, std::max(4, std::min(50, m / 4)));
+      if (Chance(rng_, 0.5)) {
         Wrapped([&](cv::Point o) { cv::circle(canvas_, p + o, radius, color, -1, cv::LINE_8); });
       } else {
-        const cv::Size axes(radius, std::max(2, static_cast<int>(radius * rng_.Uniform(0.3, 1.0))));
-        const double angle = rng_.Uniform(0, 180);
+        const cv::Size axes(radius,
+                            std::max(2, static_cast<int>(radius * UniformIn(rng_, 0.3, 1.0))));
+        const double angle = UniformIn(rng_, 0, 180);
         Wrapped([&](cv::Point o) {
           cv::ellipse(canvas_, p + o, axes, angle, 0, 360, color, -1, cv::LINE_8);
         });
       }
     } else if (kind < 92) {  // irregular polygons: stars and shards
-      const int corners = rng_.Int(3, 9), radius = rng_.Int(5, std::max(6, std::min(60, m / 3)));
+      const int corners = UniformInt(rng_, 3, 9),
+                radius = UniformInt(rng_, 5, std::max(6, std::min(60, m / 3)));
       std::vector<cv::Point> polygon;
       for (int i = 0; i < corners; ++i) {
-        const double a = 2 * kPi * (i + rng_.Uniform(0, 0.7)) / corners;
-        const double rr = radius * rng_.Uniform(0.3, 1.0);
+        const double a = 2 * kPi * (i + UniformIn(rng_, 0, 0.7)) / corners;
+        const double rr = radius * UniformIn(rng_, 0.3, 1.0);
         polygon.emplace_back(p.x + static_cast<int>(rr * std::cos(a)),
                              p.y + static_cast<int>(rr * std::sin(a)));
       }
@@ -757,9 +743,10 @@ class LabelPainter {
       });
     } else {  // lines and zigzags
       std::vector<cv::Point> line = {p};
-      for (int k = rng_.Int(1, 4); k > 0; --k)
-        line.push_back(line.back() + cv::Point(rng_.Int(-m / 3, m / 3), rng_.Int(-m / 3, m / 3)));
-      const int thickness = rng_.Int(1, 4);
+      for (int k = UniformInt(rng_, 1, 4); k > 0; --k)
+        line.push_back(line.back() + cv::Point(UniformInt(rng_, -m / 3, m / 3),
+                                               UniformInt(rng_, -m / 3, m / 3)));
+      const int thickness = UniformInt(rng_, 1, 4);
       Wrapped([&](cv::Point o) {
         std::vector<cv::Point> shifted = line;
         for (auto& q : shifted) q += o;
@@ -770,14 +757,14 @@ class LabelPainter {
 
   // The product name, large, on a plate of a contrasting color.
   void Brand(const std::string& brand) {
-    const int font = rng_.Chance(0.5) ? cv::FONT_HERSHEY_TRIPLEX : cv::FONT_HERSHEY_DUPLEX;
+    const int font = Chance(rng_, 0.5) ? cv::FONT_HERSHEY_TRIPLEX : cv::FONT_HERSHEY_DUPLEX;
     const int w = inner_.width, h = inner_.height;
     int baseline = 0;
     const cv::Size unit = cv::getTextSize(brand, font, 1.0, 2, &baseline);
     const double scale = std::min(0.8 * w / unit.width, 0.18 * h / unit.height);
     const cv::Size size =
         cv::getTextSize(brand, font, scale, std::max(1, static_cast<int>(2 * scale)), &baseline);
-    const cv::Point org((w - size.width) / 2, static_cast<int>(h * rng_.Uniform(0.3, 0.5)));
+    const cv::Point org((w - size.width) / 2, static_cast<int>(h * UniformIn(rng_, 0.3, 0.5)));
     const cv::Scalar plate = Contrasting();
     Rect(cv::Rect(org.x - size.height / 3, org.y - size.height - size.height / 3,
                   size.width + 2 * (size.height / 3),
@@ -789,7 +776,7 @@ class LabelPainter {
     Text(brand, org, font, scale, ink, std::max(1, static_cast<int>(2 * scale)));
   }
 
-  Random& rng_;
+  std::mt19937_64& rng_;
   const std::vector<cv::Scalar>& palette_;
   cv::Mat canvas_;
   cv::Rect inner_;
@@ -797,14 +784,14 @@ class LabelPainter {
   cv::Scalar background_;
 };
 
-std::vector<cv::Scalar> MakePalette(Random& rng) {
-  const double hue = rng.Uniform(0, 360);
+std::vector<cv::Scalar> MakePalette(std::mt19937_64& rng) {
+  const double hue = UniformIn(rng, 0, 360);
   std::vector<cv::Scalar> palette;
   // Related hues plus one complementary color, light and dark, and near-white and near-black.
   for (int i = 0; i < 4; ++i)
-    palette.push_back(HsvToBgr(hue + 35 * i + rng.Uniform(-10, 10), rng.Uniform(0.4, 0.95),
-                               rng.Uniform(0.35, 1.0)));
-  palette.push_back(HsvToBgr(hue + 180, rng.Uniform(0.5, 1.0), rng.Uniform(0.6, 1.0)));
+    palette.push_back(HsvToBgr(hue + 35 * i + UniformIn(rng, -10, 10), UniformIn(rng, 0.4, 0.95),
+                               UniformIn(rng, 0.35, 1.0)));
+  palette.push_back(HsvToBgr(hue + 180, UniformIn(rng, 0.5, 1.0), UniformIn(rng, 0.6, 1.0)));
   palette.push_back(cv::Scalar(235, 240, 242));
   palette.push_back(cv::Scalar(25, 22, 20));
   return palette;
@@ -881,7 +868,7 @@ ObjectSpec MakeObjectSpec(std::uint64_t set_seed, int index) {
   std::snprintf(name, sizeof(name), "obj_%02d_%s", index + 1, ObjectKindName(spec.kind).c_str());
   spec.name = name;
   spec.file = spec.name + ".glb";
-  Random rng(Mix64(spec.seed ^ 0x5348415045ull));  // the shape stream ("SHAPE")
+  std::mt19937_64 rng(Mix64(spec.seed ^ 0x5348415045ull));  // the shape stream ("SHAPE")
   // The first round through the kinds takes the first variant, the second the other one, and so
   // on, so that ten objects hold every variant.
   const bool first_variant = (index / 5) % 2 == 0;
@@ -889,58 +876,58 @@ ObjectSpec MakeObjectSpec(std::uint64_t set_seed, int index) {
     case ObjectKind::kBox:
       if (first_variant) {
         spec.variant = "cereal";
-        spec.width_m = rng.Uniform(0.19, 0.25);
-        spec.depth_m = rng.Uniform(0.055, 0.085);
-        spec.height_m = rng.Uniform(0.26, 0.30);
+        spec.width_m = UniformIn(rng, 0.19, 0.25);
+        spec.depth_m = UniformIn(rng, 0.055, 0.085);
+        spec.height_m = UniformIn(rng, 0.26, 0.30);
       } else {
         spec.variant = "tea";
-        spec.width_m = rng.Uniform(0.12, 0.17);
-        spec.depth_m = rng.Uniform(0.06, 0.08);
-        spec.height_m = rng.Uniform(0.06, 0.08);
+        spec.width_m = UniformIn(rng, 0.12, 0.17);
+        spec.depth_m = UniformIn(rng, 0.06, 0.08);
+        spec.height_m = UniformIn(rng, 0.06, 0.08);
       }
       break;
     case ObjectKind::kCan:
       if (first_variant) {
         spec.variant = "soda";
-        spec.radius_m = rng.Uniform(0.032, 0.034);
-        spec.height_m = rng.Uniform(0.115, 0.125);
+        spec.radius_m = UniformIn(rng, 0.032, 0.034);
+        spec.height_m = UniformIn(rng, 0.115, 0.125);
       } else {
         spec.variant = "soup";
-        spec.radius_m = rng.Uniform(0.037, 0.043);
-        spec.height_m = rng.Uniform(0.095, 0.11);
+        spec.radius_m = UniformIn(rng, 0.037, 0.043);
+        spec.height_m = UniformIn(rng, 0.095, 0.11);
       }
       break;
     case ObjectKind::kBottle:
       if (first_variant) {
         spec.variant = "slim";
-        spec.radius_m = rng.Uniform(0.028, 0.034);
-        spec.height_m = rng.Uniform(0.21, 0.27);
-        spec.neck_radius_m = rng.Uniform(0.011, 0.0135);
+        spec.radius_m = UniformIn(rng, 0.028, 0.034);
+        spec.height_m = UniformIn(rng, 0.21, 0.27);
+        spec.neck_radius_m = UniformIn(rng, 0.011, 0.0135);
       } else {
         spec.variant = "wide";
-        spec.radius_m = rng.Uniform(0.038, 0.045);
-        spec.height_m = rng.Uniform(0.17, 0.22);
-        spec.neck_radius_m = rng.Uniform(0.014, 0.018);
+        spec.radius_m = UniformIn(rng, 0.038, 0.045);
+        spec.height_m = UniformIn(rng, 0.17, 0.22);
+        spec.neck_radius_m = UniformIn(rng, 0.014, 0.018);
       }
       break;
     case ObjectKind::kJar:
       if (first_variant) {
         spec.variant = "jam";
-        spec.radius_m = rng.Uniform(0.035, 0.042);
-        spec.height_m = rng.Uniform(0.09, 0.12);
+        spec.radius_m = UniformIn(rng, 0.035, 0.042);
+        spec.height_m = UniformIn(rng, 0.09, 0.12);
       } else {
         spec.variant = "tall";
-        spec.radius_m = rng.Uniform(0.04, 0.05);
-        spec.height_m = rng.Uniform(0.12, 0.15);
+        spec.radius_m = UniformIn(rng, 0.04, 0.05);
+        spec.height_m = UniformIn(rng, 0.12, 0.15);
       }
-      spec.neck_radius_m = spec.radius_m * rng.Uniform(0.8, 0.88);
+      spec.neck_radius_m = spec.radius_m * UniformIn(rng, 0.8, 0.88);
       break;
     case ObjectKind::kMug:
       spec.variant = first_variant ? "mug" : "cup";
-      spec.radius_m = first_variant ? rng.Uniform(0.038, 0.045) : rng.Uniform(0.036, 0.04);
-      spec.height_m = first_variant ? rng.Uniform(0.085, 0.105) : rng.Uniform(0.07, 0.08);
-      spec.wall_m = rng.Uniform(0.004, 0.006);
-      spec.handle_reach_m = rng.Uniform(0.025, 0.035);
+      spec.radius_m = first_variant ? UniformIn(rng, 0.038, 0.045) : UniformIn(rng, 0.036, 0.04);
+      spec.height_m = first_variant ? UniformIn(rng, 0.085, 0.105) : UniformIn(rng, 0.07, 0.08);
+      spec.wall_m = UniformIn(rng, 0.004, 0.006);
+      spec.handle_reach_m = UniformIn(rng, 0.025, 0.035);
       break;
   }
   return spec;
@@ -971,7 +958,7 @@ Mesh MakeObjectMesh(const ObjectSpec& spec, int texture_size_px) {
   }
 
   const Atlas atlas = LayoutAtlas(parts, texture_size_px);
-  Random rng(Mix64(spec.seed ^ 0x5445585455ull));  // the texture stream ("TEXTU")
+  std::mt19937_64 rng(Mix64(spec.seed ^ 0x5445585455ull));  // the texture stream ("TEXTU")
   const std::vector<cv::Scalar> palette = MakePalette(rng);
   std::string brand = MadeUpWord(rng);
   for (char& c : brand) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
