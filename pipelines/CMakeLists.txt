@@ -1,7 +1,8 @@
 # posebench::pipelines: the jobs, each a typed function with an options struct that the CLI
 # (tools/), the tests and later the Python module call alike. Uses everything below it: core/,
 # sim/, recognizer/, eval/.
-#   datagen/     turntable, single-frame render, settled scenes, occlusion sweep, make-scene
+#   datagen/     turntable, single-frame render, settled scenes, occlusion sweep, make-scene,
+#                make-objects
 #   recognize/   train, recognize, compare-models, vocab (and dataset_frames: what they share)
 #   evaluate/    posebench evaluate (metrics.json, plots, overlays, report.html)
 #   suites/      posebench run SUITE.json (suite_file: reading it) and its pass/fail gate
@@ -15,6 +16,7 @@ posebench_add_library(pipelines
     datagen/scene_generator.cc
     datagen/occlusion_sweep.cc
     datagen/make_scene.cc
+    datagen/make_objects.cc
     recognize/dataset_frames.cc
     recognize/train.cc
     recognize/recognize.cc
@@ -64,6 +66,8 @@ posebench_add_test(pipelines/scene_generator_test SOURCES datagen/scene_generato
   LIBS posebench::pipelines)
 posebench_add_test(pipelines/make_scene_test SOURCES datagen/make_scene_test.cc
   LIBS posebench::pipelines)
+posebench_add_test(pipelines/make_objects_test SOURCES datagen/make_objects_test.cc
+  LIBS posebench::pipelines opencv_features2d opencv_imgproc nlohmann_json::nlohmann_json)
 posebench_add_test(pipelines/occlusion_sweep_test SOURCES datagen/occlusion_sweep_test.cc
   LIBS posebench::pipelines)
 posebench_add_test(pipelines/render_benchmark_test SOURCES benchmarks/render_benchmark_test.cc

@@ -8,6 +8,8 @@ posebench_add_library(sim
     sensor/render_world.cc
     sensor/sensor_model.cc
     physics/bullet_world.cc
+    shapes/label_texture.cc
+    shapes/procedural_meshes.cc
     shapes/procedural_objects.cc
     shapes/primitives.cc
     scene/camera_rig.cc
@@ -36,7 +38,7 @@ set_property(SOURCE scene/scene_file.cc APPEND PROPERTY COMPILE_DEFINITIONS
 posebench_add_test(sim/render_world_test SOURCES sensor/render_world_test.cc LIBS posebench::sim)
 posebench_add_test(sim/sensor_model_test SOURCES sensor/sensor_model_test.cc LIBS posebench::sim)
 posebench_add_test(sim/procedural_objects_test SOURCES shapes/procedural_objects_test.cc
-  LIBS posebench::sim opencv_features2d opencv_imgproc nlohmann_json::nlohmann_json)
+  LIBS posebench::sim)
 posebench_add_test(sim/camera_rig_test SOURCES scene/camera_rig_test.cc LIBS posebench::sim)
 posebench_add_test(sim/scene_file_test SOURCES scene/scene_file_test.cc LIBS posebench::sim)
 posebench_add_test(sim/bullet_world_test SOURCES physics/bullet_world_test.cc LIBS posebench::sim)

@@ -10,7 +10,7 @@
 
 #include "core/camera.h"
 #include "pipelines/datagen/make_scene.h"
-#include "sim/shapes/procedural_objects.h"
+#include "pipelines/datagen/make_objects.h"
 #include "pipelines/datagen/occlusion_sweep.h"
 #include "pipelines/datagen/scene_generator.h"
 #include "pipelines/datagen/turntable.h"

@@ -2,7 +2,8 @@
 // The procedural household object set (`posebench make-objects`): boxes (cereal and tea boxes),
 // cans, bottles and jars (lathe profiles with a neck or a lid) and mugs (open, with a handle),
 // in realistic sizes, with dense printed-label textures (text, barcodes, corners, blobs) so that
-// SIFT finds hundreds of keypoints on each.
+// SIFT finds hundreds of keypoints on each. The meshes are made here; `posebench make-objects`
+// writes them as files (pipelines/datagen/make_objects.h).
 //
 // Frame of every object (as BOP models): meters, origin at the bounding-box center, Z up. Lathe
 // objects have their axis along Z (the mug's axis is offset along -X by the handle); a box's
@@ -15,13 +16,16 @@
 #include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
-#include <filesystem>
 #include <string>
 #include <vector>
 
 #include "core/mesh.h"
 
 namespace posebench::sim {
+
+// The range of texture_size_px of MakeObjectMesh, pixels.
+constexpr int kMinObjectTextureSizePx = 64;
+constexpr int kMaxObjectTextureSizePx = 8192;
 
 enum class ObjectKind { kBox, kCan, kBottle, kJar, kMug };
 
@@ -46,7 +50,8 @@ struct ObjectSpec {
   double wall_m = 0;          // mug: wall thickness
   double handle_reach_m = 0;  // mug: how far the handle stands out of the body
 
-  // Filled by MakeObjects from the generated mesh (zero / empty from MakeObjectSpec).
+  // Filled by MakeObjects (make_objects.h) from the generated mesh (zero / empty from
+  // MakeObjectSpec).
   std::string file;                                  // "obj_01_box.glb", relative to out_dir
   Eigen::Vector3d size_m = Eigen::Vector3d::Zero();  // bounding-box extents
   double diameter_m = 0;                             // largest vertex distance (BOP's diameter)
@@ -57,32 +62,9 @@ struct ObjectSpec {
 ObjectSpec MakeObjectSpec(std::uint64_t set_seed, int index);
 
 // The textured mesh of an object, without touching the disk: one material whose texture is an
-// atlas with the longer side texture_size_px. Closed surfaces wound counter-clockwise seen from
-// outside, smooth normals on curved parts and split vertices at creases.
+// atlas with the longer side texture_size_px (kMinObjectTextureSizePx..kMaxObjectTextureSizePx).
+// Closed surfaces wound counter-clockwise seen from outside, smooth normals on curved parts and
+// split vertices at creases.
 Mesh MakeObjectMesh(const ObjectSpec& spec, int texture_size_px);
-
-struct MakeObjectsOptions {
-  // Number of objects, at least 1.
-  int count = 10;
-  // Seed of the set; object i depends only on (seed, i).
-  std::uint64_t seed = 0;
-  // Output folder; created when missing. Must be empty unless overwrite is set.
-  std::filesystem::path out_dir;
-  // Allow a non-empty out_dir: replaces objects.json and the obj_*.glb files (stale ones of an
-  // earlier, larger set included) and leftover temporaries, and leaves every other file (a README)
-  // alone.
-  bool overwrite = false;
-  // Longer side of each texture atlas, pixels (64..8192). 1024 keeps the default set near 1.5 MB.
-  int texture_size_px = 1024;
-
-  // Throws InputError("--count: ...", "--texture-size: ...", "--out: ...") on bad values.
-  void Check() const;
-};
-
-// Writes obj_XX_<kind>.glb for each object and objects.json (names, kinds, files, sizes,
-// diameters, triangle counts, seeds) into out_dir, each through a temporary name. Throws
-// InputError, writing nothing, when the options are bad, out_dir is not a folder, is not empty
-// without overwrite or cannot be created.
-std::vector<ObjectSpec> MakeObjects(const MakeObjectsOptions& options);
 
 }  // namespace posebench::sim
