@@ -12,6 +12,7 @@ posebench_add_library(sim
     shapes/procedural_meshes.cc
     shapes/procedural_objects.cc
     shapes/primitives.cc
+    shapes/textures.cc
     scene/camera_rig.cc
     scene/scene_file.cc
   PUBLIC_LIBS

@@ -17,6 +17,7 @@
 #include "sim/sensor/sensor_model.h"
 #include "sim/scene/camera_rig.h"
 #include "sim/shapes/primitives.h"
+#include "sim/shapes/textures.h"
 
 namespace posebench::sim {
 namespace {

@@ -22,6 +22,7 @@
 #include "pipelines/datagen/bop_frames.h"
 #include "sim/sensor/render_world.h"
 #include "sim/sensor/sensor_model.h"
+#include "sim/shapes/textures.h"
 
 namespace posebench::sim {
 namespace {
@@ -86,10 +87,9 @@ void ApplySupportTexture(const std::string& texture, Mesh& mesh) {
   if (texture == "plain") {
     image = cv::Mat(8, 8, CV_8UC3, cv::Scalar(170, 175, 180));
   } else if (texture == "checker") {
-    image = cv::Mat(kSupportTexturePx, kSupportTexturePx, CV_8UC3);
-    for (int y = 0; y < image.rows; ++y)
-      for (int x = 0; x < image.cols; ++x)
-        image.at<cv::Vec3b>(y, x) = ((x / 64 + y / 64) % 2) ? cv::Vec3b(60, 60, 60) : cv::Vec3b(210, 210, 210);
+    // 64-pixel cells, light in the top-left one.
+    image = MakeCheckerTexture(kSupportTexturePx, kSupportTexturePx / 64, cv::Vec3b(210, 210, 210),
+                               cv::Vec3b(60, 60, 60));
   } else {
     image = cv::imread(texture, cv::IMREAD_COLOR);
     if (image.empty()) throw InputError(texture, "table texture cannot be decoded as an image");

@@ -33,6 +33,7 @@
 #include "sim/sensor/sensor_model.h"
 #include "sim/scene/camera_rig.h"
 #include "sim/shapes/primitives.h"
+#include "sim/shapes/textures.h"
 
 namespace posebench::sim {
 namespace {
@@ -46,36 +47,12 @@ constexpr double kMmPerM = 1000.0;
 constexpr int kFramesPerBatch = 24;
 constexpr float kTurntableSideM = 0.6f;      // the square turntable plate
 constexpr double kTurntableThicknessM = 0.02;  // its top above the room's table (background)
-constexpr int kTextureSizePx = 512;
 constexpr int kClutterCount = 6;
 
 std::string FormatNumber(double value) {
   std::ostringstream text;
   text << value;
   return text.str();
-}
-
-// A wood-like texture with printed blobs, so that the table itself has features.
-cv::Mat MakeTableTexture(std::uint64_t seed, cv::Vec3b base_bgr) {
-  std::mt19937_64 rng(seed);
-  cv::Mat texture(kTextureSizePx, kTextureSizePx, CV_8UC3);
-  const double phase = Uniform01(rng) * 6.28;
-  for (int y = 0; y < texture.rows; ++y) {
-    auto* row = texture.ptr<cv::Vec3b>(y);
-    for (int x = 0; x < texture.cols; ++x) {
-      const double grain = 0.85 + 0.15 * std::sin(0.09 * y + 0.8 * std::sin(0.013 * x + phase));
-      const double speck = 0.9 + 0.1 * Uniform01(rng);
-      for (int c = 0; c < 3; ++c)
-        row[x][c] = cv::saturate_cast<std::uint8_t>(base_bgr[c] * grain * speck);
-    }
-  }
-  for (int i = 0; i < 40; ++i) {
-    const cv::Point center(int(Uniform01(rng) * kTextureSizePx), int(Uniform01(rng) * kTextureSizePx));
-    const int radius = 4 + int(Uniform01(rng) * 18);
-    const cv::Scalar color(Uniform01(rng) * 255, Uniform01(rng) * 255, Uniform01(rng) * 255);
-    cv::circle(texture, center, radius, color, Uniform01(rng) < 0.5 ? -1 : 2, cv::LINE_8);
-  }
-  return texture;
 }
 
 struct SceneryObject {

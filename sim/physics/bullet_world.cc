@@ -18,10 +18,10 @@
 #include <utility>
 
 #include <Eigen/Eigenvalues>
-#include <opencv2/core.hpp>
 
 #include "core/error.h"
 #include "core/random.h"
+#include "sim/shapes/textures.h"
 
 namespace posebench::sim {
 
@@ -794,25 +794,6 @@ std::vector<SupportBox> SupportBoxes(const Support& support) {
   return boxes;
 }
 
-// A light wood-like texture: rings along v bent by a slow wave, from closed-form functions so it
-// is the same everywhere.
-cv::Mat WoodTexture(int size_px) {
-  cv::Mat image(size_px, size_px, CV_8UC3);
-  for (int row = 0; row < size_px; ++row) {
-    for (int col = 0; col < size_px; ++col) {
-      const double u = static_cast<double>(col) / size_px, v = static_cast<double>(row) / size_px;
-      const double bend = 0.04 * std::sin(2 * kPi * (2 * u + 0.3)) + 0.02 * std::sin(2 * kPi * 7 * u);
-      const double ring = 0.5 + 0.5 * std::sin(2 * kPi * 9 * (v + bend));
-      const double grain = 0.5 + 0.5 * std::sin(2 * kPi * (61 * v + 3 * std::sin(2 * kPi * 5 * u)));
-      const double shade = 0.75 + 0.17 * ring + 0.08 * grain;
-      image.at<cv::Vec3b>(row, col) = cv::Vec3b(static_cast<uchar>(std::lround(95 * shade)),
-                                                static_cast<uchar>(std::lround(150 * shade)),
-                                                static_cast<uchar>(std::lround(205 * shade)));
-    }
-  }
-  return image;
-}
-
 }  // namespace
 
 Mesh MakeSupportMesh(const Support& support, int texture_size_px, double uv_period_m) {
@@ -824,7 +805,7 @@ Mesh MakeSupportMesh(const Support& support, int texture_size_px, double uv_peri
   mesh.format = "procedural";
   Material material;
   material.name = "support_wood";
-  material.base_color_bgr = WoodTexture(texture_size_px);
+  material.base_color_bgr = MakeWoodTexture(texture_size_px);
   material.texture_source = "embedded";
   mesh.materials.push_back(material);
   for (const SupportBox& box : SupportBoxes(support)) {

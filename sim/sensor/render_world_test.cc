@@ -10,6 +10,7 @@
 #include "sim/sensor/sensor_model.h"
 #include "sim/scene/camera_rig.h"
 #include "sim/shapes/primitives.h"
+#include "sim/shapes/textures.h"
 #include "tests/support/test_support.h"
 
 namespace posebench::sim {

@@ -154,18 +154,4 @@ Mesh MakeBoxMesh(const Eigen::Vector3f& size_m, int cells_per_edge, const cv::Ma
   return mesh;
 }
 
-cv::Mat MakeCheckerTexture(int size_px, int cells, const cv::Vec3b& color_a,
-                           const cv::Vec3b& color_b) {
-  POSEBENCH_CHECK(size_px >= 1 && cells >= 1 && size_px % cells == 0)
-      << "size_px must be a positive multiple of cells";
-  cv::Mat texture(size_px, size_px, CV_8UC3);
-  const int cell_px = size_px / cells;
-  for (int row = 0; row < size_px; ++row)
-    for (int col = 0; col < size_px; ++col)
-      texture.at<cv::Vec3b>(row, col) =
-          ((row / cell_px + col / cell_px) % 2 == 0) ? color_a : color_b;
-  return texture;
-}
-
-
 }  // namespace posebench::sim

@@ -1,6 +1,7 @@
 #pragma once
 // Procedural meshes for the sensor's tests and its render benchmark: exact shapes whose depth,
-// silhouette and texture are known in closed form (the project's object set is procedural_objects.h).
+// silhouette and texture are known in closed form (the project's object set is
+// procedural_objects.h; textures for them, such as MakeCheckerTexture, are in textures.h).
 // Each mesh has unit vertex normals, UVs in glTF's convention (see core/mesh.h) and one material.
 
 #include <opencv2/core.hpp>
@@ -28,10 +29,5 @@ Mesh MakeTorusMesh(float major_radius_m, float minor_radius_m, int major_segment
 // (12 * cells_per_edge^2 triangles), flat normals, UVs spanning [0, 1] on every face.
 Mesh MakeBoxMesh(const Eigen::Vector3f& size_m, int cells_per_edge,
                  const cv::Mat& texture_bgr = cv::Mat());
-
-// A size_px x size_px checkerboard of cells x cells squares, color_a in the top-left cell.
-cv::Mat MakeCheckerTexture(int size_px, int cells, const cv::Vec3b& color_a,
-                           const cv::Vec3b& color_b);
-
 
 }  // namespace posebench::sim
