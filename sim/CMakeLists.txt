@@ -8,10 +8,12 @@ posebench_add_library(sim
     sensor/render_world.cc
     sensor/sensor_model.cc
     physics/bullet_world.cc
+    physics/convex_decomposition.cc
     shapes/label_texture.cc
     shapes/procedural_meshes.cc
     shapes/procedural_objects.cc
     shapes/primitives.cc
+    shapes/support.cc
     shapes/textures.cc
     scene/camera_rig.cc
     scene/scene_file.cc
