@@ -15,21 +15,24 @@
 
 #include "core/error.h"
 #include "core/parallel.h"
+#include "sim/sensor/projector_visibility.h"
 #include "sim/sensor/render_world.h"
+#include "sim/sensor/render_world_internal.h"
 #include "sim/sensor/sensor_model.h"
 #include "sim/sensor/shading.h"
 
 namespace posebench::sim {
 namespace {
 
+using internal::BeyondEdge;
+using internal::BoxCornersInCam;
+using internal::kShadowRayShortening;
+
 constexpr int kPacketSide = 4;  // rays go in 4 x 4 pixel packets (rtcIntersect16)
 constexpr int kBandRows = 8;     // a thread takes bands of 8 full rows at a time
 constexpr int kStripWidth = 32;  // the full pass shades strips of 32 x 4 pixels (8 packets)
 constexpr int kSensorRowsPerTask = 8;  // rows of the sensor model's tasks
 constexpr int kAloneRowsPerTask = 16;
-// Projector rays stop this fraction of the way short of the hit, so the hit's own surface does
-// not count as an occluder (0.1 mm at 1 m).
-constexpr float kShadowRayShortening = 1e-4f;
 constexpr std::uint16_t kMaxObjects = std::numeric_limits<std::uint16_t>::max();
 
 void ThrowOnDeviceError(RTCDevice device, const char* what) {
@@ -109,77 +112,18 @@ struct FrameObject {
 #endif
 };
 
-// The 8 corners of an object-frame box in the camera frame.
-std::array<Eigen::Vector3d, 8> BoxCornersInCam(const Pose& cam_from_object,
-                                               const Eigen::AlignedBox3f& box) {
-  std::array<Eigen::Vector3d, 8> corners;
-  for (int c = 0; c < 8; ++c)
-    corners[c] = cam_from_object *
-                 box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(c)).cast<double>();
-  return corners;
-}
-
-// An object's bounding box in the camera frame: center, unit axes (columns), half sizes.
-struct CameraBox {
-  Eigen::Vector3d center;
-  Eigen::Matrix3d axes;
-  Eigen::Vector3d half_size;
-};
-
-// Whether the segment from + t (to - from), t in [t0, t1], meets none of the boxes (slab test
-// in each box's frame).
-bool SegmentMissesBoxes(const std::vector<CameraBox>& boxes, const Eigen::Vector3d& from,
-                        const Eigen::Vector3d& to, double t0, double t1) {
-  for (const CameraBox& box : boxes) {
-    const Eigen::Vector3d start = box.axes.transpose() * (from - box.center);
-    const Eigen::Vector3d along = box.axes.transpose() * (to - from);
-    double t_min = t0, t_max = t1;
-    for (int axis = 0; axis < 3 && t_min <= t_max; ++axis) {
-      const double h = box.half_size[axis], o = start[axis], d = along[axis];
-      if (d == 0) {
-        if (std::abs(o) > h) t_max = -1;  // parallel to this slab and outside it
-        continue;
-      }
-      double ta = (-h - o) / d, tb = (h - o) / d;
-      if (ta > tb) std::swap(ta, tb);
-      t_min = std::max(t_min, ta);
-      t_max = std::min(t_max, tb);
-    }
-    if (t_min <= t_max) return false;
-  }
-  return true;
-}
-
-// What the projector proof needs to know of the space beyond the image's edge on the
-// projector's side (RenderWorld::Impl::ObjectsBeyondEdge).
-struct BeyondEdge {
-  float inv_depth = 0;           // 1 / the least depth of any box's part beyond the edge
-  std::vector<CameraBox> boxes;  // the boxes of the objects that reach beyond it
-};
-
-struct FrameSetup {
-  int width = 0, height = 0;
-  float inv_fx = 0, inv_fy = 0, cx = 0, cy = 0;
+// A frame's pixel grid and camera pose, for the passes over it.
+struct FrameSetup : internal::PixelGrid {
   Eigen::Vector3f cam_center_in_world;
   Eigen::Matrix3f world_from_cam_rotation;
   int num_bands = 0;
 
   FrameSetup(const Pose& world_from_cam, const CameraIntrinsics& k)
-      : width(k.width_px),
-        height(k.height_px),
-        inv_fx(static_cast<float>(1 / k.fx)),
-        inv_fy(static_cast<float>(1 / k.fy)),
-        cx(static_cast<float>(k.cx)),
-        cy(static_cast<float>(k.cy)),
+      : PixelGrid(k),
         cam_center_in_world(world_from_cam.translation().cast<float>()),
         world_from_cam_rotation(world_from_cam.RotationMatrix().cast<float>()),
         num_bands((k.height_px + kBandRows - 1) / kBandRows) {}
 
-  // A pixel column's and row's normalized image coordinates (x / z and y / z of its ray).
-  float ImageX(int x) const { return (static_cast<float>(x) - cx) * inv_fx; }
-  float ImageY(int y) const { return (static_cast<float>(y) - cy) * inv_fy; }
-  // The camera-frame direction of a pixel's ray, with Z = 1 so that the ray parameter is depth.
-  Eigen::Vector3f DirectionInCam(int x, int y) const { return {ImageX(x), ImageY(y), 1.0f}; }
   cv::Rect Band(int band) const {
     const int y0 = band * kBandRows;
     return {0, y0, width, std::min(kBandRows, height - y0)};
@@ -717,25 +661,9 @@ class RenderWorld::Impl {
   }
 
   // Which hits that face the projector it also sees, rows [row_begin, row_end): where
-  // `prove_from_image`, first from the frame's own depth, and by an occlusion ray from the
-  // projector to the hit only where the depth cannot tell.
-  //
-  // Why the depth can tell: with the projector at (b, 0, 0) in the camera frame, the segment
-  // from it to a hit P of pixel row v lies in the plane of that row's camera rays. In image x
-  // (normalized) and inverse depth w = 1/Z the segment is the line w = w_P + (x - x_P) / b,
-  // from P toward the projector's side. A camera ray of the row at x_Q meets the segment in
-  // front of its own first hit Q unless Q is nearer, that is unless w_Q > w_P + (x_Q - x_P) / b,
-  // or, with the projector's image x of a point k = x - b w: k_Q < k_P (b > 0; the inequality
-  // turns for b < 0). So where every hit on the projector's side of P in its row has
-  // k_Q >= k_P, nothing the camera samples stands between P and the projector. Not sampled
-  // are the space between two pixel columns and the space beyond the image's last column.
-  // Between columns, the surface is bounded by the nearer of the two, and P's own gap gets a
-  // ray at a depth jump or a concave crease; what can still slip through is an occluder thinner
-  // than a column's footprint (on tabletop_clutter 4 of 2.46 million pixels differ from tracing
-  // every ray; a test holds the difference under 1e-4). Beyond the last column: the segment
-  // leaves the image at depth 1 / (w_P + (x_edge - x_P) / b), and a ray is traced for that part
-  // where it meets the bounding box of an object that reaches beyond the edge (first screened
-  // by `beyond_edge.inv_depth`: 1 / the nearest such box depth, 0 when none does).
+  // `prove_from_image`, proved from the frame's own depth (ProveProjectorRows) with an occlusion
+  // ray only where the depth cannot tell; else by an occlusion ray from the projector to every
+  // such hit.
   void TraceProjectorRows(const FrameSetup& f, const ShadingSetup& s, int row_begin, int row_end,
                           bool prove_from_image, const BeyondEdge& beyond_edge,
                           FrameImages& out) const {
@@ -743,35 +671,48 @@ class RenderWorld::Impl {
     // rtcIntersect16 on the same thread never returns.
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
+    const Eigen::Matrix3f& r = f.world_from_cam_rotation;
+    const Eigen::Vector3f& origin = f.cam_center_in_world;
+    // The ray from the projector to pixel (x, y)'s hit at depth z: the hit is origin + z * (its
+    // ray's world direction, as the primary packet had it).
+    const auto direction_to_hit = [&](int x, int y, float z) {
+      const float dx = f.ImageX(x), dy = f.ImageY(y);
+      return Eigen::Vector3f(
+          origin.x() + z * (r(0, 0) * dx + r(0, 1) * dy + r(0, 2)) - s.projector_in_world.x(),
+          origin.y() + z * (r(1, 0) * dx + r(1, 1) * dy + r(1, 2)) - s.projector_in_world.y(),
+          origin.z() + z * (r(2, 0) * dx + r(2, 1) * dy + r(2, 2)) - s.projector_in_world.z());
+    };
+    if (prove_from_image) {
+      internal::ProveProjectorRows(
+          f, s.projector_in_cam, beyond_edge, out.depth_m, row_begin, row_end,
+          out.projector_visible, [&](int x, int y, float t_begin, float t_end) {
+            const Eigen::Vector3f dir = direction_to_hit(x, y, out.depth_m.ptr<float>(y)[x]);
+            // The few rays left are scattered: one at a time beats a packet of unrelated rays.
+            RTCRay ray;
+            ray.org_x = s.projector_in_world.x();
+            ray.org_y = s.projector_in_world.y();
+            ray.org_z = s.projector_in_world.z();
+            ray.dir_x = dir.x();
+            ray.dir_y = dir.y();
+            ray.dir_z = dir.z();
+            ray.tnear = t_begin;
+            ray.tfar = t_end;
+            ray.time = 0.0f;
+            ray.mask = 0xffffffffu;
+            ray.id = 0;
+            ray.flags = 0;
+            rtcOccluded1(scene_, &context, &ray);
+            return ray.tfar < 0;  // an occluded ray comes back with tfar = -inf
+          });
+      return;
+    }
     alignas(64) int valid[16];
     int pixel[16];
     RTCRay16 rays;
     InitInactiveRays(s.projector_in_world, rays);
-    const Eigen::Matrix3f& r = f.world_from_cam_rotation;
-    const Eigen::Vector3f& origin = f.cam_center_in_world;
-    const float b = s.projector_in_cam.x();
-    // A margin in k (normalized image units; a pixel is 1 / fx): ties count as occluded.
-    constexpr float kMargin = 1e-5f;
-    // Neighbouring columns whose inverse depths differ by more than this fraction are taken to
-    // be on two surfaces (on one surface they differ by 1 % only at about 80 deg incidence).
-    constexpr float kDepthJump = 0.01f;
-    // How much nearer than P's slope predicts (a fraction of P's inverse depth) the next column
-    // may be before it counts as a crease.
-    constexpr float kCrease = 1e-3f;
-    const bool toward_right = b > 0;
-    const float sign = toward_right ? 1.0f : -1.0f;
-    const float x_edge = f.ImageX(toward_right ? f.width - 1 : 0);
-    constexpr float kInfinity = std::numeric_limits<float>::infinity();
-    const float inv_b = 1 / b;
-    // Per column: 1 = a depth jump or crease in P's own gap, 2 = the segment leaves the image
-    // near an object beyond it, 3 = both; in `candidate` 4 = a sample stands in front.
-    std::vector<float> w_padded(f.width + 2, 0.0f), bound(f.width), passed(f.width),
-        key_margin(f.width), gap_or_outside(f.width), candidate(f.width);
-    const float gap_x = f.inv_fx * std::abs(inv_b);  // a column in x over |b|
     for (int y = row_begin; y < row_end; ++y) {
       const float* depth = out.depth_m.ptr<float>(y);
       std::uint8_t* lit = out.projector_visible.ptr<std::uint8_t>(y);
-      const float dy = f.ImageY(y);
       int lanes = 0;
       // An occluded ray comes back with tfar = -inf.
       const auto flush = [&] {
@@ -787,100 +728,14 @@ class RenderWorld::Impl {
           if (rays.tfar[lane] < 0) lit[pixel[lane]] = 0;
         lanes = 0;
       };
-      // With sign = +1 for b > 0 and -1 for b < 0, a point Q stands in front of P's segment
-      // where sign k_Q < sign k_P. Per column (plain loops, which the compiler turns into vector
-      // code): the inverse depth; the key of the column's hit; and `bound`, the least key of
-      // the column's hit and of the gap to its neighbour on the projector's side, where the
-      // surface is taken to be no nearer than the nearer of the two, carried to this column (an
-      // occluder's edge can lie anywhere in between). Then, from the projector's side inward,
-      // `passed` = the least bound of the columns passed; P needs a ray where that is not above
-      // its key, where its own gap has a depth jump toward the projector or a concave crease
-      // (the next column nearer than P's own slope predicts), or where the segment leaves the
-      // image nearer than an object reaching beyond it.
-      // w_padded[x + 1] is column x's; the columns beyond the image have none.
-      float* w = w_padded.data() + 1;
-      if (prove_from_image) {
-        for (int x = 0; x < f.width; ++x) w[x] = HasDepth(depth[x]) ? 1.0f / depth[x] : 0.0f;
-        // Neighbours toward (`ahead`) and away from the projector.
-        const int ahead = toward_right ? 1 : -1;
-        for (int x = 0; x < f.width; ++x) {
-          const float dx = f.ImageX(x);
-          const float w_ahead = w[x + ahead], w_behind = w[x - ahead];
-          const float near = std::max(w[x], w_ahead);
-          bound[x] = near > 0 ? sign * (dx - b * near) : kInfinity;
-          key_margin[x] = sign * (dx - b * w[x]) + kMargin;
-          const bool jump = w_ahead - w[x] > kDepthJump * w_ahead;
-          const bool crease = w_ahead - w[x] > w[x] - w_behind + kCrease * w[x];
-          const bool outside = w[x] + (x_edge - dx) * inv_b < beyond_edge.inv_depth;
-          gap_or_outside[x] = (jump | crease ? 1.0f : 0.0f) + (outside ? 2.0f : 0.0f);
-        }
-        float passed_bound = kInfinity;
-        for (int step = 0; step < f.width; ++step) {
-          const int x = toward_right ? f.width - 1 - step : step;
-          passed[x] = passed_bound;
-          passed_bound = std::min(passed_bound, bound[x]);
-        }
-        for (int x = 0; x < f.width; ++x)
-          candidate[x] = passed[x] < key_margin[x] ? 4.0f : gap_or_outside[x];
-      }
       for (int x = 0; x < f.width; ++x) {
-        if ((prove_from_image && candidate[x] == 0) || !HasDepth(depth[x]) || lit[x] == 0)
-          continue;
-        const float z = depth[x];
-        const float dx = f.ImageX(x);
-        // Which part of the segment the image cannot vouch for, as ray parameters from the
-        // projector (0) to P (1): all of it where something stands in front; else near the
-        // projector beyond the image's edge, which it leaves at t = w_P / (w_P + (x_edge -
-        // x_P) / b), and near P in its own gap, from the next column's t on (1 / fx in x).
-        float t_begin = 0.0f, t_end = 1.0f - kShadowRayShortening;
-        if (prove_from_image && candidate[x] < 4) {
-          bool gap = candidate[x] != 2, outside = candidate[x] >= 2;
-          const float w_p = 1.0f / z;
-          if (outside) {
-            // Where the part beyond the edge misses every box that reaches there, nothing
-            // there is in the way.
-            const double t_edge = 1.01 * w_p / (w_p + (x_edge - dx) * inv_b);
-            if (SegmentMissesBoxes(beyond_edge.boxes, s.projector_in_cam.cast<double>(),
-                                   double(z) * Eigen::Vector3d(dx, dy, 1), 0.0, t_edge)) {
-              if (!gap) continue;
-              outside = false;
-            }
-          }
-          if (gap && !outside) t_begin = 0.99f * w_p / (w_p + gap_x);
-          if (outside && !gap)
-            t_end = std::min(1.01f * w_p / (w_p + (x_edge - dx) * inv_b), t_end);
-        }
-        // The hit is origin + z * (its ray's world direction, as the primary packet had it).
-        const float dir_x =
-            origin.x() + z * (r(0, 0) * dx + r(0, 1) * dy + r(0, 2)) - s.projector_in_world.x();
-        const float dir_y =
-            origin.y() + z * (r(1, 0) * dx + r(1, 1) * dy + r(1, 2)) - s.projector_in_world.y();
-        const float dir_z =
-            origin.z() + z * (r(2, 0) * dx + r(2, 1) * dy + r(2, 2)) - s.projector_in_world.z();
-        if (prove_from_image) {
-          // The few rays left are scattered: one at a time beats a packet of unrelated rays.
-          RTCRay ray;
-          ray.org_x = s.projector_in_world.x();
-          ray.org_y = s.projector_in_world.y();
-          ray.org_z = s.projector_in_world.z();
-          ray.dir_x = dir_x;
-          ray.dir_y = dir_y;
-          ray.dir_z = dir_z;
-          ray.tnear = t_begin;
-          ray.tfar = t_end;
-          ray.time = 0.0f;
-          ray.mask = 0xffffffffu;
-          ray.id = 0;
-          ray.flags = 0;
-          rtcOccluded1(scene_, &context, &ray);
-          if (ray.tfar < 0) lit[x] = 0;
-          continue;
-        }
+        if (!HasDepth(depth[x]) || lit[x] == 0) continue;
+        const Eigen::Vector3f dir = direction_to_hit(x, y, depth[x]);
         valid[lanes] = -1;
         pixel[lanes] = x;
-        rays.dir_x[lanes] = dir_x;
-        rays.dir_y[lanes] = dir_y;
-        rays.dir_z[lanes] = dir_z;
+        rays.dir_x[lanes] = dir.x();
+        rays.dir_y[lanes] = dir.y();
+        rays.dir_z[lanes] = dir.z();
         rays.tfar[lanes] = 1.0f - kShadowRayShortening;
         if (++lanes == 16) flush();
       }
@@ -889,49 +744,15 @@ class RenderWorld::Impl {
   }
 
   // The objects whose bounding boxes reach beyond the image's last pixel column on the
-  // projector's side (right when `right`): beyond the plane x = x_edge z through the camera
-  // center and that column. `inv_depth` is 1 / the least depth of any box's part beyond it,
-  // infinity when such a part reaches the camera plane, 0 when no box reaches beyond.
+  // projector's side (right when `right`): internal::ObjectsBeyondEdge of the frame's objects.
   BeyondEdge ObjectsBeyondEdge(const Pose& world_from_cam, const CameraIntrinsics& k,
                                bool right) const {
     const Pose cam_from_world = world_from_cam.Inverse();
-    const double x_edge = ((right ? k.width_px - 1 : 0) - k.cx) / k.fx;
-    double z_min = std::numeric_limits<double>::infinity();
-    BeyondEdge result;
-    for (const ObjectRecord& object : objects_) {
-      const Pose cam_from_object = cam_from_world * object.world_from_object;
-      const Eigen::AlignedBox3f& box = meshes_[object.mesh_id].box;
-      const std::array<Eigen::Vector3d, 8> corners = BoxCornersInCam(cam_from_object, box);
-      std::array<double, 8> beyond;  // > 0 beyond the plane
-      bool any_beyond = false;
-      for (int c = 0; c < 8; ++c) {
-        beyond[c] = (right ? 1 : -1) * (corners[c].x() - x_edge * corners[c].z());
-        any_beyond |= beyond[c] > 0;
-      }
-      if (!any_beyond) continue;
-      // The box's part beyond the plane is convex: its least depth is at a corner beyond the
-      // plane or where an edge of the box crosses it (corners c and c ^ bit share an edge).
-      for (int c = 0; c < 8; ++c) {
-        if (beyond[c] > 0) z_min = std::min(z_min, corners[c].z());
-        for (int bit = 1; bit < 8; bit <<= 1) {
-          const int d = c ^ bit;
-          if (d < c || (beyond[c] > 0) == (beyond[d] > 0)) continue;
-          const double t = beyond[c] / (beyond[c] - beyond[d]);
-          z_min = std::min(z_min, corners[c].z() + t * (corners[d].z() - corners[c].z()));
-        }
-      }
-      CameraBox cam_box;
-      cam_box.center = cam_from_object * box.center().cast<double>();
-      cam_box.axes = cam_from_object.RotationMatrix();
-      // A margin far above float rounding: Embree's hits lie within the mesh's box.
-      cam_box.half_size = box.sizes().cast<double>() / 2 +
-                          Eigen::Vector3d::Constant(1e-6 + 1e-5 * cam_box.center.norm());
-      result.boxes.push_back(cam_box);
-    }
-    result.inv_depth = z_min <= 0                ? std::numeric_limits<float>::infinity()
-                       : std::isinf(z_min)       ? 0.0f
-                                                 : static_cast<float>(1 / z_min);
-    return result;
+    std::vector<internal::ObjectBox> objects;
+    objects.reserve(objects_.size());
+    for (const ObjectRecord& object : objects_)
+      objects.push_back({cam_from_world * object.world_from_object, meshes_[object.mesh_id].box});
+    return internal::ObjectsBeyondEdge(objects, k, right);
   }
 
   // The conservative box of an object's bounding box on the alone-render canvas (frame pixels,

@@ -2,11 +2,8 @@
 // The synthetic RGB-D sensor's ray caster. A RenderWorld holds meshes and objects (instances of
 // a mesh at a pose); Render traces one pinhole frame from it and hands the exact images to a
 // SensorModel for the noisy ones. Embree 3 is hidden behind the implementation class (its only
-// includer is render_world.cc): each mesh is one Embree geometry in a scene of its own, each object
-// an instance of it in the world's scene, and rays go in 4 x 4 packets (rtcIntersect16) over
-// bands of 8 full rows shared out to std::threads. Which hits a structured-light projector sees
-// is proved from the frame's own depth rows where they can tell, and traced where they cannot
-// (render_world.cc, TraceProjectorRows).
+// includer is render_world.cc). How a frame is traced, and why the frame's own depth rows can
+// prove which hits a structured-light projector sees (projector_visibility.h): README.md here.
 //
 // Pixel (u, v) is traced through its center: the ray of camera direction ((u - cx) / fx,
 // (v - cy) / fy, 1) (core/camera.h). Everything a frame holds is a function of the world, the
