@@ -7,6 +7,8 @@ posebench_add_library(sim
     sensor/counter_rng.cc
     sensor/projector_visibility.cc
     sensor/render_world.cc
+    sensor/render_world_alone.cc
+    sensor/render_world_shading.cc
     sensor/sensor_model.cc
     physics/bullet_world.cc
     physics/convex_decomposition.cc
@@ -31,8 +33,9 @@ posebench_add_library(sim
 
 # sensor/: the per-pixel loops vectorize only without errno from sqrt and without FP traps
 # (neither changes a result; the frames stay byte-identical on any machine).
-set_source_files_properties(sensor/render_world.cc sensor/projector_visibility.cc
-  sensor/sensor_model.cc PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
+set_source_files_properties(sensor/render_world.cc sensor/render_world_alone.cc
+  sensor/render_world_shading.cc sensor/projector_visibility.cc sensor/sensor_model.cc
+  PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
 # Only scene_file.cc needs the checkout's path (a definition for the whole target would make every
 # source of it depend on where the checkout is).
 set_property(SOURCE scene/scene_file.cc APPEND PROPERTY COMPILE_DEFINITIONS

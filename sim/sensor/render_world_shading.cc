@@ -1,0 +1,293 @@
+// The strip shading of RenderWorld's full pass (Embree-free): from a strip's primary hits to its
+// rows of the frame's images.
+#include "sim/sensor/render_world_internal.h"
+
+#include <algorithm>
+#include <array>
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
+#include "core/error.h"
+#include "core/rgbd_frame.h"
+#include "sim/sensor/shading.h"
+
+namespace posebench::sim::internal {
+namespace {
+
+// n pixels' normals from three arrays into one x y z row; 4 pixels by 4 with SSE shuffles.
+inline void InterleaveNormals(const float* x, const float* y, const float* z, int n, float* out) {
+  int i = 0;
+#if defined(__SSE2__)
+  for (; i + 4 <= n; i += 4) {
+    const __m128 vx = _mm_loadu_ps(x + i), vy = _mm_loadu_ps(y + i), vz = _mm_loadu_ps(z + i);
+    const __m128 xy_low = _mm_unpacklo_ps(vx, vy);   // x0 y0 x1 y1
+    const __m128 xy_high = _mm_unpackhi_ps(vx, vy);  // x2 y2 x3 y3
+    const __m128 z0x1 = _mm_shuffle_ps(vz, xy_low, _MM_SHUFFLE(2, 2, 0, 0));   // z0 z0 x1 x1
+    const __m128 y1z1 = _mm_shuffle_ps(xy_low, vz, _MM_SHUFFLE(1, 1, 3, 3));   // y1 y1 z1 z1
+    const __m128 z2x3 = _mm_shuffle_ps(vz, xy_high, _MM_SHUFFLE(2, 2, 2, 2));  // z2 z2 x3 x3
+    const __m128 y3z3 = _mm_shuffle_ps(xy_high, vz, _MM_SHUFFLE(3, 3, 3, 3));  // y3 y3 z3 z3
+    _mm_storeu_ps(out + 3 * i, _mm_shuffle_ps(xy_low, z0x1, _MM_SHUFFLE(2, 0, 1, 0)));
+    _mm_storeu_ps(out + 3 * i + 4, _mm_shuffle_ps(y1z1, xy_high, _MM_SHUFFLE(1, 0, 2, 0)));
+    _mm_storeu_ps(out + 3 * i + 8, _mm_shuffle_ps(z2x3, y3z3, _MM_SHUFFLE(2, 0, 2, 0)));
+  }
+#endif
+  for (; i < n; ++i) {
+    out[3 * i] = x[i];
+    out[3 * i + 1] = y[i];
+    out[3 * i + 2] = z[i];
+  }
+}
+
+// n pixels' colors (b | g << 8 | r << 16) into one BGR row of bytes; 4 pixels as three 32-bit
+// little-endian words.
+inline void InterleaveColors(const std::uint32_t* bgr, int n, std::uint8_t* out) {
+  int i = 0;
+  if constexpr (std::endian::native == std::endian::little) {
+    for (; i + 4 <= n; i += 4) {
+      const std::uint32_t p0 = bgr[i], p1 = bgr[i + 1], p2 = bgr[i + 2], p3 = bgr[i + 3];
+      const std::uint32_t words[3] = {p0 | p1 << 24, p1 >> 8 | p2 << 16, p2 >> 16 | p3 << 8};
+      std::memcpy(out + 3 * i, words, sizeof(words));
+    }
+  }
+  for (; i < n; ++i) {
+    out[3 * i] = static_cast<std::uint8_t>(bgr[i]);
+    out[3 * i + 1] = static_cast<std::uint8_t>(bgr[i] >> 8);
+    out[3 * i + 2] = static_cast<std::uint8_t>(bgr[i] >> 16);
+  }
+}
+
+// Asks for the cache lines of [begin, begin + bytes) ahead of writing them.
+inline void PrefetchForWriting(const void* begin, std::size_t bytes) {
+  const char* p = static_cast<const char*>(begin);
+  for (std::size_t offset = 0; offset < bytes; offset += 64) __builtin_prefetch(p + offset, 1, 3);
+  __builtin_prefetch(p + bytes - 1, 1, 3);
+}
+
+}  // namespace
+
+MeshShading MakeMeshShading(std::shared_ptr<const Mesh> mesh_ptr) {
+  const Mesh& mesh = *mesh_ptr;
+  MeshShading record;
+  record.mesh = mesh_ptr;
+  record.vertex_colors = !mesh.vertex_colors.empty();
+  if (record.vertex_colors) {
+    for (const Eigen::Vector3f& rgb : mesh.vertex_colors)
+      record.vertex_bgr.emplace_back(rgb.z(), rgb.y(), rgb.x());
+  }
+  record.triangles.resize(mesh.triangles.size());
+  for (size_t i = 0; i < mesh.triangles.size(); ++i) {
+    ShadingTriangle& t = record.triangles[i];
+    t.material = mesh.triangle_materials[i];
+    for (int corner = 0; corner < 3; ++corner) {
+      const std::uint32_t v = mesh.triangles[i][corner];
+      for (int c = 0; c < 3; ++c) t.normal[corner][c] = mesh.normals[v][c];
+      t.uv[corner][0] = mesh.uvs.empty() ? 0.0f : mesh.uvs[v].x();
+      t.uv[corner][1] = mesh.uvs.empty() ? 0.0f : mesh.uvs[v].y();
+    }
+  }
+  for (const Material& material : mesh.materials) {
+    MaterialRecord m;
+    m.factor_bgr = cv::Vec3f(material.base_color_factor[2], material.base_color_factor[1],
+                             material.base_color_factor[0]);
+    if (!mesh.uvs.empty() && !material.base_color_bgr.empty()) {
+      POSEBENCH_CHECK(material.base_color_bgr.type() == CV_8UC3)
+          << "material '" << material.name << "': textures must be CV_8UC3";
+      m.texture_bgr = &material.base_color_bgr;
+    }
+    record.materials.push_back(m);
+  }
+  return record;
+}
+
+void PrefetchStripRows(const ShadingSetup& s, const cv::Rect& r, int sy, int rows,
+                       FrameImages& out) {
+  const int width = r.width;
+  for (int row = 0; row < rows; ++row) {
+    const int y = sy + row;
+    PrefetchForWriting(out.depth_m.ptr<float>(y) + r.x, sizeof(float) * width);
+    PrefetchForWriting(out.instance_ids.ptr<std::uint16_t>(y) + r.x, 2 * width);
+    PrefetchForWriting(out.cos_incidence.ptr<float>(y) + r.x, sizeof(float) * width);
+    PrefetchForWriting(out.normals_in_cam.ptr<float>(y) + 3 * r.x, 3 * sizeof(float) * width);
+    PrefetchForWriting(out.color_bgr.ptr<std::uint8_t>(y) + 3 * r.x, 3 * width);
+    if (s.projector_rays)
+      PrefetchForWriting(out.projector_visible.ptr<std::uint8_t>(y) + r.x, width);
+  }
+}
+
+void ShadeStrip(const PixelGrid& f, const std::vector<FrameObject>& frame_objects,
+                const ShadingSetup& s, const cv::Rect& r, int sy, int rows, const StripHits& hits,
+                FrameImages& out) {
+  constexpr int kStrip = kStripPixels;
+  // Per strip pixel: the hit's Z (0 where none) and instance id, the camera-frame ray direction
+  // (x, y; z = 1), the smoothed and the geometric normal in the camera frame (not yet
+  // normalized or turned toward the camera), the base color.
+  alignas(64) float z_hit[kStrip], dir_x[kStrip], dir_y[kStrip];
+  alignas(64) float n_x[kStrip], n_y[kStrip], n_z[kStrip], g_x[kStrip], g_y[kStrip], g_z[kStrip];
+  alignas(64) float base_b[kStrip], base_g[kStrip], base_r[kStrip];
+  alignas(64) float hit[kStrip], cos_out[kStrip], light[kStrip], facing[kStrip];
+  alignas(64) std::uint32_t bgr[kStrip];  // b | g << 8 | r << 16
+  alignas(64) std::uint16_t id[kStrip];
+  const unsigned *geom = hits.geom, *inst = hits.inst, *prim = hits.prim;
+  const float *t_far = hits.t_far, *hit_u = hits.hit_u, *hit_v = hits.hit_v;
+  const int num_lights = static_cast<int>(s.light_in_cam.size());
+  const int width = r.width;
+  for (int i = 0; i < kStrip; ++i) {
+    const bool is_hit = (geom[i] != kInvalidGeometryId) & (inst[i] != kInvalidGeometryId);
+    z_hit[i] = is_hit ? t_far[i] : kNoDepth;
+    id[i] = is_hit ? static_cast<std::uint16_t>(inst[i] + 1) : 0;
+  }
+  for (int i = 0; i < kStrip; ++i)
+    if (id[i] != 0) __builtin_prefetch(&frame_objects[id[i] - 1].mesh->triangles[prim[i]]);
+
+  for (int row = 0; row < kStripRows; ++row)
+    for (int col = 0; col < kStripWidth; ++col) {
+      const int i = row * kStripWidth + col;
+      dir_x[i] = f.ImageX(r.x + col);
+      dir_y[i] = f.ImageY(sy + row);
+      hit[i] = id[i] != 0 ? 1.0f : 0.0f;
+      if (id[i] == 0) {
+        n_x[i] = n_y[i] = g_x[i] = g_y[i] = 0;
+        n_z[i] = g_z[i] = -1;
+        base_b[i] = base_g[i] = base_r[i] = 0;
+        continue;
+      }
+      const FrameObject& object = frame_objects[id[i] - 1];
+      const MeshShading& m = *object.mesh;
+      const ShadingTriangle& t = m.triangles[prim[i]];
+      const float u = hit_u[i], v = hit_v[i], w = 1.0f - u - v;
+      // The smoothed normal (not of unit length: normalized below) and Embree's geometric
+      // normal, which for an instance hit is in the object frame, unnormalized, on the
+      // counter-clockwise side: (v1 - v0) x (v2 - v0). Both into the camera frame.
+#if defined(__SSE2__)
+      // One corner normal per register (the fourth lane, the next field, is unused); sums
+      // in the order of the scalar code below, so that both give the same bits.
+      const __m128 n_in_object = _mm_add_ps(
+          _mm_add_ps(_mm_mul_ps(_mm_set1_ps(w), _mm_loadu_ps(t.normal[0])),
+                     _mm_mul_ps(_mm_set1_ps(u), _mm_loadu_ps(t.normal[1]))),
+          _mm_mul_ps(_mm_set1_ps(v), _mm_loadu_ps(t.normal[2])));
+      const __m128 n = object.RotateToCam(n_in_object);
+      const __m128 g =
+          object.RotateToCam(_mm_setr_ps(hits.g_x[i], hits.g_y[i], hits.g_z[i], 0.0f));
+      n_x[i] = _mm_cvtss_f32(n);
+      n_y[i] = _mm_cvtss_f32(_mm_shuffle_ps(n, n, _MM_SHUFFLE(1, 1, 1, 1)));
+      n_z[i] = _mm_cvtss_f32(_mm_movehl_ps(n, n));
+      g_x[i] = _mm_cvtss_f32(g);
+      g_y[i] = _mm_cvtss_f32(_mm_shuffle_ps(g, g, _MM_SHUFFLE(1, 1, 1, 1)));
+      g_z[i] = _mm_cvtss_f32(_mm_movehl_ps(g, g));
+#else
+      const float(&normal)[3][3] = t.normal;
+      const Eigen::Vector3f normal_in_object(
+          w * normal[0][0] + u * normal[1][0] + v * normal[2][0],
+          w * normal[0][1] + u * normal[1][1] + v * normal[2][1],
+          w * normal[0][2] + u * normal[1][2] + v * normal[2][2]);
+      const Eigen::Vector3f n = object.cam_from_object_rotation * normal_in_object;
+      const Eigen::Vector3f g = object.cam_from_object_rotation *
+                                Eigen::Vector3f(hits.g_x[i], hits.g_y[i], hits.g_z[i]);
+      n_x[i] = n.x();
+      n_y[i] = n.y();
+      n_z[i] = n.z();
+      g_x[i] = g.x();
+      g_y[i] = g.y();
+      g_z[i] = g.z();
+#endif
+      const MaterialRecord& material = m.materials[t.material];
+      cv::Vec3f base = material.factor_bgr;
+      if (material.texture_bgr != nullptr) {
+        const cv::Vec3f texel =
+            SampleBilinearRepeat(*material.texture_bgr,
+                                 w * t.uv[0][0] + u * t.uv[1][0] + v * t.uv[2][0],
+                                 w * t.uv[0][1] + u * t.uv[1][1] + v * t.uv[2][1]);
+        base = base.mul(texel);
+      } else if (m.vertex_colors) {
+        const std::array<std::uint32_t, 3>& corner = m.mesh->triangles[prim[i]];
+        base = base.mul(w * m.vertex_bgr[corner[0]] + u * m.vertex_bgr[corner[1]] +
+                        v * m.vertex_bgr[corner[2]]);
+      }
+      base_b[i] = base[0];
+      base_g[i] = base[1];
+      base_r[i] = base[2];
+    }
+
+  // Two-sided: a back face seen from the camera shades as its front. A smoothed normal
+  // of (near) zero length falls back to the geometric one.
+  constexpr int n_strip = kStrip;
+  for (int i = 0; i < n_strip; ++i) {
+    const float flip = g_x[i] * dir_x[i] + g_y[i] * dir_y[i] + g_z[i] > 0 ? -1.0f : 1.0f;
+    const float g_length2 = g_x[i] * g_x[i] + g_y[i] * g_y[i] + g_z[i] * g_z[i];
+    const float n_length2 = n_x[i] * n_x[i] + n_y[i] * n_y[i] + n_z[i] * n_z[i];
+    const bool smooth = n_length2 > 1e-12f;
+    const float scale = flip / std::sqrt(std::max(smooth ? n_length2 : g_length2, 1e-30f));
+    n_x[i] = (smooth ? n_x[i] : g_x[i]) * scale;
+    n_y[i] = (smooth ? n_y[i] : g_y[i]) * scale;
+    n_z[i] = (smooth ? n_z[i] : g_z[i]) * scale;
+    g_x[i] *= flip;
+    g_y[i] *= flip;
+    g_z[i] *= flip;
+    const float dir_length2 = dir_x[i] * dir_x[i] + dir_y[i] * dir_y[i] + 1.0f;
+    const float cos_i =
+        -(n_x[i] * dir_x[i] + n_y[i] * dir_y[i] + n_z[i]) / std::sqrt(dir_length2);
+    // What the images hold where nothing is hit: normal and cosine 0.
+    const bool is_hit = hit[i] > 0;
+    cos_out[i] = is_hit ? cos_i : 0.0f;
+    n_x[i] = is_hit ? n_x[i] : 0.0f;
+    n_y[i] = is_hit ? n_y[i] : 0.0f;
+    n_z[i] = is_hit ? n_z[i] : 0.0f;
+    light[i] = s.ambient;
+  }
+  for (int l = 0; l < num_lights; ++l) {
+    const Eigen::Vector3f& to_light = s.light_in_cam[l];
+    const float lx = to_light.x(), ly = to_light.y(), lz = to_light.z();
+    const float intensity = s.light_intensity[l];
+    for (int i = 0; i < n_strip; ++i)
+      light[i] += intensity * std::max(0.0f, n_x[i] * lx + n_y[i] * ly + n_z[i] * lz);
+  }
+  const float background_b = s.background_bgr[0], background_g = s.background_bgr[1],
+              background_r = s.background_bgr[2];
+  for (int i = 0; i < n_strip; ++i) {
+    const bool is_hit = hit[i] > 0;
+    const float b = std::min(std::max(base_b[i] * light[i] * 255.0f + 0.5f, 0.0f), 255.0f);
+    const float g = std::min(std::max(base_g[i] * light[i] * 255.0f + 0.5f, 0.0f), 255.0f);
+    const float r = std::min(std::max(base_r[i] * light[i] * 255.0f + 0.5f, 0.0f), 255.0f);
+    // Truncated, as the clamped value was before; the background is a whole number.
+    bgr[i] = static_cast<std::uint32_t>(static_cast<int>(is_hit ? b : background_b)) |
+             static_cast<std::uint32_t>(static_cast<int>(is_hit ? g : background_g)) << 8 |
+             static_cast<std::uint32_t>(static_cast<int>(is_hit ? r : background_r)) << 16;
+  }
+  if (s.projector_rays) {
+    // The projector lights only the side of the surface it faces; the occlusion ray
+    // decides whether something stands between them.
+    const float px = s.projector_in_cam.x(), py = s.projector_in_cam.y(),
+                pz = s.projector_in_cam.z();
+    for (int i = 0; i < n_strip; ++i) {
+      const float z = z_hit[i];
+      const float toward =
+          g_x[i] * (px - z * dir_x[i]) + g_y[i] * (py - z * dir_y[i]) + g_z[i] * (pz - z);
+      facing[i] = (hit[i] > 0) & (toward > 0) ? 1.0f : 0.0f;
+    }
+  }
+
+  // Plain copies and interleavings, which the compiler turns into vector code.
+  for (int row = 0; row < rows; ++row) {
+    const int y = sy + row, o = row * kStripWidth;
+    float* depth_row = out.depth_m.ptr<float>(y) + r.x;
+    std::uint16_t* id_row = out.instance_ids.ptr<std::uint16_t>(y) + r.x;
+    float* normal_row = out.normals_in_cam.ptr<float>(y) + 3 * r.x;
+    float* cos_row = out.cos_incidence.ptr<float>(y) + r.x;
+    std::uint8_t* color_row = out.color_bgr.ptr<std::uint8_t>(y) + 3 * r.x;
+    for (int col = 0; col < width; ++col) depth_row[col] = z_hit[o + col];
+    for (int col = 0; col < width; ++col) id_row[col] = id[o + col];
+    for (int col = 0; col < width; ++col) cos_row[col] = cos_out[o + col];
+    InterleaveNormals(n_x + o, n_y + o, n_z + o, width, normal_row);
+    InterleaveColors(bgr + o, width, color_row);
+    if (!s.projector_rays) continue;
+    std::uint8_t* lit_row = out.projector_visible.ptr<std::uint8_t>(y) + r.x;
+    for (int col = 0; col < width; ++col) lit_row[col] = facing[o + col] > 0 ? 1 : 0;
+  }
+}
+
+}  // namespace posebench::sim::internal
