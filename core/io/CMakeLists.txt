@@ -3,6 +3,7 @@
 posebench_add_library(core_io
   SOURCES
     mesh_io.cc
+    pcd.cc
     gltf_loader.cc
     assimp_loader.cc
     glb_writer.cc

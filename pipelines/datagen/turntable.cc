@@ -5,7 +5,6 @@
 
 #include <chrono>
 #include <cmath>
-#include <cstring>
 #include <algorithm>
 #include <atomic>
 #include <exception>
@@ -26,6 +25,7 @@
 #include "core/error.h"
 #include "core/random.h"
 #include "core/io/mesh_io.h"
+#include "core/io/pcd.h"
 #include "core/progress.h"
 #include "pipelines/datagen/bop_frames.h"
 #include "core/parallel.h"
@@ -124,43 +124,6 @@ void SetTurntableAngle(RigWorld& rig, const Pose& room_from_turntable) {
   if (rig.plate_instance > 0) rig.world.SetObjectPose(rig.plate_instance, room_from_turntable);
   rig.world.Commit();
 }
-
-// PCD v0.7, binary: x y z (camera frame, meters), rgb (packed as PCL does), normals. A normal
-// is the exact surface's at the pixel; where the exact render has no surface (the sensor's
-// lateral noise moved a depth sample there from a neighbour) it is NaN, PCL's "unknown".
-std::string EncodePcd(const RenderedFrame& rendered) {
-  const cv::Mat& depth = rendered.frame.depth_m;
-  const cv::Mat& color = rendered.frame.color_bgr;
-  const CameraIntrinsics& k = rendered.frame.intrinsics;
-  std::string data;
-  int count = 0;
-  for (int v = 0; v < depth.rows; ++v) {
-    for (int u = 0; u < depth.cols; ++u) {
-      const float z = depth.at<float>(v, u);
-      if (!HasDepth(z)) continue;
-      const Eigen::Vector3d p = k.Unproject(Eigen::Vector2d(u, v), z);
-      const cv::Vec3b bgr = color.at<cv::Vec3b>(v, u);
-      constexpr float kUnknown = std::numeric_limits<float>::quiet_NaN();
-      cv::Vec3f n = rendered.normals_in_cam.empty() ? cv::Vec3f(0, 0, 0)
-                                                    : rendered.normals_in_cam.at<cv::Vec3f>(v, u);
-      if (n == cv::Vec3f(0, 0, 0)) n = cv::Vec3f(kUnknown, kUnknown, kUnknown);
-      const std::uint32_t rgb = (std::uint32_t(bgr[2]) << 16) | (std::uint32_t(bgr[1]) << 8) | bgr[0];
-      float values[7] = {float(p.x()), float(p.y()), float(p.z()), 0.0f, n[0], n[1], n[2]};
-      std::memcpy(&values[3], &rgb, 4);
-      data.append(reinterpret_cast<const char*>(values), sizeof(values));
-      ++count;
-    }
-  }
-  std::ostringstream header;
-  header << "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\n"
-         << "FIELDS x y z rgb normal_x normal_y normal_z\nSIZE 4 4 4 4 4 4 4\n"
-         << "TYPE F F F F F F F\nCOUNT 1 1 1 1 1 1 1\nWIDTH " << count << "\nHEIGHT 1\n"
-         << "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS " << count << "\nDATA binary\n";
-  std::string file = header.str();
-  file.append(data);
-  return file;
-}
-
 
 json PoseJson(const Pose& cam_from_world) {
   const Eigen::Matrix3d r = cam_from_world.RotationMatrix();
@@ -590,7 +553,8 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
           if (options.write_clouds) {
             char name[32];
             std::snprintf(name, sizeof(name), "%06d.pcd", i);
-            WriteFileAtomically(scene_writer.SceneDir() / "cloud" / name, EncodePcd(rendered));
+            WriteFileAtomically(scene_writer.SceneDir() / "cloud" / name,
+                                EncodePcd(rendered.frame, rendered.normals_in_cam));
           }
           const bool batch_end = (i + 1) % kFramesPerBatch == 0 || i + 1 == end;
           if (batch_end) scene_writer.Flush();
@@ -703,7 +667,8 @@ void RenderSingleFrame(const RenderFrameOptions& options, std::ostream* log) {
       rendered, 0, options.cam_from_object,
       {{instance, 1, options.cam_from_object * model_from_source.Inverse()}}));
   if (options.write_clouds)
-    WriteFileAtomically(writer.SceneDir() / "cloud" / "000000.pcd", EncodePcd(rendered));
+    WriteFileAtomically(writer.SceneDir() / "cloud" / "000000.pcd",
+                        EncodePcd(rendered.frame, rendered.normals_in_cam));
   writer.Flush();
   if (log) *log << "wrote 1 frame to " << writer.SceneDir().string() << "\n";
 }
