@@ -13,6 +13,7 @@ posebench_add_library(pipelines
     version.cc
     datagen/bop_frames.cc
     datagen/turntable.cc
+    datagen/render_frame.cc
     datagen/scene_generator.cc
     datagen/occlusion_sweep.cc
     datagen/make_scene.cc

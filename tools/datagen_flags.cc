@@ -12,6 +12,7 @@
 #include "pipelines/datagen/make_scene.h"
 #include "pipelines/datagen/make_objects.h"
 #include "pipelines/datagen/occlusion_sweep.h"
+#include "pipelines/datagen/render_frame.h"
 #include "pipelines/datagen/scene_generator.h"
 #include "pipelines/datagen/turntable.h"
 #include "pipelines/version.h"

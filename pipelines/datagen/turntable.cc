@@ -28,6 +28,7 @@
 #include "core/io/pcd.h"
 #include "core/progress.h"
 #include "pipelines/datagen/bop_frames.h"
+#include "pipelines/datagen/turntable_internal.h"
 #include "core/parallel.h"
 #include "sim/sensor/render_world.h"
 #include "sim/sensor/sensor_model.h"
@@ -134,7 +135,15 @@ json PoseJson(const Pose& cam_from_world) {
   return {{"cam_R_w2c", rotation}, {"cam_t_w2c", translation}};
 }
 
-// Checks that out_dir can be used, writing nothing. Returns whether it holds anything.
+}  // namespace
+
+namespace internal {
+
+void CheckMeshScale(double mesh_scale) {
+  if (!std::isfinite(mesh_scale) || mesh_scale <= 0)
+    throw InputError("--scale: must be a positive finite number, got " + FormatNumber(mesh_scale));
+}
+
 bool CheckOutputFolder(const fs::path& out_dir, bool overwrite, bool resume) {
   if (out_dir.empty()) throw InputError("--out: no output folder given");
   std::error_code ec;
@@ -158,12 +167,11 @@ bool CheckOutputFolder(const fs::path& out_dir, bool overwrite, bool resume) {
   return false;
 }
 
-}  // namespace
+}  // namespace internal
 
 void TurntableOptions::Check() const {
   if (mesh_paths.empty()) throw InputError("--mesh: at least one mesh file is required");
-  if (!std::isfinite(mesh_scale) || mesh_scale <= 0)
-    throw InputError("--scale: must be a positive finite number, got " + FormatNumber(mesh_scale));
+  internal::CheckMeshScale(mesh_scale);
   if (elevations_deg.empty()) throw InputError("--elevations: at least one elevation is required");
   for (double elevation_deg : elevations_deg)
     if (!(elevation_deg > 0 && elevation_deg < 90))
@@ -377,7 +385,8 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
     objects.push_back(LoadObject(path, options.mesh_scale, options.placements));
     CheckCameraOutsideObject(options, objects.back(), path);
   }
-  const bool has_content = CheckOutputFolder(options.out_dir, options.overwrite, options.resume);
+  const bool has_content =
+      internal::CheckOutputFolder(options.out_dir, options.overwrite, options.resume);
   const json settings = SettingsJson(options);
   if (options.resume && has_content) CheckResumeSettings(options.out_dir, settings);
   if (options.overwrite && has_content) {
@@ -597,80 +606,6 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
     *log << line;
   }
   return summary;
-}
-
-void RenderFrameOptions::Check() const {
-  if (mesh_path.empty()) throw InputError("--mesh: a mesh file is required");
-  if (!std::isfinite(mesh_scale) || mesh_scale <= 0)
-    throw InputError("--scale: must be a positive finite number, got " + FormatNumber(mesh_scale));
-  try {
-    MakeSensorModel(sensor);
-  } catch (const InputError& error) {
-    throw InputError(std::string("--sensor: ") + error.what());
-  }
-  try {
-    intrinsics.Check();
-  } catch (const InputError& error) {
-    throw InputError(std::string("--") + error.what());
-  }
-  if (threads < 0) throw InputError("--threads: must be >= 0, got " + std::to_string(threads));
-}
-
-Pose ParseCamFromObject(const std::string& text) {
-  std::istringstream in(text);
-  double v[6];
-  for (double& x : v)
-    if (!(in >> x) || !std::isfinite(x))
-      throw InputError("--cam-from-object: expected 6 numbers \"tx ty tz rx ry rz\" (m, deg), got '" +
-                       text + "'");
-  std::string rest;
-  if (in >> rest) throw InputError("--cam-from-object: expected 6 numbers, got '" + text + "'");
-  const Eigen::Vector3d rotation_vector_rad = Eigen::Vector3d(v[3], v[4], v[5]) * kDegToRad;
-  return Pose(So3Exp(rotation_vector_rad), Eigen::Vector3d(v[0], v[1], v[2]));
-}
-
-void RenderSingleFrame(const RenderFrameOptions& options, std::ostream* log) {
-  options.Check();
-  MeshLoadOptions load;
-  load.scale = options.mesh_scale;
-  auto mesh = std::make_shared<Mesh>(LoadMesh(options.mesh_path, load));
-  // The camera must be outside the object's bounding box (else it sees the inside or nothing).
-  const Eigen::Vector3d eye_in_object = options.cam_from_object.Inverse().translation();
-  if (mesh->BoundingBox().contains(eye_in_object.cast<float>()))
-    throw InputError("--cam-from-object: the camera is inside the bounding box of " +
-                     options.mesh_path.string());
-  const bool has_content = CheckOutputFolder(options.out_dir, options.overwrite, false);
-  if (options.overwrite && has_content) {
-    std::error_code ec;
-    for (const char* name : {"models", "posebench.json", "camera.json", "test"})
-      fs::remove_all(options.out_dir / name, ec);
-  }
-  BopWriter writer(options.out_dir, "test");
-  writer.SetPosebenchField("generator", json(options.generator_version).dump());
-  writer.SetPosebenchField("command_line", json(options.command_line).dump());
-  writer.SetPosebenchField("seed", json(options.seed).dump());
-  writer.SetPosebenchField("sensor", json(options.sensor).dump());
-  const Pose model_from_source = writer.WriteModel(1, *mesh);
-
-  RenderWorld world;
-  const int instance = world.AddObject(world.AddMesh(mesh), Pose(), true);
-  world.Commit();
-  const auto sensor = MakeSensorModel(options.sensor);
-  RenderOptions render_options;
-  render_options.threads = options.threads;
-  // World = object frame here, so that scene_camera's cam_from_world is cam_from_object.
-  const RenderedFrame rendered =
-      world.Render(options.cam_from_object.Inverse(), options.intrinsics, *sensor, render_options,
-                   DeriveSeed(options.seed, 1, 0), 0);
-  writer.BeginScene(1);
-  writer.AddFrame(MakeBopFrame(
-      rendered, 0, options.cam_from_object,
-      {{instance, 1, options.cam_from_object * model_from_source.Inverse()}}));
-  if (options.write_clouds)
-    WriteFileAtomically(writer.SceneDir() / "cloud" / "000000.pcd",
-                        EncodePcd(rendered.frame, rendered.normals_in_cam));
-  writer.Flush();
-  if (log) *log << "wrote 1 frame to " << writer.SceneDir().string() << "\n";
 }
 
 }  // namespace posebench::sim

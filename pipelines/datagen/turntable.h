@@ -92,28 +92,4 @@ Pose TurntableRoomFromTurntable(int frame_index, int frames_per_rev, double star
 // differ (naming them).
 TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log);
 
-// `posebench render`: one frame of one object (no table) seen from cam_from_object (object =
-// the mesh's source frame), written as a one-scene BOP dataset.
-struct RenderFrameOptions {
-  std::filesystem::path mesh_path;
-  double mesh_scale = 1.0;             // meters per mesh unit, > 0
-  Pose cam_from_object;                // camera pose relative to the mesh's frame
-  std::filesystem::path out_dir;       // the BOP dataset root
-  std::string sensor = "kinect_v1";    // sensor profile
-  std::uint64_t seed = 0;              // noise seed
-  CameraIntrinsics intrinsics = CameraIntrinsics::KinectV1();
-  bool overwrite = false;              // allow a non-empty out_dir
-  bool write_clouds = false;           // also write the PCD cloud
-  int threads = 0;                     // renderer threads
-  std::string command_line;
-  std::string generator_version = "posebench";
-  void Check() const;
-};
-
-// Parses "tx ty tz rx ry rz": translation in meters, rotation vector (axis * angle) in degrees.
-// Throws InputError("--cam-from-object: ...").
-Pose ParseCamFromObject(const std::string& text);
-
-void RenderSingleFrame(const RenderFrameOptions& options, std::ostream* log);
-
 }  // namespace posebench::sim

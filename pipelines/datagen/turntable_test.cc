@@ -13,6 +13,7 @@
 #include "core/error.h"
 #include "core/io/mesh_io.h"
 #include "core/progress.h"
+#include "pipelines/datagen/render_frame.h"
 #include "tests/support/test_support.h"
 
 namespace posebench::sim {
