@@ -27,3 +27,7 @@ add_test(NAME tests/regression_suite
   COMMAND $<TARGET_FILE:posebench> run ${PROJECT_SOURCE_DIR}/scenes/regression_suite.json
           --work ${PROJECT_BINARY_DIR}/regression_work --quiet --force)
 set_tests_properties(tests/regression_suite PROPERTIES TIMEOUT 600)
+
+# The layout's include edges (README.md, "Layout"): the check on the tree, and the check's own test.
+add_test(NAME tools/check_layers COMMAND bash ${PROJECT_SOURCE_DIR}/tools/check_layers.sh ${PROJECT_SOURCE_DIR})
+add_test(NAME tools/check_layers_test COMMAND bash ${PROJECT_SOURCE_DIR}/tools/check_layers_test.sh)
