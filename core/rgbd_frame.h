@@ -18,7 +18,9 @@ struct RgbdFrame {
   cv::Mat color_bgr;  // CV_8UC3, BGR, height_px x width_px
   cv::Mat depth_m;    // CV_32F, Z along the optical axis in meters, kNoDepth = no return
   CameraIntrinsics intrinsics;
-  std::optional<Pose> world_from_cam;  // when the camera pose is known (rig, SLAM, SfM)
+  // The camera's pose when known (rig, SLAM, SfM), in BOP's direction (scene_camera.json's
+  // cam_R_w2c, cam_t_w2c), so that a frame read from a dataset carries it as stored.
+  std::optional<Pose> cam_from_world;
 };
 
 }  // namespace posebench

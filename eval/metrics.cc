@@ -96,7 +96,7 @@ Histogram MakeHistogram(const std::vector<double>& values, double max, int bins)
 cv::Mat SceneDepthM(const BopReader& reader, const Evaluation& state, ImageKey key) {
   const BopFrame frame = reader.ReadFrame(state.split, state.scenes.at(key.first), key.second,
                                           BopFrameParts{false, true, false});
-  if (!frame.depth_m.empty()) return frame.depth_m;
+  if (!frame.rgbd.depth_m.empty()) return frame.rgbd.depth_m;
   const CameraIntrinsics K = state.Intrinsics(key.first, key.second);
   return cv::Mat::zeros(K.height_px, K.width_px, CV_32F);  // no depth: everything visible
 }

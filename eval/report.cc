@@ -198,12 +198,12 @@ std::vector<OverlayInfo> AddOverlays(const ReportOptions& options, const BopRead
     const CameraIntrinsics K = state.Intrinsics(scene_id, im_id);
     const BopFrame frame = reader.ReadFrame(state.split, state.scenes.at(scene_id), im_id,
                                             BopFrameParts{true, true, false});
-    cv::Mat base = frame.color_bgr;
-    if (base.empty() && !frame.depth_m.empty()) {  // no RGB: a gray depth image instead
+    cv::Mat base = frame.rgbd.color_bgr;
+    if (base.empty() && !frame.rgbd.depth_m.empty()) {  // no RGB: a gray depth image instead
       cv::Mat gray;
       double max_m = 0;
-      cv::minMaxLoc(frame.depth_m, nullptr, &max_m);
-      frame.depth_m.convertTo(gray, CV_8U, 255.0 / std::max(max_m, 1e-6));
+      cv::minMaxLoc(frame.rgbd.depth_m, nullptr, &max_m);
+      frame.rgbd.depth_m.convertTo(gray, CV_8U, 255.0 / std::max(max_m, 1e-6));
       cv::cvtColor(gray, base, cv::COLOR_GRAY2BGR);
     }
     if (base.empty()) base = cv::Mat(K.height_px, K.width_px, CV_8UC3, cv::Scalar(0, 0, 0));

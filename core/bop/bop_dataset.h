@@ -15,6 +15,7 @@
 #include "core/camera.h"
 #include "core/mesh.h"
 #include "core/pose.h"
+#include "core/rgbd_frame.h"
 
 namespace posebench {
 
@@ -41,11 +42,10 @@ struct BopGroundTruthInfo {
 
 // One image of a scene with its annotations: what the writer takes and the reader returns.
 struct BopFrame {
-  int im_id = -1;               // -1: the writer picks the next free id
-  cv::Mat color_bgr;            // CV_8UC3, or empty (no rgb/ file)
-  cv::Mat depth_m;              // CV_32F, Z in meters, kNoDepth (0) = no return; or empty
-  CameraIntrinsics intrinsics;  // width_px x height_px is the size of every image of the frame
-  std::optional<Pose> cam_from_world;  // cam_R_w2c, cam_t_w2c when the camera pose is known
+  int im_id = -1;  // -1: the writer picks the next free id
+  // The images and the camera: color_bgr or depth_m may be empty (no rgb/ or depth/ file);
+  // intrinsics' width_px x height_px is the size of every image of the frame.
+  RgbdFrame rgbd;
   std::vector<BopGroundTruth> gt;
   std::vector<cv::Mat> masks;        // CV_8U 0/255 full silhouettes, one per gt, or none
   std::vector<cv::Mat> masks_visib;  // CV_8U 0/255 visible parts, one per gt, or none

@@ -40,16 +40,16 @@ CameraIntrinsics SmallCamera() {
 
 BopFrame RandomFrame(std::mt19937_64& rng, int n_gt) {
   BopFrame frame;
-  frame.intrinsics = SmallCamera();
-  const int rows = frame.intrinsics.height_px, cols = frame.intrinsics.width_px;
-  frame.color_bgr = RandomImage(rng, rows, cols, CV_8UC3);
-  frame.depth_m = cv::Mat(rows, cols, CV_32F);
+  frame.rgbd.intrinsics = SmallCamera();
+  const int rows = frame.rgbd.intrinsics.height_px, cols = frame.rgbd.intrinsics.width_px;
+  frame.rgbd.color_bgr = RandomImage(rng, rows, cols, CV_8UC3);
+  frame.rgbd.depth_m = cv::Mat(rows, cols, CV_32F);
   std::uniform_real_distribution<float> depth(0.3f, 3.0f);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   for (int r = 0; r < rows; ++r)
     for (int c = 0; c < cols; ++c)
-      frame.depth_m.at<float>(r, c) = unit(rng) < 0.1 ? 0.0f : depth(rng);
-  frame.cam_from_world = Pose::Random(rng, 2.0);
+      frame.rgbd.depth_m.at<float>(r, c) = unit(rng) < 0.1 ? 0.0f : depth(rng);
+  frame.rgbd.cam_from_world = Pose::Random(rng, 2.0);
   std::uniform_int_distribution<int> count(0, 500);
   for (int i = 0; i < n_gt; ++i) {
     BopGroundTruth gt;
@@ -75,19 +75,19 @@ BopFrame RandomFrame(std::mt19937_64& rng, int n_gt) {
 
 void ExpectFramesEqual(const BopFrame& written, const BopFrame& read) {
   EXPECT_EQ(read.im_id, written.im_id);
-  EXPECT_EQ(read.intrinsics, written.intrinsics);
-  ASSERT_EQ(read.cam_from_world.has_value(), written.cam_from_world.has_value());
-  if (written.cam_from_world) {
-    EXPECT_TRUE(testing::PosesNear(*read.cam_from_world, *written.cam_from_world, 1e-6, 1e-6));
+  EXPECT_EQ(read.rgbd.intrinsics, written.rgbd.intrinsics);
+  ASSERT_EQ(read.rgbd.cam_from_world.has_value(), written.rgbd.cam_from_world.has_value());
+  if (written.rgbd.cam_from_world) {
+    EXPECT_TRUE(testing::PosesNear(*read.rgbd.cam_from_world, *written.rgbd.cam_from_world, 1e-6, 1e-6));
   }
-  ASSERT_EQ(read.color_bgr.size(), written.color_bgr.size());
-  EXPECT_EQ(read.color_bgr.type(), CV_8UC3);
-  EXPECT_EQ(MaxAbsDifference(read.color_bgr, written.color_bgr), 0.0);
-  ASSERT_EQ(read.depth_m.size(), written.depth_m.size());
-  ASSERT_EQ(read.depth_m.type(), CV_32F);
+  ASSERT_EQ(read.rgbd.color_bgr.size(), written.rgbd.color_bgr.size());
+  EXPECT_EQ(read.rgbd.color_bgr.type(), CV_8UC3);
+  EXPECT_EQ(MaxAbsDifference(read.rgbd.color_bgr, written.rgbd.color_bgr), 0.0);
+  ASSERT_EQ(read.rgbd.depth_m.size(), written.rgbd.depth_m.size());
+  ASSERT_EQ(read.rgbd.depth_m.type(), CV_32F);
   // 0.1 mm units: rounding moves a depth by at most 0.05 mm (plus float rounding).
-  EXPECT_LE(MaxAbsDifference(read.depth_m, written.depth_m), 0.05e-3 + 1e-6);
-  EXPECT_EQ(cv::countNonZero(read.depth_m == 0), cv::countNonZero(written.depth_m == 0));
+  EXPECT_LE(MaxAbsDifference(read.rgbd.depth_m, written.rgbd.depth_m), 0.05e-3 + 1e-6);
+  EXPECT_EQ(cv::countNonZero(read.rgbd.depth_m == 0), cv::countNonZero(written.rgbd.depth_m == 0));
   ASSERT_EQ(read.gt.size(), written.gt.size());
   ASSERT_EQ(read.masks.size(), written.masks.size());
   ASSERT_EQ(read.masks_visib.size(), written.masks_visib.size());
@@ -124,7 +124,7 @@ TEST(BopDatasetTest, WrittenFramesReadBackEqual) {
       frames.back().im_id = writer.AddFrame(frames.back());
       EXPECT_EQ(frames.back().im_id, i);
     }
-    frames[1].cam_from_world.reset();  // a frame without a camera pose
+    frames[1].rgbd.cam_from_world.reset();  // a frame without a camera pose
     frames[1].im_id = 10;
     EXPECT_EQ(writer.AddFrame(frames[1]), 10);
     writer.Flush();
@@ -140,7 +140,7 @@ TEST(BopDatasetTest, WrittenFramesReadBackEqual) {
 
   // Only what was asked for is read.
   const BopFrame poses_only = reader.ReadFrame("test", scene, 2, {false, false, false});
-  EXPECT_TRUE(poses_only.color_bgr.empty() && poses_only.depth_m.empty());
+  EXPECT_TRUE(poses_only.rgbd.color_bgr.empty() && poses_only.rgbd.depth_m.empty());
   EXPECT_TRUE(poses_only.masks.empty());
   EXPECT_EQ(poses_only.gt.size(), 2u);
   EXPECT_THROW(reader.ReadFrame("test", scene, 5), InputError);
@@ -153,9 +153,9 @@ TEST(BopDatasetTest, FilesFollowTheBopLayoutAndSaveJsonFormat) {
     BopWriter writer(dir.path(), "train_pbr");
     writer.BeginScene(3);
     BopFrame frame = RandomFrame(rng, 1);
-    frame.intrinsics = SmallCamera();
-    frame.intrinsics.fx = 525.0;
-    frame.cam_from_world = Pose();
+    frame.rgbd.intrinsics = SmallCamera();
+    frame.rgbd.intrinsics.fx = 525.0;
+    frame.rgbd.cam_from_world = Pose();
     frame.gt[0].obj_id = 5;
     frame.gt[0].cam_from_model = Pose(Eigen::Quaterniond::Identity(), {0.001, -0.25, 1.5});
     frame.gt_info[0] = {{1, 2, 3, 4}, {-1, -1, -1, -1}, 100, 90, 0, 0.0};
@@ -202,10 +202,10 @@ TEST(BopDatasetTest, DepthBeyondTheUint16RangeIsWrittenAsNoDepth) {
   testing::TempDir dir;
   auto rng = testing::TestRng(3);
   BopFrame frame = RandomFrame(rng, 0);
-  frame.depth_m.at<float>(0, 0) = 6.5f;    // 65000 units: fits
-  frame.depth_m.at<float>(0, 1) = 7.0f;    // 70000 units: does not
-  frame.depth_m.at<float>(0, 2) = -1.0f;   // invalid
-  frame.depth_m.at<float>(0, 3) = 0.00004f;  // rounds to 0 units
+  frame.rgbd.depth_m.at<float>(0, 0) = 6.5f;    // 65000 units: fits
+  frame.rgbd.depth_m.at<float>(0, 1) = 7.0f;    // 70000 units: does not
+  frame.rgbd.depth_m.at<float>(0, 2) = -1.0f;   // invalid
+  frame.rgbd.depth_m.at<float>(0, 3) = 0.00004f;  // rounds to 0 units
   {
     BopWriter writer(dir.path(), "test");
     writer.BeginScene(0);
@@ -213,10 +213,10 @@ TEST(BopDatasetTest, DepthBeyondTheUint16RangeIsWrittenAsNoDepth) {
   }
   BopReader reader(dir.path());
   const BopFrame read = reader.ReadFrame("test", reader.ReadScene("test", 0), 0);
-  EXPECT_NEAR(read.depth_m.at<float>(0, 0), 6.5f, 1e-6);
-  EXPECT_EQ(read.depth_m.at<float>(0, 1), 0.0f);
-  EXPECT_EQ(read.depth_m.at<float>(0, 2), 0.0f);
-  EXPECT_EQ(read.depth_m.at<float>(0, 3), 0.0f);
+  EXPECT_NEAR(read.rgbd.depth_m.at<float>(0, 0), 6.5f, 1e-6);
+  EXPECT_EQ(read.rgbd.depth_m.at<float>(0, 1), 0.0f);
+  EXPECT_EQ(read.rgbd.depth_m.at<float>(0, 2), 0.0f);
+  EXPECT_EQ(read.rgbd.depth_m.at<float>(0, 3), 0.0f);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -592,7 +592,7 @@ TEST(BopDatasetTest, BrokenPreconditionsAreCheckErrors) {
   writer.AddFrame(frame);
   EXPECT_THROW(writer.AddFrame(frame), CheckError);  // id taken
   frame.im_id = -1;
-  frame.depth_m = cv::Mat(3, 3, CV_32F);
+  frame.rgbd.depth_m = cv::Mat(3, 3, CV_32F);
   EXPECT_THROW(writer.AddFrame(frame), CheckError);
   BopWriterOptions options;
   options.frames_per_flush = 0;

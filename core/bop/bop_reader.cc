@@ -134,11 +134,11 @@ BopFrame BopReader::ReadFrame(const std::string& split, const BopScene& scene, i
     throw InputError(dir / "scene_camera.json", "no image " + std::to_string(im_id));
   BopFrame frame;
   frame.im_id = im_id;
-  frame.intrinsics = camera->second.intrinsics;
-  frame.cam_from_world = camera->second.cam_from_world;
+  frame.rgbd.intrinsics = camera->second.intrinsics;
+  frame.rgbd.cam_from_world = camera->second.cam_from_world;
   if (scene.gt.count(im_id)) frame.gt = scene.gt.at(im_id);
   if (scene.gt_info.count(im_id)) frame.gt_info = scene.gt_info.at(im_id);
-  const cv::Size size(frame.intrinsics.width_px, frame.intrinsics.height_px);
+  const cv::Size size(frame.rgbd.intrinsics.width_px, frame.rgbd.intrinsics.height_px);
   auto check_size = [&](const cv::Mat& image, const fs::path& path) {
     if (image.size() != size)
       throw InputError(path, "is " + std::to_string(image.cols) + "x" +
@@ -149,8 +149,8 @@ BopFrame BopReader::ReadFrame(const std::string& split, const BopScene& scene, i
     fs::path path = dir / "rgb" / ImageName(im_id);
     if (!fs::exists(path)) path = dir / "rgb" / (Id06(im_id) + ".jpg");
     if (fs::exists(path)) {
-      frame.color_bgr = ReadImage(path, cv::IMREAD_COLOR);
-      check_size(frame.color_bgr, path);
+      frame.rgbd.color_bgr = ReadImage(path, cv::IMREAD_COLOR);
+      check_size(frame.rgbd.color_bgr, path);
     }
   }
   if (parts.depth) {
@@ -160,7 +160,7 @@ BopFrame BopReader::ReadFrame(const std::string& split, const BopScene& scene, i
       check_size(units, path);
       if (units.type() != CV_16UC1 && units.type() != CV_8UC1)
         throw InputError(path, "expected a 16-bit single-channel depth image");
-      units.convertTo(frame.depth_m, CV_32F, camera->second.depth_scale_mm / kMmPerM);
+      units.convertTo(frame.rgbd.depth_m, CV_32F, camera->second.depth_scale_mm / kMmPerM);
     }
   }
   if (parts.masks) {

@@ -252,13 +252,13 @@ int BopWriter::AddFrame(const BopFrame& frame) {
   POSEBENCH_CHECK(im_id <= 999999) << "im_id " << im_id << " out of range";
   POSEBENCH_CHECK(!scene_->cameras.count(im_id))
       << "image " << im_id << " of " << SceneDir() << " is already recorded";
-  frame.intrinsics.Check();
-  const cv::Size size(frame.intrinsics.width_px, frame.intrinsics.height_px);
-  POSEBENCH_CHECK(frame.color_bgr.empty() ||
-                  (frame.color_bgr.type() == CV_8UC3 && frame.color_bgr.size() == size))
+  frame.rgbd.intrinsics.Check();
+  const cv::Size size(frame.rgbd.intrinsics.width_px, frame.rgbd.intrinsics.height_px);
+  POSEBENCH_CHECK(frame.rgbd.color_bgr.empty() ||
+                  (frame.rgbd.color_bgr.type() == CV_8UC3 && frame.rgbd.color_bgr.size() == size))
       << "color must be CV_8UC3 of the intrinsics' size";
-  POSEBENCH_CHECK(frame.depth_m.empty() ||
-                  (frame.depth_m.type() == CV_32FC1 && frame.depth_m.size() == size))
+  POSEBENCH_CHECK(frame.rgbd.depth_m.empty() ||
+                  (frame.rgbd.depth_m.type() == CV_32FC1 && frame.rgbd.depth_m.size() == size))
       << "depth must be CV_32F of the intrinsics' size";
   POSEBENCH_CHECK(frame.gt_info.size() == frame.gt.size())
       << frame.gt_info.size() << " gt_info for " << frame.gt.size() << " gt";
@@ -276,11 +276,11 @@ int BopWriter::AddFrame(const BopFrame& frame) {
   // parallel, each task its own file.
   const fs::path dir = SceneDir();
   std::vector<std::pair<fs::path, std::function<cv::Mat()>>> images;
-  if (!frame.color_bgr.empty())
-    images.emplace_back(dir / "rgb" / ImageName(im_id), [&] { return frame.color_bgr; });
-  if (!frame.depth_m.empty()) {
+  if (!frame.rgbd.color_bgr.empty())
+    images.emplace_back(dir / "rgb" / ImageName(im_id), [&] { return frame.rgbd.color_bgr; });
+  if (!frame.rgbd.depth_m.empty()) {
     images.emplace_back(dir / "depth" / ImageName(im_id), [&] {
-      return DepthToPng16(frame.depth_m, options_.depth_scale_mm);
+      return DepthToPng16(frame.rgbd.depth_m, options_.depth_scale_mm);
     });
   }
   for (const auto& [masks, folder] : {std::pair{&frame.masks, "mask"},
@@ -309,12 +309,12 @@ int BopWriter::AddFrame(const BopFrame& frame) {
   const fs::path camera_path = root_ / "camera.json";
   if (!fs::exists(camera_path)) {
     json camera;
-    camera["fx"] = frame.intrinsics.fx;
-    camera["fy"] = frame.intrinsics.fy;
-    camera["cx"] = frame.intrinsics.cx;
-    camera["cy"] = frame.intrinsics.cy;
-    camera["width"] = frame.intrinsics.width_px;
-    camera["height"] = frame.intrinsics.height_px;
+    camera["fx"] = frame.rgbd.intrinsics.fx;
+    camera["fy"] = frame.rgbd.intrinsics.fy;
+    camera["cx"] = frame.rgbd.intrinsics.cx;
+    camera["cy"] = frame.rgbd.intrinsics.cy;
+    camera["width"] = frame.rgbd.intrinsics.width_px;
+    camera["height"] = frame.rgbd.intrinsics.height_px;
     camera["depth_scale"] = options_.depth_scale_mm;
     std::vector<std::pair<std::string, json>> entries;
     for (const auto& [key, value] : camera.items()) entries.emplace_back(key, value);
@@ -322,7 +322,7 @@ int BopWriter::AddFrame(const BopFrame& frame) {
   }
 
   scene_->cameras[im_id] =
-      BopSceneCamera{frame.intrinsics, options_.depth_scale_mm, frame.cam_from_world};
+      BopSceneCamera{frame.rgbd.intrinsics, options_.depth_scale_mm, frame.rgbd.cam_from_world};
   scene_->gt[im_id] = frame.gt;
   scene_->gt_info[im_id] = frame.gt_info;
   if (++unflushed_frames_ >= options_.frames_per_flush) Flush();

@@ -14,7 +14,7 @@
 
 namespace posebench::tools {
 using internal::CamFromWorldOrThrow;
-using internal::ToRgbdFrame;
+using internal::RecognizerInput;
 using recognizer::ObjectModel;
 using recognizer::RecognizerOptions;
 
@@ -53,7 +53,7 @@ int RunRecognizeBenchmark(const RecognizeBenchmarkOptions& options, std::ostream
     for (int im_id : scene.ImageIds()) {
       const BopFrame frame = reader.ReadFrame(options.split, scene, im_id, parts);
       const Pose cam_from_world = CamFromWorldOrThrow(reader, options.split, scene_id, im_id, frame);
-      const RgbdFrame rgbd = ToRgbdFrame(reader, options.split, frame, scene_id);
+      const RgbdFrame& rgbd = RecognizerInput(reader, options.split, frame, scene_id);
       scene_models.back().AddFrame(
           recognizer::DescribeFrame(rgbd, set.vocabulary, recognizer_options),
           cam_from_world.Inverse());

@@ -9,11 +9,10 @@ BopFrame MakeBopFrame(const RenderedFrame& rendered, int im_id, const Pose& cam_
                       const std::vector<GroundTruthInstance>& instances) {
   BopFrame frame;
   frame.im_id = im_id;
-  frame.color_bgr = rendered.frame.color_bgr;
-  frame.depth_m = rendered.frame.depth_m;
-  frame.intrinsics = rendered.frame.intrinsics;
-  frame.cam_from_world = cam_from_world;
-  const CameraIntrinsics& k = frame.intrinsics;
+  frame.rgbd = rendered.frame;
+  // The dataset's world (the turntable's, the arrangement's), not necessarily the render world.
+  frame.rgbd.cam_from_world = cam_from_world;
+  const CameraIntrinsics& k = frame.rgbd.intrinsics;
   for (const GroundTruthInstance& instance : instances) {
     frame.gt.push_back({instance.obj_id, instance.cam_from_model});
     // The object alone, on its tight box of bop_toolkit's 3x canvas (it can reach outside the
@@ -24,7 +23,7 @@ BopFrame MakeBopFrame(const RenderedFrame& rendered, int im_id, const Pose& cam_
     POSEBENCH_CHECK(alone != nullptr) << "instance " << instance.instance_id
                                       << " has no render alone (render_alone = false?)";
     cv::Mat mask, mask_visib;
-    frame.gt_info.push_back(ComputeGroundTruthInfo(frame.depth_m, alone->depth_alone_m, k, &mask,
+    frame.gt_info.push_back(ComputeGroundTruthInfo(frame.rgbd.depth_m, alone->depth_alone_m, k, &mask,
                                                    &mask_visib, -alone->bbox_alone.tl()));
     frame.masks.push_back(mask);
     frame.masks_visib.push_back(mask_visib);

@@ -41,7 +41,7 @@ TEST(PcdPclTest, TurntableCloudsLoadInPclWithTheFramesPointsColorsAndNormals) {
   const BopScene exact_scene = exact_reader.ReadScene("train", 1);
   int unknown_normals = 0, checked = 0;
   for (int im_id : scene.ImageIds()) {
-    const cv::Mat exact_depth_m = exact_reader.ReadFrame("train", exact_scene, im_id).depth_m;
+    const cv::Mat exact_depth_m = exact_reader.ReadFrame("train", exact_scene, im_id).rgbd.depth_m;
     const auto frame_exact_hit = [&](int, int u, int v) {
       return exact_depth_m.at<float>(v, u) > 0;
     };
@@ -53,18 +53,18 @@ TEST(PcdPclTest, TurntableCloudsLoadInPclWithTheFramesPointsColorsAndNormals) {
     const BopFrame frame = reader.ReadFrame("train", scene, im_id);
     // One point per pixel with depth, in row-major order, in the camera frame (meters).
     std::size_t i = 0;
-    for (int v = 0; v < frame.depth_m.rows; ++v) {
-      for (int u = 0; u < frame.depth_m.cols; ++u) {
-        const float z = frame.depth_m.at<float>(v, u);
+    for (int v = 0; v < frame.rgbd.depth_m.rows; ++v) {
+      for (int u = 0; u < frame.rgbd.depth_m.cols; ++u) {
+        const float z = frame.rgbd.depth_m.at<float>(v, u);
         if (!(z > 0)) continue;
         ASSERT_LT(i, cloud.size());
         const pcl::PointXYZRGBNormal& p = cloud[i++];
         // The depth PNG holds 0.1 mm units; the cloud the exact float depth.
         EXPECT_NEAR(p.z, z, 1e-4);
-        const Eigen::Vector3d expected = frame.intrinsics.Unproject(Eigen::Vector2d(u, v), p.z);
+        const Eigen::Vector3d expected = frame.rgbd.intrinsics.Unproject(Eigen::Vector2d(u, v), p.z);
         EXPECT_NEAR(p.x, expected.x(), 1e-6);
         EXPECT_NEAR(p.y, expected.y(), 1e-6);
-        const cv::Vec3b bgr = frame.color_bgr.at<cv::Vec3b>(v, u);
+        const cv::Vec3b bgr = frame.rgbd.color_bgr.at<cv::Vec3b>(v, u);
         EXPECT_EQ(p.b, bgr[0]);
         EXPECT_EQ(p.g, bgr[1]);
         EXPECT_EQ(p.r, bgr[2]);

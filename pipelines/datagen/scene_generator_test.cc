@@ -69,7 +69,7 @@ TEST(SceneGeneratorTest, WritesABopDatasetWhoseFramesAreConsistent) {
         const Eigen::Vector3d center_in_cam = frame.gt[g].cam_from_model * Eigen::Vector3d::Zero();
         EXPECT_GT(center_in_cam.z(), 0.3);
         if (info.px_count_visib > 0) {
-          const Eigen::Vector2d uv = frame.intrinsics.Project(center_in_cam);
+          const Eigen::Vector2d uv = frame.rgbd.intrinsics.Project(center_in_cam);
           EXPECT_GE(uv.x(), info.bbox_obj[0] - 2);
           EXPECT_LE(uv.x(), info.bbox_obj[0] + info.bbox_obj[2] + 2);
         }

@@ -159,10 +159,10 @@ TEST(TurntableTest, DatasetReadsBackWithPosesMasksAndRotation) {
       // (strict: the pixel they land on belongs to the mask).
       auto visible_pixel = [&](const Eigen::Vector3d& x_in_model, cv::Point* px) {
         const Eigen::Vector3d x_in_cam = cam_from_model * x_in_model;
-        const Eigen::Vector2d pixel = frame.intrinsics.Project(x_in_cam);
-        if (!frame.intrinsics.Contains(pixel)) return false;
+        const Eigen::Vector2d pixel = frame.rgbd.intrinsics.Project(x_in_cam);
+        if (!frame.rgbd.intrinsics.Contains(pixel)) return false;
         *px = cv::Point(int(std::lround(pixel.x())), int(std::lround(pixel.y())));
-        return std::abs(frame.depth_m.at<float>(*px) - x_in_cam.z()) < 0.002;  // else hidden
+        return std::abs(frame.rgbd.depth_m.at<float>(*px) - x_in_cam.z()) < 0.002;  // else hidden
       };
       cv::Point px;
       for (const auto& vertex : model.positions_m) {
@@ -435,7 +435,7 @@ TEST(TurntableTest, RenderSingleFrameWritesThePose) {
   const Pose expected = options.cam_from_object * BopModelFromSource(LoadMesh(BoxMesh())).Inverse();
   EXPECT_TRUE(testing::PosesNear(scene.gt.at(0)[0].cam_from_model, expected, 1e-6, 1e-6));
   const BopFrame frame = reader.ReadFrame("test", scene, 0);
-  const int depth_pixels = cv::countNonZero(frame.depth_m);
+  const int depth_pixels = cv::countNonZero(frame.rgbd.depth_m);
   EXPECT_GT(depth_pixels, 100);
   // The cloud has one point per pixel with depth.
   const std::string pcd = testing::ReadFile(options.out_dir / "test" / "000001" / "cloud" / "000000.pcd");

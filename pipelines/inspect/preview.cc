@@ -31,24 +31,24 @@ int RunPreview(const PreviewOptions& options, std::ostream& out) {
 
   // Depth: near = warm, far = cool, over the frame's own valid range.
   double min_m = 0, max_m = 0;
-  const cv::Mat valid = frame.depth_m > kNoDepth;
-  cv::minMaxLoc(frame.depth_m, &min_m, &max_m, nullptr, nullptr, valid);
+  const cv::Mat valid = frame.rgbd.depth_m > kNoDepth;
+  cv::minMaxLoc(frame.rgbd.depth_m, &min_m, &max_m, nullptr, nullptr, valid);
   cv::Mat depth_8u;
-  frame.depth_m.convertTo(depth_8u, CV_8U, -255.0 / std::max(max_m - min_m, 1e-6),
+  frame.rgbd.depth_m.convertTo(depth_8u, CV_8U, -255.0 / std::max(max_m - min_m, 1e-6),
                           255.0 * max_m / std::max(max_m - min_m, 1e-6));
   cv::Mat depth_bgr;
   cv::applyColorMap(depth_8u, depth_bgr, cv::COLORMAP_JET);
   depth_bgr.setTo(cv::Scalar(0, 0, 0), ~valid);
 
   // Masks: each object's visible part in its own color over the dimmed image.
-  cv::Mat masks_bgr = frame.color_bgr * 0.35;
+  cv::Mat masks_bgr = frame.rgbd.color_bgr * 0.35;
   for (size_t g = 0; g < frame.masks_visib.size(); ++g) {
     cv::Mat hsv(1, 1, CV_8UC3, cv::Scalar(static_cast<int>(g * 37 % 180), 220, 255)), bgr;
     cv::cvtColor(hsv, bgr, cv::COLOR_HSV2BGR);
     masks_bgr.setTo(bgr.at<cv::Vec3b>(0, 0), frame.masks_visib[g]);
   }
   cv::Mat panel;
-  cv::hconcat(std::vector<cv::Mat>{frame.color_bgr, depth_bgr, masks_bgr}, panel);
+  cv::hconcat(std::vector<cv::Mat>{frame.rgbd.color_bgr, depth_bgr, masks_bgr}, panel);
   std::vector<unsigned char> png;
   cv::imencode(".png", panel, png);
   WriteFileAtomically(options.out_png, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));

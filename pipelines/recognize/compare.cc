@@ -29,7 +29,7 @@ using internal::FramesOfObject;
 using internal::ObjectFrame;
 using internal::ReadScenes;
 using internal::SecondsSince;
-using internal::ToRgbdFrame;
+using internal::RecognizerInput;
 using recognizer::FrameWords;
 using recognizer::ObjectModel;
 using recognizer::RecognizerOptions;
@@ -112,7 +112,7 @@ CompareModelsSummary RunCompareModels(const CompareModelsOptions& options, std::
     recognizer::SceneModel evaluation(recognizer_options.kind, words, recognizer_options);
     for (const ObjectFrame& ref : trial.frames) {
       const BopFrame frame = reader.ReadFrame(options.split, scenes.at(ref.scene_id), ref.im_id);
-      const RgbdFrame rgbd = ToRgbdFrame(reader, options.split, frame, ref.scene_id);
+      const RgbdFrame& rgbd = RecognizerInput(reader, options.split, frame, ref.scene_id);
       cv::Mat mask;
       if (frame.masks_visib.size() > std::size_t(ref.gt_index))
         mask = frame.masks_visib[std::size_t(ref.gt_index)];

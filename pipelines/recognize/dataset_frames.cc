@@ -27,12 +27,12 @@ std::string Format(const char* format, double value) {
 
 Pose CamFromWorldOrThrow(const BopReader& reader, const std::string& split, int scene_id,
                          int im_id, const BopFrame& frame, const std::string& advice) {
-  if (!frame.cam_from_world)
+  if (!frame.rgbd.cam_from_world)
     throw InputError(reader.SceneDir(split, scene_id) / "scene_camera.json",
                      "image " + std::to_string(im_id) +
                          " has no camera pose (cam_R_w2c, cam_t_w2c); a scene model needs them" +
                          advice);
-  return *frame.cam_from_world;
+  return *frame.rgbd.cam_from_world;
 }
 
 std::vector<ObjectFrame> FramesOfObject(const std::map<int, BopScene>& scenes, int obj_id) {
@@ -58,21 +58,16 @@ std::map<int, BopScene> ReadScenes(const BopReader& reader, const std::string& s
   return scenes;
 }
 
-RgbdFrame ToRgbdFrame(const BopReader& reader, const std::string& split, const BopFrame& frame,
-                      int scene_id) {
+const RgbdFrame& RecognizerInput(const BopReader& reader, const std::string& split,
+                                 const BopFrame& frame, int scene_id) {
   const fs::path scene_dir = reader.SceneDir(split, scene_id);
   char name[32];
   std::snprintf(name, sizeof(name), "%06d.png", frame.im_id);
-  if (frame.depth_m.empty())
+  if (frame.rgbd.depth_m.empty())
     throw InputError(scene_dir / "depth" / name, "missing: the recognizer needs depth images");
-  if (frame.color_bgr.empty())
+  if (frame.rgbd.color_bgr.empty())
     throw InputError(scene_dir / "rgb" / name, "missing: the recognizer needs color images");
-  RgbdFrame rgbd;
-  rgbd.color_bgr = frame.color_bgr;
-  rgbd.depth_m = frame.depth_m;
-  rgbd.intrinsics = frame.intrinsics;
-  if (frame.cam_from_world) rgbd.world_from_cam = frame.cam_from_world->Inverse();
-  return rgbd;
+  return frame.rgbd;
 }
 
 }  // namespace internal

@@ -43,9 +43,10 @@ std::vector<ObjectFrame> FramesOfObject(const std::map<int, BopScene>& scenes, i
 // Every scene of a split, by scene_id.
 std::map<int, BopScene> ReadScenes(const BopReader& reader, const std::string& split);
 
-// The images of a frame as the recognizer takes them; a missing depth or color image is bad input.
-RgbdFrame ToRgbdFrame(const BopReader& reader, const std::string& split, const BopFrame& frame,
-                      int scene_id);
+// The frame's images as the recognizer takes them (frame.rgbd), after checking that it has both:
+// a missing depth or color image is bad input, named by its file.
+const RgbdFrame& RecognizerInput(const BopReader& reader, const std::string& split,
+                                 const BopFrame& frame, int scene_id);
 
 }  // namespace internal
 }  // namespace posebench::tools

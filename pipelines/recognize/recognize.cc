@@ -18,7 +18,7 @@ namespace posebench::tools {
 using internal::CamFromWorldOrThrow;
 using internal::Format;
 using internal::SecondsSince;
-using internal::ToRgbdFrame;
+using internal::RecognizerInput;
 using recognizer::FrameWords;
 using recognizer::ObjectModel;
 using recognizer::RecognizerOptions;
@@ -94,7 +94,7 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
     for (std::size_t i = 0; i < image_ids.size(); ++i) {
       const int im_id = image_ids[i];
       const BopFrame frame = reader.ReadFrame(options.split, scene, im_id, parts);
-      const RgbdFrame rgbd = ToRgbdFrame(reader, options.split, frame, scene_id);
+      const RgbdFrame& rgbd = RecognizerInput(reader, options.split, frame, scene_id);
       const auto image_start = std::chrono::steady_clock::now();
       Pose cam_from_world;
       if (options.single_frame) {

@@ -26,7 +26,7 @@ using internal::FramesOfObject;
 using internal::ObjectFrame;
 using internal::ReadScenes;
 using internal::SecondsSince;
-using internal::ToRgbdFrame;
+using internal::RecognizerInput;
 using recognizer::CalibrationScene;
 using recognizer::FrameWords;
 using recognizer::ObjectModel;
@@ -165,7 +165,7 @@ TrainSummary RunTrain(const TrainOptions& options, std::ostream* log) {
         const ObjectFrame& ref = frames[first + std::size_t(k)];
         const BopScene& scene = scenes.at(ref.scene_id);
         BopFrame frame = reader.ReadFrame(options.split, scene, ref.im_id);
-        RgbdFrame rgbd = ToRgbdFrame(reader, options.split, frame, ref.scene_id);
+        const RgbdFrame& rgbd = RecognizerInput(reader, options.split, frame, ref.scene_id);
         if (frame.masks_visib.size() <= std::size_t(ref.gt_index))
           throw InputError(reader.SceneDir(options.split, ref.scene_id) / "mask_visib",
                            "missing masks of image " + std::to_string(ref.im_id) +
@@ -176,12 +176,12 @@ TrainSummary RunTrain(const TrainOptions& options, std::ostream* log) {
         if (options.use_noisy_poses) {
           const auto trajectory = perturbed.find(ref.scene_id);
           if (trajectory == perturbed.end() || std::size_t(ref.im_id) >= trajectory->second.size() ||
-              !frame.cam_from_world)
+              !frame.rgbd.cam_from_world)
             throw InputError(reader.root() / "posebench.json",
                              "--use-noisy-poses: no perturbed pose of scene " +
                                  std::to_string(ref.scene_id) + " image " + std::to_string(ref.im_id));
           // The object is fixed in the world; only the camera trajectory is perturbed.
-          const Pose world_from_model = frame.cam_from_world->Inverse() * d.cam_from_model;
+          const Pose world_from_model = frame.rgbd.cam_from_world->Inverse() * d.cam_from_model;
           d.cam_from_model = trajectory->second[std::size_t(ref.im_id)] * world_from_model;
         }
         d.words = recognizer::DescribeFrame(rgbd, vocabulary, recognizer_options, d.mask);

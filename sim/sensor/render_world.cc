@@ -560,7 +560,7 @@ class RenderWorld::Impl {
     });
 
     result.frame.intrinsics = intrinsics;
-    result.frame.world_from_cam = world_from_cam;
+    result.frame.cam_from_world = world_from_cam.Inverse();
     Reuse(result.frame.depth_m, size, CV_32F);
     Reuse(result.frame.color_bgr, size, CV_8UC3);
     SensorInput input;

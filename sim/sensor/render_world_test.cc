@@ -103,7 +103,7 @@ TEST(RayCasterTest, TiltedPlaneMatchesAnalyticDepthAtEveryPixel) {
     // The ideal sensor delivers the exact depth.
     EXPECT_TRUE(SameBytes(r.frame.depth_m, r.depth_exact_m));
     EXPECT_TRUE(SameBytes(r.frame.color_bgr, r.color_exact_bgr));
-    ASSERT_TRUE(r.frame.world_from_cam.has_value());
+    ASSERT_TRUE(r.frame.cam_from_world.has_value());
     EXPECT_EQ(r.frame.intrinsics, k);
   }
 }
