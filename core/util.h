@@ -12,6 +12,9 @@ namespace posebench {
 // expressions as they are where outputs depend on the last bit.)
 inline constexpr double kDegToRad = std::numbers::pi / 180.0;
 
+// Millimeters per meter: BOP's files are in millimeters, the program in meters.
+inline constexpr double kMmPerM = 1000.0;
+
 // The median: the middle value, or the mean of the two middle values for an even count; NaN for
 // no values.
 double Median(std::vector<double> values);

@@ -9,6 +9,7 @@
 
 #include "core/error.h"
 #include "core/progress.h"
+#include "core/util.h"
 #include "eval/pose_error.h"
 
 namespace posebench::recognizer::eval {
@@ -30,13 +31,6 @@ std::vector<int> GtOfEstimate(const std::vector<GtMatch>& matches, size_t estima
   for (const GtMatch& m : matches)
     if (m.est_index >= 0) gt_of_est[m.est_index] = m.gt_index;
   return gt_of_est;
-}
-
-double Median(std::vector<double> values) {
-  if (values.empty()) return kNaN;
-  std::sort(values.begin(), values.end());
-  const size_t n = values.size();
-  return n % 2 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
 }
 
 double F1(double p, double r) { return p + r > 0 ? 2 * p * r / (p + r) : 0.0; }

@@ -10,6 +10,7 @@
 
 #include "core/atomic_file.h"
 #include "core/rgbd_frame.h"
+#include "core/util.h"
 #include "eval/report_plots.h"
 
 namespace posebench::tools {
@@ -63,12 +64,6 @@ std::string HtmlEscape(const std::string& text) {
     }
   }
   return out;
-}
-
-std::string Id6(int id) {
-  char buffer[16];
-  std::snprintf(buffer, sizeof(buffer), "%06d", id);
-  return buffer;
 }
 
 // The overlay of one image: each estimate's silhouette at its estimated pose, filled half
@@ -221,7 +216,7 @@ std::vector<OverlayInfo> AddOverlays(const ReportOptions& options, const BopRead
     if (static_cast<int>(shown.size()) > kMaxOverlayEstimates) shown.resize(kMaxOverlayEstimates);
     OverlayInfo info;
     info.key = key;
-    info.file = "overlays/scene_" + Id6(scene_id) + "_im_" + Id6(im_id) + ".png";
+    info.file = "overlays/scene_" + Id06(scene_id) + "_im_" + Id06(im_id) + ".png";
     for (const int e : shown) {
       double best_add = kInf;  // the lowest ADD(-S) / d against an instance of its object
       for (const int g : gt_indices) {

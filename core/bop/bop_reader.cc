@@ -18,12 +18,11 @@
 #include "core/io/image_file.h"
 #include "core/io/ply.h"
 #include "core/json_field.h"
+#include "core/util.h"
 
 namespace posebench {
 
-using internal::Id06;
 using internal::ImageName;
-using internal::kMmPerM;
 using internal::MaskName;
 using internal::ParseModelSources;
 using internal::ParseModelsInfo;

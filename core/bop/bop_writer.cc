@@ -21,6 +21,7 @@
 #include "core/io/ply.h"
 #include "core/json_field.h"
 #include "core/parallel.h"
+#include "core/util.h"
 
 namespace posebench {
 
@@ -31,9 +32,7 @@ using internal::DumpSaveJson;
 using internal::EncodePng;
 using internal::GroundTruthInfoJson;
 using internal::GroundTruthJson;
-using internal::Id06;
 using internal::ImageName;
-using internal::kMmPerM;
 using internal::MaskName;
 using internal::ModelInfoJson;
 using internal::ModelSourceJson;

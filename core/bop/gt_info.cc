@@ -8,11 +8,11 @@
 #include "core/bop/bop_images.h"
 #include "core/error.h"
 #include "core/rgbd_frame.h"
+#include "core/util.h"
 
 namespace posebench {
 
 using internal::DepthToUnits;
-using internal::kMmPerM;
 
 BopGroundTruthInfo ComputeGroundTruthInfo(const cv::Mat& scene_depth_m,
                                           const cv::Mat& object_depth_m,

@@ -8,11 +8,11 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "core/util.h"
 
 namespace posebench {
 namespace {
 
-constexpr double kMmPerM = 1000.0;
 // Largest side of one material's band in the texture atlas (keeps tiled textures bounded).
 constexpr int kMaxTextureBandSidePx = 8192;
 // Side of the solid patch that stands for an untextured material in the atlas.

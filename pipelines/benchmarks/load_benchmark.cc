@@ -10,6 +10,7 @@
 #include "core/error.h"
 #include "core/io/glb_writer.h"
 #include "core/io/mesh_io.h"
+#include "core/util.h"
 #include "pipelines/benchmarks/load_benchmark.h"
 
 namespace posebench::tools {
@@ -61,11 +62,6 @@ double ReadBytesSeconds(const std::filesystem::path& path) {
   std::vector<char> bytes(std::filesystem::file_size(path));
   in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
   return Seconds(start);
-}
-
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 #include "core/error.h"
 #include "sim/sensor/counter_rng.h"
 #include "core/parallel.h"
+#include "core/util.h"
 #include "sim/sensor/render_world.h"
 #include "sim/sensor/sensor_model.h"
 #include "sim/scene/camera_rig.h"
@@ -26,12 +27,6 @@ std::string Format(const char* format, double a, double b = 0, double c = 0) {
   char buffer[256];
   std::snprintf(buffer, sizeof(buffer), format, a, b, c);
   return buffer;
-}
-
-double Median(std::vector<double> values) {
-  std::sort(values.begin(), values.end());
-  const size_t n = values.size();
-  return n % 2 == 1 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
 }
 
 // A table with objects in a jittered grid on it, each a random one of a few shared meshes

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/util.h"
 #include "sim/shapes/procedural_objects.h"
 #include "sim/physics/bullet_world.h"
 
@@ -22,12 +23,6 @@ std::string FormatSeconds(double seconds) {
   std::ostringstream text;
   text << seconds << " s";
   return text.str();
-}
-
-double Median(std::vector<double> values) {
-  std::sort(values.begin(), values.end());
-  const std::size_t n = values.size();
-  return n % 2 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
 }
 
 }  // namespace

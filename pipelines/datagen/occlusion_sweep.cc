@@ -11,6 +11,7 @@
 #include "core/io/mesh_io.h"
 #include "core/progress.h"
 #include "core/random.h"
+#include "core/util.h"
 #include "sim/physics/bullet_world.h"
 #include "pipelines/datagen/bop_frames.h"
 #include "sim/scene/camera_rig.h"
@@ -23,7 +24,6 @@ namespace {
 
 namespace fs = std::filesystem;
 constexpr int kBins = 10;
-constexpr double kDegToRad = M_PI / 180.0;
 
 // world_from_object of a mesh standing upright on the table (z = 0) at (x, y) with a yaw.
 Pose StandOnTable(const Mesh& mesh, double x_m, double y_m, double yaw_rad) {

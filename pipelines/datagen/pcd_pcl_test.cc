@@ -9,6 +9,7 @@
 #include <pcl/point_types.h>
 
 #include "core/bop/bop_dataset.h"
+#include "core/util.h"
 #include "pipelines/datagen/turntable.h"
 #include "tests/support/test_support.h"
 
@@ -45,8 +46,7 @@ TEST(PcdPclTest, TurntableCloudsLoadInPclWithTheFramesPointsColorsAndNormals) {
     const auto frame_exact_hit = [&](int, int u, int v) {
       return exact_depth_m.at<float>(v, u) > 0;
     };
-    char name[32];
-    std::snprintf(name, sizeof(name), "%06d.pcd", im_id);
+    const std::string name = Id06(im_id) + ".pcd";
     const fs::path pcd = reader.SceneDir("train", 1) / "cloud" / name;
     pcl::PointCloud<pcl::PointXYZRGBNormal> cloud;
     ASSERT_EQ(pcl::io::loadPCDFile(pcd.string(), cloud), 0) << pcd;

@@ -13,6 +13,7 @@
 #include "core/io/mesh_io.h"
 #include "core/io/pcd.h"
 #include "core/random.h"
+#include "core/util.h"
 #include "pipelines/datagen/bop_frames.h"
 #include "pipelines/datagen/turntable_internal.h"
 #include "sim/sensor/render_world.h"
@@ -24,7 +25,6 @@ namespace {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 
-constexpr double kDegToRad = std::numbers::pi / 180.0;
 
 }  // namespace
 

@@ -10,6 +10,7 @@
 #include "core/bop/bop_dataset.h"
 #include "core/error.h"
 #include "core/json_field.h"
+#include "core/util.h"
 #include "tests/support/test_support.h"
 
 namespace posebench::sim {
@@ -79,8 +80,7 @@ TEST(SceneGeneratorTest, WritesABopDatasetWhoseFramesAreConsistent) {
   // Settled: every object rests above the table (its model-frame bounding box does not sink
   // below z = 0 by more than 1 mm) and the recorded penetration is small.
   for (int scene_id : {0, 1}) {
-    char name[32];
-    std::snprintf(name, sizeof(name), "%06d.json", scene_id);
+    const std::string name = Id06(scene_id) + ".json";
     const auto extras = ParseJsonFile(dir / "out" / "posebench_scenes" / name);
     EXPECT_LE(extras["max_penetration_mm"].get<double>(), 2.0);
     for (const auto& object : extras["objects"]) {
@@ -116,8 +116,7 @@ TEST(SceneGeneratorTest, ShippedTabletopClutterPassesThePhysicsChecks) {
   std::map<int, Mesh> models;
   for (int obj_id : reader.ObjectIds()) models.emplace(obj_id, reader.ReadModel(obj_id));
   for (int scene_id : {0, 1, 2}) {
-    char name[32];
-    std::snprintf(name, sizeof(name), "%06d.json", scene_id);
+    const std::string name = Id06(scene_id) + ".json";
     const auto extras = ParseJsonFile(dir / "out" / "posebench_scenes" / name);
     ASSERT_TRUE(extras["settled"].get<bool>()) << extras.dump();
     EXPECT_LT(extras["max_penetration_mm"].get<double>(), 2.0) << name;

@@ -30,6 +30,7 @@
 #include "pipelines/datagen/bop_frames.h"
 #include "pipelines/datagen/turntable_internal.h"
 #include "core/parallel.h"
+#include "core/util.h"
 #include "sim/sensor/render_world.h"
 #include "sim/sensor/sensor_model.h"
 #include "sim/scene/camera_rig.h"
@@ -42,8 +43,6 @@ namespace {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 
-constexpr double kDegToRad = std::numbers::pi / 180.0;
-constexpr double kMmPerM = 1000.0;
 // Frames between rewrites of the scene JSONs and posebench.json: what an interruption can lose.
 constexpr int kFramesPerBatch = 24;
 constexpr float kTurntableSideM = 0.6f;      // the square turntable plate
@@ -467,9 +466,7 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
         exact.push_back(PoseJson(s.trajectories.exact_cam_from_world[i]));
         perturbed.push_back(PoseJson(s.trajectories.perturbed_cam_from_world[i]));
       }
-      char key[16];
-      std::snprintf(key, sizeof(key), "%06d", s.scene_id);
-      all[key] = {{"obj_id", s.object_index + 1},
+      all[Id06(s.scene_id)] = {{"obj_id", s.object_index + 1},
                   {"elevation_deg", s.elevation_deg},
                   {"placement", options.placements[s.placement_index]},
                   {"frames", frames_done[s.scene_id]},
@@ -560,9 +557,7 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
               rendered, i, cam_from_world,
               {{worlds[i % 2]->object_instance, s.object_index + 1, cam_from_model}}));
           if (options.write_clouds) {
-            char name[32];
-            std::snprintf(name, sizeof(name), "%06d.pcd", i);
-            WriteFileAtomically(scene_writer.SceneDir() / "cloud" / name,
+            WriteFileAtomically(scene_writer.SceneDir() / "cloud" / (Id06(i) + ".pcd"),
                                 EncodePcd(rendered.frame, rendered.normals_in_cam));
           }
           const bool batch_end = (i + 1) % kFramesPerBatch == 0 || i + 1 == end;

@@ -19,6 +19,7 @@
 #include "core/parallel.h"
 #include "core/progress.h"
 #include "core/random.h"
+#include "core/util.h"
 #include "pipelines/recognize/dataset_frames.h"
 #include "recognizer/recognizer.h"
 
@@ -171,12 +172,7 @@ CompareModelsSummary RunCompareModels(const CompareModelsOptions& options, std::
     }
   }
   summary.recognition_rate = double(summary.correct) / summary.trials;
-  auto median = [](std::vector<double> v) {
-    if (v.empty()) return 0.0;
-    std::sort(v.begin(), v.end());
-    const std::size_t n = v.size();
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-  };
+  auto median = [](const std::vector<double>& v) { return v.empty() ? 0.0 : Median(v); };
   auto mean_std = [](const std::vector<double>& v) {
     double mean = 0, var = 0;
     for (double x : v) mean += x;

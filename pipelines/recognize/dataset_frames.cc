@@ -4,6 +4,7 @@
 #include <cstdlib>
 
 #include "core/error.h"
+#include "core/util.h"
 
 namespace posebench::tools {
 namespace fs = std::filesystem;
@@ -61,8 +62,7 @@ std::map<int, BopScene> ReadScenes(const BopReader& reader, const std::string& s
 const RgbdFrame& RecognizerInput(const BopReader& reader, const std::string& split,
                                  const BopFrame& frame, int scene_id) {
   const fs::path scene_dir = reader.SceneDir(split, scene_id);
-  char name[32];
-  std::snprintf(name, sizeof(name), "%06d.png", frame.im_id);
+  const std::string name = Id06(frame.im_id) + ".png";
   if (frame.rgbd.depth_m.empty())
     throw InputError(scene_dir / "depth" / name, "missing: the recognizer needs depth images");
   if (frame.rgbd.color_bgr.empty())

@@ -15,6 +15,7 @@
 #include "core/json_field.h"
 #include "core/parallel.h"
 #include "core/progress.h"
+#include "core/util.h"
 #include "pipelines/recognize/dataset_frames.h"
 #include "recognizer/recognizer.h"
 
@@ -34,11 +35,7 @@ using recognizer::RecognizerOptions;
 
 namespace {
 
-std::string SceneKey(int scene_id) {
-  char key[16];
-  std::snprintf(key, sizeof(key), "%06d", scene_id);
-  return key;
-}
+std::string SceneKey(int scene_id) { return Id06(scene_id); }
 
 // posebench.json's perturbed trajectories: cam_from_world per (scene, image).
 std::map<int, std::vector<Pose>> ReadPerturbedTrajectories(const BopReader& reader) {
