@@ -1,7 +1,9 @@
 # posebench::sim: the simulator. sensor/ (the Embree renderer and sensor models), physics/ (Bullet
 # settling), shapes/ (procedural meshes and textures), scene/ (scene files, camera rigs). Uses
 # core/ and core/io/. Embree and Bullet are linked PRIVATE and their headers are included in one
-# .cc each (sensor/render_world.cc, physics/bullet_world.cc).
+# .cc each (sensor/render_world.cc, physics/bullet_world.cc; Bullet's HACD in
+# physics/hacd_decomposition.cc).
+find_library(HACD_LIBRARY HACD REQUIRED)
 posebench_add_library(sim
   SOURCES
     sensor/counter_rng.cc
@@ -12,6 +14,7 @@ posebench_add_library(sim
     sensor/sensor_model.cc
     physics/bullet_world.cc
     physics/convex_decomposition.cc
+    physics/hacd_decomposition.cc
     shapes/label_texture.cc
     shapes/procedural_meshes.cc
     shapes/procedural_objects.cc
@@ -25,6 +28,7 @@ posebench_add_library(sim
   PRIVATE_LIBS
     embree
     PkgConfig::BULLET
+    ${HACD_LIBRARY}
     opencv_imgproc
     opencv_imgcodecs
     nlohmann_json::nlohmann_json
