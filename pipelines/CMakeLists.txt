@@ -29,7 +29,6 @@ posebench_add_library(pipelines
     benchmarks/load_benchmark.cc
     benchmarks/render_benchmark.cc
     benchmarks/settle_benchmark.cc
-    benchmarks/decomposition_benchmark.cc
     benchmarks/scene_benchmark.cc
     benchmarks/recognize_benchmark.cc
     inspect/mesh_info.cc

@@ -1,9 +1,7 @@
 # posebench::sim: the simulator. sensor/ (the Embree renderer and sensor models), physics/ (Bullet
 # settling), shapes/ (procedural meshes and textures), scene/ (scene files, camera rigs). Uses
 # core/ and core/io/. Embree and Bullet are linked PRIVATE and their headers are included in one
-# .cc each (sensor/render_world.cc, physics/bullet_world.cc; Bullet's HACD in
-# physics/hacd_decomposition.cc).
-find_library(HACD_LIBRARY HACD REQUIRED)
+# .cc each (sensor/render_world.cc, physics/bullet_world.cc).
 posebench_add_library(sim
   SOURCES
     sensor/counter_rng.cc
@@ -14,7 +12,6 @@ posebench_add_library(sim
     sensor/sensor_model.cc
     physics/bullet_world.cc
     physics/convex_decomposition.cc
-    physics/hacd_decomposition.cc
     shapes/label_texture.cc
     shapes/procedural_meshes.cc
     shapes/procedural_objects.cc
@@ -28,7 +25,6 @@ posebench_add_library(sim
   PRIVATE_LIBS
     embree
     PkgConfig::BULLET
-    ${HACD_LIBRARY}
     opencv_imgproc
     opencv_imgcodecs
     nlohmann_json::nlohmann_json

@@ -5,7 +5,6 @@
 
 #include <CLI/CLI.hpp>
 
-#include "pipelines/benchmarks/decomposition_benchmark.h"
 #include "pipelines/benchmarks/load_benchmark.h"
 #include "pipelines/benchmarks/recognize_benchmark.h"
 #include "pipelines/benchmarks/render_benchmark.h"
@@ -36,16 +35,8 @@ void AddBenchCommand(CLI::App& app, Run& run) {
   bench_settle_cmd->add_option("--objects", bench_settle->object_count, "objects per scene (default 20)");
   bench_settle_cmd->add_option("--seeds", bench_settle->seed_count, "scenes (seeds) to time per drop mode (default 9)");
   bench_settle_cmd->add_option("--drop", bench_settle->drop, "one-after-another, all-at-once or both (default)");
-  bench_settle_cmd->add_option("--decomposition", bench_settle->decomposition, "collision models: axis-cuts (default), hacd or both (side by side, with ratios)");
   bench_settle_cmd->add_flag("--random-orientation", bench_settle->random_orientation, "drop with random rotations instead of upright");
   bench_settle_cmd->callback([&run, bench_settle] { run = [bench_settle] { return posebench::sim::RunSettleBenchmark(*bench_settle, std::cout); }; });
-
-  const auto bench_decomposition = std::make_shared<posebench::sim::DecompositionBenchmarkOptions>();
-  auto* bench_decomposition_cmd = bench_cmd->add_subcommand("decomposition", "axis-cut and HACD convex decompositions of mesh files side by side");
-  bench_decomposition_cmd->add_option("--mesh", bench_decomposition->meshes, "mesh file (repeat for several)")->required();
-  bench_decomposition_cmd->add_option("--scale", bench_decomposition->scales, "meters per mesh unit, one per --mesh (default 1)");
-  bench_decomposition_cmd->add_option("--hacd-concavity", bench_decomposition->hacd_concavity_fraction, "HACD's concavity limit, fraction of the box diagonal (default 0.02)");
-  bench_decomposition_cmd->callback([&run, bench_decomposition] { run = [bench_decomposition] { return posebench::sim::RunDecompositionBenchmark(*bench_decomposition, std::cout); }; });
 
   const auto bench_scene = std::make_shared<posebench::sim::SceneBenchmarkOptions>();
   auto* bench_scene_cmd = bench_cmd->add_subcommand("scene", "frames/s of posebench scene on 10 objects x 8 cameras, against one thread");

@@ -107,7 +107,6 @@ void AddSceneCommand(CLI::App& app, Run& run) {
   auto* scene_cmd = app.add_subcommand("scene", "settle cluttered arrangements of a scene file with Bullet and render them into a BOP test split");
   scene_cmd->add_option("--config", scene.config_path, "scene file (see scenes/README.md)")->required();
   scene_cmd->add_option("--out", scene.out_dir, "output BOP dataset folder")->required();
-  scene_cmd->add_option("--decomposition", scene.decomposition, "collision models: axis-cuts (default) or hacd");
   scene_cmd->add_option("--scenes", scene.scenes, "arrangements to generate, scene ids 0..N-1 (default 1)");
   auto* scene_seed_opt = scene_cmd->add_option("--seed", scene_seed, "seed (default: the scene file's); arrangement i depends only on (seed, i)");
   scene_cmd->add_option("--shard", scene_shard, "I/K: write only arrangements i with i % K == I (default 0/1)");

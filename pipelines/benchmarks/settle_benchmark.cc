@@ -33,25 +33,12 @@ void SettleBenchmarkOptions::Check() const {
   if (seed_count < 1) throw InputError("seed_count: must be at least 1");
   if (drop != "both" && drop != "one-after-another" && drop != "all-at-once")
     throw InputError("drop: must be one-after-another, all-at-once or both");
-  if (decomposition != "both") ParseDecompositionMethod(decomposition);
   if (texture_size_px < 64 || texture_size_px > 8192)
     throw InputError("texture_size_px: must be in 64..8192");
 }
 
-namespace {
-
-struct ModeFigures {
-  std::string mode;
-  double median_s = 0;
-  double max_penetration_m = 0;
-  int unsettled = 0;
-};
-
-// Returns false when a scene did not settle.
-bool RunSettleBenchmarkWith(const SettleBenchmarkOptions& options, DecompositionMethod method,
-                            std::ostream& out, std::vector<ModeFigures>* figures) {
-  ConvexDecompositionOptions decomposition;
-  decomposition.method = method;
+int RunSettleBenchmark(const SettleBenchmarkOptions& options, std::ostream& out) {
+  options.Check();
   // The objects: the procedural set of seed 0, each with its collision model built once.
   std::vector<PhysicsObject> objects;
   const double setup_start = CpuSeconds();
@@ -59,7 +46,7 @@ bool RunSettleBenchmarkWith(const SettleBenchmarkOptions& options, Decomposition
     const ObjectSpec spec = MakeObjectSpec(0, i);
     PhysicsObject object;
     object.mesh = std::make_shared<const Mesh>(MakeObjectMesh(spec, options.texture_size_px));
-    object.collision = std::make_shared<const CollisionModel>(ComputeCollisionModel(*object.mesh, decomposition));
+    object.collision = std::make_shared<const CollisionModel>(ComputeCollisionModel(*object.mesh));
     object.mass_kg = 0.15 + 0.02 * (i % 10);
     objects.push_back(object);
   }
@@ -71,7 +58,6 @@ bool RunSettleBenchmarkWith(const SettleBenchmarkOptions& options, Decomposition
       << " seeds per drop mode, table, "
       << (options.random_orientation ? "random orientations" : "upright") << ", step "
       << settle.time_step_s << " s (Bullet " << BulletVersionString() << ")\n";
-  out << "collision models: " << DecompositionMethodName(method) << "\n";
   out << "setup (meshes and collision models, not counted): " << setup_s << " s CPU\n";
   bool all_settled = true;
   for (const bool one_after_another : {true, false}) {
@@ -88,8 +74,6 @@ bool RunSettleBenchmarkWith(const SettleBenchmarkOptions& options, Decomposition
     out << "drop " << mode << ":\n";
     std::vector<double> settle_s, baseline_s;
     int retries = 0;
-    ModeFigures mode_figures;
-    mode_figures.mode = mode;
     for (int k = 0; k < options.seed_count; ++k) {
       // Seeds far apart, so that one scene's retries (seed + 1, ...) never replay the next one.
       const std::uint64_t seed = options.first_seed + 1000 * static_cast<std::uint64_t>(k);
@@ -97,9 +81,6 @@ bool RunSettleBenchmarkWith(const SettleBenchmarkOptions& options, Decomposition
       const SettleResult result = SettleObjects(objects, support, region, settle, seed);
       const double cpu_s = CpuSeconds() - start;
       all_settled = all_settled && result.settled;
-      mode_figures.unsettled += !result.settled;
-      mode_figures.max_penetration_m =
-          std::max(mode_figures.max_penetration_m, result.max_penetration_m);
       retries += result.retries;
       const double sleeping_s =
           SleepingWorldCpuSeconds(objects, support, result.world_from_object, result.steps, settle);
@@ -123,38 +104,8 @@ bool RunSettleBenchmarkWith(const SettleBenchmarkOptions& options, Decomposition
     out << "  baseline (same steps, all bodies asleep) CPU s: median " << baseline << "\n";
     out << "  ratio settle / asleep baseline (" << mode << "): " << std::setprecision(1)
         << (baseline > 0 ? median / baseline : 0.0) << std::setprecision(4) << "\n";
-    mode_figures.median_s = median;
-    figures->push_back(mode_figures);
   }
-  return all_settled;
-}
-
-}  // namespace
-
-int RunSettleBenchmark(const SettleBenchmarkOptions& options, std::ostream& out) {
-  options.Check();
-  if (options.decomposition != "both") {
-    std::vector<ModeFigures> figures;
-    return RunSettleBenchmarkWith(options, ParseDecompositionMethod(options.decomposition), out,
-                                  &figures)
-               ? 0
-               : 1;
-  }
-  std::vector<ModeFigures> cuts, hacd;
-  const bool cuts_settled =
-      RunSettleBenchmarkWith(options, DecompositionMethod::kAxisCuts, out, &cuts);
-  const bool hacd_settled = RunSettleBenchmarkWith(options, DecompositionMethod::kHacd, out, &hacd);
-  out << "axis-cuts vs hacd, same run:\n";
-  for (std::size_t k = 0; k < cuts.size(); ++k) {
-    out << "  " << cuts[k].mode << ": median settle CPU s axis-cuts " << cuts[k].median_s
-        << " hacd " << hacd[k].median_s << ", ratio hacd / axis-cuts " << std::setprecision(2)
-        << (cuts[k].median_s > 0 ? hacd[k].median_s / cuts[k].median_s : 0.0)
-        << std::setprecision(4) << "; max penetration mm axis-cuts "
-        << cuts[k].max_penetration_m * 1000 << " hacd " << hacd[k].max_penetration_m * 1000
-        << "; unsettled scenes axis-cuts " << cuts[k].unsettled << " hacd " << hacd[k].unsettled
-        << "\n";
-  }
-  return cuts_settled && hacd_settled ? 0 : 1;
+  return all_settled ? 0 : 1;
 }
 
 }  // namespace posebench::sim

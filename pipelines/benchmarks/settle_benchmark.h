@@ -17,8 +17,6 @@ struct SettleBenchmarkOptions {
   bool random_orientation = false;
   // Which drop modes to time: "one-after-another", "all-at-once" or "both" (each in turn).
   std::string drop = "both";
-  // The collision models: "axis-cuts", "hacd" or "both" (each in turn, then their ratios).
-  std::string decomposition = "axis-cuts";
   // Texture of the procedural meshes; physics ignores it, so small keeps setup fast.
   int texture_size_px = 64;
   // Throws InputError naming the field.

@@ -100,8 +100,7 @@ void ApplySupportTexture(const std::string& texture, Mesh& mesh) {
   }
 }
 
-LoadedScene LoadScene(const fs::path& config_path, int threads,
-                      const ConvexDecompositionOptions& decomposition) {
+LoadedScene LoadScene(const fs::path& config_path, int threads) {
   LoadedScene scene;
   scene.config = LoadSceneConfig(config_path);
   scene.config_json = ParseJsonFile(config_path);
@@ -115,7 +114,7 @@ LoadedScene LoadScene(const fs::path& config_path, int threads,
     MeshLoadOptions load;
     load.scale = object.scale;
     auto mesh = std::make_shared<const Mesh>(LoadMesh(object.mesh_path, load));
-    scene.collisions[k] = std::make_shared<const CollisionModel>(ComputeCollisionModel(*mesh, decomposition));
+    scene.collisions[k] = std::make_shared<const CollisionModel>(ComputeCollisionModel(*mesh));
     scene.meshes[k] = std::move(mesh);
   });
   scene.support = MakeSupport(scene.config);
@@ -255,9 +254,7 @@ void ParseShard(const std::string& text, SceneGenerationOptions& options) {
 SceneGenerationSummary GenerateScenes(const SceneGenerationOptions& options, std::ostream* log) {
   options.Check();
   const auto start = std::chrono::steady_clock::now();
-  ConvexDecompositionOptions decomposition;
-  decomposition.method = ParseDecompositionMethod(options.decomposition);
-  const LoadedScene scene = LoadScene(options.config_path, options.threads, decomposition);
+  const LoadedScene scene = LoadScene(options.config_path, options.threads);
   const std::uint64_t seed = options.seed.value_or(scene.config.seed);
   const json generation = GenerationJson(scene, options, seed);
   const std::unique_ptr<SensorModel> sensor = MakeSensorModel(scene.config.sensor_profile);

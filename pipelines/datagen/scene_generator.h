@@ -32,8 +32,6 @@ struct SceneGenerationOptions {
   bool quiet = false;                  // no progress bar
   int threads = 0;                     // render threads, 0 = one per core
   std::string split = "test";
-  // The objects' collision models: "axis-cuts" or "hacd" (ConvexDecompositionOptions::method).
-  std::string decomposition = "axis-cuts";
   // Throws InputError("--scenes: ...", "--shard: ...") on impossible values.
   void Check() const;
 };

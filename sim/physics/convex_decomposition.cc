@@ -544,32 +544,7 @@ void MergePieces(int max_pieces, double max_added_m3, std::vector<Piece>* pieces
   }
 }
 
-// Appends the hull of points, simplified and shrunk by the collision margin, to the model.
-void AddHull(const std::vector<Eigen::Vector3d>& points, const ConvexDecompositionOptions& options,
-             CollisionModel* model) {
-  const Hull full = ComputeHull(points);
-  if (full.vertices.size() < 4) return;
-  const Hull hull = ComputeHull(
-      SimplifyHull(full.vertices, options.simplify_tolerance_m, options.max_hull_vertices));
-  if (hull.vertices.size() < 4) return;
-  model->hull_vertices_m.push_back(hull.vertices);
-  model->hull_volume_m3 += HullMoments(hull).volume;
-  ShrunkHull shrunk = ShrinkHull(hull.vertices, options.collision_margin_m);
-  model->shrunk_hull_vertices_m.push_back(std::move(shrunk.vertices));
-  model->hull_margins_m.push_back(shrunk.margin_m);
-}
-
 }  // namespace
-
-DecompositionMethod ParseDecompositionMethod(const std::string& name) {
-  if (name == "axis-cuts") return DecompositionMethod::kAxisCuts;
-  if (name == "hacd") return DecompositionMethod::kHacd;
-  throw InputError("--decomposition: must be axis-cuts or hacd, got " + name);
-}
-
-const char* DecompositionMethodName(DecompositionMethod method) {
-  return method == DecompositionMethod::kHacd ? "hacd" : "axis-cuts";
-}
 
 void ConvexDecompositionOptions::Check() const {
   CheckPositive("convex_excess_fraction", convex_excess_fraction);
@@ -583,8 +558,6 @@ void ConvexDecompositionOptions::Check() const {
     ThrowField("volume_grid_columns", "must be in 8..4096");
   if (!(collision_margin_m >= 0) || collision_margin_m > 0.02)
     ThrowField("collision_margin_m", "must be in 0..0.02");
-  CheckPositive("hacd_concavity_fraction", hacd_concavity_fraction);
-  if (hacd_min_clusters < 1) ThrowField("hacd_min_clusters", "must be at least 1");
 }
 
 CollisionModel ComputeCollisionModel(const Mesh& mesh, const ConvexDecompositionOptions& options) {
@@ -611,12 +584,6 @@ CollisionModel ComputeCollisionModel(const Mesh& mesh, const ConvexDecomposition
 
   CollisionModel model;
   model.solid_volume_m3 = root.solid_volume;
-  if (options.method == DecompositionMethod::kHacd) {
-    for (const auto& points : internal::HacdClusterHulls(root.vertices, root.triangles, options))
-      AddHull(points, options, &model);
-    POSEBENCH_CHECK(!model.hull_vertices_m.empty()) << "no hull for the mesh";
-    return model;
-  }
   const double tolerance_m3 =
       options.max_excess_fraction * std::max(root.solid_volume, 1e-3 * root.hull_volume);
   const bool convex = root.hull_volume - root.solid_volume <
@@ -676,7 +643,18 @@ CollisionModel ComputeCollisionModel(const Mesh& mesh, const ConvexDecomposition
     }
   }
   MergePieces(options.max_hulls, 0.25 * tolerance_m3, &pieces);
-  for (const Piece& piece : pieces) AddHull(PiecePoints(piece), options, &model);
+  for (const Piece& piece : pieces) {
+    const Hull full = ComputeHull(PiecePoints(piece));
+    if (full.vertices.size() < 4) continue;
+    const Hull hull = ComputeHull(
+        SimplifyHull(full.vertices, options.simplify_tolerance_m, options.max_hull_vertices));
+    if (hull.vertices.size() < 4) continue;
+    model.hull_vertices_m.push_back(hull.vertices);
+    model.hull_volume_m3 += HullMoments(hull).volume;
+    ShrunkHull shrunk = ShrinkHull(hull.vertices, options.collision_margin_m);
+    model.shrunk_hull_vertices_m.push_back(std::move(shrunk.vertices));
+    model.hull_margins_m.push_back(shrunk.margin_m);
+  }
   POSEBENCH_CHECK(!model.hull_vertices_m.empty()) << "no hull for the mesh";
   return model;
 }

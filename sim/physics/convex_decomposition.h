@@ -9,7 +9,6 @@
 //
 // Frame: the object frame of the mesh as given, meters.
 
-#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -18,16 +17,7 @@
 
 namespace posebench::sim {
 
-// How a mesh is split: recursive axis-aligned cuts (below) or Bullet's HACD (hierarchical
-// approximate convex decomposition by clustering surface triangles, libHACD of bullet-extras).
-enum class DecompositionMethod { kAxisCuts, kHacd };
-
 struct ConvexDecompositionOptions {
-  DecompositionMethod method = DecompositionMethod::kAxisCuts;
-  // HACD only: the largest concavity of a cluster, as a fraction of the bounding box diagonal
-  // (HACD measures it in its own units, the diagonal being 2000), and the fewest clusters.
-  double hacd_concavity_fraction = 0.02;
-  int hacd_min_clusters = 1;
   // An object whose hull exceeds its solid by less than this fraction is treated as convex
   // (one hull): a can's recessed lid, a jar's neck.
   double convex_excess_fraction = 0.06;
@@ -66,10 +56,6 @@ struct CollisionModel {
   double hull_volume_m3 = 0;   // sum over the hulls
   double solid_volume_m3 = 0;  // of the closed mesh (sampled), for comparison
 };
-
-// "axis-cuts" or "hacd"; throws InputError naming the flag otherwise.
-DecompositionMethod ParseDecompositionMethod(const std::string& name);
-const char* DecompositionMethodName(DecompositionMethod method);
 
 // Throws InputError when the mesh has no triangles.
 CollisionModel ComputeCollisionModel(const Mesh& mesh, const ConvexDecompositionOptions& options =

@@ -3,12 +3,9 @@
 // share: hulls, their moments and the shrinking by the collision margin. ComputeHull runs
 // Bullet's hull computer, so it is defined in bullet_world.cc, the one file that includes Bullet.
 
-#include <array>
 #include <vector>
 
 #include <Eigen/Core>
-
-#include "sim/physics/convex_decomposition.h"
 
 namespace posebench::sim::internal {
 
@@ -41,11 +38,5 @@ struct ShrunkHull {
 // Shrinking splits every vertex of degree > 3, so the result is simplified again to the
 // vertex count the hull had.
 ShrunkHull ShrinkHull(const std::vector<Eigen::Vector3d>& vertices, double margin_m);
-
-// HACD's clusters of a welded closed surface: the hull vertices of each (hacd_decomposition.cc,
-// the one file that includes HACD's headers).
-std::vector<std::vector<Eigen::Vector3d>> HacdClusterHulls(
-    const std::vector<Eigen::Vector3d>& vertices, const std::vector<std::array<int, 3>>& triangles,
-    const ConvexDecompositionOptions& options);
 
 }  // namespace posebench::sim::internal
