@@ -8,7 +8,7 @@
 
 #include "core/error.h"
 
-namespace posebench::recognizer::eval {
+namespace posebench::eval {
 namespace {
 
 using ImageObjectKey = std::tuple<int, int, int>;  // scene_id, im_id, obj_id
@@ -344,4 +344,4 @@ DetectionScores ComputeAddDetectionScores(const ErrorTable& table, double k) {
   return scores;
 }
 
-}  // namespace posebench::recognizer::eval
+}  // namespace posebench::eval

@@ -42,7 +42,7 @@
 #include "eval/pose_error.h"
 #include "core/bop/results_csv.h"
 
-namespace posebench::recognizer::eval {
+namespace posebench::eval {
 
 // BOP 2019's minimum visible fraction of a target instance.
 inline constexpr double kBopVisibGtMin = 0.1;
@@ -192,4 +192,4 @@ DetectionScores ComputeAddDetectionScores(const ErrorTable& table, double k);
 // instance, valid or not. One GtMatch per gt, in ErrorTable::gts order.
 std::vector<GtMatch> MatchAddDetections(const ErrorTable& table, double k);
 
-}  // namespace posebench::recognizer::eval
+}  // namespace posebench::eval

@@ -6,7 +6,7 @@
 
 #include "tests/support/test_support.h"
 
-namespace posebench::recognizer::eval {
+namespace posebench::eval {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
@@ -246,4 +246,4 @@ TEST(MatchingTest, GtInstancesOfSceneReadsVisibility) {
 }
 
 }  // namespace
-}  // namespace posebench::recognizer::eval
+}  // namespace posebench::eval

@@ -12,7 +12,7 @@
 #include "core/util.h"
 #include "eval/pose_error.h"
 
-namespace posebench::recognizer::eval {
+namespace posebench::eval {
 namespace {
 
 namespace fs = std::filesystem;
@@ -467,4 +467,4 @@ Json MetricsJson(const Evaluation& state, const EvaluateSummary& s, const Histog
   return metrics;
 }
 
-}  // namespace posebench::recognizer::eval
+}  // namespace posebench::eval

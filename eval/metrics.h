@@ -23,7 +23,7 @@
 #include "core/pose.h"
 #include "eval/matching.h"
 
-namespace posebench::recognizer::eval {
+namespace posebench::eval {
 
 using Json = nlohmann::ordered_json;   // metrics.json keeps the order of insertion
 using ImageKey = std::pair<int, int>;  // scene_id, im_id
@@ -142,4 +142,4 @@ Histogram TranslationErrorHistogram(const Evaluation& state);
 Json MetricsJson(const Evaluation& state, const EvaluateSummary& s, const Histogram& rot_hist,
                  const Histogram& trans_hist);
 
-}  // namespace posebench::recognizer::eval
+}  // namespace posebench::eval

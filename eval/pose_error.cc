@@ -9,7 +9,7 @@
 
 #include "core/error.h"
 
-namespace posebench::recognizer::eval {
+namespace posebench::eval {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
@@ -282,4 +282,4 @@ std::vector<double> BopVsdThresholds() { return Arange(0.05, 0.51, 0.05); }
 std::vector<double> BopMssdThresholds() { return Arange(0.05, 0.51, 0.05); }
 std::vector<double> BopMspdThresholdsPx() { return Arange(5, 51, 5); }
 
-}  // namespace posebench::recognizer::eval
+}  // namespace posebench::eval

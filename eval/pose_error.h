@@ -25,7 +25,7 @@
 #include "core/mesh.h"
 #include "core/pose.h"
 
-namespace posebench::recognizer::eval {
+namespace posebench::eval {
 
 // BOP 2019's continuous-symmetry discretisation (eval_bop19_pose.py, max_sym_disc_step): the
 // largest fraction of the diameter that a vertex travels between two discretised rotations.
@@ -91,4 +91,4 @@ std::vector<double> BopVsdThresholds();       // VSD values
 std::vector<double> BopMssdThresholds();      // fractions of the diameter
 std::vector<double> BopMspdThresholdsPx();    // pixels at 640 px image width
 
-}  // namespace posebench::recognizer::eval
+}  // namespace posebench::eval

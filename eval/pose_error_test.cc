@@ -6,7 +6,7 @@
 
 #include "tests/support/test_support.h"
 
-namespace posebench::recognizer::eval {
+namespace posebench::eval {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
@@ -223,4 +223,4 @@ TEST(PoseErrorTest, BopThresholds) {
 }
 
 }  // namespace
-}  // namespace posebench::recognizer::eval
+}  // namespace posebench::eval

@@ -13,11 +13,11 @@
 #include "core/util.h"
 #include "eval/report_plots.h"
 
-namespace posebench::tools {
+namespace posebench::eval {
 namespace {
 
 namespace fs = std::filesystem;
-namespace ev = posebench::recognizer::eval;
+namespace ev = posebench::eval;
 using ev::EvaluateSummary;
 using ev::Evaluation;
 using ev::Histogram;
@@ -362,4 +362,4 @@ TableRows WriteReport(const BopReader& reader, const Evaluation& evaluation,
   return rows;
 }
 
-}  // namespace posebench::tools
+}  // namespace posebench::eval

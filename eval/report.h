@@ -12,7 +12,7 @@
 #include "core/bop/bop_dataset.h"
 #include "eval/metrics.h"
 
-namespace posebench::tools {
+namespace posebench::eval {
 
 // The summary table: (figure, value as printed), in the order of report.html.
 using TableRows = std::vector<std::pair<std::string, std::string>>;
@@ -25,8 +25,8 @@ struct ReportOptions {
 // Encodes every file of the report in memory first and then writes them (temporaries, then
 // renames; report.html last), so a failure leaves no half-written report. Returns the summary
 // table that report.html shows.
-TableRows WriteReport(const BopReader& reader, const recognizer::eval::Evaluation& state,
-                      const recognizer::eval::EvaluateSummary& summary,
+TableRows WriteReport(const BopReader& reader, const eval::Evaluation& state,
+                      const eval::EvaluateSummary& summary,
                       const ReportOptions& options);
 
-}  // namespace posebench::tools
+}  // namespace posebench::eval

@@ -8,7 +8,7 @@
 
 #include "core/error.h"
 
-namespace posebench::tools {
+namespace posebench::eval {
 namespace {
 
 const cv::Scalar kWhite(255, 255, 255);
@@ -243,4 +243,4 @@ std::string EncodePng(const cv::Mat& image) {
   return std::string(bytes.begin(), bytes.end());
 }
 
-}  // namespace posebench::tools
+}  // namespace posebench::eval

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-namespace posebench::tools {
+namespace posebench::eval {
 
 // Counts over bins [edges[i], edges[i + 1]); counts.size() + 1 == edges.size().
 struct HistogramPlot {
@@ -59,4 +59,4 @@ std::vector<double> NiceTicks(double min, double max, int target = 6);
 // PNG bytes of a CV_8UC3 or CV_8UC1 image (fixed compression settings: deterministic).
 std::string EncodePng(const cv::Mat& image);
 
-}  // namespace posebench::tools
+}  // namespace posebench::eval

@@ -5,7 +5,7 @@
 
 #include "sim/physics/bullet_world.h"
 
-namespace posebench::tools {
+namespace posebench::pipelines {
 
 std::string VersionText() {
   // Embree and PCL versions come from their CMake packages at configure time (no header of
@@ -21,4 +21,4 @@ std::string VersionText() {
          "  assimp " + assimp + "\n";
 }
 
-}  // namespace posebench::tools
+}  // namespace posebench::pipelines

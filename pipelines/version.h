@@ -1,9 +1,9 @@
 #pragma once
 #include <string>
 
-namespace posebench::tools {
+namespace posebench::pipelines {
 
 // "posebench X.Y.Z" and the versions of the libraries this binary was built with, one per line.
 std::string VersionText();
 
-}  // namespace posebench::tools
+}  // namespace posebench::pipelines

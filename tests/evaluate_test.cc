@@ -26,12 +26,21 @@
 #include "tests/support/test_support.h"
 #include "eval/report_plots.h"
 
-namespace posebench::tools {
+namespace posebench::pipelines {
 namespace {
 
 namespace fs = std::filesystem;
-namespace ev = posebench::recognizer::eval;
+namespace ev = posebench::eval;
 using ::posebench::testing::TempDir;
+// The report's plots (eval/report_plots.h), tested here with the report.
+using ev::DrawHeatmap;
+using ev::DrawHistogram;
+using ev::DrawLinePlot;
+using ev::EncodePng;
+using ev::HeatmapPlot;
+using ev::HistogramPlot;
+using ev::LinePlot;
+using ev::NiceTicks;
 
 class EvaluateTest : public ::testing::Test {
  protected:
@@ -64,7 +73,7 @@ class EvaluateTest : public ::testing::Test {
       const Pose cam_from_world = world_from_cam.Inverse();
       const sim::RenderedFrame rendered = world.Render(world_from_cam, CameraIntrinsics::KinectV1(),
                                                        sensor, render_options, 1, im_id);
-      writer.AddFrame(sim::MakeBopFrame(
+      writer.AddFrame(pipelines::MakeBopFrame(
           rendered, im_id, cam_from_world,
           {{box_instance, 1, cam_from_world * world_from_box * box_model_from_source.Inverse()},
            {can_instance, 2, cam_from_world * world_from_can * can_model_from_source.Inverse()}}));
@@ -77,11 +86,11 @@ class EvaluateTest : public ::testing::Test {
   }
 
   // One estimate per ground-truth instance, at its pose moved by offset_in_cam_m.
-  static std::vector<ev::BopResult> GroundTruthResults(
+  static std::vector<BopResult> GroundTruthResults(
       const Eigen::Vector3d& offset_in_cam_m = Eigen::Vector3d::Zero()) {
     const BopReader reader(root_);
     const BopScene scene = reader.ReadScene("test", 1);
-    std::vector<ev::BopResult> results;
+    std::vector<BopResult> results;
     for (const auto& [im_id, gts] : scene.gt) {
       for (const BopGroundTruth& gt : gts) {
         const Pose moved(gt.cam_from_model.RotationMatrix(),
@@ -102,9 +111,9 @@ class EvaluateTest : public ::testing::Test {
     return options;
   }
 
-  fs::path WriteResults(const std::vector<ev::BopResult>& results, const std::string& name) const {
+  fs::path WriteResults(const std::vector<BopResult>& results, const std::string& name) const {
     const fs::path path = local_.path() / name;
-    ev::WriteBopResults(path, results);
+    WriteBopResults(path, results);
     return path;
   }
 
@@ -210,7 +219,7 @@ TEST_F(EvaluateTest, WithoutVsdArIsTheMeanOfMssdAndMspd) {
 }
 
 TEST_F(EvaluateTest, SameInputsGiveIdenticalFilesOnAnyThreadCount) {
-  std::vector<ev::BopResult> results = GroundTruthResults();
+  std::vector<BopResult> results = GroundTruthResults();
   results[1].cam_from_model =
       Pose(results[1].cam_from_model.RotationMatrix(),
            results[1].cam_from_model.translation() + Eigen::Vector3d(0, 0.01, 0));
@@ -252,7 +261,7 @@ TEST_F(EvaluateTest, NoEstimatesScoreZeroAndStillWriteTheReport) {
 }
 
 TEST_F(EvaluateTest, UnknownObjectIdIsAnInputErrorNamingTheLine) {
-  std::vector<ev::BopResult> results = GroundTruthResults();
+  std::vector<BopResult> results = GroundTruthResults();
   results[1].obj_id = 99;
   const EvaluateOptions options = Options(WriteResults(results, "unknown.csv"), "report");
   const std::string message = InputErrorMessage(options);
@@ -263,7 +272,7 @@ TEST_F(EvaluateTest, UnknownObjectIdIsAnInputErrorNamingTheLine) {
 }
 
 TEST_F(EvaluateTest, RowForAnImageNotInTheDatasetIsAnInputError) {
-  std::vector<ev::BopResult> results = GroundTruthResults();
+  std::vector<BopResult> results = GroundTruthResults();
   results[2].im_id = 7;
   const EvaluateOptions options = Options(WriteResults(results, "missing.csv"), "report");
   const std::string message = InputErrorMessage(options);
@@ -286,9 +295,9 @@ TEST_F(EvaluateTest, MalformedRowIsAnInputErrorNamingTheLine) {
 
 TEST_F(EvaluateTest, StageTimingBesideTheResultsIsReported) {
   const fs::path csv = WriteResults(GroundTruthResults(), "timed.csv");
-  const std::vector<ev::BopResult> results = GroundTruthResults();
-  std::vector<ev::ImageStageTiming> stages;
-  for (const ev::BopResult& r : results) {
+  const std::vector<BopResult> results = GroundTruthResults();
+  std::vector<ImageStageTiming> stages;
+  for (const BopResult& r : results) {
     if (!stages.empty() && stages.back().scene_id == r.scene_id && stages.back().im_id == r.im_id)
       continue;
     stages.push_back({r.scene_id, r.im_id, 0.1, 0.01, 0, 0, 0});
@@ -297,7 +306,7 @@ TEST_F(EvaluateTest, StageTimingBesideTheResultsIsReported) {
   stages.back().recognition_s = 0.4;
   stages.back().correlation_cpu_s = 0.5;
   stages.back().modes_cpu_s = 0.2;
-  ev::WriteStageTiming(local_.path() / "timed_stages.json", stages);
+  WriteStageTiming(local_.path() / "timed_stages.json", stages);
   const EvaluateOptions options = Options(csv, "report_timed");
   std::ostringstream out;
   const EvaluateSummary s = RunEvaluate(options, out);
@@ -311,8 +320,8 @@ TEST_F(EvaluateTest, StageTimingBesideTheResultsIsReported) {
 
 TEST_F(EvaluateTest, StageTimingForAnImageNotInTheDatasetIsAnInputError) {
   const fs::path csv = WriteResults(GroundTruthResults(), "timed_bad.csv");
-  ev::WriteStageTiming(local_.path() / "timed_bad_stages.json",
-                       std::vector<ev::ImageStageTiming>{{9, 0, 0.1, 0.01, 0, 0, 0}});
+  WriteStageTiming(local_.path() / "timed_bad_stages.json",
+                       std::vector<ImageStageTiming>{{9, 0, 0.1, 0.01, 0, 0, 0}});
   const EvaluateOptions options = Options(csv, "report");
   const std::string message = InputErrorMessage(options);
   EXPECT_NE(message.find("timed_bad_stages.json: images[0]: scene 9 image 0 is not in"),
@@ -368,4 +377,4 @@ TEST(ReportPlotsTest, PlotsHaveTheirSizeAndAreDeterministic) {
 }
 
 }  // namespace
-}  // namespace posebench::tools
+}  // namespace posebench::pipelines

@@ -136,12 +136,12 @@ TEST_F(RecognizerCliTest, RecognizeFindsEachObjectInItsSequenceAndEvaluateScores
                                  testing::ShellQuoted(Dir() / "models_mopg") + " --data " +
                                  testing::ShellQuoted(Dir() / "second") + " --out " + testing::ShellQuoted(csv));
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  const std::vector<recognizer::eval::BopResult> rows = recognizer::eval::ReadBopResults(csv);
+  const std::vector<BopResult> rows = ReadBopResults(csv);
   ASSERT_FALSE(rows.empty()) << r.out;
   // Scenes 1, 3, 5 are the first elevation of objects 1, 2, 3 (turntable order): the best
   // detection of each scene's last image is that object.
   for (int scene_id : {1, 3, 5}) {
-    const recognizer::eval::BopResult* best = nullptr;
+    const BopResult* best = nullptr;
     for (const auto& row : rows)
       if (row.scene_id == scene_id && row.im_id == 23 && (!best || row.score > best->score)) best = &row;
     ASSERT_NE(best, nullptr) << "no detection in scene " << scene_id;

@@ -19,7 +19,7 @@
 #include "core/error.h"
 #include "tests/support/test_support.h"
 
-namespace posebench::tools {
+namespace posebench::pipelines {
 namespace {
 
 namespace fs = std::filesystem;
@@ -241,4 +241,4 @@ TEST_F(RunSuiteTest, GateAndReuse) {
 }
 
 }  // namespace
-}  // namespace posebench::tools
+}  // namespace posebench::pipelines

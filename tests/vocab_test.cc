@@ -46,15 +46,15 @@ TEST(RunVocabTest, WritesADeterministicVocabulary) {
   WriteTextureImage(rng, dir / "images" / "a.JPG");
   WriteTextureImage(rng, dir / "more" / "c.jpeg");
   testing::WriteFile(dir / "images" / "notes.txt", "not an image");
-  tools::VocabOptions options;
+  pipelines::VocabOptions options;
   options.image_dirs = {dir / "images", dir / "more"};
   options.words = 12;
   options.max_descriptors = 300;
   options.seed = 5;
   options.out = dir / "out" / "words.vocab";
-  EXPECT_EQ(tools::CollectImages(options.image_dirs).size(), 3u);
+  EXPECT_EQ(pipelines::CollectImages(options.image_dirs).size(), 3u);
   std::ostringstream log;
-  tools::RunVocab(options, &log);
+  pipelines::RunVocab(options, &log);
   std::printf("%s", log.str().c_str());
   EXPECT_TRUE(Contains(log.str(), "3 images")) << log.str();
   const Vocabulary vocabulary = Vocabulary::Load(options.out);
@@ -63,13 +63,13 @@ TEST(RunVocabTest, WritesADeterministicVocabulary) {
   EXPECT_TRUE(Contains(vocabulary.provenance(), "300 of")) << vocabulary.provenance();
 
   const std::string first = testing::ReadFile(options.out);
-  const std::string message = InputErrorOf([&] { tools::RunVocab(options, nullptr); });
+  const std::string message = InputErrorOf([&] { pipelines::RunVocab(options, nullptr); });
   EXPECT_TRUE(Contains(message, "words.vocab") && Contains(message, "--overwrite")) << message;
   options.overwrite = true;
-  tools::RunVocab(options, nullptr);
+  pipelines::RunVocab(options, nullptr);
   EXPECT_EQ(testing::ReadFile(options.out), first) << "same input and seed, different file";
   options.seed = 6;
-  tools::RunVocab(options, nullptr);
+  pipelines::RunVocab(options, nullptr);
   EXPECT_NE(testing::ReadFile(options.out), first);
 }
 
@@ -77,30 +77,30 @@ TEST(RunVocabTest, BadInputIsAnInputError) {
   std::mt19937_64 rng = testing::TestRng(6);
   TempDir dir;
   std::filesystem::create_directories(dir / "empty");
-  tools::VocabOptions options;
+  pipelines::VocabOptions options;
   options.out = dir / "v.vocab";
   options.image_dirs = {dir / "empty"};
-  EXPECT_TRUE(Contains(InputErrorOf([&] { tools::RunVocab(options, nullptr); }), "empty"));
+  EXPECT_TRUE(Contains(InputErrorOf([&] { pipelines::RunVocab(options, nullptr); }), "empty"));
   options.image_dirs = {dir / "absent"};
-  EXPECT_TRUE(Contains(InputErrorOf([&] { tools::RunVocab(options, nullptr); }), "absent"));
+  EXPECT_TRUE(Contains(InputErrorOf([&] { pipelines::RunVocab(options, nullptr); }), "absent"));
   options.image_dirs = {};
-  EXPECT_TRUE(Contains(InputErrorOf([&] { tools::RunVocab(options, nullptr); }), "--images"));
+  EXPECT_TRUE(Contains(InputErrorOf([&] { pipelines::RunVocab(options, nullptr); }), "--images"));
 
   testing::WriteFile(dir / "broken" / "bad.png", "this is not a png");
   options.image_dirs = {dir / "broken"};
-  EXPECT_TRUE(Contains(InputErrorOf([&] { tools::RunVocab(options, nullptr); }), "bad.png"));
+  EXPECT_TRUE(Contains(InputErrorOf([&] { pipelines::RunVocab(options, nullptr); }), "bad.png"));
 
   WriteTextureImage(rng, dir / "ok" / "x.png");
   options.image_dirs = {dir / "ok"};
   options.words = 1;
-  EXPECT_TRUE(Contains(InputErrorOf([&] { tools::RunVocab(options, nullptr); }), "--words"));
+  EXPECT_TRUE(Contains(InputErrorOf([&] { pipelines::RunVocab(options, nullptr); }), "--words"));
   options.words = 100000;
   options.max_descriptors = 100000;
-  EXPECT_TRUE(Contains(InputErrorOf([&] { tools::RunVocab(options, nullptr); }), "--words"));
+  EXPECT_TRUE(Contains(InputErrorOf([&] { pipelines::RunVocab(options, nullptr); }), "--words"));
   options.words = 10;
   options.max_descriptors = 5;
   EXPECT_TRUE(
-      Contains(InputErrorOf([&] { tools::RunVocab(options, nullptr); }), "--max-descriptors"));
+      Contains(InputErrorOf([&] { pipelines::RunVocab(options, nullptr); }), "--max-descriptors"));
   EXPECT_FALSE(std::filesystem::exists(options.out)) << "a failed run left a file";
 }
 

@@ -45,7 +45,7 @@ void AddCameraFlags(CLI::App* cmd, CameraFlags& flags) {
 }  // namespace
 
 void AddMakeObjectsCommand(CLI::App& app, Run& run) {
-  const auto make_objects = std::make_shared<posebench::sim::MakeObjectsOptions>();
+  const auto make_objects = std::make_shared<posebench::pipelines::MakeObjectsOptions>();
   auto* make_objects_cmd = app.add_subcommand("make-objects", "write a procedural set of textured household objects (.glb + objects.json)");
   make_objects_cmd->add_option("--count", make_objects->count, "number of objects (default 10)");
   make_objects_cmd->add_option("--seed", make_objects->seed, "seed of the set; object i depends only on (seed, i) (default 0)");
@@ -54,7 +54,7 @@ void AddMakeObjectsCommand(CLI::App& app, Run& run) {
   make_objects_cmd->add_flag("--overwrite", make_objects->overwrite, "replace objects.json and obj_*.glb in a non-empty folder");
   make_objects_cmd->callback([&run, make_objects] {
     run = [make_objects] {
-      const auto specs = posebench::sim::MakeObjects(*make_objects);
+      const auto specs = posebench::pipelines::MakeObjects(*make_objects);
       for (const auto& spec : specs)
         std::cout << spec.file << "  " << spec.size_m.x() * 100 << " x " << spec.size_m.y() * 100
                   << " x " << spec.size_m.z() * 100 << " cm  " << spec.triangle_count << " triangles\n";
@@ -65,7 +65,7 @@ void AddMakeObjectsCommand(CLI::App& app, Run& run) {
 }
 
 void AddMakeSceneCommand(CLI::App& app, Run& run) {
-  const auto make_scene = std::make_shared<posebench::sim::MakeSceneOptions>();
+  const auto make_scene = std::make_shared<posebench::pipelines::MakeSceneOptions>();
   make_scene->out = "scene.json";
   auto* make_scene_cmd = app.add_subcommand("make-scene", "write a scene file (for posebench scene) from your own mesh files");
   make_scene_cmd->add_option("--mesh", make_scene->meshes, "mesh file (repeat for several)")->required();
@@ -75,11 +75,11 @@ void AddMakeSceneCommand(CLI::App& app, Run& run) {
   make_scene_cmd->add_option("--scale", make_scene->scale, "meters per mesh unit (default 1)");
   make_scene_cmd->add_option("--out", make_scene->out, "scene file to write (default scene.json)");
   make_scene_cmd->add_flag("--overwrite", make_scene->overwrite, "replace an existing file");
-  make_scene_cmd->callback([&run, make_scene] { run = [make_scene] { posebench::sim::MakeScene(*make_scene, &std::cout); return 0; }; });
+  make_scene_cmd->callback([&run, make_scene] { run = [make_scene] { posebench::pipelines::MakeScene(*make_scene, &std::cout); return 0; }; });
 }
 
 void AddOcclusionCommand(CLI::App& app, Run& run) {
-  const auto occlusion = std::make_shared<posebench::sim::OcclusionSweepOptions>();
+  const auto occlusion = std::make_shared<posebench::pipelines::OcclusionSweepOptions>();
   auto* occlusion_cmd = app.add_subcommand("occlusion", "frames in which a target is hidden by controlled amounts: every 10 % bin of visib_fract");
   occlusion_cmd->add_option("--config", occlusion->config_path, "scene file (its objects are the target and the occluders)")->required();
   occlusion_cmd->add_option("--target", occlusion->target, "object to hide (default: the scene file's \"target\")");
@@ -90,18 +90,18 @@ void AddOcclusionCommand(CLI::App& app, Run& run) {
   occlusion_cmd->add_flag("--overwrite", occlusion->overwrite, "replace a non-empty output folder");
   occlusion_cmd->add_flag("--quiet", occlusion->quiet, "no progress bar");
   occlusion_cmd->callback([&run, occlusion] {
-    run = [occlusion] { return posebench::sim::RunOcclusionSweep(*occlusion, &std::cout).complete ? 0 : 1; };
+    run = [occlusion] { return posebench::pipelines::RunOcclusionSweep(*occlusion, &std::cout).complete ? 0 : 1; };
   });
 }
 
 void AddSceneCommand(CLI::App& app, Run& run) {
   struct Flags {
-    posebench::sim::SceneGenerationOptions scene;
+    posebench::pipelines::SceneGenerationOptions scene;
     std::string shard = "0/1";
     std::uint64_t seed = 0;
   };
   const auto flags = std::make_shared<Flags>();
-  posebench::sim::SceneGenerationOptions& scene = flags->scene;
+  posebench::pipelines::SceneGenerationOptions& scene = flags->scene;
   std::string& scene_shard = flags->shard;
   std::uint64_t& scene_seed = flags->seed;
   auto* scene_cmd = app.add_subcommand("scene", "settle cluttered arrangements of a scene file with Bullet and render them into a BOP test split");
@@ -115,9 +115,9 @@ void AddSceneCommand(CLI::App& app, Run& run) {
   scene_cmd->add_flag("--quiet", scene.quiet, "no progress bar");
   scene_cmd->callback([&run, flags, scene_seed_opt] {
     run = [flags, scene_seed_opt] {
-      posebench::sim::ParseShard(flags->shard, flags->scene);
+      posebench::pipelines::ParseShard(flags->shard, flags->scene);
       if (*scene_seed_opt) flags->scene.seed = flags->seed;
-      posebench::sim::GenerateScenes(flags->scene, &std::cout);
+      posebench::pipelines::GenerateScenes(flags->scene, &std::cout);
       return 0;
     };
   });
@@ -125,11 +125,11 @@ void AddSceneCommand(CLI::App& app, Run& run) {
 
 void AddTurntableCommand(CLI::App& app, Run& run, const std::string& command_line) {
   struct Flags {
-    posebench::sim::TurntableOptions turntable;
+    posebench::pipelines::TurntableOptions turntable;
     CameraFlags camera;
   };
   const auto flags = std::make_shared<Flags>();
-  posebench::sim::TurntableOptions& turntable = flags->turntable;
+  posebench::pipelines::TurntableOptions& turntable = flags->turntable;
   CameraFlags& turntable_camera = flags->camera;
   auto* turntable_cmd = app.add_subcommand("turntable", "record each object on a turntable: one labeled BOP sequence per object and camera elevation");
   turntable_cmd->add_option("--mesh", turntable.mesh_paths, "mesh file (repeat for several objects)")->required();
@@ -155,11 +155,11 @@ void AddTurntableCommand(CLI::App& app, Run& run, const std::string& command_lin
   AddCameraFlags(turntable_cmd, turntable_camera);
   turntable_cmd->callback([&run, flags, command_line] {
     run = [flags, command_line] {
-      posebench::sim::TurntableOptions& turntable = flags->turntable;
+      posebench::pipelines::TurntableOptions& turntable = flags->turntable;
       turntable.intrinsics = flags->camera.Intrinsics();
       turntable.command_line = command_line;
-      turntable.generator_version = posebench::tools::VersionText().substr(0, posebench::tools::VersionText().find('\n'));
-      posebench::sim::RunTurntable(turntable, &std::cout);
+      turntable.generator_version = posebench::pipelines::VersionText().substr(0, posebench::pipelines::VersionText().find('\n'));
+      posebench::pipelines::RunTurntable(turntable, &std::cout);
       return 0;
     };
   });
@@ -167,12 +167,12 @@ void AddTurntableCommand(CLI::App& app, Run& run, const std::string& command_lin
 
 void AddRenderCommand(CLI::App& app, Run& run, const std::string& command_line) {
   struct Flags {
-    posebench::sim::RenderFrameOptions render_frame;
+    posebench::pipelines::RenderFrameOptions render_frame;
     CameraFlags camera;
     std::string cam_from_object_text;
   };
   const auto flags = std::make_shared<Flags>();
-  posebench::sim::RenderFrameOptions& render_frame = flags->render_frame;
+  posebench::pipelines::RenderFrameOptions& render_frame = flags->render_frame;
   CameraFlags& render_camera = flags->camera;
   std::string& cam_from_object_text = flags->cam_from_object_text;
   auto* render_cmd = app.add_subcommand("render", "render one frame of one mesh as a one-scene BOP dataset");
@@ -188,11 +188,11 @@ void AddRenderCommand(CLI::App& app, Run& run, const std::string& command_line) 
   AddCameraFlags(render_cmd, render_camera);
   render_cmd->callback([&run, flags, command_line] {
     run = [flags, command_line] {
-      posebench::sim::RenderFrameOptions& render_frame = flags->render_frame;
+      posebench::pipelines::RenderFrameOptions& render_frame = flags->render_frame;
       render_frame.intrinsics = flags->camera.Intrinsics();
-      render_frame.cam_from_object = posebench::sim::ParseCamFromObject(flags->cam_from_object_text);
+      render_frame.cam_from_object = posebench::pipelines::ParseCamFromObject(flags->cam_from_object_text);
       render_frame.command_line = command_line;
-      posebench::sim::RenderSingleFrame(render_frame, &std::cout);
+      posebench::pipelines::RenderSingleFrame(render_frame, &std::cout);
       return 0;
     };
   });

@@ -13,11 +13,11 @@ namespace posebench::cli {
 
 void AddEvaluateCommand(CLI::App& app, Run& run) {
   struct Flags {
-    posebench::tools::EvaluateOptions evaluate;
+    posebench::pipelines::EvaluateOptions evaluate;
     bool no_vsd = false;
   };
   const auto flags = std::make_shared<Flags>();
-  posebench::tools::EvaluateOptions& evaluate = flags->evaluate;
+  posebench::pipelines::EvaluateOptions& evaluate = flags->evaluate;
   bool& evaluate_no_vsd = flags->no_vsd;
   auto* evaluate_cmd = app.add_subcommand("evaluate", "score a BOP results CSV against a dataset's ground truth: summary table, metrics.json, PNG plots, report.html");
   evaluate_cmd->add_option("--data", evaluate.data_dir, "BOP dataset root")->required();
@@ -31,21 +31,21 @@ void AddEvaluateCommand(CLI::App& app, Run& run) {
   evaluate_cmd->callback([&run, flags] {
     run = [flags] {
       flags->evaluate.vsd = !flags->no_vsd;
-      posebench::tools::RunEvaluate(flags->evaluate, std::cout);
+      posebench::pipelines::RunEvaluate(flags->evaluate, std::cout);
       return 0;
     };
   });
 }
 
 void AddRunCommand(CLI::App& app, Run& run) {
-  const auto suite_run = std::make_shared<posebench::tools::RunSuiteOptions>();
+  const auto suite_run = std::make_shared<posebench::pipelines::RunSuiteOptions>();
   auto* run_cmd = app.add_subcommand("run", "the whole pipeline from a suite file (turntables, train, test scenes, recognize, evaluate) and its pass/fail gate: exit 1 when a threshold fails");
   run_cmd->add_option("suite", suite_run->suite_path, "suite file (JSON, see scenes/SUITES.md)")->required();
   run_cmd->add_option("--work", suite_run->work_dir, "work folder of the stages (default ./work/<suite file stem>)");
   run_cmd->add_option("--threads", suite_run->threads, "threads of every stage, 0 = one per core");
   run_cmd->add_flag("--quiet", suite_run->quiet, "no progress bars or stage logs (stage lines and the table stay)");
   run_cmd->add_flag("--force", suite_run->force, "redo every stage even when its inputs have not changed");
-  run_cmd->callback([&run, suite_run] { run = [suite_run] { return posebench::tools::RunSuite(*suite_run, std::cout).all_passed ? 0 : 1; }; });
+  run_cmd->callback([&run, suite_run] { run = [suite_run] { return posebench::pipelines::RunSuite(*suite_run, std::cout).all_passed ? 0 : 1; }; });
 }
 
 }  // namespace posebench::cli

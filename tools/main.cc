@@ -1,5 +1,5 @@
 // The posebench executable. Each subcommand only parses its flags (tools/*_flags.cc) and calls a
-// typed function in a library (posebench::tools, core, sim), so tests call those functions
+// typed function of pipelines/ (posebench::pipelines), so tests call those functions
 // directly.
 // Exit codes: 0 success, 1 runtime failure, 2 bad usage or bad input (one line on stderr).
 
@@ -36,7 +36,7 @@ int main(int argc, char** argv) {
   mallopt(M_TRIM_THRESHOLD, 512 << 20);
   CLI::App app{"posebench: test 6-DoF object recognizers on synthetic RGB-D data", "posebench"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", [] { return posebench::tools::VersionText(); },
+  app.set_version_flag("--version", [] { return posebench::pipelines::VersionText(); },
                        "print the version and the library versions, then exit");
   posebench::cli::Run run;
 

@@ -14,7 +14,7 @@
 namespace posebench::cli {
 
 void AddVocabCommand(CLI::App& app, Run& run) {
-  const auto vocab = std::make_shared<posebench::tools::VocabOptions>();
+  const auto vocab = std::make_shared<posebench::pipelines::VocabOptions>();
   auto* vocab_cmd = app.add_subcommand("vocab", "build a visual vocabulary (k-means over SIFT descriptors) from image folders");
   vocab_cmd->add_option("--images", vocab->image_dirs, "folders of PNG/JPEG images (recursively; repeat or list several)")->required();
   vocab_cmd->add_option("--words", vocab->words, "number of words (default 200)");
@@ -22,11 +22,11 @@ void AddVocabCommand(CLI::App& app, Run& run) {
   vocab_cmd->add_option("--seed", vocab->seed, "seed of the sampling and of k-means (default 0)");
   vocab_cmd->add_option("--out", vocab->out, "vocabulary file to write")->required();
   vocab_cmd->add_flag("--overwrite", vocab->overwrite, "replace an existing file");
-  vocab_cmd->callback([&run, vocab] { run = [vocab] { posebench::tools::RunVocab(*vocab, &std::cout); return 0; }; });
+  vocab_cmd->callback([&run, vocab] { run = [vocab] { posebench::pipelines::RunVocab(*vocab, &std::cout); return 0; }; });
 }
 
 void AddTrainCommand(CLI::App& app, Run& run) {
-  const auto train = std::make_shared<posebench::tools::TrainOptions>();
+  const auto train = std::make_shared<posebench::pipelines::TrainOptions>();
   auto* train_cmd = app.add_subcommand("train", "train one MoG model per object from turntable sequences (BOP dataset)");
   train_cmd->add_option("--data", train->data_dir, "BOP dataset written by posebench turntable")->required();
   train_cmd->add_option("--out", train->out_dir, "models folder to write (must be empty unless --overwrite)")->required();
@@ -43,11 +43,11 @@ void AddTrainCommand(CLI::App& app, Run& run) {
   train_cmd->add_option("--threads", train->threads, "threads, 0 = one per core; output is the same for any value");
   train_cmd->add_flag("--overwrite", train->overwrite, "replace the models in a non-empty folder");
   train_cmd->add_flag("--quiet", train->quiet, "no progress bar");
-  train_cmd->callback([&run, train] { run = [train] { posebench::tools::RunTrain(*train, &std::cout); return 0; }; });
+  train_cmd->callback([&run, train] { run = [train] { posebench::pipelines::RunTrain(*train, &std::cout); return 0; }; });
 }
 
 void AddRecognizeCommand(CLI::App& app, Run& run) {
-  const auto recognize = std::make_shared<posebench::tools::RecognizeOptions>();
+  const auto recognize = std::make_shared<posebench::pipelines::RecognizeOptions>();
   auto* recognize_cmd = app.add_subcommand("recognize", "detect and localize the trained objects in every scene of a BOP dataset (BOP results CSV)");
   recognize_cmd->add_option("--models", recognize->models_dir, "models folder from posebench train")->required();
   recognize_cmd->add_option("--data", recognize->data_dir, "BOP dataset")->required();
@@ -61,11 +61,11 @@ void AddRecognizeCommand(CLI::App& app, Run& run) {
   recognize_cmd->add_option("--objects", recognize->obj_ids, "obj_ids of the models to use (default all)")->delimiter(',');
   recognize_cmd->add_option("--threads", recognize->threads, "threads, 0 = one per core");
   recognize_cmd->add_flag("--quiet", recognize->quiet, "no progress bar");
-  recognize_cmd->callback([&run, recognize] { run = [recognize] { posebench::tools::RunRecognize(*recognize, &std::cout); return 0; }; });
+  recognize_cmd->callback([&run, recognize] { run = [recognize] { posebench::pipelines::RunRecognize(*recognize, &std::cout); return 0; }; });
 }
 
 void AddCompareModelsCommand(CLI::App& app, Run& run) {
-  const auto compare = std::make_shared<posebench::tools::CompareModelsOptions>();
+  const auto compare = std::make_shared<posebench::pipelines::CompareModelsOptions>();
   auto* compare_cmd = app.add_subcommand("compare-models", "seed 000's instance recognition protocol: evaluation models of second sequences against every trained model");
   compare_cmd->add_option("--models", compare->models_dir, "models folder trained on the first sequences")->required();
   compare_cmd->add_option("--data", compare->data_dir, "turntable dataset of second sequences (another --seed and --start-angle)")->required();
@@ -77,7 +77,7 @@ void AddCompareModelsCommand(CLI::App& app, Run& run) {
   compare_cmd->add_option("--max-hypotheses", compare->max_hypotheses, "hypotheses kept per model after the correlation (default 10000)");
   compare_cmd->add_option("--threads", compare->threads, "threads, 0 = one per core");
   compare_cmd->add_flag("--quiet", compare->quiet, "no progress bar");
-  compare_cmd->callback([&run, compare] { run = [compare] { posebench::tools::RunCompareModels(*compare, std::cout); return 0; }; });
+  compare_cmd->callback([&run, compare] { run = [compare] { posebench::pipelines::RunCompareModels(*compare, std::cout); return 0; }; });
 }
 
 }  // namespace posebench::cli

@@ -13,7 +13,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 
-namespace posebench::recognizer::eval {
+namespace posebench {
 namespace {
 
 constexpr std::string_view kHeader = "scene_id,im_id,obj_id,score,R,t,time";
@@ -196,4 +196,4 @@ double AverageTimePerImageS(std::span<const BopResult> results,
   return sum / static_cast<double>(times.size());
 }
 
-}  // namespace posebench::recognizer::eval
+}  // namespace posebench

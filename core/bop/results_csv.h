@@ -15,7 +15,7 @@
 
 #include "core/pose.h"
 
-namespace posebench::recognizer::eval {
+namespace posebench {
 
 // One row of a BOP results file: one pose estimate of one object instance in one image.
 struct BopResult {
@@ -47,4 +47,4 @@ std::vector<BopResult> ReadBopResults(const std::filesystem::path& path);
 double AverageTimePerImageS(std::span<const BopResult> results,
                             const std::filesystem::path& source);
 
-}  // namespace posebench::recognizer::eval
+}  // namespace posebench

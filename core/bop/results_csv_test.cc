@@ -7,7 +7,7 @@
 #include "core/error.h"
 #include "tests/support/test_support.h"
 
-namespace posebench::recognizer::eval {
+namespace posebench {
 namespace {
 
 using ::posebench::testing::TempDir;
@@ -150,4 +150,4 @@ TEST(ResultsCsvTest, MissingFileIsAnInputError) {
 }
 
 }  // namespace
-}  // namespace posebench::recognizer::eval
+}  // namespace posebench

@@ -10,7 +10,7 @@
 #include "core/atomic_file.h"
 #include "core/json_field.h"
 
-namespace posebench::recognizer::eval {
+namespace posebench {
 namespace {
 
 constexpr const char* kFormat = "posebench stage timing 1";
@@ -114,4 +114,4 @@ StageTimingSummary SummarizeStageTiming(std::span<const ImageStageTiming> images
   return s;
 }
 
-}  // namespace posebench::recognizer::eval
+}  // namespace posebench

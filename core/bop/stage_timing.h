@@ -17,7 +17,7 @@
 #include <span>
 #include <vector>
 
-namespace posebench::recognizer::eval {
+namespace posebench {
 
 struct ImageStageTiming {
   int scene_id = 0;
@@ -51,4 +51,4 @@ struct StageTimingSummary {
 };
 StageTimingSummary SummarizeStageTiming(std::span<const ImageStageTiming> images);
 
-}  // namespace posebench::recognizer::eval
+}  // namespace posebench

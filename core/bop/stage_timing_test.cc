@@ -8,7 +8,7 @@
 #include "core/error.h"
 #include "tests/support/test_support.h"
 
-namespace posebench::recognizer::eval {
+namespace posebench {
 namespace {
 
 using ::posebench::testing::TempDir;
@@ -91,4 +91,4 @@ TEST(StageTimingTest, BadFilesNameTheKey) {
 }
 
 }  // namespace
-}  // namespace posebench::recognizer::eval
+}  // namespace posebench

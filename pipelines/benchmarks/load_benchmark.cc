@@ -13,7 +13,7 @@
 #include "core/util.h"
 #include "pipelines/benchmarks/load_benchmark.h"
 
-namespace posebench::tools {
+namespace posebench::pipelines {
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -115,4 +115,4 @@ int RunLoadBenchmark(const LoadBenchmarkOptions& options, std::ostream& out) {
   return 0;
 }
 
-}  // namespace posebench::tools
+}  // namespace posebench::pipelines

@@ -4,7 +4,7 @@
 
 #include <ostream>
 
-namespace posebench::tools {
+namespace posebench::pipelines {
 
 struct LoadBenchmarkOptions {
   int triangles = 1'000'000;  // size of the generated mesh
@@ -17,4 +17,4 @@ struct LoadBenchmarkOptions {
 // (the baseline) and their ratio.
 int RunLoadBenchmark(const LoadBenchmarkOptions& options, std::ostream& out);
 
-}  // namespace posebench::tools
+}  // namespace posebench::pipelines

@@ -12,7 +12,7 @@
 #include "pipelines/recognize/dataset_frames.h"
 #include "recognizer/recognizer.h"
 
-namespace posebench::tools {
+namespace posebench::pipelines {
 using internal::CamFromWorldOrThrow;
 using internal::RecognizerInput;
 using recognizer::ObjectModel;
@@ -109,4 +109,4 @@ int RunRecognizeBenchmark(const RecognizeBenchmarkOptions& options, std::ostream
   return 0;
 }
 
-}  // namespace posebench::tools
+}  // namespace posebench::pipelines

@@ -8,7 +8,7 @@
 #include <ostream>
 #include <string>
 
-namespace posebench::tools {
+namespace posebench::pipelines {
 
 struct RecognizeBenchmarkOptions {
   std::filesystem::path models_dir;  // from posebench train
@@ -21,4 +21,4 @@ struct RecognizeBenchmarkOptions {
 };
 int RunRecognizeBenchmark(const RecognizeBenchmarkOptions& options, std::ostream& out);
 
-}  // namespace posebench::tools
+}  // namespace posebench::pipelines

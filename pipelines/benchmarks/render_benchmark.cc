@@ -20,7 +20,23 @@
 #include "sim/shapes/primitives.h"
 #include "sim/shapes/textures.h"
 
-namespace posebench::sim {
+namespace posebench::pipelines {
+
+using sim::CounterRng;
+using sim::EmbreeVersionString;
+using sim::FrameKey;
+using sim::IdealSensor;
+using sim::KinectV1Options;
+using sim::KinectV1Sensor;
+using sim::MakeBoxMesh;
+using sim::MakeCheckerTexture;
+using sim::MakeIcosphereMesh;
+using sim::MakeTorusMesh;
+using sim::RenderOptions;
+using sim::RenderWorld;
+using sim::RenderedFrame;
+using sim::SensorModel;
+using sim::WorldFromCamLookingAt;
 namespace {
 
 std::string Format(const char* format, double a, double b = 0, double c = 0) {
@@ -216,4 +232,4 @@ int RunRenderBenchmark(const RenderBenchmarkOptions& options, std::ostream& out)
   return 0;
 }
 
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

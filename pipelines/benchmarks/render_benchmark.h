@@ -12,7 +12,7 @@
 #include <cstdint>
 #include <iosfwd>
 
-namespace posebench::sim {
+namespace posebench::pipelines {
 
 struct RenderBenchmarkOptions {
   int width_px = 640;             // image width, pixels
@@ -29,4 +29,4 @@ struct RenderBenchmarkOptions {
 // Runs the benchmark and prints its figures to `out`. Returns 0 (a process exit code).
 int RunRenderBenchmark(const RenderBenchmarkOptions& options, std::ostream& out);
 
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

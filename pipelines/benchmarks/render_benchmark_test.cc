@@ -7,7 +7,8 @@
 
 #include "core/error.h"
 
-namespace posebench::sim {
+namespace posebench::pipelines {
+
 namespace {
 
 size_t CountLinesWith(const std::string& text, const std::string& word) {
@@ -49,4 +50,4 @@ TEST(RenderBenchmarkTest, BadOptionsThrow) {
 }
 
 }  // namespace
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

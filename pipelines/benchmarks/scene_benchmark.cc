@@ -10,7 +10,8 @@
 #include "core/parallel.h"
 #include "pipelines/datagen/scene_generator.h"
 
-namespace posebench::sim {
+namespace posebench::pipelines {
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -95,4 +96,4 @@ int RunSceneBenchmark(const SceneBenchmarkOptions& options, std::ostream& out) {
   return identical ? 0 : 1;
 }
 
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

@@ -5,7 +5,7 @@
 #include <filesystem>
 #include <ostream>
 
-namespace posebench::sim {
+namespace posebench::pipelines {
 
 struct SceneBenchmarkOptions {
   // A scene file to time; empty: the built-in one (10 default objects, 8 orbit cameras,
@@ -24,4 +24,4 @@ struct SceneBenchmarkOptions {
 // are, 1 otherwise.
 int RunSceneBenchmark(const SceneBenchmarkOptions& options, std::ostream& out);
 
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

@@ -8,7 +8,8 @@
 #include "core/error.h"
 #include "tests/support/test_support.h"
 
-namespace posebench::sim {
+namespace posebench::pipelines {
+
 namespace {
 
 using ::testing::HasSubstr;
@@ -45,4 +46,4 @@ TEST(SceneBenchmarkTest, BadOptionsAreInputErrors) {
 }
 
 }  // namespace
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

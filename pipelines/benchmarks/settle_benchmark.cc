@@ -14,7 +14,21 @@
 #include "sim/shapes/procedural_objects.h"
 #include "sim/physics/bullet_world.h"
 
-namespace posebench::sim {
+namespace posebench::pipelines {
+
+using sim::BulletVersionString;
+using sim::CollisionModel;
+using sim::ComputeCollisionModel;
+using sim::DropRegion;
+using sim::MakeObjectMesh;
+using sim::MakeObjectSpec;
+using sim::ObjectSpec;
+using sim::PhysicsObject;
+using sim::SettleObjects;
+using sim::SettleOptions;
+using sim::SettleResult;
+using sim::SleepingWorldCpuSeconds;
+using sim::Support;
 namespace {
 
 double CpuSeconds() { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; }
@@ -108,4 +122,4 @@ int RunSettleBenchmark(const SettleBenchmarkOptions& options, std::ostream& out)
   return all_settled ? 0 : 1;
 }
 
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

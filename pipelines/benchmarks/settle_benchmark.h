@@ -5,7 +5,7 @@
 #include <ostream>
 #include <string>
 
-namespace posebench::sim {
+namespace posebench::pipelines {
 
 struct SettleBenchmarkOptions {
   // Objects per scene (the procedural set: boxes, cans, bottles, jars, mugs in turn).
@@ -29,4 +29,4 @@ struct SettleBenchmarkOptions {
 // line holding the word "ratio". Returns 0 when every scene settled, 1 otherwise.
 int RunSettleBenchmark(const SettleBenchmarkOptions& options, std::ostream& out);
 
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

@@ -3,7 +3,10 @@
 #include "core/bop/gt_info.h"
 #include "core/error.h"
 
-namespace posebench::sim {
+namespace posebench::pipelines {
+
+using sim::ObjectRender;
+using sim::RenderedFrame;
 
 BopFrame MakeBopFrame(const RenderedFrame& rendered, int im_id, const Pose& cam_from_world,
                       const std::vector<GroundTruthInstance>& instances) {
@@ -31,4 +34,4 @@ BopFrame MakeBopFrame(const RenderedFrame& rendered, int im_id, const Pose& cam_
   return frame;
 }
 
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

@@ -8,7 +8,7 @@
 #include "core/pose.h"
 #include "sim/sensor/render_world.h"
 
-namespace posebench::sim {
+namespace posebench::pipelines {
 
 // An object of the frame that gets a ground-truth entry.
 struct GroundTruthInstance {
@@ -20,7 +20,7 @@ struct GroundTruthInstance {
 // The BOP frame of `rendered`: noisy color and depth as the sensor delivers them, one gt entry
 // per instance (in the given order), full and visible masks and gt_info computed the
 // bop_toolkit way from the instance's render alone (RenderedFrame::objects).
-BopFrame MakeBopFrame(const RenderedFrame& rendered, int im_id, const Pose& cam_from_world,
+BopFrame MakeBopFrame(const sim::RenderedFrame& rendered, int im_id, const Pose& cam_from_world,
                       const std::vector<GroundTruthInstance>& instances);
 
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

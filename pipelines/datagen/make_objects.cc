@@ -13,7 +13,14 @@
 #include "core/error.h"
 #include "core/io/glb_writer.h"
 
-namespace posebench::sim {
+namespace posebench::pipelines {
+
+using sim::kMaxObjectTextureSizePx;
+using sim::kMinObjectTextureSizePx;
+using sim::MakeObjectMesh;
+using sim::MakeObjectSpec;
+using sim::ObjectKindName;
+using sim::ObjectSpec;
 namespace {
 
 constexpr char kObjectsJson[] = "objects.json";
@@ -108,4 +115,4 @@ std::vector<ObjectSpec> MakeObjects(const MakeObjectsOptions& options) {
   return specs;
 }
 
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

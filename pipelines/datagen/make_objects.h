@@ -8,7 +8,7 @@
 
 #include "sim/shapes/procedural_objects.h"
 
-namespace posebench::sim {
+namespace posebench::pipelines {
 
 struct MakeObjectsOptions {
   // Number of objects, at least 1.
@@ -33,6 +33,6 @@ struct MakeObjectsOptions {
 // diameters, triangle counts, seeds) into out_dir, each through a temporary name. Throws
 // InputError, writing nothing, when the options are bad, out_dir is not a folder, is not empty
 // without overwrite or cannot be created.
-std::vector<ObjectSpec> MakeObjects(const MakeObjectsOptions& options);
+std::vector<sim::ObjectSpec> MakeObjects(const MakeObjectsOptions& options);
 
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

@@ -15,7 +15,12 @@
 #include "core/io/mesh_io.h"
 #include "tests/support/test_support.h"
 
-namespace posebench::sim {
+namespace posebench::pipelines {
+
+using sim::MakeObjectMesh;
+using sim::MakeObjectSpec;
+using sim::ObjectKindName;
+using sim::ObjectSpec;
 namespace {
 
 constexpr int kSetSize = 10;
@@ -178,4 +183,4 @@ TEST(MakeObjectsTest, SiftFindsHundredsOfKeypointsOnEveryTexture) {
 }
 
 }  // namespace
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

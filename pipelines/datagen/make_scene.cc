@@ -12,7 +12,9 @@
 #include "core/io/mesh_io.h"
 #include "sim/scene/scene_file.h"
 
-namespace posebench::sim {
+namespace posebench::pipelines {
+
+using sim::LoadSceneConfig;
 namespace {
 
 namespace fs = std::filesystem;
@@ -147,4 +149,4 @@ void MakeScene(const MakeSceneOptions& options, std::ostream* log) {
   if (log) *log << "wrote " << options.out.string() << " (" << total << " objects)\n";
 }
 
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

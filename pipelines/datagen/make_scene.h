@@ -7,7 +7,7 @@
 #include <ostream>
 #include <vector>
 
-namespace posebench::sim {
+namespace posebench::pipelines {
 
 struct MakeSceneOptions {
   std::vector<std::filesystem::path> meshes;  // one or more mesh files
@@ -25,4 +25,4 @@ struct MakeSceneOptions {
 // meshes (naming the file) and bad options; nothing is written then.
 void MakeScene(const MakeSceneOptions& options, std::ostream* log);
 
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

@@ -8,7 +8,10 @@
 #include "sim/scene/scene_file.h"
 #include "tests/support/test_support.h"
 
-namespace posebench::sim {
+namespace posebench::pipelines {
+
+using sim::LoadSceneConfig;
+using sim::SceneConfig;
 namespace {
 
 namespace fs = std::filesystem;
@@ -95,4 +98,4 @@ TEST(MakeSceneTest, SharedMeshesBecomeASceneThatGenerates) {
 }
 
 }  // namespace
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

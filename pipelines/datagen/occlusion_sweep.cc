@@ -19,7 +19,20 @@
 #include "sim/sensor/render_world.h"
 #include "sim/sensor/sensor_model.h"
 
-namespace posebench::sim {
+namespace posebench::pipelines {
+
+using sim::CameraRigConfig;
+using sim::LoadSceneConfig;
+using sim::MakeSensorModel;
+using sim::MakeSupportMesh;
+using sim::OrbitEye;
+using sim::RenderOptions;
+using sim::RenderWorld;
+using sim::RenderedFrame;
+using sim::SceneConfig;
+using sim::SensorModel;
+using sim::Support;
+using sim::WorldFromCamLookingAt;
 namespace {
 
 namespace fs = std::filesystem;
@@ -179,4 +192,4 @@ OcclusionSweepSummary RunOcclusionSweep(const OcclusionSweepOptions& options, st
   return summary;
 }
 
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

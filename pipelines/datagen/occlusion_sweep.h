@@ -11,7 +11,7 @@
 #include <ostream>
 #include <string>
 
-namespace posebench::sim {
+namespace posebench::pipelines {
 
 struct OcclusionSweepOptions {
   std::filesystem::path config_path;  // a scene file; its objects are the target and occluders
@@ -33,4 +33,4 @@ struct OcclusionSweepSummary {
 
 OcclusionSweepSummary RunOcclusionSweep(const OcclusionSweepOptions& options, std::ostream* log);
 
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

@@ -6,7 +6,8 @@
 #include "core/error.h"
 #include "tests/support/test_support.h"
 
-namespace posebench::sim {
+namespace posebench::pipelines {
+
 namespace {
 
 using testing::TempDir;
@@ -56,4 +57,4 @@ TEST(OcclusionSweepTest, BadInput) {
 }
 
 }  // namespace
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

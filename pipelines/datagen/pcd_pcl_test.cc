@@ -13,7 +13,7 @@
 #include "pipelines/datagen/turntable.h"
 #include "tests/support/test_support.h"
 
-namespace posebench::sim {
+namespace posebench::pipelines {
 namespace {
 
 namespace fs = std::filesystem;
@@ -93,4 +93,4 @@ TEST(PcdPclTest, TurntableCloudsLoadInPclWithTheFramesPointsColorsAndNormals) {
 }
 
 }  // namespace
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

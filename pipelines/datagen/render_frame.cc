@@ -19,7 +19,12 @@
 #include "sim/sensor/render_world.h"
 #include "sim/sensor/sensor_model.h"
 
-namespace posebench::sim {
+namespace posebench::pipelines {
+
+using sim::MakeSensorModel;
+using sim::RenderOptions;
+using sim::RenderWorld;
+using sim::RenderedFrame;
 namespace {
 
 namespace fs = std::filesystem;
@@ -101,4 +106,4 @@ void RenderSingleFrame(const RenderFrameOptions& options, std::ostream* log) {
   if (log) *log << "wrote 1 frame to " << writer.SceneDir().string() << "\n";
 }
 
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

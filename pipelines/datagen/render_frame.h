@@ -10,7 +10,7 @@
 #include "core/camera.h"
 #include "core/pose.h"
 
-namespace posebench::sim {
+namespace posebench::pipelines {
 
 struct RenderFrameOptions {
   std::filesystem::path mesh_path;
@@ -37,4 +37,4 @@ Pose ParseCamFromObject(const std::string& text);
 // a camera inside the mesh's bounding box or an unusable out_dir.
 void RenderSingleFrame(const RenderFrameOptions& options, std::ostream* log);
 
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

@@ -24,7 +24,27 @@
 #include "sim/sensor/sensor_model.h"
 #include "sim/shapes/textures.h"
 
-namespace posebench::sim {
+namespace posebench::pipelines {
+
+using sim::CollisionModel;
+using sim::ComputeCollisionModel;
+using sim::DropRegion;
+using sim::LightConfig;
+using sim::LoadSceneConfig;
+using sim::MakeCheckerTexture;
+using sim::MakeSensorModel;
+using sim::MakeSupportMesh;
+using sim::PhysicsObject;
+using sim::RenderOptions;
+using sim::RenderWorld;
+using sim::RenderedFrame;
+using sim::SceneConfig;
+using sim::SceneObjectConfig;
+using sim::SensorModel;
+using sim::SettleObjects;
+using sim::SettleOptions;
+using sim::SettleResult;
+using sim::Support;
 namespace {
 
 namespace fs = std::filesystem;
@@ -394,4 +414,4 @@ SceneGenerationSummary GenerateScenes(const SceneGenerationOptions& options, std
   return summary;
 }
 
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

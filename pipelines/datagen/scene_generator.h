@@ -19,7 +19,7 @@
 #include "core/pose.h"
 #include "sim/scene/scene_file.h"
 
-namespace posebench::sim {
+namespace posebench::pipelines {
 
 struct SceneGenerationOptions {
   std::filesystem::path config_path;   // the scene file
@@ -71,4 +71,4 @@ struct Arrangement {
   ArrangementSummary summary;
 };
 
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

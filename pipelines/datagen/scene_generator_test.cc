@@ -13,7 +13,8 @@
 #include "core/util.h"
 #include "tests/support/test_support.h"
 
-namespace posebench::sim {
+namespace posebench::pipelines {
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -213,4 +214,4 @@ TEST(SceneGeneratorTest, BadOptions) {
 }
 
 }  // namespace
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

@@ -37,7 +37,17 @@
 #include "sim/shapes/primitives.h"
 #include "sim/shapes/textures.h"
 
-namespace posebench::sim {
+namespace posebench::pipelines {
+
+using sim::MakeBoxMesh;
+using sim::MakeCheckerTexture;
+using sim::MakeQuadMesh;
+using sim::MakeSensorModel;
+using sim::MakeTableTexture;
+using sim::RenderOptions;
+using sim::RenderWorld;
+using sim::RenderedFrame;
+using sim::WorldFromCamLookingAt;
 namespace {
 
 namespace fs = std::filesystem;
@@ -603,4 +613,4 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
   return summary;
 }
 
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

@@ -31,7 +31,7 @@
 #include "core/camera.h"
 #include "core/pose.h"
 
-namespace posebench::sim {
+namespace posebench::pipelines {
 
 struct TurntableOptions {
   std::vector<std::filesystem::path> mesh_paths;  // the objects, one set of sequences each
@@ -92,4 +92,4 @@ Pose TurntableRoomFromTurntable(int frame_index, int frames_per_rev, double star
 // differ (naming them).
 TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log);
 
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

@@ -4,7 +4,7 @@
 
 #include <filesystem>
 
-namespace posebench::sim::internal {
+namespace posebench::pipelines::internal {
 
 // Throws InputError("--scale: ...") unless mesh_scale is a positive finite number.
 void CheckMeshScale(double mesh_scale);
@@ -12,4 +12,4 @@ void CheckMeshScale(double mesh_scale);
 // Checks that out_dir can be used, writing nothing. Returns whether it holds anything.
 bool CheckOutputFolder(const std::filesystem::path& out_dir, bool overwrite, bool resume);
 
-}  // namespace posebench::sim::internal
+}  // namespace posebench::pipelines::internal

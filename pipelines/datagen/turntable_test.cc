@@ -16,7 +16,8 @@
 #include "pipelines/datagen/render_frame.h"
 #include "tests/support/test_support.h"
 
-namespace posebench::sim {
+namespace posebench::pipelines {
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -475,4 +476,4 @@ TEST(ProgressTest, LineShowsCountRateAndEta) {
 }
 
 }  // namespace
-}  // namespace posebench::sim
+}  // namespace posebench::pipelines

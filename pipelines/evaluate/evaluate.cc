@@ -16,11 +16,11 @@
 #include "eval/report.h"
 #include "sim/sensor/render_world.h"
 
-namespace posebench::tools {
+namespace posebench::pipelines {
 namespace {
 
 namespace fs = std::filesystem;
-namespace ev = posebench::recognizer::eval;
+namespace ev = posebench::eval;
 using ev::Evaluation;
 
 // Larger models are evaluated on every n-th vertex (MSSD costs points x 315 symmetries per pair);
@@ -78,8 +78,8 @@ void ReadInputs(const EvaluateOptions& options, const BopReader& reader, Evaluat
     return "scene " + std::to_string(scene_id) + " image " + std::to_string(im_id) +
            " is not in " + (options.data_dir / options.split).string();
   };
-  state.ests = ev::ReadBopResults(options.results_csv);
-  for (const ev::BopResult& r : state.ests) {
+  state.ests = ReadBopResults(options.results_csv);
+  for (const BopResult& r : state.ests) {
     const std::string where =
         options.results_csv.string() + ":line " + std::to_string(r.source_line);
     if (!state.infos.count(r.obj_id))
@@ -88,13 +88,13 @@ void ReadInputs(const EvaluateOptions& options, const BopReader& reader, Evaluat
     const std::string missing = not_in_split(r.scene_id, r.im_id);
     if (!missing.empty()) throw InputError(where + ": " + missing);
   }
-  state.time_per_image_s = ev::AverageTimePerImageS(state.ests, options.results_csv);
-  const fs::path stage_path = ev::StageTimingPathFor(options.results_csv);
+  state.time_per_image_s = AverageTimePerImageS(state.ests, options.results_csv);
+  const fs::path stage_path = StageTimingPathFor(options.results_csv);
   if (fs::exists(stage_path)) {
-    state.stage_timing = ev::ReadStageTiming(stage_path);
+    state.stage_timing = ReadStageTiming(stage_path);
     state.stage_timing_path = stage_path;
     for (std::size_t i = 0; i < state.stage_timing.size(); ++i) {
-      const ev::ImageStageTiming& t = state.stage_timing[i];
+      const ImageStageTiming& t = state.stage_timing[i];
       const std::string missing = not_in_split(t.scene_id, t.im_id);
       if (!missing.empty())
         throw InputError(stage_path, "images[" + std::to_string(i) + "]: " + missing);
@@ -148,8 +148,8 @@ EvaluateSummary RunEvaluate(const EvaluateOptions& options, std::ostream& out) {
   };
   ev::Grade(reader, {.vsd = options.vsd, .quiet = options.quiet}, evaluation);
   const EvaluateSummary summary = ev::Summarize(evaluation);
-  const TableRows rows =
-      WriteReport(reader, evaluation, summary,
+  const ev::TableRows rows =
+      ev::WriteReport(reader, evaluation, summary,
                   {.out_dir = options.out_dir, .overlay_images = options.overlay_images});
 
   size_t name_width = 0;
@@ -161,4 +161,4 @@ EvaluateSummary RunEvaluate(const EvaluateOptions& options, std::ostream& out) {
   return summary;
 }
 
-}  // namespace posebench::tools
+}  // namespace posebench::pipelines

@@ -9,7 +9,7 @@
 
 #include "eval/metrics.h"
 
-namespace posebench::tools {
+namespace posebench::pipelines {
 
 struct EvaluateOptions {
   std::filesystem::path data_dir;     // BOP dataset root (models/, {split}/)     --data
@@ -25,11 +25,11 @@ struct EvaluateOptions {
 };
 
 // The headline figures (eval/metrics.h).
-using recognizer::eval::EvaluateSummary;
+using eval::EvaluateSummary;
 
 // Runs the evaluation and writes the report. Bad input (malformed CSV, an obj_id not in
 // models_info.json, a row for an image not in the split, a dataset without models_info.json)
 // throws InputError naming the file and line; nothing is written then.
 EvaluateSummary RunEvaluate(const EvaluateOptions& options, std::ostream& out);
 
-}  // namespace posebench::tools
+}  // namespace posebench::pipelines

@@ -7,7 +7,7 @@
 #include "core/error.h"
 #include "core/io/mesh_io.h"
 
-namespace posebench::tools {
+namespace posebench::pipelines {
 
 nlohmann::json DescribeMesh(const Mesh& mesh) {
   const Eigen::AlignedBox3f box = mesh.BoundingBox();
@@ -77,4 +77,4 @@ int RunMeshInfo(const MeshInfoOptions& options, std::ostream& out) {
   return 0;
 }
 
-}  // namespace posebench::tools
+}  // namespace posebench::pipelines

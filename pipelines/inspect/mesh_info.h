@@ -10,7 +10,7 @@
 
 #include "core/mesh.h"
 
-namespace posebench::tools {
+namespace posebench::pipelines {
 
 struct MeshInfoOptions {
   std::vector<std::filesystem::path> files;  // one or more mesh files
@@ -24,4 +24,4 @@ nlohmann::json DescribeMesh(const Mesh& mesh);
 // Loads every file first (a bad one throws InputError and nothing is printed), then prints.
 int RunMeshInfo(const MeshInfoOptions& options, std::ostream& out);
 
-}  // namespace posebench::tools
+}  // namespace posebench::pipelines

@@ -10,7 +10,7 @@
 #include "core/error.h"
 #include "core/rgbd_frame.h"
 
-namespace posebench::tools {
+namespace posebench::pipelines {
 
 int RunPreview(const PreviewOptions& options, std::ostream& out) {
   if (options.out_png.empty()) throw InputError("--out: no output file given");
@@ -57,4 +57,4 @@ int RunPreview(const PreviewOptions& options, std::ostream& out) {
   return 0;
 }
 
-}  // namespace posebench::tools
+}  // namespace posebench::pipelines

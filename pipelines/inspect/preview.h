@@ -7,7 +7,7 @@
 #include <ostream>
 #include <string>
 
-namespace posebench::tools {
+namespace posebench::pipelines {
 
 struct PreviewOptions {
   std::filesystem::path data_dir;  // BOP dataset root
@@ -19,4 +19,4 @@ struct PreviewOptions {
 
 int RunPreview(const PreviewOptions& options, std::ostream& out);
 
-}  // namespace posebench::tools
+}  // namespace posebench::pipelines

@@ -23,7 +23,7 @@
 #include "pipelines/recognize/dataset_frames.h"
 #include "recognizer/recognizer.h"
 
-namespace posebench::tools {
+namespace posebench::pipelines {
 using json = nlohmann::json;
 using internal::Format;
 using internal::FramesOfObject;
@@ -243,4 +243,4 @@ CompareModelsSummary RunCompareModels(const CompareModelsOptions& options, std::
   return summary;
 }
 
-}  // namespace posebench::tools
+}  // namespace posebench::pipelines

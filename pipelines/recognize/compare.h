@@ -7,7 +7,7 @@
 #include <ostream>
 #include <string>
 
-namespace posebench::tools {
+namespace posebench::pipelines {
 
 // Seed 000 sec. 3.2: evaluation models (one frame in `every` of a second sequence of each object,
 // moved by a random rigid transform) compared with every trained model.
@@ -31,4 +31,4 @@ struct CompareModelsSummary {
 };
 CompareModelsSummary RunCompareModels(const CompareModelsOptions& options, std::ostream& out);
 
-}  // namespace posebench::tools
+}  // namespace posebench::pipelines

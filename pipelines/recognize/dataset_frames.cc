@@ -6,7 +6,7 @@
 #include "core/error.h"
 #include "core/util.h"
 
-namespace posebench::tools {
+namespace posebench::pipelines {
 namespace fs = std::filesystem;
 
 fs::path DefaultVocabularyPath() {
@@ -71,4 +71,4 @@ const RgbdFrame& RecognizerInput(const BopReader& reader, const std::string& spl
 }
 
 }  // namespace internal
-}  // namespace posebench::tools
+}  // namespace posebench::pipelines

@@ -13,7 +13,7 @@
 #include "core/pose.h"
 #include "core/rgbd_frame.h"
 
-namespace posebench::tools {
+namespace posebench::pipelines {
 
 // The vocabulary shipped with the project (POSEBENCH_VOCABULARY overrides it).
 std::filesystem::path DefaultVocabularyPath();
@@ -49,4 +49,4 @@ const RgbdFrame& RecognizerInput(const BopReader& reader, const std::string& spl
                                  const BopFrame& frame, int scene_id);
 
 }  // namespace internal
-}  // namespace posebench::tools
+}  // namespace posebench::pipelines

@@ -14,7 +14,7 @@
 #include "pipelines/recognize/dataset_frames.h"
 #include "recognizer/recognizer.h"
 
-namespace posebench::tools {
+namespace posebench::pipelines {
 using internal::CamFromWorldOrThrow;
 using internal::Format;
 using internal::SecondsSince;
@@ -74,8 +74,8 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
   }
 
   RecognizeSummary summary;
-  std::vector<recognizer::eval::BopResult> rows;
-  std::vector<recognizer::eval::ImageStageTiming> stage_rows;
+  std::vector<BopResult> rows;
+  std::vector<ImageStageTiming> stage_rows;
   const auto start = std::chrono::steady_clock::now();
   ProgressBar progress(total_images, "images", options.quiet);
   std::int64_t done = 0;
@@ -104,7 +104,7 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
                                              ", or use --single-frame");
         if (!scene_model) scene_model.emplace(recognizer_options.kind, words, recognizer_options);
       }
-      recognizer::eval::ImageStageTiming stages{scene_id, im_id};
+      ImageStageTiming stages{scene_id, im_id};
       const FrameWords frame_words =
           recognizer::DescribeFrame(rgbd, set.vocabulary, recognizer_options);
       stages.features_s = SecondsSince(image_start);
@@ -149,8 +149,8 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
     ++summary.scenes;
   }
   progress.Finish();
-  recognizer::eval::WriteBopResults(options.out_csv, rows);
-  recognizer::eval::WriteStageTiming(recognizer::eval::StageTimingPathFor(options.out_csv),
+  WriteBopResults(options.out_csv, rows);
+  WriteStageTiming(StageTimingPathFor(options.out_csv),
                                      stage_rows);
   summary.seconds = SecondsSince(start);
   summary.mean_recognition_ms = recognitions ? 1e3 * recognition_seconds / recognitions : 0;
@@ -160,8 +160,8 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
          << Format("%.1f", summary.seconds) << " s (recognition "
          << Format("%.1f", summary.mean_recognition_ms) << " ms per call); results in "
          << options.out_csv.string() << ", stage timing in "
-         << recognizer::eval::StageTimingPathFor(options.out_csv).string() << "\n";
+         << StageTimingPathFor(options.out_csv).string() << "\n";
   return summary;
 }
 
-}  // namespace posebench::tools
+}  // namespace posebench::pipelines

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-namespace posebench::tools {
+namespace posebench::pipelines {
 
 struct RecognizeOptions {
   std::filesystem::path models_dir;  // from posebench train
@@ -34,4 +34,4 @@ struct RecognizeSummary {
 };
 RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log);
 
-}  // namespace posebench::tools
+}  // namespace posebench::pipelines

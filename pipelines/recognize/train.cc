@@ -19,7 +19,7 @@
 #include "pipelines/recognize/dataset_frames.h"
 #include "recognizer/recognizer.h"
 
-namespace posebench::tools {
+namespace posebench::pipelines {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 using internal::Format;
@@ -285,4 +285,4 @@ TrainSummary RunTrain(const TrainOptions& options, std::ostream* log) {
   return summary;
 }
 
-}  // namespace posebench::tools
+}  // namespace posebench::pipelines

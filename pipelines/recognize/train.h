@@ -9,7 +9,7 @@
 
 #include "pipelines/recognize/dataset_frames.h"  // DefaultVocabularyPath
 
-namespace posebench::tools {
+namespace posebench::pipelines {
 
 struct TrainOptions {
   std::filesystem::path data_dir;    // a BOP dataset written by `posebench turntable`
@@ -41,4 +41,4 @@ struct TrainSummary {
 };
 TrainSummary RunTrain(const TrainOptions& options, std::ostream* log);
 
-}  // namespace posebench::tools
+}  // namespace posebench::pipelines

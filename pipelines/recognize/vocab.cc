@@ -16,7 +16,7 @@
 #include "recognizer/features/keypoints.h"
 #include "recognizer/vocabulary/vocabulary.h"
 
-namespace posebench::tools {
+namespace posebench::pipelines {
 namespace {
 
 bool IsImage(const std::filesystem::path& path) {
@@ -156,4 +156,4 @@ void RunVocab(const VocabOptions& options, std::ostream* log) {
   }
 }
 
-}  // namespace posebench::tools
+}  // namespace posebench::pipelines

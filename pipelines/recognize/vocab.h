@@ -11,7 +11,7 @@
 #include <ostream>
 #include <vector>
 
-namespace posebench::tools {
+namespace posebench::pipelines {
 
 struct VocabOptions {
   std::vector<std::filesystem::path> image_dirs;  // --images: folders searched recursively for .png/.jpg/.jpeg
@@ -35,4 +35,4 @@ std::vector<std::filesystem::path> CollectImages(const std::vector<std::filesyst
 // descriptors than words) throws InputError naming the path or the flag.
 void RunVocab(const VocabOptions& options, std::ostream* log);
 
-}  // namespace posebench::tools
+}  // namespace posebench::pipelines

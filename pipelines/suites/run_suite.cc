@@ -25,7 +25,7 @@
 #include "pipelines/version.h"
 #include "recognizer/model_files/binary_io.h"
 
-namespace posebench::tools {
+namespace posebench::pipelines {
 namespace {
 
 namespace fs = std::filesystem;
@@ -307,12 +307,12 @@ void PrintGate(const RunSuiteSummary& summary, std::ostream& out) {
 // 1), so that the gate can be tested independently of how well the real recognizer does.
 void WriteOracleResults(const fs::path& data_dir, const fs::path& out_csv) {
   const BopReader reader(data_dir);
-  std::vector<recognizer::eval::BopResult> rows;
+  std::vector<BopResult> rows;
   for (int scene_id : reader.SceneIds("test")) {
     const BopScene scene = reader.ReadScene("test", scene_id);
     for (const auto& [im_id, gts] : scene.gt) {
       for (const BopGroundTruth& gt : gts) {
-        recognizer::eval::BopResult row;
+        BopResult row;
         row.scene_id = scene_id;
         row.im_id = im_id;
         row.obj_id = gt.obj_id;
@@ -322,7 +322,7 @@ void WriteOracleResults(const fs::path& data_dir, const fs::path& out_csv) {
       }
     }
   }
-  recognizer::eval::WriteBopResults(out_csv, rows);
+  WriteBopResults(out_csv, rows);
 }
 
 class NullBuffer : public std::streambuf {
@@ -377,7 +377,7 @@ RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
 
   auto turntable_options = [&](const fs::path& out_dir, std::uint64_t seed,
                                double start_angle_deg) {
-    sim::TurntableOptions t;
+    pipelines::TurntableOptions t;
     t.mesh_paths = suite.mesh_paths;
     t.mesh_scale = suite.mesh_scale;
     t.out_dir = out_dir;
@@ -411,7 +411,7 @@ RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
   const StageState train_data = runner.Run(
       "train_data", turntable_inputs(suite.turntable.seed, 0), {}, {"posebench.json"},
       [&](const fs::path& tmp) {
-        sim::RunTurntable(turntable_options(tmp, suite.turntable.seed, 0), log_ptr);
+        pipelines::RunTurntable(turntable_options(tmp, suite.turntable.seed, 0), log_ptr);
       });
 
   const json recognizer_section = suite.raw.value("recognizer", json::object());
@@ -444,7 +444,7 @@ RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
     const StageState compare_data = runner.Run(
         "compare_data", turntable_inputs(c.turntable_seed, c.start_angle_deg), {},
         {"posebench.json"}, [&](const fs::path& tmp) {
-          sim::RunTurntable(turntable_options(tmp, c.turntable_seed, c.start_angle_deg), log_ptr);
+          pipelines::RunTurntable(turntable_options(tmp, c.turntable_seed, c.start_angle_deg), log_ptr);
         });
     const StageState compare = runner.Run(
         "compare",
@@ -484,14 +484,14 @@ RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
          {"scenes", t.scenes},
          {"seed", t.seed ? json(*t.seed) : json(nullptr)}},
         {}, {"posebench.json"}, [&](const fs::path& tmp) {
-          sim::SceneGenerationOptions scene;
+          pipelines::SceneGenerationOptions scene;
           scene.config_path = scene_file;
           scene.out_dir = tmp;
           scene.scenes = t.scenes;
           scene.seed = t.seed;
           scene.quiet = options.quiet;
           scene.threads = options.threads;
-          sim::GenerateScenes(scene, log_ptr);
+          pipelines::GenerateScenes(scene, log_ptr);
         });
     const StageState results = runner.Run(
         "results",
@@ -523,16 +523,16 @@ RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
           if (suite.debug_offset_m != 0) {
             // Test hook: a deliberately broken recognizer, every pose moved along the camera's
             // x axis, to show that the gate catches it.
-            std::vector<recognizer::eval::BopResult> rows =
-                recognizer::eval::ReadBopResults(results_csv);
-            for (recognizer::eval::BopResult& row : rows) {
+            std::vector<BopResult> rows =
+                ReadBopResults(results_csv);
+            for (BopResult& row : rows) {
               row.cam_from_model =
                   Pose(row.cam_from_model.rotation(),
                        row.cam_from_model.translation() +
                            Eigen::Vector3d(suite.debug_offset_m, 0, 0));
             }
             results_csv = tmp / "results_debug_offset.csv";
-            recognizer::eval::WriteBopResults(results_csv, rows);
+            WriteBopResults(results_csv, rows);
           }
           EvaluateOptions evaluate;
           evaluate.data_dir = test_data.dir;
@@ -581,4 +581,4 @@ RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
   return summary;
 }
 
-}  // namespace posebench::tools
+}  // namespace posebench::pipelines

@@ -14,7 +14,7 @@
 #include "pipelines/evaluate/evaluate.h"
 #include "pipelines/recognize/compare.h"
 
-namespace posebench::tools {
+namespace posebench::pipelines {
 
 struct RunSuiteOptions {
   std::filesystem::path suite_path;  // the suite file (JSON)                          SUITE.json
@@ -69,4 +69,4 @@ RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out);
 // InputError "<suite>: <key path>: <reason>".
 void ValidateSuiteFile(const std::filesystem::path& suite_path);
 
-}  // namespace posebench::tools
+}  // namespace posebench::pipelines

@@ -10,7 +10,7 @@
 #include "core/json_field.h"
 #include "sim/scene/scene_file.h"
 
-namespace posebench::tools::internal {
+namespace posebench::pipelines::internal {
 
 namespace fs = std::filesystem;
 using json = nlohmann::json;
@@ -292,4 +292,4 @@ Suite LoadSuite(const fs::path& path, std::ostream& notes) {
   return suite;
 }
 
-}  // namespace posebench::tools::internal
+}  // namespace posebench::pipelines::internal

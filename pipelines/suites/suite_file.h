@@ -11,7 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
-namespace posebench::tools::internal {
+namespace posebench::pipelines::internal {
 
 struct TurntableSection {
   std::vector<double> elevations_deg = {30, 60};
@@ -107,4 +107,4 @@ const ThresholdSpec* FindThreshold(const std::string& key);
 // throws InputError "<suite>: <key path>: <reason>".
 Suite LoadSuite(const std::filesystem::path& path, std::ostream& notes);
 
-}  // namespace posebench::tools::internal
+}  // namespace posebench::pipelines::internal
