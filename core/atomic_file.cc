@@ -114,7 +114,8 @@ std::map<std::string, std::string> ReadTreeContents(const std::filesystem::path&
   std::map<std::string, std::string> files;
   for (const auto& entry : std::filesystem::recursive_directory_iterator(root))
     if (entry.is_regular_file())
-      files[std::filesystem::relative(entry.path(), root).string()] = ReadFileContents(entry.path());
+      files[std::filesystem::relative(entry.path(), root).string()] =
+          ReadFileContents(entry.path());
   return files;
 }
 

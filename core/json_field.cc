@@ -113,7 +113,8 @@ std::string JsonField::StringOr(const std::string& key, const std::string& fallb
 json ParseJsonFile(const std::filesystem::path& path) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) throw InputError(path, "missing");
-  if (std::filesystem::is_directory(path, ec)) throw InputError(path, "is a directory, not a JSON file");
+  if (std::filesystem::is_directory(path, ec))
+    throw InputError(path, "is a directory, not a JSON file");
   const std::string text = ReadFileContents(path);
   try {
     return json::parse(text);

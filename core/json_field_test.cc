@@ -11,17 +11,20 @@ namespace {
 using testing::InputErrorOf;
 
 TEST(JsonFieldTest, ErrorsNameTheFileAndTheKeyPath) {
-  const auto doc = nlohmann::json::parse(R"({"objects": [{"mass_kg": "heavy", "count": 2.5}], "seed": 1})");
+  const auto doc =
+      nlohmann::json::parse(R"({"objects": [{"mass_kg": "heavy", "count": 2.5}], "seed": 1})");
   const JsonField root(doc, "scenes/x.json", "");
   EXPECT_EQ(InputErrorOf([&] { root.Get("objects").At(0).Get("mass_kg").Number(); }),
             "scenes/x.json: objects[0].mass_kg: expected a number");
   EXPECT_EQ(InputErrorOf([&] { root.Get("objects").At(0).Get("count").Int(); }),
             "scenes/x.json: objects[0].count: expected an integer");
   EXPECT_EQ(InputErrorOf([&] { root.Get("support"); }), "scenes/x.json: missing key 'support'");
-  EXPECT_EQ(InputErrorOf([&] { root.Get("objects").At(3); }), "scenes/x.json: objects: no element 3");
+  EXPECT_EQ(InputErrorOf([&] { root.Get("objects").At(3); }),
+            "scenes/x.json: objects: no element 3");
   EXPECT_EQ(InputErrorOf([&] { root.CheckKeys({"objects"}); }),
             "scenes/x.json: seed: unknown key (known here: objects)");
-  EXPECT_EQ(InputErrorOf([&] { root.Get("seed").String(); }), "scenes/x.json: seed: expected a string");
+  EXPECT_EQ(InputErrorOf([&] { root.Get("seed").String(); }),
+            "scenes/x.json: seed: expected a string");
 }
 
 TEST(JsonFieldTest, OptionalMembersTakeTheirDefaultOnlyWhenAbsent) {

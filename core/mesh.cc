@@ -88,10 +88,9 @@ std::int32_t BuildDiameterTree(std::vector<Eigen::Vector3f>& points, std::uint32
     int axis;
     node.box.sizes().maxCoeff(&axis);
     const std::uint32_t mid = begin + (end - begin) / 2;
-    std::nth_element(points.begin() + begin, points.begin() + mid, points.begin() + end,
-                     [axis](const Eigen::Vector3f& a, const Eigen::Vector3f& b) {
-                       return a[axis] < b[axis];
-                     });
+    std::nth_element(
+        points.begin() + begin, points.begin() + mid, points.begin() + end,
+        [axis](const Eigen::Vector3f& a, const Eigen::Vector3f& b) { return a[axis] < b[axis]; });
     const std::int32_t left = BuildDiameterTree(points, begin, mid, nodes);
     const std::int32_t right = BuildDiameterTree(points, mid, end, nodes);
     nodes[index].left = left;

@@ -24,15 +24,15 @@ namespace posebench {
 struct Material {
   std::string name;
   Eigen::Vector4f base_color_factor = Eigen::Vector4f::Ones();  // RGBA multiplier, [0, 1]
-  cv::Mat base_color_bgr;  // CV_8UC3 texture, empty when the material has none
+  cv::Mat base_color_bgr;      // CV_8UC3 texture, empty when the material has none
   std::string texture_source;  // resolved image path, or "embedded" for a .glb / data URI
 };
 
 struct Mesh {
   std::vector<Eigen::Vector3f> positions_m;
-  std::vector<Eigen::Vector3f> normals;         // one per position
-  std::vector<Eigen::Vector2f> uvs;             // one per position, or empty
-  std::vector<Eigen::Vector3f> vertex_colors;   // RGB in [0, 1], one per position, or empty
+  std::vector<Eigen::Vector3f> normals;        // one per position
+  std::vector<Eigen::Vector2f> uvs;            // one per position, or empty
+  std::vector<Eigen::Vector3f> vertex_colors;  // RGB in [0, 1], one per position, or empty
   std::vector<std::array<std::uint32_t, 3>> triangles;
   std::vector<std::uint32_t> triangle_materials;  // index into materials, one per triangle
   std::vector<Material> materials;                // at least one

@@ -1,6 +1,6 @@
 #pragma once
-// A minimal parallel loop on std::thread shared by the renderer and the recognizer: tasks are handed out in order from a
-// shared counter, so callers must make each task write its own outputs.
+// A minimal parallel loop on std::thread shared by the renderer and the recognizer: tasks are
+// handed out in order from a shared counter, so callers must make each task write its own outputs.
 
 #include <functional>
 

@@ -146,8 +146,7 @@ Pose Pose::Random(std::mt19937_64& rng, double max_translation_m) {
 }
 
 Pose Pose::Interpolate(const Pose& a, const Pose& b, double t) {
-  return Pose(a.rotation_.slerp(t, b.rotation_),
-              (1.0 - t) * a.translation_ + t * b.translation_);
+  return Pose(a.rotation_.slerp(t, b.rotation_), (1.0 - t) * a.translation_ + t * b.translation_);
 }
 
 double Pose::RotationAngleTo(const Pose& other) const {

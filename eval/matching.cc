@@ -33,9 +33,8 @@ std::map<ImageObjectKey, std::vector<int>> GroupEstimatesByScore(
   for (int i = 0; i < static_cast<int>(estimates.size()); ++i)
     groups[KeyOf(estimates[i])].push_back(i);
   for (auto& [key, indices] : groups) {
-    std::stable_sort(indices.begin(), indices.end(), [&](int a, int b) {
-      return estimates[a].score > estimates[b].score;
-    });
+    std::stable_sort(indices.begin(), indices.end(),
+                     [&](int a, int b) { return estimates[a].score > estimates[b].score; });
   }
   return groups;
 }
@@ -49,9 +48,8 @@ size_t TopCount(int n_top, size_t group_size, int valid_gt_count) {
 
 int CountValid(std::span<const GtInstance> gts, const std::vector<int>& indices,
                double visib_gt_min) {
-  return static_cast<int>(std::count_if(indices.begin(), indices.end(), [&](int i) {
-    return IsValid(gts[i], visib_gt_min);
-  }));
+  return static_cast<int>(std::count_if(indices.begin(), indices.end(),
+                                        [&](int i) { return IsValid(gts[i], visib_gt_min); }));
 }
 
 // Pair indices of each estimate (pairs are grouped by estimate).
@@ -127,14 +125,22 @@ std::vector<GtInstance> GtInstancesOfScene(const BopScene& scene) {
 
 std::string ErrorTypeName(ErrorType type) {
   switch (type) {
-    case ErrorType::kVsd: return "vsd";
-    case ErrorType::kMssd: return "mssd";
-    case ErrorType::kMspd: return "mspd";
-    case ErrorType::kAdd: return "add";
-    case ErrorType::kAddS: return "adi";
-    case ErrorType::kAddOrAddS: return "ad";
-    case ErrorType::kRe: return "re";
-    case ErrorType::kTe: return "te";
+    case ErrorType::kVsd:
+      return "vsd";
+    case ErrorType::kMssd:
+      return "mssd";
+    case ErrorType::kMspd:
+      return "mspd";
+    case ErrorType::kAdd:
+      return "add";
+    case ErrorType::kAddS:
+      return "adi";
+    case ErrorType::kAddOrAddS:
+      return "ad";
+    case ErrorType::kRe:
+      return "re";
+    case ErrorType::kTe:
+      return "te";
   }
   return "?";
 }
@@ -145,14 +151,20 @@ double NormalizedError(const PairErrors& pair, ErrorType type, int vsd_tau_index
       if (vsd_tau_index < 0 || vsd_tau_index >= static_cast<int>(pair.vsd.size()))
         return std::numeric_limits<double>::quiet_NaN();
       return pair.vsd[vsd_tau_index];
-    case ErrorType::kMssd: return pair.mssd_m / pair.diameter_m;
-    case ErrorType::kMspd: return pair.mspd_px * 640.0 / pair.image_width_px;
-    case ErrorType::kAdd: return pair.add_m / pair.diameter_m;
-    case ErrorType::kAddS: return pair.adds_m / pair.diameter_m;
+    case ErrorType::kMssd:
+      return pair.mssd_m / pair.diameter_m;
+    case ErrorType::kMspd:
+      return pair.mspd_px * 640.0 / pair.image_width_px;
+    case ErrorType::kAdd:
+      return pair.add_m / pair.diameter_m;
+    case ErrorType::kAddS:
+      return pair.adds_m / pair.diameter_m;
     case ErrorType::kAddOrAddS:
       return (pair.symmetric ? pair.adds_m : pair.add_m) / pair.diameter_m;
-    case ErrorType::kRe: return pair.re_deg;
-    case ErrorType::kTe: return pair.te_m;
+    case ErrorType::kRe:
+      return pair.re_deg;
+    case ErrorType::kTe:
+      return pair.te_m;
   }
   return std::numeric_limits<double>::quiet_NaN();
 }
@@ -186,8 +198,8 @@ ErrorTable ComputeErrorTable(std::span<const GtInstance> gts, std::span<const Bo
     for (const auto& [key, est_indices] : GroupEstimatesByScore(estimates)) {
       const auto gt_group = gt_groups.find(key);
       if (gt_group == gt_groups.end()) continue;
-      const size_t top = TopCount(-1, est_indices.size(),
-                                  CountValid(gts, gt_group->second, options.visib_gt_min));
+      const size_t top =
+          TopCount(-1, est_indices.size(), CountValid(gts, gt_group->second, options.visib_gt_min));
       for (size_t rank = 0; rank < top; ++rank) in_top[est_indices[rank]] = true;
     }
   }
@@ -204,13 +216,13 @@ ErrorTable ComputeErrorTable(std::span<const GtInstance> gts, std::span<const Bo
         << "no model points for obj_id " << est.obj_id;
     auto syms = symmetries.find(est.obj_id);
     if (syms == symmetries.end())
-      syms = symmetries
-                 .emplace(est.obj_id,
-                          SymmetryTransformations(info->second, options.max_sym_disc_step))
-                 .first;
+      syms =
+          symmetries
+              .emplace(est.obj_id, SymmetryTransformations(info->second, options.max_sym_disc_step))
+              .first;
     const CameraIntrinsics K = intrinsics(est.scene_id, est.im_id);
-    const bool symmetric = !info->second.symmetries.discrete.empty() ||
-                           !info->second.symmetries.continuous.empty();
+    const bool symmetric =
+        !info->second.symmetries.discrete.empty() || !info->second.symmetries.continuous.empty();
     for (const int gt_index : gt_group->second) {
       const GtInstance& gt = gts[gt_index];
       PairErrors pair;
@@ -221,8 +233,7 @@ ErrorTable ComputeErrorTable(std::span<const GtInstance> gts, std::span<const Bo
       pair.add_m = Add(est.cam_from_model, gt.cam_from_model, points->second);
       pair.adds_m = AddS(est.cam_from_model, gt.cam_from_model, points->second);
       pair.mssd_m = Mssd(est.cam_from_model, gt.cam_from_model, points->second, syms->second);
-      pair.mspd_px =
-          Mspd(est.cam_from_model, gt.cam_from_model, points->second, syms->second, K);
+      pair.mspd_px = Mspd(est.cam_from_model, gt.cam_from_model, points->second, syms->second, K);
       if (vsd && in_top[est_index]) {
         pair.vsd = vsd(est, gt, options.vsd_taus);
         POSEBENCH_CHECK(pair.vsd.size() == options.vsd_taus.size())
@@ -242,10 +253,9 @@ ErrorTable ComputeErrorTable(std::span<const GtInstance> gts, std::span<const Bo
 std::vector<GtMatch> MatchPoses(const ErrorTable& table, ErrorType type, double threshold,
                                 int vsd_tau_index, const MatchingOptions& options) {
   // Localization (rule 1): only valid instances can be matched.
-  return GreedyMatch(table, type, threshold, vsd_tau_index, options.n_top,
-                     [&](int gt_index) {
-                       return IsValid(table.gts[gt_index], table.visib_gt_min);
-                     });
+  return GreedyMatch(table, type, threshold, vsd_tau_index, options.n_top, [&](int gt_index) {
+    return IsValid(table.gts[gt_index], table.visib_gt_min);
+  });
 }
 
 double Recall(std::span<const GtMatch> matches) {
@@ -303,8 +313,9 @@ Bop19Scores ComputeBop19Scores(const ErrorTable& table) {
   scores.mspd = ComputeAverageRecall(table, ErrorType::kMspd, BopMspdThresholdsPx());
   if (!table.vsd_taus.empty()) {
     scores.vsd = ComputeAverageRecall(table, ErrorType::kVsd, BopVsdThresholds());
-    scores.ar = (scores.vsd->average_recall + scores.mssd.average_recall +
-                 scores.mspd.average_recall) / 3.0;
+    scores.ar =
+        (scores.vsd->average_recall + scores.mssd.average_recall + scores.mspd.average_recall) /
+        3.0;
   } else {
     scores.ar = (scores.mssd.average_recall + scores.mspd.average_recall) / 2.0;
   }
@@ -336,8 +347,7 @@ DetectionScores ComputeAddDetectionScores(const ErrorTable& table, double k) {
   scores.false_positives = static_cast<int>(table.estimates.size()) - matched_estimates;
   const int counted = scores.true_positives + scores.false_positives;
   scores.precision = counted == 0 ? 0.0 : static_cast<double>(scores.true_positives) / counted;
-  scores.recall =
-      valid_count == 0 ? 0.0 : static_cast<double>(scores.true_positives) / valid_count;
+  scores.recall = valid_count == 0 ? 0.0 : static_cast<double>(scores.true_positives) / valid_count;
   scores.f1 = scores.precision + scores.recall == 0
                   ? 0.0
                   : 2 * scores.precision * scores.recall / (scores.precision + scores.recall);

@@ -37,10 +37,10 @@
 #include <Eigen/Core>
 
 #include "core/bop/bop_dataset.h"
+#include "core/bop/results_csv.h"
 #include "core/camera.h"
 #include "core/pose.h"
 #include "eval/pose_error.h"
-#include "core/bop/results_csv.h"
 
 namespace posebench::eval {
 
@@ -62,14 +62,14 @@ struct GtInstance {
 std::vector<GtInstance> GtInstancesOfScene(const BopScene& scene);
 
 enum class ErrorType {
-  kVsd,   // per tau, already a fraction
-  kMssd,  // / diameter
-  kMspd,  // * 640 / width
-  kAdd,   // / diameter
-  kAddS,  // / diameter
+  kVsd,        // per tau, already a fraction
+  kMssd,       // / diameter
+  kMspd,       // * 640 / width
+  kAdd,        // / diameter
+  kAddS,       // / diameter
   kAddOrAddS,  // ADD-S for objects with symmetries, else ADD; / diameter
-  kRe,    // degrees
-  kTe,    // meters
+  kRe,         // degrees
+  kTe,         // meters
 };
 std::string ErrorTypeName(ErrorType type);  // "vsd", "mssd", "mspd", "add", "adi", "ad", "re", "te"
 
@@ -82,20 +82,20 @@ struct PairErrors {
   double add_m = 0;
   double adds_m = 0;
   double mssd_m = 0;
-  double mspd_px = 0;        // in the image's pixels, unscaled
-  std::vector<double> vsd;   // one per ErrorTable::vsd_taus; empty when not computed
+  double mspd_px = 0;       // in the image's pixels, unscaled
+  std::vector<double> vsd;  // one per ErrorTable::vsd_taus; empty when not computed
   // Normalisation constants, so the table alone is enough for scoring.
   double diameter_m = 0;
   int image_width_px = 640;
-  bool symmetric = false;    // the object has discrete or continuous symmetries
+  bool symmetric = false;  // the object has discrete or continuous symmetries
 };
 
 // Every error needed for scoring: one row per (estimate, instance of its object in its image).
 struct ErrorTable {
   std::vector<BopResult> estimates;  // as given (all of them, matched or not)
   std::vector<GtInstance> gts;
-  std::vector<PairErrors> pairs;     // grouped by estimate, in estimate order, then gt order
-  std::vector<double> vsd_taus;      // fractions of the diameter, when VSD was computed
+  std::vector<PairErrors> pairs;  // grouped by estimate, in estimate order, then gt order
+  std::vector<double> vsd_taus;   // fractions of the diameter, when VSD was computed
   double visib_gt_min = kBopVisibGtMin;
 };
 
@@ -112,8 +112,8 @@ using IntrinsicsFunction = std::function<CameraIntrinsics(int scene_id, int im_i
 
 struct ErrorTableOptions {
   double max_sym_disc_step = kBopMaxSymDiscStep;  // continuous symmetry discretisation (> 0)
-  double visib_gt_min = kBopVisibGtMin;  // minimum visib_fract of a valid instance, [0, 1]
-  std::vector<double> vsd_taus = BopVsdTaus();  // fractions of the diameter (non-empty for VSD)
+  double visib_gt_min = kBopVisibGtMin;           // minimum visib_fract of a valid instance, [0, 1]
+  std::vector<double> vsd_taus = BopVsdTaus();    // fractions of the diameter (non-empty for VSD)
   // VSD (the renders) only for the estimates that BOP scores: true = the top-k of rule 2;
   // false = every pair. The point errors are always computed for every pair.
   bool vsd_top_k_only = true;
@@ -138,10 +138,10 @@ struct MatchingOptions {
 
 // The match of one instance (pose_matching.match_poses_scene's record).
 struct GtMatch {
-  int gt_index = 0;       // into ErrorTable::gts
-  bool valid = false;     // visib_fract >= visib_gt_min
-  int est_index = -1;     // into ErrorTable::estimates; -1 when unmatched
-  double error = -1;      // normalised error of the match; -1 when unmatched
+  int gt_index = 0;    // into ErrorTable::gts
+  bool valid = false;  // visib_fract >= visib_gt_min
+  int est_index = -1;  // into ErrorTable::estimates; -1 when unmatched
+  double error = -1;   // normalised error of the match; -1 when unmatched
 };
 
 // Rules 1-3 for one error type and threshold (normalised units of rule 4). One GtMatch per gt,
@@ -155,10 +155,10 @@ double Recall(std::span<const GtMatch> matches);
 // Recalls of one error type over its thresholds and their mean (rule 5).
 struct AverageRecall {
   ErrorType type = ErrorType::kMssd;
-  std::vector<double> thresholds;     // normalised units
-  std::vector<double> taus;           // VSD only: recalls are tau-major (tau 0 x thresholds, ...)
+  std::vector<double> thresholds;  // normalised units
+  std::vector<double> taus;        // VSD only: recalls are tau-major (tau 0 x thresholds, ...)
   std::vector<double> recalls;
-  double average_recall = 0;          // mean of recalls
+  double average_recall = 0;                 // mean of recalls
   std::map<int, double> obj_average_recall;  // the same per object (mean of per-object recalls)
   int valid_gt_count = 0;
 };
@@ -181,11 +181,11 @@ struct DetectionScores {
   double k = 0.1;  // threshold as a fraction of the diameter
   int true_positives = 0;
   int false_positives = 0;
-  int false_negatives = 0;   // valid instances left unmatched
-  int ignored = 0;           // estimates matched to instances below visib_gt_min
-  double precision = 0;      // TP / (TP + FP), 0 when there is no estimate
-  double recall = 0;         // TP / valid instances, 0 when there is none
-  double f1 = 0;             // 2 P R / (P + R), 0 when both are 0
+  int false_negatives = 0;  // valid instances left unmatched
+  int ignored = 0;          // estimates matched to instances below visib_gt_min
+  double precision = 0;     // TP / (TP + FP), 0 when there is no estimate
+  double recall = 0;        // TP / valid instances, 0 when there is none
+  double f1 = 0;            // 2 P R / (P + R), 0 when both are 0
 };
 DetectionScores ComputeAddDetectionScores(const ErrorTable& table, double k);
 // Its matching: rule 3 for ADD(-S) < k * diameter over every estimate (no top-k) and every

@@ -70,7 +70,8 @@ struct Fixture {
   ErrorTable Table(std::span<const GtInstance> gts, std::span<const BopResult> ests,
                    const VsdFunction& vsd = {}, ErrorTableOptions options = {}) const {
     const CameraIntrinsics k = K;
-    return ComputeErrorTable(gts, ests, infos, points, [k](int, int) { return k; }, vsd, options);
+    return ComputeErrorTable(
+        gts, ests, infos, points, [k](int, int) { return k; }, vsd, options);
   }
 };
 
@@ -200,10 +201,10 @@ TEST(MatchingTest, AddDetectionUsesAddSForSymmetricObjects) {
   const Pose quarter_turn(Eigen::Quaterniond(Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitZ())),
                           Eigen::Vector3d::Zero());
   const std::vector<GtInstance> gts = {
-      Gt(0, At(0)),                         // obj 1, found
-      Gt(1, At(0.3)),                       // obj 1, missed: FN
-      Gt(2, At(-0.3), 2),                   // obj 2 (cylinder), found up to its symmetry
-      Gt(3, At(0, 0.3), 1, 0.02),           // obj 1, 2% visible: its match is ignored
+      Gt(0, At(0)),                // obj 1, found
+      Gt(1, At(0.3)),              // obj 1, missed: FN
+      Gt(2, At(-0.3), 2),          // obj 2 (cylinder), found up to its symmetry
+      Gt(3, At(0, 0.3), 1, 0.02),  // obj 1, 2% visible: its match is ignored
   };
   const std::vector<BopResult> ests = {
       Est(0.9, At(0.005)),                   // ADD 0.05 d to gt0: TP

@@ -36,9 +36,9 @@ class KdTree {
  private:
   static constexpr int kLeafSize = 8;
   struct Node {
-    int begin, end;       // range in order_
-    int axis = -1;        // -1: leaf
-    double split = 0;     // coordinate of the split plane
+    int begin, end;    // range in order_
+    int axis = -1;     // -1: leaf
+    double split = 0;  // coordinate of the split plane
     int left = -1, right = -1;
   };
 
@@ -109,8 +109,8 @@ cv::Mat DistanceImage(const cv::Mat& depth_m, const CameraIntrinsics& K) {
 }
 
 std::vector<double> VsdImpl(const cv::Mat& est_depth_m, const cv::Mat& gt_depth_m,
-                            const cv::Mat& scene_depth_m, const CameraIntrinsics& K,
-                            double delta_m, double distance_divisor, std::span<const double> taus) {
+                            const cv::Mat& scene_depth_m, const CameraIntrinsics& K, double delta_m,
+                            double distance_divisor, std::span<const double> taus) {
   CheckDepthMap(est_depth_m, K, "est_depth_m");
   CheckDepthMap(gt_depth_m, K, "gt_depth_m");
   CheckDepthMap(scene_depth_m, K, "scene_depth_m");
@@ -177,9 +177,7 @@ double RotationErrorDeg(const Pose& est, const Pose& gt) {
   return est.RotationAngleTo(gt) * 180.0 / kPi;
 }
 
-double TranslationErrorM(const Pose& est, const Pose& gt) {
-  return est.TranslationDistanceTo(gt);
-}
+double TranslationErrorM(const Pose& est, const Pose& gt) { return est.TranslationDistanceTo(gt); }
 
 double Add(const Pose& est, const Pose& gt, std::span<const Eigen::Vector3d> model_points_m) {
   POSEBENCH_CHECK(!model_points_m.empty()) << "ADD needs model points";
@@ -202,8 +200,7 @@ double AddS(const Pose& est, const Pose& gt, std::span<const Eigen::Vector3d> mo
 std::vector<Pose> SymmetryTransformations(const BopModelInfo& info, double max_sym_disc_step) {
   POSEBENCH_CHECK(max_sym_disc_step > 0) << "max_sym_disc_step must be positive";
   std::vector<Pose> discrete = {Pose::Identity()};
-  discrete.insert(discrete.end(), info.symmetries.discrete.begin(),
-                  info.symmetries.discrete.end());
+  discrete.insert(discrete.end(), info.symmetries.discrete.begin(), info.symmetries.discrete.end());
 
   std::vector<Pose> continuous;
   for (const BopContinuousSymmetry& sym : info.symmetries.continuous) {
@@ -273,8 +270,7 @@ std::vector<double> VsdNormalized(const cv::Mat& est_depth_m, const cv::Mat& gt_
                                   double delta_m, double diameter_m,
                                   std::span<const double> taus_fraction) {
   POSEBENCH_CHECK(diameter_m > 0) << "VSD normalised by a diameter of " << diameter_m;
-  return VsdImpl(est_depth_m, gt_depth_m, scene_depth_m, K, delta_m, diameter_m,
-                 taus_fraction);
+  return VsdImpl(est_depth_m, gt_depth_m, scene_depth_m, K, delta_m, diameter_m, taus_fraction);
 }
 
 std::vector<double> BopVsdTaus() { return Arange(0.05, 0.51, 0.05); }

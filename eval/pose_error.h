@@ -86,9 +86,9 @@ std::vector<double> VsdNormalized(const cv::Mat& est_depth_m, const cv::Mat& gt_
 
 // BOP 2019's VSD taus and its correctness thresholds (eval_bop19_pose.py: np.arange(0.05, 0.51,
 // 0.05), i.e. 0.05..0.50 in steps of 0.05; MSPD np.arange(5, 51, 5) px).
-std::vector<double> BopVsdTaus();             // fractions of the diameter
-std::vector<double> BopVsdThresholds();       // VSD values
-std::vector<double> BopMssdThresholds();      // fractions of the diameter
-std::vector<double> BopMspdThresholdsPx();    // pixels at 640 px image width
+std::vector<double> BopVsdTaus();           // fractions of the diameter
+std::vector<double> BopVsdThresholds();     // VSD values
+std::vector<double> BopMssdThresholds();    // fractions of the diameter
+std::vector<double> BopMspdThresholdsPx();  // pixels at 640 px image width
 
 }  // namespace posebench::eval

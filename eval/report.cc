@@ -271,17 +271,18 @@ TableRows SummaryRows(const Evaluation& state, const EvaluateSummary& s) {
   if (s.has_stage_timing) {
     rows.push_back({"stage: features per image (s)", Fixed(s.stages.mean_features_s)});
     rows.push_back({"stage: scene integration per image (s)", Fixed(s.stages.mean_integration_s)});
-    rows.push_back({"stage: recognition per call (s, " + std::to_string(s.stages.recognitions) +
-                        " calls)",
-                    Fixed(s.stages.mean_recognition_s)});
+    rows.push_back(
+        {"stage: recognition per call (s, " + std::to_string(s.stages.recognitions) + " calls)",
+         Fixed(s.stages.mean_recognition_s)});
     rows.push_back({"  correlation per call (CPU s)", Fixed(s.stages.mean_correlation_cpu_s)});
     rows.push_back({"  mode finding per call (CPU s)", Fixed(s.stages.mean_modes_cpu_s)});
   }
-  rows.insert(rows.end(), {
-      {"estimates", std::to_string(s.estimates)},
-      {"gt instances (valid)",
-       std::to_string(s.gt_instances) + " (" + std::to_string(s.valid_gt_instances) + ")"},
-  });
+  rows.insert(rows.end(),
+              {
+                  {"estimates", std::to_string(s.estimates)},
+                  {"gt instances (valid)", std::to_string(s.gt_instances) + " (" +
+                                               std::to_string(s.valid_gt_instances) + ")"},
+              });
   return rows;
 }
 

@@ -26,7 +26,6 @@ struct ReportOptions {
 // renames; report.html last), so a failure leaves no half-written report. Returns the summary
 // table that report.html shows.
 TableRows WriteReport(const BopReader& reader, const eval::Evaluation& state,
-                      const eval::EvaluateSummary& summary,
-                      const ReportOptions& options);
+                      const eval::EvaluateSummary& summary, const ReportOptions& options);
 
 }  // namespace posebench::eval

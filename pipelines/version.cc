@@ -13,12 +13,10 @@ std::string VersionText() {
   const std::string assimp = std::to_string(aiGetVersionMajor()) + "." +
                              std::to_string(aiGetVersionMinor()) + "." +
                              std::to_string(aiGetVersionPatch());
-  return std::string("posebench ") + POSEBENCH_VERSION + "\n" +
-         "  Embree " + POSEBENCH_EMBREE_VERSION + "\n" +
-         "  Bullet " + sim::BulletVersionString() + "\n" +
-         "  OpenCV " + CV_VERSION + "\n" +
-         "  PCL " + POSEBENCH_PCL_VERSION + "\n" +
-         "  assimp " + assimp + "\n";
+  return std::string("posebench ") + POSEBENCH_VERSION + "\n" + "  Embree " +
+         POSEBENCH_EMBREE_VERSION + "\n" + "  Bullet " + sim::BulletVersionString() + "\n" +
+         "  OpenCV " + CV_VERSION + "\n" + "  PCL " + POSEBENCH_PCL_VERSION + "\n" + "  assimp " +
+         assimp + "\n";
 }
 
 }  // namespace posebench::pipelines

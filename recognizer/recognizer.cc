@@ -1,11 +1,11 @@
 #include "recognizer/recognizer.h"
 
 #include <algorithm>
-#include <numeric>
 #include <chrono>
-#include <cstring>
 #include <cmath>
+#include <cstring>
 #include <numbers>
+#include <numeric>
 
 #include "core/error.h"
 #include "core/parallel.h"
@@ -53,8 +53,7 @@ void RecognizerOptions::Check() const {
   modes.Check();
   if (!(max_word_ratio > 0 && max_word_ratio <= 1))
     throw InputError("--word-ratio: must be in (0, 1], got " + std::to_string(max_word_ratio));
-  if (!(same_instance_fraction >= 0))
-    throw InputError("same_instance_fraction: must be >= 0");
+  if (!(same_instance_fraction >= 0)) throw InputError("same_instance_fraction: must be >= 0");
   if (max_detections_per_object < 1) throw InputError("max_detections_per_object: must be >= 1");
   if (!(min_score > 0)) throw InputError("--min-score: must be > 0");
   if (!(min_model_votes >= 0)) throw InputError("--min-votes: must be >= 0");
@@ -81,8 +80,8 @@ int ObjectModel::ComponentCount() const {
 }
 
 int ObjectModel::NonEmptyWords() const {
-  return int(std::count_if(words.begin(), words.end(),
-                           [](const PoseMixture& m) { return !m.empty(); }));
+  return int(
+      std::count_if(words.begin(), words.end(), [](const PoseMixture& m) { return !m.empty(); }));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -277,8 +276,7 @@ std::vector<Detection> Recognizer::Recognize(const SceneModel& scene,
     const int c = order[std::size_t(k)];
     const ObjectModel& model = models_[std::size_t(candidates[std::size_t(c)])];
     if (model.alpha <= 0) return;
-    const std::vector<Mode> modes =
-        Correlate(model, scene, &costs[std::size_t(c)]);
+    const std::vector<Mode> modes = Correlate(model, scene, &costs[std::size_t(c)]);
     std::vector<Detection>& out = per_candidate[std::size_t(c)];
     for (const Mode& mode : modes) {  // best first
       const double score = mode.density / model.alpha;
@@ -294,7 +292,8 @@ std::vector<Detection> Recognizer::Recognize(const SceneModel& scene,
     }
   });
   std::vector<Detection> detections;
-  for (const auto& list : per_candidate) detections.insert(detections.end(), list.begin(), list.end());
+  for (const auto& list : per_candidate)
+    detections.insert(detections.end(), list.begin(), list.end());
   std::stable_sort(detections.begin(), detections.end(),
                    [](const Detection& a, const Detection& b) { return a.score > b.score; });
   if (stats) {
@@ -381,7 +380,8 @@ CalibrationSummary CalibrateThresholds(std::vector<ObjectModel>* models,
     }
   });
   std::vector<double> true_scores = true_by_view, false_scores;
-  for (const auto& list : false_by_view) false_scores.insert(false_scores.end(), list.begin(), list.end());
+  for (const auto& list : false_by_view)
+    false_scores.insert(false_scores.end(), list.begin(), list.end());
   summary.true_scores = int(true_scores.size());
   summary.false_scores = int(false_scores.size());
   summary.true_q10 = Quantile(true_scores, 0.10);
@@ -450,7 +450,8 @@ PoseGaussian GetGaussian(BinaryReader& in) {
   const Eigen::Quaterniond q(w, x, y, z);
   if (!(g.weight > 0) || !std::isfinite(g.weight) || !(std::abs(q.norm() - 1) < 1e-6) ||
       !t.allFinite() || !g.covariance.allFinite())
-    throw InputError(in.path(), "corrupt: a mixture component is not valid (weight, rotation or covariance)");
+    throw InputError(in.path(),
+                     "corrupt: a mixture component is not valid (weight, rotation or covariance)");
   g.mean = Pose(q, t);
   return g;
 }
@@ -537,10 +538,9 @@ ModelSet LoadModelSet(const std::filesystem::path& models_dir) {
     throw InputError(vocabulary_path, "missing: a models folder holds its vocabulary");
   ModelSet set{Vocabulary::Load(vocabulary_path), {}};
   if (set.vocabulary.descriptor_size() != kSiftDescriptorSize)
-    throw InputError(vocabulary_path, "its words have " +
-                                          std::to_string(set.vocabulary.descriptor_size()) +
-                                          " numbers, SIFT descriptors " +
-                                          std::to_string(kSiftDescriptorSize));
+    throw InputError(vocabulary_path,
+                     "its words have " + std::to_string(set.vocabulary.descriptor_size()) +
+                         " numbers, SIFT descriptors " + std::to_string(kSiftDescriptorSize));
   const std::uint64_t checksum = VocabularyChecksum(set.vocabulary);
   for (const fs::path& file : files) {
     ObjectModel model = LoadObjectModel(file);

@@ -45,7 +45,7 @@ struct RecognizerOptions {
   // Detections of one object closer than this fraction of its extent to a better one are the same
   // instance (modes of one instance that the duplicate merge of FindModes leaves apart).
   double same_instance_fraction = 0.5;
-  int max_detections_per_object = 10;     // at most this many instances of one object per scene
+  int max_detections_per_object = 10;  // at most this many instances of one object per scene
   // A mode is a detection when density / alpha >= this. 1 is the paper's rule (the calibrated
   // alpha); lower values report more, weaker detections (for precision-recall curves).
   double min_score = 1.0;
@@ -53,7 +53,7 @@ struct RecognizerOptions {
   // keypoint seen in a single training view is seldom seen again, and it costs correlation time
   // and model size. 1 keeps everything.
   double min_model_votes = 1;
-  int threads = 0;                        // 0 = one per core; never changes the output
+  int threads = 0;  // 0 = one per core; never changes the output
   void Check() const;
 };
 
@@ -76,11 +76,11 @@ struct ObjectModel {
   int obj_id = 0;
   std::string name;
   MixtureKind kind = MixtureKind::kMopg;
-  Pose model_from_reference;        // a translation to the centroid of the observed points
-  double extent_m = 0;              // largest side of the observed points' bounding box
-  std::vector<PoseMixture> words;   // one per vocabulary word
-  int training_frames = 0;          // frames integrated
-  int training_votes = 0;           // keypoints integrated
+  Pose model_from_reference;       // a translation to the centroid of the observed points
+  double extent_m = 0;             // largest side of the observed points' bounding box
+  std::vector<PoseMixture> words;  // one per vocabulary word
+  int training_frames = 0;         // frames integrated
+  int training_votes = 0;          // keypoints integrated
   // Detection threshold on the score (seed 000 sec. 2.3): alpha = kappa * complexity, kappa
   // calibrated on training data (CalibrateThresholds). 0 = not calibrated: nothing is detected.
   double alpha = 0;
@@ -155,8 +155,8 @@ struct CorrelationCost {
   long long evaluated_pairs = 0;  // of them, pairs whose hypothesis was built (the others
                                   // provably could not survive the pruning)
   long long hypotheses = 0;       // hypothesis components after pruning
-  double correlation_s = 0;  // closed-form cross-correlation and pruning
-  double modes_s = 0;        // mode finding
+  double correlation_s = 0;       // closed-form cross-correlation and pruning
+  double modes_s = 0;             // mode finding
   void Add(const CorrelationCost& other) {
     pairs += other.pairs;
     evaluated_pairs += other.evaluated_pairs;
@@ -189,7 +189,8 @@ class Recognizer {
                               CorrelationCost* cost = nullptr) const;
   // Detections of every candidate whose score passes its threshold, best first; several per
   // object when several modes pass (several instances).
-  std::vector<Detection> Recognize(const SceneModel& scene, RecognitionStats* stats = nullptr) const;
+  std::vector<Detection> Recognize(const SceneModel& scene,
+                                   RecognitionStats* stats = nullptr) const;
   // world_from_model of a mode of Correlate (modes are world_from_reference).
   static Pose WorldFromModel(const ObjectModel& model, const Mode& mode);
 
@@ -201,12 +202,12 @@ class Recognizer {
 // Held-out training views of one object for threshold calibration, integrated into one scene
 // model (world = the object's model frame), as the recognizer meets objects: over a few views.
 struct CalibrationScene {
-  int model_index = 0;             // the object it shows (index into models)
+  int model_index = 0;  // the object it shows (index into models)
   std::vector<FrameWords> views;
   std::vector<Pose> cam_from_model;  // one per view
 };
 struct CalibrationSummary {
-  double kappa = 0;              // alpha_i = kappa * ComponentCount_i
+  double kappa = 0;  // alpha_i = kappa * ComponentCount_i
   int true_scores = 0, false_scores = 0;
   double true_q10 = 0, false_q99 = 0;  // of score / complexity
   double train_true_positive_rate = 0, train_false_positive_rate = 0;
@@ -231,7 +232,8 @@ CalibrationSummary CalibrateThresholds(std::vector<ObjectModel>* models,
 
 // Options for recognizing with these models: the method and the front-end settings they were
 // trained with. Throws InputError when models disagree on them.
-RecognizerOptions ApplyModelSettings(const std::vector<ObjectModel>& models, RecognizerOptions options);
+RecognizerOptions ApplyModelSettings(const std::vector<ObjectModel>& models,
+                                     RecognizerOptions options);
 
 // Object model files: one per object, `obj_{obj_id:06d}.pbmodel` in a models folder, with the
 // vocabulary beside them as `vocabulary.pbvocab`.

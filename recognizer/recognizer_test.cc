@@ -43,8 +43,8 @@ SyntheticObject MakeObject(std::mt19937_64& rng, int keypoints) {
 }
 
 // What a camera at cam_from_model sees: every keypoint, with noise of the given size.
-FrameWords ViewOf(const SyntheticObject& object, const Pose& cam_from_model,
-                  std::mt19937_64& rng, double noise_m = 0.001, double noise_rad = 1 * kDeg) {
+FrameWords ViewOf(const SyntheticObject& object, const Pose& cam_from_model, std::mt19937_64& rng,
+                  double noise_m = 0.001, double noise_rad = 1 * kDeg) {
   FrameWords view;
   for (std::size_t i = 0; i < object.model_from_keypoint.size(); ++i) {
     Vector6d eta;
@@ -77,8 +77,8 @@ Vocabulary TestVocabulary() {
 
 Pose CameraLookingAtObject(std::mt19937_64& rng) {
   // The object ~0.8 m in front of the camera, any orientation.
-  return Pose(RandomRotation(rng), Eigen::Vector3d(UniformIn(rng, -0.1, 0.1),
-                                                   UniformIn(rng, -0.1, 0.1), 0.8));
+  return Pose(RandomRotation(rng),
+              Eigen::Vector3d(UniformIn(rng, -0.1, 0.1), UniformIn(rng, -0.1, 0.1), 0.8));
 }
 
 class RecognizerTest : public ::testing::TestWithParam<MixtureKind> {
@@ -149,7 +149,8 @@ TEST(ThresholdFromScoresTest, SeparatedOverlappingAndContinuousBetween) {
   EXPECT_LE(kappa, q99) << "above the false scores' 99 % quantile";
 
   EXPECT_EQ(ThresholdFromScores({}, {}), 0);
-  EXPECT_DOUBLE_EQ(ThresholdFromScores({}, falses), *std::max_element(falses.begin(), falses.end()));
+  EXPECT_DOUBLE_EQ(ThresholdFromScores({}, falses),
+                   *std::max_element(falses.begin(), falses.end()));
   EXPECT_DOUBLE_EQ(ThresholdFromScores(trues, {}), 0.5 * q10);
 }
 
@@ -185,8 +186,9 @@ TEST_P(RecognizerTest, TwoCopiesGiveTwoDetections) {
   const Pose cam_from_a = CameraLookingAtObject(rng);
   const Pose cam_from_b = Pose(RandomRotation(rng), Eigen::Vector3d(0.35, 0.05, 1.0));
   SceneModel scene(options_.kind, kWords, options_);
-  scene.AddFrame(Concatenate(ViewOf(objects_[0], cam_from_a, rng), ViewOf(objects_[0], cam_from_b, rng)),
-                 Pose::Identity());
+  scene.AddFrame(
+      Concatenate(ViewOf(objects_[0], cam_from_a, rng), ViewOf(objects_[0], cam_from_b, rng)),
+      Pose::Identity());
   std::vector<Detection> detections = recognizer.Recognize(scene);
   std::erase_if(detections, [](const Detection& d) { return d.obj_id != 1; });
   ASSERT_EQ(detections.size(), 2u);
@@ -250,7 +252,7 @@ TEST_P(RecognizerTest, ModelSetsAreChecked) {
   EXPECT_THROW(LoadModelSet(dir.path()), InputError);  // no models
   EXPECT_THROW(LoadModelSet(dir / "absent"), InputError);
   SaveObjectModel(models_[0], ObjectModelPath(dir.path(), 1));
-  EXPECT_THROW(LoadModelSet(dir.path()), InputError);  // no vocabulary
+  EXPECT_THROW(LoadModelSet(dir.path()), InputError);   // no vocabulary
   TestVocabulary().Save(VocabularyPathIn(dir.path()));  // another vocabulary
   EXPECT_THROW(LoadModelSet(dir.path()), InputError);
   vocabulary_.Save(VocabularyPathIn(dir.path()));

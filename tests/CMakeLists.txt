@@ -31,3 +31,5 @@ set_tests_properties(tests/regression_suite PROPERTIES TIMEOUT 600)
 # The layout's include edges (README.md, "Layout"): the check on the tree, and the check's own test.
 add_test(NAME tools/check_layers COMMAND bash ${PROJECT_SOURCE_DIR}/tools/check_layers.sh ${PROJECT_SOURCE_DIR})
 add_test(NAME tools/check_layers_test COMMAND bash ${PROJECT_SOURCE_DIR}/tools/check_layers_test.sh)
+# Every C++ source follows .clang-format (clang-format is installed by tools/dev.sh).
+add_test(NAME tools/check_format COMMAND bash ${PROJECT_SOURCE_DIR}/tools/check_format.sh ${PROJECT_SOURCE_DIR})

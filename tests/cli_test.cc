@@ -32,7 +32,8 @@ TEST(CliTest, HelpForTheProgramAndEverySubcommand) {
   const CommandResult top = RunPosebench("--help");
   EXPECT_EQ(top.exit_code, 0);
   EXPECT_NE(top.out.find("mesh-info"), std::string::npos) << top.out;
-  for (const char* sub : {"mesh-info", "make-objects", "turntable", "render", "scene", "make-scene", "occlusion", "preview", "bench"}) {
+  for (const char* sub : {"mesh-info", "make-objects", "turntable", "render", "scene", "make-scene",
+                          "occlusion", "preview", "bench"}) {
     const CommandResult r = RunPosebench(std::string(sub) + " --help");
     EXPECT_EQ(r.exit_code, 0) << sub;
     EXPECT_NE(r.out.find(sub), std::string::npos) << r.out;
@@ -42,7 +43,8 @@ TEST(CliTest, HelpForTheProgramAndEverySubcommand) {
 TEST(CliTest, VersionNamesTheLibraries) {
   const CommandResult r = RunPosebench("--version");
   EXPECT_EQ(r.exit_code, 0);
-  for (const char* library : {"posebench", "Embree 3.", "Bullet ", "OpenCV 4.", "PCL 1.", "assimp 5."})
+  for (const char* library :
+       {"posebench", "Embree 3.", "Bullet ", "OpenCV 4.", "PCL 1.", "assimp 5."})
     EXPECT_NE(r.out.find(library), std::string::npos) << library << " missing in " << r.out;
 }
 
@@ -55,7 +57,8 @@ TEST(CliTest, UsageErrorsExitWithTwo) {
 
 TEST(CliTest, MeshInfoBadInputNamesTheFile) {
   TempDir dir;
-  ExpectUsageError("mesh-info '" + (dir / "missing.glb").string() + "'", "missing.glb: no such file");
+  ExpectUsageError("mesh-info '" + (dir / "missing.glb").string() + "'",
+                   "missing.glb: no such file");
   WriteFile(dir / "empty.obj", "");
   ExpectUsageError("mesh-info '" + (dir / "empty.obj").string() + "'", "empty.obj: file is empty");
   ExpectUsageError("mesh-info --scale 0 '" + (dir / "empty.obj").string() + "'", "--scale");
@@ -65,9 +68,10 @@ TEST(CliTest, MeshInfoBadInputNamesTheFile) {
 
 TEST(CliTest, MeshInfoPrintsCountsAndSizes) {
   TempDir dir;
-  WriteFile(dir / "t.stl",
-            "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 0.3 0 0\nvertex 0 0.4 0\n"
-            "endloop\nendfacet\nendsolid t\n");
+  WriteFile(
+      dir / "t.stl",
+      "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 0.3 0 0\nvertex 0 0.4 0\n"
+      "endloop\nendfacet\nendsolid t\n");
   const CommandResult text = RunPosebench("mesh-info '" + (dir / "t.stl").string() + "'");
   EXPECT_EQ(text.exit_code, 0) << text.err;
   EXPECT_NE(text.out.find("triangles   1"), std::string::npos) << text.out;
@@ -82,12 +86,14 @@ TEST(CliTest, MeshInfoReadsEverySharedModel) {
   std::string files;
   for (const auto& entry : std::filesystem::recursive_directory_iterator(dir)) {
     const auto ext = entry.path().extension();
-    if (ext == ".glb" || ext == ".gltf" || ext == ".obj") files += " '" + entry.path().string() + "'";
+    if (ext == ".glb" || ext == ".gltf" || ext == ".obj")
+      files += " '" + entry.path().string() + "'";
   }
   const CommandResult r = RunPosebench("mesh-info" + files);
   EXPECT_EQ(r.exit_code, 0) << r.err;
   size_t reports = 0;
-  for (size_t at = r.out.find("diameter"); at != std::string::npos; at = r.out.find("diameter", at + 1))
+  for (size_t at = r.out.find("diameter"); at != std::string::npos;
+       at = r.out.find("diameter", at + 1))
     ++reports;
   EXPECT_EQ(reports, 13u) << r.out;
 }
@@ -95,7 +101,8 @@ TEST(CliTest, MeshInfoReadsEverySharedModel) {
 TEST(CliTest, MakeObjectsWritesReadableMeshesAndRejectsBadInput) {
   TempDir dir;
   const auto out = dir / "objects";
-  const CommandResult r = RunPosebench("make-objects --count 2 --seed 3 --texture-size 256 --out '" + out.string() + "'");
+  const CommandResult r = RunPosebench(
+      "make-objects --count 2 --seed 3 --texture-size 256 --out '" + out.string() + "'");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(std::filesystem::exists(out / "objects.json"));
   std::string files;

@@ -14,17 +14,17 @@
 #include <sstream>
 
 #include "core/bop/bop_dataset.h"
-#include "core/error.h"
-#include "core/json_field.h"
-#include "core/io/mesh_io.h"
 #include "core/bop/results_csv.h"
 #include "core/bop/stage_timing.h"
+#include "core/error.h"
+#include "core/io/mesh_io.h"
+#include "core/json_field.h"
+#include "eval/report_plots.h"
 #include "pipelines/datagen/bop_frames.h"
 #include "sim/scene/camera_rig.h"
 #include "sim/sensor/render_world.h"
 #include "sim/sensor/sensor_model.h"
 #include "tests/support/test_support.h"
-#include "eval/report_plots.h"
 
 namespace posebench::pipelines {
 namespace {
@@ -321,7 +321,7 @@ TEST_F(EvaluateTest, StageTimingBesideTheResultsIsReported) {
 TEST_F(EvaluateTest, StageTimingForAnImageNotInTheDatasetIsAnInputError) {
   const fs::path csv = WriteResults(GroundTruthResults(), "timed_bad.csv");
   WriteStageTiming(local_.path() / "timed_bad_stages.json",
-                       std::vector<ImageStageTiming>{{9, 0, 0.1, 0.01, 0, 0, 0}});
+                   std::vector<ImageStageTiming>{{9, 0, 0.1, 0.01, 0, 0, 0}});
   const EvaluateOptions options = Options(csv, "report");
   const std::string message = InputErrorMessage(options);
   EXPECT_NE(message.find("timed_bad_stages.json: images[0]: scene 9 image 0 is not in"),

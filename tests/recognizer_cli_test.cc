@@ -29,7 +29,9 @@ using testing::TempDir;
 std::string Meshes() {
   std::string text;
   for (const char* name : {"obj_01_box", "obj_06_box", "obj_09_jar"})
-    text.append(" --mesh ").append(testing::ShellQuoted(testing::SourceDir() / "meshes" / (std::string(name) + ".glb")));
+    text.append(" --mesh ")
+        .append(
+            testing::ShellQuoted(testing::SourceDir() / "meshes" / (std::string(name) + ".glb")));
   return text;
 }
 
@@ -47,15 +49,18 @@ class RecognizerCliTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = new TempDir("posebench_recognizer_cli");
-    const std::string common = Meshes() + " --frames-per-rev 24 --elevations 30,55 --distance 0.7 --quiet";
-    CommandResult r = RunPosebench("turntable" + common + " --out " + testing::ShellQuoted(*dir_ / "train"));
+    const std::string common =
+        Meshes() + " --frames-per-rev 24 --elevations 30,55 --distance 0.7 --quiet";
+    CommandResult r =
+        RunPosebench("turntable" + common + " --out " + testing::ShellQuoted(*dir_ / "train"));
     ASSERT_EQ(r.exit_code, 0) << r.err;
     r = RunPosebench("turntable" + common + " --seed 1 --start-angle 7.5 --out " +
                      testing::ShellQuoted(*dir_ / "second"));
     ASSERT_EQ(r.exit_code, 0) << r.err;
     for (const char* method : {"mopg", "mog6d"}) {
-      r = RunPosebench("train --quiet --data " + testing::ShellQuoted(*dir_ / "train") + " --method " + method +
-                       " --out " + testing::ShellQuoted(*dir_ / (std::string("models_") + method)));
+      r = RunPosebench("train --quiet --data " + testing::ShellQuoted(*dir_ / "train") +
+                       " --method " + method + " --out " +
+                       testing::ShellQuoted(*dir_ / (std::string("models_") + method)));
       ASSERT_EQ(r.exit_code, 0) << r.err;
       train_output_[method] = r.out;
     }
@@ -84,9 +89,15 @@ CompareFigures ParseCompare(const std::string& out) {
     f.correct = std::stoi(m[1]);
     f.trials = std::stoi(m[2]);
   }
-  if (std::regex_search(out, m, std::regex(R"(translation error mean [-0-9.]+ mm, std [-0-9.]+ mm, median ([-0-9.]+) mm)")))
+  if (std::regex_search(
+          out, m,
+          std::regex(
+              R"(translation error mean [-0-9.]+ mm, std [-0-9.]+ mm, median ([-0-9.]+) mm)")))
     f.median_translation_mm = std::stod(m[1]);
-  if (std::regex_search(out, m, std::regex(R"(rotation error mean [-0-9.]+ deg, std [-0-9.]+ deg, median ([-0-9.]+) deg)")))
+  if (std::regex_search(
+          out, m,
+          std::regex(
+              R"(rotation error mean [-0-9.]+ deg, std [-0-9.]+ deg, median ([-0-9.]+) deg)")))
     f.median_rotation_deg = std::stod(m[1]);
   return f;
 }
@@ -100,7 +111,8 @@ TEST_F(RecognizerCliTest, TrainWritesModelsWithTheirSize) {
       EXPECT_LT(fs::file_size(models / name), 1u << 20) << "a model is over 1 MB";
     }
     EXPECT_TRUE(fs::exists(models / "vocabulary.pbvocab"));
-    const nlohmann::json manifest = nlohmann::json::parse(testing::ReadFile(models / "models.json"));
+    const nlohmann::json manifest =
+        nlohmann::json::parse(testing::ReadFile(models / "models.json"));
     EXPECT_EQ(manifest["method"], method);
     ASSERT_EQ(manifest["objects"].size(), 3u);
     for (const auto& object : manifest["objects"]) {
@@ -116,7 +128,8 @@ TEST_F(RecognizerCliTest, CompareModelsRecognizesAndLocalizes) {
     const CommandResult r =
         RunPosebench("compare-models --quiet --every 4 --models " +
                      testing::ShellQuoted(Dir() / (std::string("models_") + method)) + " --data " +
-                     testing::ShellQuoted(Dir() / "second") + " --json " + testing::ShellQuoted(Dir() / "compare.json"));
+                     testing::ShellQuoted(Dir() / "second") + " --json " +
+                     testing::ShellQuoted(Dir() / "compare.json"));
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const CompareFigures f = ParseCompare(r.out);
     ASSERT_EQ(f.trials, 12) << r.out;  // 3 objects x 4 disjoint evaluation models
@@ -132,9 +145,10 @@ TEST_F(RecognizerCliTest, CompareModelsRecognizesAndLocalizes) {
 
 TEST_F(RecognizerCliTest, RecognizeFindsEachObjectInItsSequenceAndEvaluateScoresIt) {
   const fs::path csv = Dir() / "results.csv";
-  CommandResult r = RunPosebench("recognize --quiet --recognize-every 8 --split train --scenes 1,3,5 --models " +
-                                 testing::ShellQuoted(Dir() / "models_mopg") + " --data " +
-                                 testing::ShellQuoted(Dir() / "second") + " --out " + testing::ShellQuoted(csv));
+  CommandResult r =
+      RunPosebench("recognize --quiet --recognize-every 8 --split train --scenes 1,3,5 --models " +
+                   testing::ShellQuoted(Dir() / "models_mopg") + " --data " +
+                   testing::ShellQuoted(Dir() / "second") + " --out " + testing::ShellQuoted(csv));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const std::vector<BopResult> rows = ReadBopResults(csv);
   ASSERT_FALSE(rows.empty()) << r.out;
@@ -143,12 +157,14 @@ TEST_F(RecognizerCliTest, RecognizeFindsEachObjectInItsSequenceAndEvaluateScores
   for (int scene_id : {1, 3, 5}) {
     const BopResult* best = nullptr;
     for (const auto& row : rows)
-      if (row.scene_id == scene_id && row.im_id == 23 && (!best || row.score > best->score)) best = &row;
+      if (row.scene_id == scene_id && row.im_id == 23 && (!best || row.score > best->score))
+        best = &row;
     ASSERT_NE(best, nullptr) << "no detection in scene " << scene_id;
     EXPECT_EQ(best->obj_id, (scene_id - 1) / 2 + 1) << "scene " << scene_id;
   }
-  r = RunPosebench("evaluate --quiet --no-vsd --split train --data " + testing::ShellQuoted(Dir() / "second") +
-                   " --results " + testing::ShellQuoted(csv) + " --out " + testing::ShellQuoted(Dir() / "report"));
+  r = RunPosebench("evaluate --quiet --no-vsd --split train --data " +
+                   testing::ShellQuoted(Dir() / "second") + " --results " +
+                   testing::ShellQuoted(csv) + " --out " + testing::ShellQuoted(Dir() / "report"));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const nlohmann::json metrics =
       nlohmann::json::parse(testing::ReadFile(Dir() / "report" / "metrics.json"));
@@ -167,10 +183,12 @@ TEST_F(RecognizerCliTest, BenchRecognizePrintsBothSetsAndTheirRatio) {
       << r.out;
   EXPECT_TRUE(std::regex_search(r.out, std::regex(R"(baseline, the first 1 models: [0-9.]+ ms)")))
       << r.out;
-  EXPECT_TRUE(std::regex_search(r.out, std::regex(R"(ratio all/baseline: [0-9.]+ in time for 3\.00)")))
+  EXPECT_TRUE(
+      std::regex_search(r.out, std::regex(R"(ratio all/baseline: [0-9.]+ in time for 3\.00)")))
       << r.out;
-  r = RunPosebench("bench recognize --subset 0 --models " + testing::ShellQuoted(Dir() / "models_mopg") +
-                   " --data " + testing::ShellQuoted(Dir() / "second"));
+  r = RunPosebench("bench recognize --subset 0 --models " +
+                   testing::ShellQuoted(Dir() / "models_mopg") + " --data " +
+                   testing::ShellQuoted(Dir() / "second"));
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("--subset"), std::string::npos) << r.err;
 }
@@ -180,23 +198,26 @@ TEST_F(RecognizerCliTest, BadInputsAreOneLineErrors) {
   // A models folder with no models.
   fs::create_directories(dir / "empty");
   ExpectInputError("recognize --models " + testing::ShellQuoted(dir / "empty") + " --data " +
-                       testing::ShellQuoted(Dir() / "second") + " --out " + testing::ShellQuoted(dir / "r.csv"),
+                       testing::ShellQuoted(Dir() / "second") + " --out " +
+                       testing::ShellQuoted(dir / "r.csv"),
                    "no object models");
   // A vocabulary whose descriptor size does not match SIFT's.
   cv::Mat words(8, 64, CV_32F);
   cv::randu(words, 0, 1);
   recognizer::Vocabulary(words, "64-d test words").Save(dir / "v64.pbvocab");
-  ExpectInputError("train --quiet --data " + testing::ShellQuoted(Dir() / "train") + " --vocabulary " +
-                       testing::ShellQuoted(dir / "v64.pbvocab") + " --out " + testing::ShellQuoted(dir / "m64"),
+  ExpectInputError("train --quiet --data " + testing::ShellQuoted(Dir() / "train") +
+                       " --vocabulary " + testing::ShellQuoted(dir / "v64.pbvocab") + " --out " +
+                       testing::ShellQuoted(dir / "m64"),
                    "64");
   // A corrupt vocabulary file.
   testing::WriteFile(dir / "bad.pbvocab", "posebench\0garbage");
-  ExpectInputError("train --quiet --data " + testing::ShellQuoted(Dir() / "train") + " --vocabulary " +
-                       testing::ShellQuoted(dir / "bad.pbvocab") + " --out " + testing::ShellQuoted(dir / "mbad"),
+  ExpectInputError("train --quiet --data " + testing::ShellQuoted(Dir() / "train") +
+                       " --vocabulary " + testing::ShellQuoted(dir / "bad.pbvocab") + " --out " +
+                       testing::ShellQuoted(dir / "mbad"),
                    "bad.pbvocab");
   // Unknown method, and a non-empty output folder.
-  ExpectInputError("train --data " + testing::ShellQuoted(Dir() / "train") + " --method sift --out " +
-                       testing::ShellQuoted(dir / "m"),
+  ExpectInputError("train --data " + testing::ShellQuoted(Dir() / "train") +
+                       " --method sift --out " + testing::ShellQuoted(dir / "m"),
                    "--method");
   ExpectInputError("train --data " + testing::ShellQuoted(Dir() / "train") + " --out " +
                        testing::ShellQuoted(Dir() / "models_mopg"),
@@ -210,26 +231,28 @@ TEST_F(RecognizerCliTest, BadInputsAreOneLineErrors) {
     fs::copy(Dir() / "second" / "train" / "000001" / f, nodepth / "test" / "000000" / f);
   fs::copy(Dir() / "second" / "train" / "000001" / "rgb", nodepth / "test" / "000000" / "rgb",
            fs::copy_options::recursive);
-  ExpectInputError("recognize --quiet --models " + testing::ShellQuoted(Dir() / "models_mopg") + " --data " +
-                       testing::ShellQuoted(nodepth) + " --out " + testing::ShellQuoted(dir / "r.csv"),
+  ExpectInputError("recognize --quiet --models " + testing::ShellQuoted(Dir() / "models_mopg") +
+                       " --data " + testing::ShellQuoted(nodepth) + " --out " +
+                       testing::ShellQuoted(dir / "r.csv"),
                    "depth");
   EXPECT_FALSE(fs::exists(dir / "r.csv")) << "a failed run left a results file";
   // Frames without camera poses: an error naming scene_camera.json, unless --single-frame.
   fs::copy(Dir() / "second" / "train" / "000001" / "depth", nodepth / "test" / "000000" / "depth",
            fs::copy_options::recursive);
-  nlohmann::json cameras = nlohmann::json::parse(
-      testing::ReadFile(nodepth / "test" / "000000" / "scene_camera.json"));
+  nlohmann::json cameras =
+      nlohmann::json::parse(testing::ReadFile(nodepth / "test" / "000000" / "scene_camera.json"));
   for (auto& [key, camera] : cameras.items()) {
     camera.erase("cam_R_w2c");
     camera.erase("cam_t_w2c");
   }
   testing::WriteFile(nodepth / "test" / "000000" / "scene_camera.json", cameras.dump());
-  ExpectInputError("recognize --quiet --models " + testing::ShellQuoted(Dir() / "models_mopg") + " --data " +
-                       testing::ShellQuoted(nodepth) + " --out " + testing::ShellQuoted(dir / "r.csv"),
+  ExpectInputError("recognize --quiet --models " + testing::ShellQuoted(Dir() / "models_mopg") +
+                       " --data " + testing::ShellQuoted(nodepth) + " --out " +
+                       testing::ShellQuoted(dir / "r.csv"),
                    "camera pose");
-  const CommandResult r = RunPosebench("recognize --quiet --single-frame --models " +
-                                       testing::ShellQuoted(Dir() / "models_mopg") + " --data " +
-                                       testing::ShellQuoted(nodepth) + " --out " + testing::ShellQuoted(dir / "r.csv"));
+  const CommandResult r = RunPosebench(
+      "recognize --quiet --single-frame --models " + testing::ShellQuoted(Dir() / "models_mopg") +
+      " --data " + testing::ShellQuoted(nodepth) + " --out " + testing::ShellQuoted(dir / "r.csv"));
   EXPECT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(fs::exists(dir / "r.csv"));
 }
@@ -238,11 +261,12 @@ TEST_F(RecognizerCliTest, BadInputsAreOneLineErrors) {
 // differ from those of the exact poses (the poses really are taken from there).
 TEST(RecognizerNoisyPosesTest, TrainsFromThePerturbedTrajectory) {
   TempDir dir;
-  CommandResult r = RunPosebench(
-      "turntable --quiet --mesh " +
-      testing::ShellQuoted(testing::SourceDir() / "meshes" / "obj_01_box.glb") +
-      " --frames-per-rev 12 --elevations 45 --pose-noise-trans-m 0.02 --pose-noise-rot-deg 2 --out " +
-      testing::ShellQuoted(dir / "noisy"));
+  CommandResult r =
+      RunPosebench("turntable --quiet --mesh " +
+                   testing::ShellQuoted(testing::SourceDir() / "meshes" / "obj_01_box.glb") +
+                   " --frames-per-rev 12 --elevations 45 --pose-noise-trans-m 0.02 "
+                   "--pose-noise-rot-deg 2 --out " +
+                   testing::ShellQuoted(dir / "noisy"));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   for (const char* variant : {"exact", "perturbed"}) {
     const std::string flag = std::string(variant) == "perturbed" ? " --use-noisy-poses" : "";

@@ -230,8 +230,7 @@ TEST_F(RunSuiteTest, GateAndReuse) {
   // redone models), while the stages before it are reused.
   fs::remove(dir_ / "work" / "models" / "models.json");
   const RunSuiteSummary repaired = Run(reseeded);
-  EXPECT_EQ(Redone(repaired),
-            (std::vector<std::string>{"models", "compare", "results", "report"}));
+  EXPECT_EQ(Redone(repaired), (std::vector<std::string>{"models", "compare", "results", "report"}));
 
   // --force redoes everything.
   options_.force = true;

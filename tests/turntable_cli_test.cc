@@ -19,7 +19,9 @@ using testing::TempDir;
 using testing::CommandResult;
 using testing::RunPosebench;
 
-std::string Box() { return testing::ShellQuoted(testing::SourceDir() / "meshes" / "obj_01_box.glb"); }
+std::string Box() {
+  return testing::ShellQuoted(testing::SourceDir() / "meshes" / "obj_01_box.glb");
+}
 
 // A small, fast turntable command writing to out.
 std::string SmallTurntable(const fs::path& out) {
@@ -69,16 +71,17 @@ TEST(TurntableCliTest, BadInputExitsWithTwoAndWritesNothing) {
   EXPECT_FALSE(fs::exists(out));
   testing::WriteFile(dir / "file", "x");
   ExpectUsageError(SmallTurntable(dir / "file" / "sub"), "not a folder");
-  ExpectUsageError("render --mesh " + Box() + " --cam-from-object '0 0 1' --out " + testing::ShellQuoted(out),
-                   "--cam-from-object");
+  ExpectUsageError(
+      "render --mesh " + Box() + " --cam-from-object '0 0 1' --out " + testing::ShellQuoted(out),
+      "--cam-from-object");
   EXPECT_FALSE(fs::exists(out));
 }
 
 TEST(TurntableCliTest, RenderWritesOneFrame) {
   TempDir dir;
-  const CommandResult r =
-      RunPosebench("render --mesh " + Box() + " --cam-from-object '0 0 0.7 0 0 0' --width 160 " +
-                   "--height 120 --fx 131.25 --fy 131.25 --out " + testing::ShellQuoted(dir / "out"));
+  const CommandResult r = RunPosebench(
+      "render --mesh " + Box() + " --cam-from-object '0 0 0.7 0 0 0' --width 160 " +
+      "--height 120 --fx 131.25 --fy 131.25 --out " + testing::ShellQuoted(dir / "out"));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(fs::exists(dir / "out" / "test" / "000001" / "scene_gt.json"));
   EXPECT_TRUE(fs::exists(dir / "out" / "test" / "000001" / "mask" / "000000_000000.png"));

@@ -1,4 +1,5 @@
-// tools/vocab (posebench vocab): moved out of recognizer/ so that recognizer/ does not depend on tools/.
+// tools/vocab (posebench vocab): moved out of recognizer/ so that recognizer/ does not depend on
+// tools/.
 #include "pipelines/recognize/vocab.h"
 
 #include "recognizer/vocabulary/vocabulary.h"
@@ -16,18 +17,18 @@
 
 #include "core/error.h"
 #include "core/random.h"
+#include "pipelines/recognize/vocab.h"
 #include "recognizer/features/keypoints.h"
 #include "recognizer/model_files/binary_io.h"
 #include "tests/support/test_support.h"
-#include "pipelines/recognize/vocab.h"
 
 namespace posebench::recognizer {
 namespace {
 
 using ::posebench::testing::TempDir;
 
-using ::posebench::testing::InputErrorOf;
 using ::posebench::testing::Contains;
+using ::posebench::testing::InputErrorOf;
 
 // A small random texture image (coarse noise, upsampled) that SIFT finds keypoints in.
 void WriteTextureImage(std::mt19937_64& rng, const std::filesystem::path& path) {

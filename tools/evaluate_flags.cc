@@ -19,14 +19,23 @@ void AddEvaluateCommand(CLI::App& app, Run& run) {
   const auto flags = std::make_shared<Flags>();
   posebench::pipelines::EvaluateOptions& evaluate = flags->evaluate;
   bool& evaluate_no_vsd = flags->no_vsd;
-  auto* evaluate_cmd = app.add_subcommand("evaluate", "score a BOP results CSV against a dataset's ground truth: summary table, metrics.json, PNG plots, report.html");
+  auto* evaluate_cmd =
+      app.add_subcommand("evaluate",
+                         "score a BOP results CSV against a dataset's ground truth: summary table, "
+                         "metrics.json, PNG plots, report.html");
   evaluate_cmd->add_option("--data", evaluate.data_dir, "BOP dataset root")->required();
-  evaluate_cmd->add_option("--results", evaluate.results_csv, "BOP results CSV (scene_id,im_id,obj_id,score,R,t,time)")->required();
+  evaluate_cmd
+      ->add_option("--results", evaluate.results_csv,
+                   "BOP results CSV (scene_id,im_id,obj_id,score,R,t,time)")
+      ->required();
   evaluate_cmd->add_option("--out", evaluate.out_dir, "report folder (created)")->required();
   evaluate_cmd->add_option("--split", evaluate.split, "split folder (default test)");
-  evaluate_cmd->add_option("--overlays", evaluate.overlay_images, "frames with overlays in report.html (default 6)");
-  evaluate_cmd->add_flag("--no-vsd", evaluate_no_vsd, "skip VSD (no renders); AR is then the mean of MSSD and MSPD");
-  evaluate_cmd->add_option("--threads", evaluate.threads, "render threads, 0 = one per core; output is the same for any value");
+  evaluate_cmd->add_option("--overlays", evaluate.overlay_images,
+                           "frames with overlays in report.html (default 6)");
+  evaluate_cmd->add_flag("--no-vsd", evaluate_no_vsd,
+                         "skip VSD (no renders); AR is then the mean of MSSD and MSPD");
+  evaluate_cmd->add_option("--threads", evaluate.threads,
+                           "render threads, 0 = one per core; output is the same for any value");
   evaluate_cmd->add_flag("--quiet", evaluate.quiet, "no progress bar");
   evaluate_cmd->callback([&run, flags] {
     run = [flags] {
@@ -39,13 +48,24 @@ void AddEvaluateCommand(CLI::App& app, Run& run) {
 
 void AddRunCommand(CLI::App& app, Run& run) {
   const auto suite_run = std::make_shared<posebench::pipelines::RunSuiteOptions>();
-  auto* run_cmd = app.add_subcommand("run", "the whole pipeline from a suite file (turntables, train, test scenes, recognize, evaluate) and its pass/fail gate: exit 1 when a threshold fails");
-  run_cmd->add_option("suite", suite_run->suite_path, "suite file (JSON, see scenes/SUITES.md)")->required();
-  run_cmd->add_option("--work", suite_run->work_dir, "work folder of the stages (default ./work/<suite file stem>)");
+  auto* run_cmd = app.add_subcommand(
+      "run",
+      "the whole pipeline from a suite file (turntables, train, test scenes, recognize, evaluate) "
+      "and its pass/fail gate: exit 1 when a threshold fails");
+  run_cmd->add_option("suite", suite_run->suite_path, "suite file (JSON, see scenes/SUITES.md)")
+      ->required();
+  run_cmd->add_option("--work", suite_run->work_dir,
+                      "work folder of the stages (default ./work/<suite file stem>)");
   run_cmd->add_option("--threads", suite_run->threads, "threads of every stage, 0 = one per core");
-  run_cmd->add_flag("--quiet", suite_run->quiet, "no progress bars or stage logs (stage lines and the table stay)");
-  run_cmd->add_flag("--force", suite_run->force, "redo every stage even when its inputs have not changed");
-  run_cmd->callback([&run, suite_run] { run = [suite_run] { return posebench::pipelines::RunSuite(*suite_run, std::cout).all_passed ? 0 : 1; }; });
+  run_cmd->add_flag("--quiet", suite_run->quiet,
+                    "no progress bars or stage logs (stage lines and the table stay)");
+  run_cmd->add_flag("--force", suite_run->force,
+                    "redo every stage even when its inputs have not changed");
+  run_cmd->callback([&run, suite_run] {
+    run = [suite_run] {
+      return posebench::pipelines::RunSuite(*suite_run, std::cout).all_passed ? 0 : 1;
+    };
+  });
 }
 
 }  // namespace posebench::cli

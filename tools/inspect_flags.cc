@@ -13,22 +13,31 @@ namespace posebench::cli {
 
 void AddMeshInfoCommand(CLI::App& app, Run& run) {
   const auto mesh_info = std::make_shared<posebench::pipelines::MeshInfoOptions>();
-  auto* mesh_info_cmd = app.add_subcommand("mesh-info", "describe mesh files (counts, textures, bbox, diameter)");
-  mesh_info_cmd->add_option("files", mesh_info->files, "mesh files (glTF, GLB, OBJ, PLY, DAE, STL, FBX, ...)")->required();
+  auto* mesh_info_cmd =
+      app.add_subcommand("mesh-info", "describe mesh files (counts, textures, bbox, diameter)");
+  mesh_info_cmd
+      ->add_option("files", mesh_info->files,
+                   "mesh files (glTF, GLB, OBJ, PLY, DAE, STL, FBX, ...)")
+      ->required();
   mesh_info_cmd->add_option("--scale", mesh_info->scale, "meters per source unit (default 1)");
   mesh_info_cmd->add_flag("--json", mesh_info->json, "print JSON instead of text");
-  mesh_info_cmd->callback([&run, mesh_info] { run = [mesh_info] { return posebench::pipelines::RunMeshInfo(*mesh_info, std::cout); }; });
+  mesh_info_cmd->callback([&run, mesh_info] {
+    run = [mesh_info] { return posebench::pipelines::RunMeshInfo(*mesh_info, std::cout); };
+  });
 }
 
 void AddPreviewCommand(CLI::App& app, Run& run) {
   const auto preview = std::make_shared<posebench::pipelines::PreviewOptions>();
-  auto* preview_cmd = app.add_subcommand("preview", "one PNG of a dataset frame: RGB, depth and visible masks side by side");
+  auto* preview_cmd = app.add_subcommand(
+      "preview", "one PNG of a dataset frame: RGB, depth and visible masks side by side");
   preview_cmd->add_option("--data", preview->data_dir, "BOP dataset root")->required();
   preview_cmd->add_option("--split", preview->split, "split folder (default test)");
   preview_cmd->add_option("--scene", preview->scene_id, "scene id (default: the first)");
   preview_cmd->add_option("--im", preview->im_id, "image id (default: the first)");
   preview_cmd->add_option("--out", preview->out_png, "output PNG")->required();
-  preview_cmd->callback([&run, preview] { run = [preview] { return posebench::pipelines::RunPreview(*preview, std::cout); }; });
+  preview_cmd->callback([&run, preview] {
+    run = [preview] { return posebench::pipelines::RunPreview(*preview, std::cout); };
+  });
 }
 
 }  // namespace posebench::cli

@@ -36,8 +36,9 @@ int main(int argc, char** argv) {
   mallopt(M_TRIM_THRESHOLD, 512 << 20);
   CLI::App app{"posebench: test 6-DoF object recognizers on synthetic RGB-D data", "posebench"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", [] { return posebench::pipelines::VersionText(); },
-                       "print the version and the library versions, then exit");
+  app.set_version_flag(
+      "--version", [] { return posebench::pipelines::VersionText(); },
+      "print the version and the library versions, then exit");
   posebench::cli::Run run;
 
   std::string command_line;
@@ -60,8 +61,8 @@ int main(int argc, char** argv) {
   posebench::cli::AddBenchCommand(app, run);
 
   // CLI11 would report a mistyped subcommand as "a subcommand is required"; say what is wrong.
-  const auto known = app.get_subcommands(
-      [&](CLI::App* sub) { return argc > 1 && sub->check_name(argv[1]); });
+  const auto known =
+      app.get_subcommands([&](CLI::App* sub) { return argc > 1 && sub->check_name(argv[1]); });
   if (argc > 1 && argv[1][0] != '-' && known.empty())
     return Fail(2, std::string("unknown subcommand '") + argv[1] + "' (see posebench --help)");
   try {

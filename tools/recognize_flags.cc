@@ -15,69 +15,133 @@ namespace posebench::cli {
 
 void AddVocabCommand(CLI::App& app, Run& run) {
   const auto vocab = std::make_shared<posebench::pipelines::VocabOptions>();
-  auto* vocab_cmd = app.add_subcommand("vocab", "build a visual vocabulary (k-means over SIFT descriptors) from image folders");
-  vocab_cmd->add_option("--images", vocab->image_dirs, "folders of PNG/JPEG images (recursively; repeat or list several)")->required();
+  auto* vocab_cmd = app.add_subcommand(
+      "vocab", "build a visual vocabulary (k-means over SIFT descriptors) from image folders");
+  vocab_cmd
+      ->add_option("--images", vocab->image_dirs,
+                   "folders of PNG/JPEG images (recursively; repeat or list several)")
+      ->required();
   vocab_cmd->add_option("--words", vocab->words, "number of words (default 200)");
-  vocab_cmd->add_option("--max-descriptors", vocab->max_descriptors, "descriptors sampled for k-means (default 100000)");
+  vocab_cmd->add_option("--max-descriptors", vocab->max_descriptors,
+                        "descriptors sampled for k-means (default 100000)");
   vocab_cmd->add_option("--seed", vocab->seed, "seed of the sampling and of k-means (default 0)");
   vocab_cmd->add_option("--out", vocab->out, "vocabulary file to write")->required();
   vocab_cmd->add_flag("--overwrite", vocab->overwrite, "replace an existing file");
-  vocab_cmd->callback([&run, vocab] { run = [vocab] { posebench::pipelines::RunVocab(*vocab, &std::cout); return 0; }; });
+  vocab_cmd->callback([&run, vocab] {
+    run = [vocab] {
+      posebench::pipelines::RunVocab(*vocab, &std::cout);
+      return 0;
+    };
+  });
 }
 
 void AddTrainCommand(CLI::App& app, Run& run) {
   const auto train = std::make_shared<posebench::pipelines::TrainOptions>();
-  auto* train_cmd = app.add_subcommand("train", "train one MoG model per object from turntable sequences (BOP dataset)");
-  train_cmd->add_option("--data", train->data_dir, "BOP dataset written by posebench turntable")->required();
-  train_cmd->add_option("--out", train->out_dir, "models folder to write (must be empty unless --overwrite)")->required();
+  auto* train_cmd = app.add_subcommand(
+      "train", "train one MoG model per object from turntable sequences (BOP dataset)");
+  train_cmd->add_option("--data", train->data_dir, "BOP dataset written by posebench turntable")
+      ->required();
+  train_cmd
+      ->add_option("--out", train->out_dir,
+                   "models folder to write (must be empty unless --overwrite)")
+      ->required();
   train_cmd->add_option("--method", train->method, "mog6d (seed 000) or mopg (seed 001, default)");
-  train_cmd->add_option("--vocabulary", train->vocabulary, "vocabulary file (default: the shipped one)");
+  train_cmd->add_option("--vocabulary", train->vocabulary,
+                        "vocabulary file (default: the shipped one)");
   train_cmd->add_option("--split", train->split, "split of the training sequences (default train)");
-  train_cmd->add_flag("--use-noisy-poses", train->use_noisy_poses, "camera poses from the perturbed trajectory in posebench.json");
-  train_cmd->add_option("--word-ratio", train->word_ratio, "vote only when the nearest word is at most this times the second's distance (default 0.8: 20 % closer)");
-  train_cmd->add_option("--sift-contrast", train->sift_contrast_threshold, "SIFT contrast threshold (default 0.04)");
-  train_cmd->add_option("--min-votes", train->min_votes, "drop model components of fewer votes (default 1: keep all)");
-  train_cmd->add_option("--calibration-every", train->calibration_every, "hold out one frame in N to calibrate the thresholds (default 9)");
-  train_cmd->add_option("--calibration-views", train->calibration_views, "held-out frames per calibration scene (default 4)");
-  train_cmd->add_option("--objects", train->obj_ids, "obj_ids to train (default all)")->delimiter(',');
-  train_cmd->add_option("--threads", train->threads, "threads, 0 = one per core; output is the same for any value");
+  train_cmd->add_flag("--use-noisy-poses", train->use_noisy_poses,
+                      "camera poses from the perturbed trajectory in posebench.json");
+  train_cmd->add_option("--word-ratio", train->word_ratio,
+                        "vote only when the nearest word is at most this times the second's "
+                        "distance (default 0.8: 20 % closer)");
+  train_cmd->add_option("--sift-contrast", train->sift_contrast_threshold,
+                        "SIFT contrast threshold (default 0.04)");
+  train_cmd->add_option("--min-votes", train->min_votes,
+                        "drop model components of fewer votes (default 1: keep all)");
+  train_cmd->add_option("--calibration-every", train->calibration_every,
+                        "hold out one frame in N to calibrate the thresholds (default 9)");
+  train_cmd->add_option("--calibration-views", train->calibration_views,
+                        "held-out frames per calibration scene (default 4)");
+  train_cmd->add_option("--objects", train->obj_ids, "obj_ids to train (default all)")
+      ->delimiter(',');
+  train_cmd->add_option("--threads", train->threads,
+                        "threads, 0 = one per core; output is the same for any value");
   train_cmd->add_flag("--overwrite", train->overwrite, "replace the models in a non-empty folder");
   train_cmd->add_flag("--quiet", train->quiet, "no progress bar");
-  train_cmd->callback([&run, train] { run = [train] { posebench::pipelines::RunTrain(*train, &std::cout); return 0; }; });
+  train_cmd->callback([&run, train] {
+    run = [train] {
+      posebench::pipelines::RunTrain(*train, &std::cout);
+      return 0;
+    };
+  });
 }
 
 void AddRecognizeCommand(CLI::App& app, Run& run) {
   const auto recognize = std::make_shared<posebench::pipelines::RecognizeOptions>();
-  auto* recognize_cmd = app.add_subcommand("recognize", "detect and localize the trained objects in every scene of a BOP dataset (BOP results CSV)");
-  recognize_cmd->add_option("--models", recognize->models_dir, "models folder from posebench train")->required();
+  auto* recognize_cmd = app.add_subcommand(
+      "recognize",
+      "detect and localize the trained objects in every scene of a BOP dataset (BOP results CSV)");
+  recognize_cmd->add_option("--models", recognize->models_dir, "models folder from posebench train")
+      ->required();
   recognize_cmd->add_option("--data", recognize->data_dir, "BOP dataset")->required();
-  recognize_cmd->add_option("--out", recognize->out_csv, "results CSV to write (BOP format)")->required();
+  recognize_cmd->add_option("--out", recognize->out_csv, "results CSV to write (BOP format)")
+      ->required();
   recognize_cmd->add_option("--split", recognize->split, "split (default test)");
-  recognize_cmd->add_option("--recognize-every", recognize->recognize_every, "0: once per scene, after its last frame, detections reported in every image (default); N: online, after every N frames");
-  recognize_cmd->add_flag("--single-frame", recognize->single_frame, "every frame its own scene (no camera poses needed)");
-  recognize_cmd->add_option("--scenes", recognize->scene_ids, "scene ids (default all)")->delimiter(',');
-  recognize_cmd->add_option("--max-hypotheses", recognize->max_hypotheses, "hypotheses kept per model after the correlation (default 10000)");
-  recognize_cmd->add_option("--min-score", recognize->min_score, "report modes scoring at least this times the calibrated threshold (default 1)");
-  recognize_cmd->add_option("--objects", recognize->obj_ids, "obj_ids of the models to use (default all)")->delimiter(',');
+  recognize_cmd->add_option("--recognize-every", recognize->recognize_every,
+                            "0: once per scene, after its last frame, detections reported in every "
+                            "image (default); N: online, after every N frames");
+  recognize_cmd->add_flag("--single-frame", recognize->single_frame,
+                          "every frame its own scene (no camera poses needed)");
+  recognize_cmd->add_option("--scenes", recognize->scene_ids, "scene ids (default all)")
+      ->delimiter(',');
+  recognize_cmd->add_option("--max-hypotheses", recognize->max_hypotheses,
+                            "hypotheses kept per model after the correlation (default 10000)");
+  recognize_cmd->add_option(
+      "--min-score", recognize->min_score,
+      "report modes scoring at least this times the calibrated threshold (default 1)");
+  recognize_cmd
+      ->add_option("--objects", recognize->obj_ids, "obj_ids of the models to use (default all)")
+      ->delimiter(',');
   recognize_cmd->add_option("--threads", recognize->threads, "threads, 0 = one per core");
   recognize_cmd->add_flag("--quiet", recognize->quiet, "no progress bar");
-  recognize_cmd->callback([&run, recognize] { run = [recognize] { posebench::pipelines::RunRecognize(*recognize, &std::cout); return 0; }; });
+  recognize_cmd->callback([&run, recognize] {
+    run = [recognize] {
+      posebench::pipelines::RunRecognize(*recognize, &std::cout);
+      return 0;
+    };
+  });
 }
 
 void AddCompareModelsCommand(CLI::App& app, Run& run) {
   const auto compare = std::make_shared<posebench::pipelines::CompareModelsOptions>();
-  auto* compare_cmd = app.add_subcommand("compare-models", "seed 000's instance recognition protocol: evaluation models of second sequences against every trained model");
-  compare_cmd->add_option("--models", compare->models_dir, "models folder trained on the first sequences")->required();
-  compare_cmd->add_option("--data", compare->data_dir, "turntable dataset of second sequences (another --seed and --start-angle)")->required();
+  auto* compare_cmd = app.add_subcommand("compare-models",
+                                         "seed 000's instance recognition protocol: evaluation "
+                                         "models of second sequences against every trained model");
+  compare_cmd
+      ->add_option("--models", compare->models_dir, "models folder trained on the first sequences")
+      ->required();
+  compare_cmd
+      ->add_option("--data", compare->data_dir,
+                   "turntable dataset of second sequences (another --seed and --start-angle)")
+      ->required();
   compare_cmd->add_option("--split", compare->split, "split (default train)");
-  compare_cmd->add_option("--every", compare->every, "one frame in N builds an evaluation model (default 5)");
-  compare_cmd->add_option("--seed", compare->seed, "seed of the random rigid transforms (default 0)");
-  compare_cmd->add_option("--max-translation", compare->max_translation_m, "their translation range, m (default 0.5)");
+  compare_cmd->add_option("--every", compare->every,
+                          "one frame in N builds an evaluation model (default 5)");
+  compare_cmd->add_option("--seed", compare->seed,
+                          "seed of the random rigid transforms (default 0)");
+  compare_cmd->add_option("--max-translation", compare->max_translation_m,
+                          "their translation range, m (default 0.5)");
   compare_cmd->add_option("--json", compare->out_json, "also write the figures as JSON");
-  compare_cmd->add_option("--max-hypotheses", compare->max_hypotheses, "hypotheses kept per model after the correlation (default 10000)");
+  compare_cmd->add_option("--max-hypotheses", compare->max_hypotheses,
+                          "hypotheses kept per model after the correlation (default 10000)");
   compare_cmd->add_option("--threads", compare->threads, "threads, 0 = one per core");
   compare_cmd->add_flag("--quiet", compare->quiet, "no progress bar");
-  compare_cmd->callback([&run, compare] { run = [compare] { posebench::pipelines::RunCompareModels(*compare, std::cout); return 0; }; });
+  compare_cmd->callback([&run, compare] {
+    run = [compare] {
+      posebench::pipelines::RunCompareModels(*compare, std::cout);
+      return 0;
+    };
+  });
 }
 
 }  // namespace posebench::cli

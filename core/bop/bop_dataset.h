@@ -47,8 +47,8 @@ struct BopFrame {
   // intrinsics' width_px x height_px is the size of every image of the frame.
   RgbdFrame rgbd;
   std::vector<BopGroundTruth> gt;
-  std::vector<cv::Mat> masks;        // CV_8U 0/255 full silhouettes, one per gt, or none
-  std::vector<cv::Mat> masks_visib;  // CV_8U 0/255 visible parts, one per gt, or none
+  std::vector<cv::Mat> masks;               // CV_8U 0/255 full silhouettes, one per gt, or none
+  std::vector<cv::Mat> masks_visib;         // CV_8U 0/255 visible parts, one per gt, or none
   std::vector<BopGroundTruthInfo> gt_info;  // one per gt
 };
 
@@ -73,8 +73,8 @@ struct BopModelInfo {
 
 // posebench.json's record of a model: where it came from and the recentring applied.
 struct BopModelSource {
-  std::string source;       // the source mesh file, as given
-  Pose model_from_source;   // x_in_model = model_from_source * x_in_source
+  std::string source;      // the source mesh file, as given
+  Pose model_from_source;  // x_in_model = model_from_source * x_in_source
 };
 
 // scene_camera.json of one image. width/height come from the image files (BOP stores no size).
@@ -87,9 +87,9 @@ struct BopSceneCamera {
 // The three JSON files of a scene.
 struct BopScene {
   int scene_id = 0;
-  std::map<int, BopSceneCamera> cameras;                     // by im_id
-  std::map<int, std::vector<BopGroundTruth>> gt;             // by im_id
-  std::map<int, std::vector<BopGroundTruthInfo>> gt_info;    // by im_id, may be absent
+  std::map<int, BopSceneCamera> cameras;                   // by im_id
+  std::map<int, std::vector<BopGroundTruth>> gt;           // by im_id
+  std::map<int, std::vector<BopGroundTruthInfo>> gt_info;  // by im_id, may be absent
   std::vector<int> ImageIds() const;
 };
 
@@ -97,7 +97,7 @@ struct BopScene {
 Pose BopModelFromSource(const Mesh& mesh_in_source);
 
 struct BopWriterOptions {
-  int frames_per_flush = 20;  // frames between rewrites of the scene JSONs (>= 1)
+  int frames_per_flush = 20;                 // frames between rewrites of the scene JSONs (>= 1)
   double depth_scale_mm = kBopDepthScaleMm;  // mm per depth PNG unit (BOP's depth_scale, > 0)
   // Threads that encode a frame's PNGs (color, depth, every mask): 0 = one per core. The bytes
   // do not depend on it.

@@ -8,7 +8,6 @@
 
 namespace posebench::internal {
 
-
 inline std::string ImageName(int im_id) { return Id06(im_id) + ".png"; }
 inline std::string MaskName(int im_id, int gt_id) {
   return Id06(im_id) + "_" + Id06(gt_id) + ".png";

@@ -78,7 +78,8 @@ void ExpectFramesEqual(const BopFrame& written, const BopFrame& read) {
   EXPECT_EQ(read.rgbd.intrinsics, written.rgbd.intrinsics);
   ASSERT_EQ(read.rgbd.cam_from_world.has_value(), written.rgbd.cam_from_world.has_value());
   if (written.rgbd.cam_from_world) {
-    EXPECT_TRUE(testing::PosesNear(*read.rgbd.cam_from_world, *written.rgbd.cam_from_world, 1e-6, 1e-6));
+    EXPECT_TRUE(
+        testing::PosesNear(*read.rgbd.cam_from_world, *written.rgbd.cam_from_world, 1e-6, 1e-6));
   }
   ASSERT_EQ(read.rgbd.color_bgr.size(), written.rgbd.color_bgr.size());
   EXPECT_EQ(read.rgbd.color_bgr.type(), CV_8UC3);
@@ -94,8 +95,8 @@ void ExpectFramesEqual(const BopFrame& written, const BopFrame& read) {
   ASSERT_EQ(read.gt_info.size(), written.gt_info.size());
   for (size_t i = 0; i < written.gt.size(); ++i) {
     EXPECT_EQ(read.gt[i].obj_id, written.gt[i].obj_id);
-    EXPECT_TRUE(testing::PosesNear(read.gt[i].cam_from_model, written.gt[i].cam_from_model, 1e-6,
-                                   1e-6));
+    EXPECT_TRUE(
+        testing::PosesNear(read.gt[i].cam_from_model, written.gt[i].cam_from_model, 1e-6, 1e-6));
     EXPECT_EQ(MaxAbsDifference(read.masks[i], written.masks[i]), 0.0);
     EXPECT_EQ(MaxAbsDifference(read.masks_visib[i], written.masks_visib[i]), 0.0);
     EXPECT_EQ(read.gt_info[i], written.gt_info[i]);
@@ -165,9 +166,9 @@ TEST(BopDatasetTest, FilesFollowTheBopLayoutAndSaveJsonFormat) {
     writer.AddFrame(frame);
   }
   const fs::path scene = dir.path() / "train_pbr" / "000003";
-  for (const char* file : {"rgb/000002.png", "depth/000010.png", "mask/000002_000000.png",
-                           "mask_visib/000010_000000.png", "scene_camera.json", "scene_gt.json",
-                           "scene_gt_info.json"})
+  for (const char* file :
+       {"rgb/000002.png", "depth/000010.png", "mask/000002_000000.png",
+        "mask_visib/000010_000000.png", "scene_camera.json", "scene_gt.json", "scene_gt_info.json"})
     EXPECT_TRUE(fs::exists(scene / file)) << file;
   EXPECT_TRUE(fs::exists(dir.path() / "camera.json"));
   // Depth is uint16 in 0.1 mm.
@@ -202,9 +203,9 @@ TEST(BopDatasetTest, DepthBeyondTheUint16RangeIsWrittenAsNoDepth) {
   testing::TempDir dir;
   auto rng = testing::TestRng(3);
   BopFrame frame = RandomFrame(rng, 0);
-  frame.rgbd.depth_m.at<float>(0, 0) = 6.5f;    // 65000 units: fits
-  frame.rgbd.depth_m.at<float>(0, 1) = 7.0f;    // 70000 units: does not
-  frame.rgbd.depth_m.at<float>(0, 2) = -1.0f;   // invalid
+  frame.rgbd.depth_m.at<float>(0, 0) = 6.5f;      // 65000 units: fits
+  frame.rgbd.depth_m.at<float>(0, 1) = 7.0f;      // 70000 units: does not
+  frame.rgbd.depth_m.at<float>(0, 2) = -1.0f;     // invalid
   frame.rgbd.depth_m.at<float>(0, 3) = 0.00004f;  // rounds to 0 units
   {
     BopWriter writer(dir.path(), "test");
@@ -261,7 +262,8 @@ TEST(BopDatasetTest, ModelIsRecentredInMillimetersWithItsTexture) {
   const Eigen::AlignedBox3f box = read.BoundingBox();
   EXPECT_LT(box.center().norm(), 1e-7);
   for (size_t i = 0; i < mesh.positions_m.size(); ++i) {
-    EXPECT_LT((read.positions_m[i].cast<double>() - (model_from_source * mesh.positions_m[i].cast<double>()))
+    EXPECT_LT((read.positions_m[i].cast<double>() -
+               (model_from_source * mesh.positions_m[i].cast<double>()))
                   .norm(),
               1e-6);
     EXPECT_LT((read.normals[i] - mesh.normals[i]).norm(), 1e-6);
@@ -418,11 +420,12 @@ TEST(BopDatasetTest, InterruptedWriteLeavesTheFlushedFramesAndResumeContinues) {
     BopReader reader(snapshot.path());
     const BopScene scene = reader.ReadScene("test", 1);
     ASSERT_EQ(scene.ImageIds(), (std::vector<int>{0, 1}));
-    for (int im_id : {0, 1}) ExpectFramesEqual(frames[im_id], reader.ReadFrame("test", scene, im_id));
+    for (int im_id : {0, 1})
+      ExpectFramesEqual(frames[im_id], reader.ReadFrame("test", scene, im_id));
   }
   // A leftover temporary of a killed write, to be cleaned up on resume.
-  testing::WriteFile(scene_dir / "rgb" / (".000002.png.123.0" + std::string(kAtomicTemporarySuffix)),
-                     "partial");
+  testing::WriteFile(
+      scene_dir / "rgb" / (".000002.png.123.0" + std::string(kAtomicTemporarySuffix)), "partial");
   {
     BopWriter writer(snapshot.path(), "test", options);
     writer.BeginScene(1);
@@ -440,7 +443,8 @@ TEST(BopDatasetTest, InterruptedWriteLeavesTheFlushedFramesAndResumeContinues) {
   BopReader reader(snapshot.path());
   const BopScene scene = reader.ReadScene("test", 1);
   ASSERT_EQ(scene.ImageIds(), (std::vector<int>{0, 1, 2}));
-  for (int im_id : {0, 1, 2}) ExpectFramesEqual(frames[im_id], reader.ReadFrame("test", scene, im_id));
+  for (int im_id : {0, 1, 2})
+    ExpectFramesEqual(frames[im_id], reader.ReadFrame("test", scene, im_id));
   EXPECT_FALSE(fs::exists(scene_dir / "mask" / "000002_000001.png"));
 }
 
@@ -516,8 +520,8 @@ TEST(BopDatasetTest, MalformedFilesGiveInputErrorsNamingFileAndKey) {
   auto rng = testing::TestRng(10);
   {
     BopWriter writer(dir.path(), "test");
-    writer.WriteModel(1, MakeTexturedBox({0, 0, 0}, {0.1f, 0.1f, 0.1f},
-                                         RandomImage(rng, 4, 4, CV_8UC3)));
+    writer.WriteModel(
+        1, MakeTexturedBox({0, 0, 0}, {0.1f, 0.1f, 0.1f}, RandomImage(rng, 4, 4, CV_8UC3)));
     writer.BeginScene(0);
     writer.AddFrame(RandomFrame(rng, 1));
   }
@@ -601,4 +605,3 @@ TEST(BopDatasetTest, BrokenPreconditionsAreCheckErrors) {
 
 }  // namespace
 }  // namespace posebench
-

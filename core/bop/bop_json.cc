@@ -66,12 +66,24 @@ std::string PythonFloat(double value) {
 
 void DumpPython(const json& value, std::string& out) {
   switch (value.type()) {
-    case json::value_t::null: out += "null"; break;
-    case json::value_t::boolean: out += value.get<bool>() ? "true" : "false"; break;
-    case json::value_t::number_integer: out += std::to_string(value.get<std::int64_t>()); break;
-    case json::value_t::number_unsigned: out += std::to_string(value.get<std::uint64_t>()); break;
-    case json::value_t::number_float: out += PythonFloat(value.get<double>()); break;
-    case json::value_t::string: out += value.dump(-1, ' ', /*ensure_ascii=*/true); break;
+    case json::value_t::null:
+      out += "null";
+      break;
+    case json::value_t::boolean:
+      out += value.get<bool>() ? "true" : "false";
+      break;
+    case json::value_t::number_integer:
+      out += std::to_string(value.get<std::int64_t>());
+      break;
+    case json::value_t::number_unsigned:
+      out += std::to_string(value.get<std::uint64_t>());
+      break;
+    case json::value_t::number_float:
+      out += PythonFloat(value.get<double>());
+      break;
+    case json::value_t::string:
+      out += value.dump(-1, ' ', /*ensure_ascii=*/true);
+      break;
     case json::value_t::array: {
       out += "[";
       bool first = true;
@@ -95,7 +107,8 @@ void DumpPython(const json& value, std::string& out) {
       out += "}";
       break;
     }
-    default: POSEBENCH_CHECK(false) << "unsupported JSON value";
+    default:
+      POSEBENCH_CHECK(false) << "unsupported JSON value";
   }
 }
 
@@ -164,8 +177,7 @@ Pose PoseFromBop(const JsonField& entry, const std::string& rotation_key,
                  const std::string& translation_key) {
   const Eigen::Matrix3d rotation = entry.Get(rotation_key).Rotation();
   const std::vector<double> t_mm = entry.Get(translation_key).Numbers(3);
-  return Pose(Eigen::Quaterniond(rotation),
-              Eigen::Vector3d(t_mm[0], t_mm[1], t_mm[2]) / kMmPerM);
+  return Pose(Eigen::Quaterniond(rotation), Eigen::Vector3d(t_mm[0], t_mm[1], t_mm[2]) / kMmPerM);
 }
 
 BopSceneCamera ParseCamera(const JsonField& entry) {
@@ -287,17 +299,17 @@ BopScene ParseSceneJsons(const fs::path& scene_dir, int scene_id) {
     }
     for (const auto& [im_id, camera] : scene.cameras)
       if (!out.count(im_id))
-        throw InputError(path, "no entry for image " + std::to_string(im_id) +
-                                   " of scene_camera.json");
+        throw InputError(path,
+                         "no entry for image " + std::to_string(im_id) + " of scene_camera.json");
   };
   read_list("scene_gt.json", ParseGroundTruths, scene.gt);
   read_list("scene_gt_info.json", ParseGroundTruthInfos, scene.gt_info);
   if (!scene.gt_info.empty()) {
     for (const auto& [im_id, infos] : scene.gt_info)
       if (!scene.gt.count(im_id) || scene.gt.at(im_id).size() != infos.size())
-        throw InputError(scene_dir / "scene_gt_info.json",
-                         "key '" + std::to_string(im_id) +
-                             "': not as many entries as in scene_gt.json");
+        throw InputError(
+            scene_dir / "scene_gt_info.json",
+            "key '" + std::to_string(im_id) + "': not as many entries as in scene_gt.json");
   }
   return scene;
 }
@@ -358,9 +370,8 @@ std::map<int, BopModelInfo> ParseModelsInfo(const fs::path& path) {
           item.Fail("expected a 4x4 rigid transform with last row [0 0 0 1]");
         const json rotation = {m[0], m[1], m[2], m[4], m[5], m[6], m[8], m[9], m[10]};
         const JsonField rotation_field(rotation, path, item.key_path());
-        info.symmetries.discrete.emplace_back(
-            Eigen::Quaterniond(rotation_field.Rotation()),
-            Eigen::Vector3d(m[3], m[7], m[11]) / kMmPerM);
+        info.symmetries.discrete.emplace_back(Eigen::Quaterniond(rotation_field.Rotation()),
+                                              Eigen::Vector3d(m[3], m[7], m[11]) / kMmPerM);
       }
     }
     if (entry.Has("symmetries_continuous")) {
@@ -406,8 +417,8 @@ std::map<int, BopModelSource> ParseModelSources(const json& content, const fs::p
     source.source = name.value().get<std::string>();
     const JsonField transform = entry.Get("model_from_source");
     const std::vector<double> t = transform.Get("t_m").Numbers(3);
-    source.model_from_source = Pose(Eigen::Quaterniond(transform.Get("R").Rotation()),
-                                    Eigen::Vector3d(t[0], t[1], t[2]));
+    source.model_from_source =
+        Pose(Eigen::Quaterniond(transform.Get("R").Rotation()), Eigen::Vector3d(t[0], t[1], t[2]));
     sources[obj_id] = source;
   }
   return sources;

@@ -24,8 +24,8 @@ namespace posebench {
 
 using internal::ImageName;
 using internal::MaskName;
-using internal::ParseModelSources;
 using internal::ParseModelsInfo;
+using internal::ParseModelSources;
 using internal::ParseSceneJsons;
 using internal::PngSize;
 using nlohmann::json;
@@ -84,8 +84,8 @@ std::vector<int> BopReader::SceneIds(const std::string& split) const {
   for (const auto& entry : fs::directory_iterator(root_ / split, ec)) {
     if (!entry.is_directory(ec)) continue;
     const std::string name = entry.path().filename().string();
-    if (name.empty() || !std::all_of(name.begin(), name.end(),
-                                     [](unsigned char c) { return std::isdigit(c); }))
+    if (name.empty() ||
+        !std::all_of(name.begin(), name.end(), [](unsigned char c) { return std::isdigit(c); }))
       continue;
     ids.push_back(std::atoi(name.c_str()));
   }
@@ -140,9 +140,9 @@ BopFrame BopReader::ReadFrame(const std::string& split, const BopScene& scene, i
   const cv::Size size(frame.rgbd.intrinsics.width_px, frame.rgbd.intrinsics.height_px);
   auto check_size = [&](const cv::Mat& image, const fs::path& path) {
     if (image.size() != size)
-      throw InputError(path, "is " + std::to_string(image.cols) + "x" +
-                                 std::to_string(image.rows) + ", the frame " +
-                                 std::to_string(size.width) + "x" + std::to_string(size.height));
+      throw InputError(path, "is " + std::to_string(image.cols) + "x" + std::to_string(image.rows) +
+                                 ", the frame " + std::to_string(size.width) + "x" +
+                                 std::to_string(size.height));
   };
   if (parts.color) {
     fs::path path = dir / "rgb" / ImageName(im_id);

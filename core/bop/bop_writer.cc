@@ -10,8 +10,8 @@
 #include <utility>
 #include <vector>
 
-#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
 
 #include "core/atomic_file.h"
 #include "core/bop/bop_dataset_internal.h"
@@ -36,8 +36,8 @@ using internal::ImageName;
 using internal::MaskName;
 using internal::ModelInfoJson;
 using internal::ModelSourceJson;
-using internal::ParseModelSources;
 using internal::ParseModelsInfo;
+using internal::ParseModelSources;
 using internal::ParseSceneJsons;
 using nlohmann::json;
 namespace fs = std::filesystem;
@@ -115,8 +115,7 @@ Pose BopWriter::WriteModel(int obj_id, const Mesh& mesh_in_source,
   for (const auto& p : mesh_in_source.positions_m)
     POSEBENCH_CHECK(p.allFinite()) << "mesh " << mesh_in_source.source_path << " has a NaN vertex";
   const Pose model_from_source = BopModelFromSource(mesh_in_source);
-  const BopPlyModel model =
-      BuildBopPlyModel(mesh_in_source, -model_from_source.translation());
+  const BopPlyModel model = BuildBopPlyModel(mesh_in_source, -model_from_source.translation());
 
   // The texture first, so that no PLY ever names a texture that is not there.
   const std::string stem = "obj_" + Id06(obj_id);
@@ -187,9 +186,9 @@ void BopWriter::BeginScene(int scene_id) {
     // ParseSceneJsons drops a tail of gt entries without camera: the next flush rewrites them.
     resumed_with_changes = true;
     // The entries of the frames kept, as text (keys were checked by ParseSceneJsons).
-    for (const auto& [name, entries] :
-         {std::pair{"scene_camera.json", &resumed_cameras_},
-          std::pair{"scene_gt.json", &resumed_gts_}, std::pair{"scene_gt_info.json", &resumed_infos_}}) {
+    for (const auto& [name, entries] : {std::pair{"scene_camera.json", &resumed_cameras_},
+                                        std::pair{"scene_gt.json", &resumed_gts_},
+                                        std::pair{"scene_gt_info.json", &resumed_infos_}}) {
       if (!fs::exists(dir / name)) continue;
       const json content = ParseJsonFile(dir / name);
       for (const auto& [key, value] : content.items()) {
@@ -220,9 +219,8 @@ void BopWriter::BeginScene(int scene_id) {
       }
       if (name != (is_mask ? MaskName(im_id, gt_id) : ImageName(im_id))) continue;
       const auto gt = scene.gt.find(im_id);
-      const bool claimed =
-          scene.cameras.count(im_id) &&
-          (!is_mask || (gt != scene.gt.end() && gt_id < int(gt->second.size())));
+      const bool claimed = scene.cameras.count(im_id) &&
+                           (!is_mask || (gt != scene.gt.end() && gt_id < int(gt->second.size())));
       if (!claimed) remove.push_back(entry.path());
     }
     for (const auto& path : remove) orphans += fs::remove(path, ec) ? 1 : 0;
@@ -278,12 +276,11 @@ int BopWriter::AddFrame(const BopFrame& frame) {
   if (!frame.rgbd.color_bgr.empty())
     images.emplace_back(dir / "rgb" / ImageName(im_id), [&] { return frame.rgbd.color_bgr; });
   if (!frame.rgbd.depth_m.empty()) {
-    images.emplace_back(dir / "depth" / ImageName(im_id), [&] {
-      return DepthToPng16(frame.rgbd.depth_m, options_.depth_scale_mm);
-    });
+    images.emplace_back(dir / "depth" / ImageName(im_id),
+                        [&] { return DepthToPng16(frame.rgbd.depth_m, options_.depth_scale_mm); });
   }
-  for (const auto& [masks, folder] : {std::pair{&frame.masks, "mask"},
-                                      std::pair{&frame.masks_visib, "mask_visib"}}) {
+  for (const auto& [masks, folder] :
+       {std::pair{&frame.masks, "mask"}, std::pair{&frame.masks_visib, "mask_visib"}}) {
     for (size_t gt_id = 0; gt_id < masks->size(); ++gt_id) {
       const cv::Mat& mask = (*masks)[gt_id];
       images.emplace_back(dir / folder / MaskName(im_id, int(gt_id)), [&mask] {
@@ -300,9 +297,8 @@ int BopWriter::AddFrame(const BopFrame& frame) {
     fs::create_directories(folder, ec);
     if (ec) throw InputError(folder, "cannot create folder: " + ec.message());
   }
-  ParallelFor(static_cast<int>(images.size()), ResolveThreadCount(options_.threads), [&](int i) {
-    WriteFileAtomically(images[i].first, EncodePng(images[i].second()));
-  });
+  ParallelFor(static_cast<int>(images.size()), ResolveThreadCount(options_.threads),
+              [&](int i) { WriteFileAtomically(images[i].first, EncodePng(images[i].second())); });
 
   // camera.json at the root, BOP's dataset-wide camera, from the first frame written.
   const fs::path camera_path = root_ / "camera.json";

@@ -29,8 +29,8 @@ TEST(GtInfoTest, OccluderOverHalfTheObjectGivesHalfVisible) {
   cv::Mat object(21, 41, CV_32F, cv::Scalar(0));
   object(cv::Rect(10, 5, 10, 10)).setTo(1.0);
   cv::Mat scene = object.clone();
-  scene.setTo(2.0, object == 0);                    // a wall behind
-  scene(cv::Rect(10, 5, 5, 10)).setTo(0.5);         // occluder over the left half
+  scene.setTo(2.0, object == 0);             // a wall behind
+  scene(cv::Rect(10, 5, 5, 10)).setTo(0.5);  // occluder over the left half
   cv::Mat mask, mask_visib;
   const BopGroundTruthInfo info = ComputeGroundTruthInfo(scene, object, camera, &mask, &mask_visib);
   EXPECT_EQ(info.px_count_all, 100);
@@ -58,7 +58,8 @@ TEST(GtInfoTest, MissingSceneDepthCountsAsVisibleButNotValid) {
   EXPECT_EQ(info.px_count_visib, 99);
   EXPECT_DOUBLE_EQ(info.visib_fract, 0.99);
   // And no depth map at all: everything visible.
-  EXPECT_EQ(ComputeGroundTruthInfo(cv::Mat(), object, camera, nullptr, nullptr).px_count_visib, 100);
+  EXPECT_EQ(ComputeGroundTruthInfo(cv::Mat(), object, camera, nullptr, nullptr).px_count_visib,
+            100);
 }
 
 TEST(GtInfoTest, VisibilityTestsDistancesAlongTheRayWithFifteenMillimeters) {

@@ -4,9 +4,9 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
-#include <utility>
 #include <string>
 #include <string_view>
+#include <utility>
 
 #include <Eigen/SVD>
 
@@ -185,9 +185,9 @@ double AverageTimePerImageS(std::span<const BopResult> results,
         times.emplace(std::pair(result.scene_id, result.im_id), result.time_s);
     if (!inserted && std::abs(it->second - result.time_s) > 0.001)
       throw InputError(source, "scene_id " + std::to_string(result.scene_id) + " im_id " +
-                                   std::to_string(result.im_id) +
-                                   ": rows give different times (" + FormatNumber(it->second) +
-                                   " s and " + FormatNumber(result.time_s) +
+                                   std::to_string(result.im_id) + ": rows give different times (" +
+                                   FormatNumber(it->second) + " s and " +
+                                   FormatNumber(result.time_s) +
                                    " s); BOP wants one time per image");
   }
   if (times.empty()) return -1;

@@ -116,8 +116,7 @@ INSTANTIATE_TEST_SUITE_P(
         MalformedCase{"NotOrthonormal", "1,2,3,0.5,1 0.1 0 0 1 0 0 0 1,10 20 300,1",
                       "not a rotation"},
         MalformedCase{"Reflection", "1,2,3,0.5,-1 0 0 0 1 0 0 0 1,10 20 300,1", "det"},
-        MalformedCase{"NegativeSceneId", "-1,2,3,0.5,1 0 0 0 1 0 0 0 1,10 20 300,1",
-                      "negative"},
+        MalformedCase{"NegativeSceneId", "-1,2,3,0.5,1 0 0 0 1 0 0 0 1,10 20 300,1", "negative"},
         MalformedCase{"NegativeObjId", "1,2,-3,0.5,1 0 0 0 1 0 0 0 1,10 20 300,1", "negative"}),
     [](const ::testing::TestParamInfo<MalformedCase>& info) { return info.param.name; });
 

@@ -61,7 +61,8 @@ TEST(StageTimingTest, RoundTripAndMeans) {
   EXPECT_NEAR(s.mean_modes_cpu_s, 0.3, 1e-6);
   // The same figures give the same bytes.
   WriteStageTiming(dir / "again.json", written);
-  EXPECT_EQ(::posebench::testing::ReadFile(path), ::posebench::testing::ReadFile(dir / "again.json"));
+  EXPECT_EQ(::posebench::testing::ReadFile(path),
+            ::posebench::testing::ReadFile(dir / "again.json"));
 }
 
 TEST(StageTimingTest, BadFilesNameTheKey) {

@@ -1,11 +1,11 @@
 // OBJ (+MTL), PLY, DAE, STL, FBX and the other formats assimp reads. assimp flattens the node
 // hierarchy (PreTransformVertices) and flips V so UVs follow the glTF convention of core/mesh.h.
 
-#include <assimp/Exporter.hpp>
-#include <assimp/Importer.hpp>
 #include <assimp/material.h>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
+#include <assimp/Exporter.hpp>
+#include <assimp/Importer.hpp>
 
 #include <map>
 
@@ -96,12 +96,14 @@ Material ReadMaterial(const std::filesystem::path& path, const aiScene& scene,
 Mesh LoadAssimpMesh(const std::filesystem::path& path) {
   Assimp::Importer importer;
   // Points and lines have no surface: drop them instead of keeping them as degenerate triangles.
-  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE,
+                              aiPrimitiveType_POINT | aiPrimitiveType_LINE);
   const unsigned flags = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
                          aiProcess_SortByPType | aiProcess_PreTransformVertices |
                          aiProcess_FlipUVs | aiProcess_ValidateDataStructure;
   const aiScene* scene = importer.ReadFile(path.string(), flags);
-  if (scene == nullptr || (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE) || scene->mRootNode == nullptr)
+  if (scene == nullptr || (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE) ||
+      scene->mRootNode == nullptr)
     throw InputError(path, "cannot be read: " + OneLine(importer.GetErrorString()));
 
   Mesh mesh;
@@ -155,7 +157,8 @@ Mesh LoadAssimpMesh(const std::filesystem::path& path) {
     for (unsigned f = 0; f < source.mNumFaces; ++f) {
       const aiFace& face = source.mFaces[f];
       if (face.mNumIndices != 3) continue;
-      mesh.triangles.push_back({base + face.mIndices[0], base + face.mIndices[1], base + face.mIndices[2]});
+      mesh.triangles.push_back(
+          {base + face.mIndices[0], base + face.mIndices[1], base + face.mIndices[2]});
       mesh.triangle_materials.push_back(it->second);
     }
   }
@@ -172,9 +175,9 @@ void SaveMeshWithAssimp(const Mesh& mesh, const std::string& format_id,
                         const std::filesystem::path& path) {
   aiScene scene;  // owns everything allocated below (its destructor frees it)
   scene.mRootNode = new aiNode();
-  scene.mMaterials = new aiMaterial*[1]{new aiMaterial()};
+  scene.mMaterials = new aiMaterial* [1] { new aiMaterial() };
   scene.mNumMaterials = 1;
-  scene.mMeshes = new aiMesh*[1]{new aiMesh()};
+  scene.mMeshes = new aiMesh* [1] { new aiMesh() };
   scene.mNumMeshes = 1;
   scene.mRootNode->mMeshes = new unsigned[1]{0};
   scene.mRootNode->mNumMeshes = 1;
@@ -193,7 +196,8 @@ void SaveMeshWithAssimp(const Mesh& mesh, const std::string& format_id,
   for (unsigned i = 0; i < out.mNumVertices; ++i) {
     const auto& p = mesh.positions_m[i];
     out.mVertices[i] = aiVector3D(p.x(), p.y(), p.z());
-    if (normals) out.mNormals[i] = aiVector3D(mesh.normals[i].x(), mesh.normals[i].y(), mesh.normals[i].z());
+    if (normals)
+      out.mNormals[i] = aiVector3D(mesh.normals[i].x(), mesh.normals[i].y(), mesh.normals[i].z());
     // Back to the bottom-left UV origin of the formats assimp writes (LoadMesh flips it again).
     if (uvs) out.mTextureCoords[0][i] = aiVector3D(mesh.uvs[i].x(), 1.0f - mesh.uvs[i].y(), 0);
   }

@@ -8,8 +8,8 @@
 #include <map>
 #include <optional>
 
-#include <opencv2/imgcodecs.hpp>
 #include <spdlog/spdlog.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include "core/error.h"
 #include "core/io/mesh_loaders.h"
@@ -65,9 +65,9 @@ Eigen::Matrix4d NodeLocalMatrix(const tinygltf::Node& node) {
   if (node.translation.size() == 3)
     t.translate(Eigen::Vector3d(node.translation[0], node.translation[1], node.translation[2]));
   if (node.rotation.size() == 4)
-    t.rotate(Eigen::Quaterniond(node.rotation[3], node.rotation[0], node.rotation[1],
-                                node.rotation[2])
-                 .normalized());
+    t.rotate(
+        Eigen::Quaterniond(node.rotation[3], node.rotation[0], node.rotation[1], node.rotation[2])
+            .normalized());
   if (node.scale.size() == 3) t.scale(Eigen::Vector3d(node.scale[0], node.scale[1], node.scale[2]));
   return t.matrix();
 }
@@ -229,8 +229,8 @@ class GltfReader {
                       s = Eigen::Matrix3f::Identity();
       t(0, 2) = offset.x();
       t(1, 2) = offset.y();
-      r << std::cos(rotation), std::sin(rotation), 0, -std::sin(rotation), std::cos(rotation), 0,
-          0, 0, 1;
+      r << std::cos(rotation), std::sin(rotation), 0, -std::sin(rotation), std::cos(rotation), 0, 0,
+          0, 1;
       s(0, 0) = scale.x();
       s(1, 1) = scale.y();
       *uv_transform = t * r * s;
@@ -241,8 +241,8 @@ class GltfReader {
     material.name = source.name.empty() ? "material_" + std::to_string(gltf_material) : source.name;
     const auto& factor = source.pbrMetallicRoughness.baseColorFactor;
     if (factor.size() == 4)
-      material.base_color_factor = Eigen::Vector4f(float(factor[0]), float(factor[1]),
-                                                   float(factor[2]), float(factor[3]));
+      material.base_color_factor =
+          Eigen::Vector4f(float(factor[0]), float(factor[1]), float(factor[2]), float(factor[3]));
     if (info.index >= 0) {
       if (info.index >= static_cast<int>(model_.textures.size()))
         Fail("material '" + material.name + "': texture index out of range");
@@ -250,9 +250,9 @@ class GltfReader {
       if (image_index < 0 || image_index >= static_cast<int>(model_.images.size()))
         Fail("material '" + material.name + "': its texture has no image (an extension source?)");
       const tinygltf::Image& image = model_.images[image_index];
-      const std::string image_name =
-          image.uri.empty() || image.uri.rfind("data:", 0) == 0 ? "embedded image " + std::to_string(image_index)
-                                                                : "texture image '" + image.uri + "'";
+      const std::string image_name = image.uri.empty() || image.uri.rfind("data:", 0) == 0
+                                         ? "embedded image " + std::to_string(image_index)
+                                         : "texture image '" + image.uri + "'";
       if (auto failure = images_.failures.find(image_index); failure != images_.failures.end())
         Fail(image_name + " " + failure->second);
       auto decoded = images_.decoded_bgr.find(image_index);
@@ -296,12 +296,14 @@ class GltfReader {
       const auto base = static_cast<std::uint32_t>(mesh_.positions_m.size());
       const size_t n = positions.count;
 
-      auto optional_view = [&](const std::string& name, int components) -> std::optional<AccessorView> {
+      auto optional_view = [&](const std::string& name,
+                               int components) -> std::optional<AccessorView> {
         auto it = primitive.attributes.find(name);
         if (it == primitive.attributes.end()) return std::nullopt;
         AccessorView view = View(it->second, name.c_str());
-        if (view.count != n) Fail(name + " has " + std::to_string(view.count) + " elements for " +
-                                  std::to_string(n) + " positions");
+        if (view.count != n)
+          Fail(name + " has " + std::to_string(view.count) + " elements for " + std::to_string(n) +
+               " positions");
         if (view.components < components) Fail(name + " has too few components");
         return view;
       };
@@ -319,13 +321,16 @@ class GltfReader {
         const Eigen::Vector3f p(positions.Get(i, 0), positions.Get(i, 1), positions.Get(i, 2));
         mesh_.positions_m.push_back(linear * p + translation);
         if (normals && had_normals) {
-          Eigen::Vector3f normal = normal_matrix *
+          Eigen::Vector3f normal =
+              normal_matrix *
               Eigen::Vector3f(normals->Get(i, 0), normals->Get(i, 1), normals->Get(i, 2));
           const float length = normal.norm();
-          mesh_.normals.push_back(length > 0 ? Eigen::Vector3f(normal / length) : Eigen::Vector3f::Zero());
+          mesh_.normals.push_back(length > 0 ? Eigen::Vector3f(normal / length)
+                                             : Eigen::Vector3f::Zero());
         }
         if (uvs) {
-          const Eigen::Vector3f uv = uv_transform * Eigen::Vector3f(uvs->Get(i, 0), uvs->Get(i, 1), 1);
+          const Eigen::Vector3f uv =
+              uv_transform * Eigen::Vector3f(uvs->Get(i, 0), uvs->Get(i, 1), 1);
           mesh_.uvs.push_back(uv.head<2>());
         } else if (!mesh_.uvs.empty()) {
           mesh_.uvs.push_back(Eigen::Vector2f::Zero());
@@ -344,7 +349,9 @@ class GltfReader {
         indices.reserve(view.count);
         for (size_t i = 0; i < view.count; ++i) {
           const std::uint32_t index = view.GetIndex(i);
-          if (index >= n) Fail("index " + std::to_string(index) + " out of range of " + std::to_string(n) + " vertices");
+          if (index >= n)
+            Fail("index " + std::to_string(index) + " out of range of " + std::to_string(n) +
+                 " vertices");
           indices.push_back(index);
         }
       } else {
@@ -401,7 +408,8 @@ Mesh LoadGltfMesh(const std::filesystem::path& path, bool binary) {
   for (const auto& list : {model.extensionsRequired, model.extensionsUsed})
     for (const std::string& extension : list)
       if (auto it = kUnsupportedExtensions.find(extension); it != kUnsupportedExtensions.end())
-        throw InputError(path, "uses " + extension + " (" + it->second + "), which is not supported");
+        throw InputError(path,
+                         "uses " + extension + " (" + it->second + "), which is not supported");
   if (!warning.empty()) spdlog::debug("{}: tinygltf: {}", path.string(), warning);
   return GltfReader(path, model, images).Read();
 }

@@ -50,8 +50,8 @@ std::string SniffContent(const std::string& head, std::uintmax_t file_size) {
   }
   if (!binary) {
     // OBJ: lines of statements it knows (v, vt, vn, f, o, g, s, usemtl, mtllib, #).
-    static const std::array<const char*, 10> kObjStarts = {"v ", "vt ", "vn ", "f ", "o ",
-                                                          "g ", "s ", "usemtl ", "mtllib ", "#"};
+    static const std::array<const char*, 10> kObjStarts = {"v ", "vt ", "vn ",     "f ",      "o ",
+                                                           "g ", "s ",  "usemtl ", "mtllib ", "#"};
     if (std::any_of(kObjStarts.begin(), kObjStarts.end(),
                     [&](const char* s) { return StartsWith(text, s); }))
       return "OBJ";
@@ -72,7 +72,8 @@ std::string DetectMeshFormat(const std::filesystem::path& path) {
   std::error_code ec;
   const auto status = std::filesystem::status(path, ec);
   if (!std::filesystem::exists(status)) throw InputError(path, "no such file");
-  if (std::filesystem::is_directory(status)) throw InputError(path, "is a directory, not a mesh file");
+  if (std::filesystem::is_directory(status))
+    throw InputError(path, "is a directory, not a mesh file");
   const std::uintmax_t size = std::filesystem::file_size(path, ec);
   if (ec) throw InputError(path, "cannot read its size: " + ec.message());
   if (size == 0) throw InputError(path, "file is empty");
@@ -88,7 +89,8 @@ std::string DetectMeshFormat(const std::filesystem::path& path) {
   const std::string suffix = LowerSuffix(path);
   const std::string content = SniffContent(head, size);
   if (content == "image" || content == "archive")
-    throw InputError(path, "content is " + std::string(content == "image" ? "an image" : "an archive") +
+    throw InputError(path, "content is " +
+                               std::string(content == "image" ? "an image" : "an archive") +
                                ", not a mesh");
   const auto it = kSuffixFormats.find(suffix);
   if (it == kSuffixFormats.end()) {
@@ -106,8 +108,8 @@ std::string DetectMeshFormat(const std::filesystem::path& path) {
     throw InputError(path, "content is not " + claimed + " (the suffix " + suffix + " says it is)");
   }
   if (content != claimed)
-    throw InputError(path, "content is " + content + ", not " + claimed + " as the suffix " +
-                               suffix + " says");
+    throw InputError(
+        path, "content is " + content + ", not " + claimed + " as the suffix " + suffix + " says");
   return claimed;
 }
 
@@ -115,7 +117,7 @@ Mesh LoadMesh(const std::filesystem::path& path, const MeshLoadOptions& options)
   options.Check();
   const std::string format = DetectMeshFormat(path);
   Mesh mesh = (format == "GLB" || format == "glTF") ? internal::LoadGltfMesh(path, format == "GLB")
-                                                     : internal::LoadAssimpMesh(path);
+                                                    : internal::LoadAssimpMesh(path);
   mesh.source_path = path;
   mesh.format = format;
   if (mesh.triangles.empty()) throw InputError(path, "has no triangles");

@@ -54,9 +54,9 @@ nlohmann::json TriangleGltf(const std::string& image_uri) {
                    "min": [0, 0, 0], "max": [1, 1, 0]},
                   {"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC2"}]})");
   gltf["images"] = nlohmann::json::array({{{"uri", image_uri}}});
-  gltf["buffers"] = nlohmann::json::array(
-      {{{"byteLength", buffer.size()},
-        {"uri", "data:application/octet-stream;base64," + Base64(buffer)}}});
+  gltf["buffers"] =
+      nlohmann::json::array({{{"byteLength", buffer.size()},
+                              {"uri", "data:application/octet-stream;base64," + Base64(buffer)}}});
   return gltf;
 }
 
@@ -104,12 +104,15 @@ TEST(MeshIoTest, KhrTextureTransformIsBakedIntoUvs) {
   gltf["extensionsUsed"] = {"KHR_texture_transform"};
   gltf["extensionsRequired"] = {"KHR_texture_transform"};
   gltf["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["extensions"] = {
-      {"KHR_texture_transform", {{"offset", {0.5, 0.25}}, {"scale", {2.0, 3.0}}, {"rotation", M_PI / 2}}}};
+      {"KHR_texture_transform",
+       {{"offset", {0.5, 0.25}}, {"scale", {2.0, 3.0}}, {"rotation", M_PI / 2}}}};
   WriteFile(dir / "tri.gltf", gltf.dump());
   const Mesh mesh = LoadMesh(dir / "tri.gltf");
-  // uv' = T R S uv with R = [cos r, sin r; -sin r, cos r]: (1,0) -> S (2,0) -> R (0,-2) -> T (0.5,-1.75).
+  // uv' = T R S uv with R = [cos r, sin r; -sin r, cos r]: (1,0) -> S (2,0) -> R (0,-2) -> T
+  // (0.5,-1.75).
   EXPECT_TRUE(mesh.uvs[0].isApprox(Eigen::Vector2f(0.5f, 0.25f), 1e-6f)) << mesh.uvs[0].transpose();
-  EXPECT_TRUE(mesh.uvs[1].isApprox(Eigen::Vector2f(0.5f, -1.75f), 1e-6f)) << mesh.uvs[1].transpose();
+  EXPECT_TRUE(mesh.uvs[1].isApprox(Eigen::Vector2f(0.5f, -1.75f), 1e-6f))
+      << mesh.uvs[1].transpose();
   // (0,1) -> S (0,3) -> R (3,0) -> T (3.5,0.25).
   EXPECT_TRUE(mesh.uvs[2].isApprox(Eigen::Vector2f(3.5f, 0.25f), 1e-6f)) << mesh.uvs[2].transpose();
 }
@@ -118,13 +121,16 @@ TEST(MeshIoTest, NodeTransformsAreComposed) {
   TempDir dir;
   WritePng(dir / "tex.png");
   auto gltf = TriangleGltf("tex.png");
-  // Root: scale 2 and translate (1, 0, 0); child: rotate 90 degrees about z; the mesh is on the child.
-  gltf["nodes"] = {{{"children", {1}}, {"translation", {1.0, 0.0, 0.0}}, {"scale", {2.0, 2.0, 2.0}}},
-                   {{"mesh", 0}, {"rotation", {0.0, 0.0, std::sqrt(0.5), std::sqrt(0.5)}}}};
+  // Root: scale 2 and translate (1, 0, 0); child: rotate 90 degrees about z; the mesh is on the
+  // child.
+  gltf["nodes"] = {
+      {{"children", {1}}, {"translation", {1.0, 0.0, 0.0}}, {"scale", {2.0, 2.0, 2.0}}},
+      {{"mesh", 0}, {"rotation", {0.0, 0.0, std::sqrt(0.5), std::sqrt(0.5)}}}};
   WriteFile(dir / "tri.gltf", gltf.dump());
   const Mesh mesh = LoadMesh(dir / "tri.gltf");
   // Vertex (1,0,0): rotate -> (0,1,0), scale -> (0,2,0), translate -> (1,2,0).
-  EXPECT_TRUE(mesh.positions_m[1].isApprox(Eigen::Vector3f(1, 2, 0), 1e-6f)) << mesh.positions_m[1].transpose();
+  EXPECT_TRUE(mesh.positions_m[1].isApprox(Eigen::Vector3f(1, 2, 0), 1e-6f))
+      << mesh.positions_m[1].transpose();
   EXPECT_TRUE(mesh.positions_m[0].isApprox(Eigen::Vector3f(1, 0, 0), 1e-6f));
 }
 
@@ -143,7 +149,8 @@ TEST(MeshIoTest, ObjWithMtlTextureFlipsV) {
   WritePng(dir / "tex.png");
   WriteFile(dir / "m.mtl", "newmtl paint\nKd 1 1 1\nmap_Kd tex.png\n");
   WriteFile(dir / "m.obj",
-            "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nusemtl paint\nf 1/1 2/2 3/3\n");
+            "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nusemtl paint\nf 1/1 "
+            "2/2 3/3\n");
   const Mesh mesh = LoadMesh(dir / "m.obj");
   EXPECT_EQ(mesh.format, "OBJ");
   ASSERT_EQ(mesh.triangles.size(), 1u);
@@ -245,9 +252,10 @@ TEST(MeshIoBadInputTest, TruncatedFiles) {
                           std::string(1, '\0') + bin;
   WriteFile(dir / "cut.glb", glb.substr(0, glb.size() - 40));
   ExpectInputError(dir / "cut.glb", "invalid glTF");
-  WriteFile(dir / "cut.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
-                             "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
-                             "end_header\n0 0 0\n1 0");
+  WriteFile(dir / "cut.ply",
+            "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+            "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+            "end_header\n0 0 0\n1 0");
   ExpectInputError(dir / "cut.ply", "cut.ply");
 }
 
@@ -279,7 +287,9 @@ TEST(MeshIoBadInputTest, MissingTextureImageFailsWithItsPath) {
   WriteFile(dir / "tri.gltf", TriangleGltf("textures/missing.png").dump());
   ExpectInputError(dir / "tri.gltf", "texture image 'textures/missing.png' not found");
   WriteFile(dir / "m.mtl", "newmtl paint\nmap_Kd gone.jpg\n");
-  WriteFile(dir / "m.obj", "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nusemtl paint\nf 1/1 2/2 3/3\n");
+  WriteFile(dir / "m.obj",
+            "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nusemtl paint\nf 1/1 "
+            "2/2 3/3\n");
   ExpectInputError(dir / "m.obj", "texture image 'gone.jpg' not found");
 }
 

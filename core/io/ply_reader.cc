@@ -26,12 +26,12 @@ enum class PlyType { kInt8, kUint8, kInt16, kUint16, kInt32, kUint32, kFloat32, 
 
 std::optional<PlyType> ParsePlyType(const std::string& name) {
   static const std::map<std::string, PlyType> kTypes = {
-      {"char", PlyType::kInt8},      {"int8", PlyType::kInt8},     {"uchar", PlyType::kUint8},
-      {"uint8", PlyType::kUint8},    {"short", PlyType::kInt16},   {"int16", PlyType::kInt16},
-      {"ushort", PlyType::kUint16},  {"uint16", PlyType::kUint16}, {"int", PlyType::kInt32},
-      {"int32", PlyType::kInt32},    {"uint", PlyType::kUint32},   {"uint32", PlyType::kUint32},
-      {"float", PlyType::kFloat32},  {"float32", PlyType::kFloat32},
-      {"double", PlyType::kFloat64}, {"float64", PlyType::kFloat64}};
+      {"char", PlyType::kInt8},      {"int8", PlyType::kInt8},       {"uchar", PlyType::kUint8},
+      {"uint8", PlyType::kUint8},    {"short", PlyType::kInt16},     {"int16", PlyType::kInt16},
+      {"ushort", PlyType::kUint16},  {"uint16", PlyType::kUint16},   {"int", PlyType::kInt32},
+      {"int32", PlyType::kInt32},    {"uint", PlyType::kUint32},     {"uint32", PlyType::kUint32},
+      {"float", PlyType::kFloat32},  {"float32", PlyType::kFloat32}, {"double", PlyType::kFloat64},
+      {"float64", PlyType::kFloat64}};
   const auto it = kTypes.find(name);
   if (it == kTypes.end()) return std::nullopt;
   return it->second;
@@ -39,10 +39,18 @@ std::optional<PlyType> ParsePlyType(const std::string& name) {
 
 int PlyTypeSize(PlyType type) {
   switch (type) {
-    case PlyType::kInt8: case PlyType::kUint8: return 1;
-    case PlyType::kInt16: case PlyType::kUint16: return 2;
-    case PlyType::kInt32: case PlyType::kUint32: case PlyType::kFloat32: return 4;
-    case PlyType::kFloat64: return 8;
+    case PlyType::kInt8:
+    case PlyType::kUint8:
+      return 1;
+    case PlyType::kInt16:
+    case PlyType::kUint16:
+      return 2;
+    case PlyType::kInt32:
+    case PlyType::kUint32:
+    case PlyType::kFloat32:
+      return 4;
+    case PlyType::kFloat64:
+      return 8;
   }
   return 0;
 }
@@ -69,21 +77,28 @@ class PlyBodyReader {
   double Read(PlyType type, const std::string& where) {
     if (format_ == 0) return ReadAscii(where);
     const int size = PlyTypeSize(type);
-    if (offset_ + size > bytes_.size())
-      throw InputError(path_, where + ": the file ends early");
+    if (offset_ + size > bytes_.size()) throw InputError(path_, where + ": the file ends early");
     unsigned char raw[8];
     std::memcpy(raw, bytes_.data() + offset_, size);
     offset_ += size;
     if (format_ == 2) std::reverse(raw, raw + size);
     switch (type) {
-      case PlyType::kInt8: return Cast<std::int8_t>(raw);
-      case PlyType::kUint8: return Cast<std::uint8_t>(raw);
-      case PlyType::kInt16: return Cast<std::int16_t>(raw);
-      case PlyType::kUint16: return Cast<std::uint16_t>(raw);
-      case PlyType::kInt32: return Cast<std::int32_t>(raw);
-      case PlyType::kUint32: return Cast<std::uint32_t>(raw);
-      case PlyType::kFloat32: return Cast<float>(raw);
-      case PlyType::kFloat64: return Cast<double>(raw);
+      case PlyType::kInt8:
+        return Cast<std::int8_t>(raw);
+      case PlyType::kUint8:
+        return Cast<std::uint8_t>(raw);
+      case PlyType::kInt16:
+        return Cast<std::int16_t>(raw);
+      case PlyType::kUint16:
+        return Cast<std::uint16_t>(raw);
+      case PlyType::kInt32:
+        return Cast<std::int32_t>(raw);
+      case PlyType::kUint32:
+        return Cast<std::uint32_t>(raw);
+      case PlyType::kFloat32:
+        return Cast<float>(raw);
+      case PlyType::kFloat64:
+        return Cast<double>(raw);
     }
     return 0;
   }
@@ -106,8 +121,8 @@ class PlyBodyReader {
     double value = 0;
     const auto result = std::from_chars(bytes_.data() + begin, bytes_.data() + offset_, value);
     if (result.ec != std::errc() || result.ptr != bytes_.data() + offset_)
-      throw InputError(path_, where + ": '" + bytes_.substr(begin, offset_ - begin) +
-                                  "' is not a number");
+      throw InputError(path_,
+                       where + ": '" + bytes_.substr(begin, offset_ - begin) + "' is not a number");
     return value;
   }
 
@@ -145,10 +160,14 @@ Mesh ReadBopPly(const fs::path& path, double meters_per_unit) {
     if (keyword == "format") {
       std::string name;
       words >> name;
-      if (name == "ascii") format = 0;
-      else if (name == "binary_little_endian") format = 1;
-      else if (name == "binary_big_endian") format = 2;
-      else throw InputError(path, "unknown PLY format '" + name + "'");
+      if (name == "ascii")
+        format = 0;
+      else if (name == "binary_little_endian")
+        format = 1;
+      else if (name == "binary_big_endian")
+        format = 2;
+      else
+        throw InputError(path, "unknown PLY format '" + name + "'");
     } else if (keyword == "comment") {
       std::string word;
       words >> word;
@@ -227,8 +246,8 @@ Mesh ReadBopPly(const fs::path& path, double meters_per_unit) {
         const double count = reader.Read(property.count_type, where);
         if (count < 0 || count != std::floor(count) || count > 1e6)
           throw InputError(path, where + ": bad list length");
-        const bool keep = is_face && (property.name == "vertex_indices" ||
-                                      property.name == "vertex_index");
+        const bool keep =
+            is_face && (property.name == "vertex_indices" || property.name == "vertex_index");
         for (int k = 0; k < int(count); ++k) {
           const double value = reader.Read(property.type, where);
           if (keep) indices.push_back(value);
@@ -256,8 +275,8 @@ Mesh ReadBopPly(const fs::path& path, double meters_per_unit) {
       } else if (is_face && indices.size() >= 3) {
         for (double index : indices)
           if (index < 0 || index >= double(mesh.positions_m.size()) || index != std::floor(index))
-            throw InputError(path, where + ": vertex index " + std::to_string(index) +
-                                       " out of range");
+            throw InputError(path,
+                             where + ": vertex index " + std::to_string(index) + " out of range");
         // Polygons are fanned into triangles (BOP's models are all triangles already).
         for (size_t k = 1; k + 1 < indices.size(); ++k)
           mesh.triangles.push_back({std::uint32_t(indices[0]), std::uint32_t(indices[k]),

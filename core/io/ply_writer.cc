@@ -28,9 +28,9 @@ std::uint8_t ToByte(double value01) {
 struct AtlasBand {
   cv::Mat image;
   bool textured = false;
-  double u0 = 0, v0 = 0;       // first tile (integer UVs)
+  double u0 = 0, v0 = 0;  // first tile (integer UVs)
   int tiles_u = 1, tiles_v = 1;
-  int y_px = 0;                // top row in the atlas
+  int y_px = 0;  // top row in the atlas
 };
 
 template <typename T>
@@ -89,9 +89,8 @@ BopPlyModel BuildBopPlyModel(const Mesh& mesh, const Eigen::Vector3d& center_m) 
   if (!mesh.IsTextured()) {
     for (size_t i = 0; i < out_source.size(); ++i) {
       const Eigen::Vector4f& factor = mesh.materials[out_material[i]].base_color_factor;
-      const Eigen::Vector3f color = mesh.vertex_colors.empty()
-                                        ? Eigen::Vector3f::Ones()
-                                        : mesh.vertex_colors[out_source[i]];
+      const Eigen::Vector3f color =
+          mesh.vertex_colors.empty() ? Eigen::Vector3f::Ones() : mesh.vertex_colors[out_source[i]];
       model.colors_rgb.push_back({ToByte(color.x() * factor.x()), ToByte(color.y() * factor.y()),
                                   ToByte(color.z() * factor.z())});
     }
@@ -122,13 +121,14 @@ BopPlyModel BuildBopPlyModel(const Mesh& mesh, const Eigen::Vector3d& center_m) 
       band.tiles_v = std::max(1, int(std::ceil(uv_max[m].y() - kUvTileEpsilon) - band.v0));
       cv::Mat tile;
       material.base_color_bgr.convertTo(tile, CV_8UC3);
-      const double scale = std::min(
-          1.0, double(kMaxTextureBandSidePx) /
-                   std::max(tile.cols * band.tiles_u, tile.rows * band.tiles_v));
+      const double scale =
+          std::min(1.0, double(kMaxTextureBandSidePx) /
+                            std::max(tile.cols * band.tiles_u, tile.rows * band.tiles_v));
       if (scale < 1.0)
-        cv::resize(tile, tile,
-                   cv::Size(std::max(1, int(tile.cols * scale)), std::max(1, int(tile.rows * scale))),
-                   0, 0, cv::INTER_AREA);
+        cv::resize(
+            tile, tile,
+            cv::Size(std::max(1, int(tile.cols * scale)), std::max(1, int(tile.rows * scale))), 0,
+            0, cv::INTER_AREA);
       if (factor_bgr != cv::Scalar(1, 1, 1)) cv::multiply(tile, factor_bgr, tile);
       band.image = cv::repeat(tile, band.tiles_v, band.tiles_u);
     } else {

@@ -6,7 +6,6 @@
 #include <random>
 #include <vector>
 
-
 #include "core/error.h"
 #include "core/io/glb_writer.h"
 #include "core/io/mesh_io.h"

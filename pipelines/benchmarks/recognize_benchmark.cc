@@ -52,7 +52,8 @@ int RunRecognizeBenchmark(const RecognizeBenchmarkOptions& options, std::ostream
     scene_models.emplace_back(recognizer_options.kind, set.vocabulary.size(), recognizer_options);
     for (int im_id : scene.ImageIds()) {
       const BopFrame frame = reader.ReadFrame(options.split, scene, im_id, parts);
-      const Pose cam_from_world = CamFromWorldOrThrow(reader, options.split, scene_id, im_id, frame);
+      const Pose cam_from_world =
+          CamFromWorldOrThrow(reader, options.split, scene_id, im_id, frame);
       const RgbdFrame& rgbd = RecognizerInput(reader, options.split, frame, scene_id);
       scene_models.back().AddFrame(
           recognizer::DescribeFrame(rgbd, set.vocabulary, recognizer_options),

@@ -14,9 +14,9 @@ struct RecognizeBenchmarkOptions {
   std::filesystem::path models_dir;  // from posebench train
   std::filesystem::path data_dir;    // a BOP dataset with camera poses
   std::string split = "test";
-  int subset = 10;                   // models of the baseline, >= 1
-  int repeats = 5;                   // rounds over the scenes, >= 1
-  int threads = 0;                   // 0 = one per core
+  int subset = 10;  // models of the baseline, >= 1
+  int repeats = 5;  // rounds over the scenes, >= 1
+  int threads = 0;  // 0 = one per core
   void Check() const;
 };
 int RunRecognizeBenchmark(const RecognizeBenchmarkOptions& options, std::ostream& out);

@@ -11,12 +11,12 @@
 #include <vector>
 
 #include "core/error.h"
-#include "sim/sensor/counter_rng.h"
 #include "core/parallel.h"
 #include "core/util.h"
+#include "sim/scene/camera_rig.h"
+#include "sim/sensor/counter_rng.h"
 #include "sim/sensor/render_world.h"
 #include "sim/sensor/sensor_model.h"
-#include "sim/scene/camera_rig.h"
 #include "sim/shapes/primitives.h"
 #include "sim/shapes/textures.h"
 
@@ -32,9 +32,9 @@ using sim::MakeBoxMesh;
 using sim::MakeCheckerTexture;
 using sim::MakeIcosphereMesh;
 using sim::MakeTorusMesh;
+using sim::RenderedFrame;
 using sim::RenderOptions;
 using sim::RenderWorld;
-using sim::RenderedFrame;
 using sim::SensorModel;
 using sim::WorldFromCamLookingAt;
 namespace {
@@ -175,10 +175,10 @@ int RunRenderBenchmark(const RenderBenchmarkOptions& options, std::ostream& out)
         if (pass == kBare) {
           scene.world.RenderDepthOnly(scene.world_from_cam, intrinsics, threads, bare_depth);
         } else {
-          const SensorModel& sensor =
-              pass == kIdeal         ? static_cast<const SensorModel&>(ideal)
-              : pass == kNoProjector ? static_cast<const SensorModel&>(kinect_no_projector)
-                                     : kinect;
+          const SensorModel& sensor = pass == kIdeal ? static_cast<const SensorModel&>(ideal)
+                                      : pass == kNoProjector
+                                          ? static_cast<const SensorModel&>(kinect_no_projector)
+                                          : kinect;
           scene.world.Render(scene.world_from_cam, intrinsics, sensor,
                              pass == kWithObjects ? with_objects
                              : pass == kEveryRay  ? every_ray
@@ -211,24 +211,20 @@ int RunRenderBenchmark(const RenderBenchmarkOptions& options, std::ostream& out)
       << "\n";
   const char* names[kNumPasses] = {
       "bare depth-only packet pass      ", "full frame, ideal sensor         ",
-      "full frame, no projector rays    ",
-      "full frame, kinect_v1 as shipped ", "kinect_v1, a ray per facing hit  ",
-      "kinect_v1 + object renders       "};
+      "full frame, no projector rays    ", "full frame, kinect_v1 as shipped ",
+      "kinect_v1, a ray per facing hit  ", "kinect_v1 + object renders       "};
   for (int pass = 0; pass < kNumPasses; ++pass)
     out << names[pass] << Format("%8.1f fps  %7.2f ms/frame", fps[pass], 1000.0 / fps[pass])
         << "\n";
   // The exact images alone (the ideal sensor copies them): what the noise model adds is the
   // difference to the next line.
-  out << "ratio full/bare, ideal sensor:         " << Format("%.2f", ratio[kIdeal])
-      << "\n";
+  out << "ratio full/bare, ideal sensor:         " << Format("%.2f", ratio[kIdeal]) << "\n";
   out << "ratio full/bare, no projector rays:    "
       << Format("%.2f (target <= 1.5)", ratio[kNoProjector]) << "\n";
-  out << "ratio full/bare, kinect_v1 as shipped: "
-      << Format("%.2f (target <= 2.5)", ratio[kKinect]) << "\n";
-  out << "ratio full/bare, a ray per facing hit: " << Format("%.2f", ratio[kEveryRay])
+  out << "ratio full/bare, kinect_v1 as shipped: " << Format("%.2f (target <= 2.5)", ratio[kKinect])
       << "\n";
-  out << "ratio full/bare, with object renders:  " << Format("%.2f", ratio[kWithObjects])
-      << "\n";
+  out << "ratio full/bare, a ray per facing hit: " << Format("%.2f", ratio[kEveryRay]) << "\n";
+  out << "ratio full/bare, with object renders:  " << Format("%.2f", ratio[kWithObjects]) << "\n";
   return 0;
 }
 

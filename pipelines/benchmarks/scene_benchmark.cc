@@ -48,9 +48,10 @@ void PrintRun(const char* label, const SceneGenerationSummary& s, bool target, s
   const double per = s.arrangements.empty() ? 0.0 : 1.0 / s.arrangements.size();
   out << std::fixed << std::setprecision(2) << label << ": " << s.frames_written << " frames in "
       << s.seconds << " s (" << s.frames_written / s.seconds << " frames/s); setup "
-      << s.setup_seconds << " s; after it " << s.frames_written / steady_s
-      << " frames/s" << (target ? " (target >= 10)" : "") << "; per arrangement: settling " << s.settle_seconds * per
-      << " s, rendering and writing " << (steady_s - s.settle_seconds) * per << " s\n";
+      << s.setup_seconds << " s; after it " << s.frames_written / steady_s << " frames/s"
+      << (target ? " (target >= 10)" : "") << "; per arrangement: settling "
+      << s.settle_seconds * per << " s, rendering and writing "
+      << (steady_s - s.settle_seconds) * per << " s\n";
 }
 
 }  // namespace
@@ -89,9 +90,10 @@ int RunSceneBenchmark(const SceneBenchmarkOptions& options, std::ostream& out) {
   const auto rate = [](const SceneGenerationSummary& s) {
     return s.frames_written / (s.seconds - s.setup_seconds);
   };
-  out << "ratio frames/s after setup, " << threads << " threads / 1 thread: " << std::setprecision(2)
-      << rate(runs[0]) / rate(runs[1]) << "\n";
-  const bool identical = ReadTreeContents(dir.path / "timed") == ReadTreeContents(dir.path / "one_thread");
+  out << "ratio frames/s after setup, " << threads
+      << " threads / 1 thread: " << std::setprecision(2) << rate(runs[0]) / rate(runs[1]) << "\n";
+  const bool identical =
+      ReadTreeContents(dir.path / "timed") == ReadTreeContents(dir.path / "one_thread");
   out << "datasets byte-identical: " << (identical ? "yes" : "NO") << "\n";
   return identical ? 0 : 1;
 }

@@ -11,8 +11,8 @@
 
 #include "core/error.h"
 #include "core/util.h"
-#include "sim/shapes/procedural_objects.h"
 #include "sim/physics/bullet_world.h"
+#include "sim/shapes/procedural_objects.h"
 
 namespace posebench::pipelines {
 
@@ -42,8 +42,7 @@ std::string FormatSeconds(double seconds) {
 }  // namespace
 
 void SettleBenchmarkOptions::Check() const {
-  if (object_count < 1 || object_count > 200)
-    throw InputError("object_count: must be in 1..200");
+  if (object_count < 1 || object_count > 200) throw InputError("object_count: must be in 1..200");
   if (seed_count < 1) throw InputError("seed_count: must be at least 1");
   if (drop != "both" && drop != "one-after-another" && drop != "all-at-once")
     throw InputError("drop: must be one-after-another, all-at-once or both");
@@ -82,9 +81,9 @@ int RunSettleBenchmark(const SettleBenchmarkOptions& options, std::ostream& out)
     region.xy_m = Eigen::AlignedBox2d(Eigen::Vector2d(-0.45, -0.3), Eigen::Vector2d(0.45, 0.3));
     region.random_orientation = options.random_orientation;
     region.one_after_another = one_after_another;
-    const std::string mode = one_after_another ? "one after another every " +
-                                                     FormatSeconds(region.drop_interval_s)
-                                               : std::string("all at once");
+    const std::string mode =
+        one_after_another ? "one after another every " + FormatSeconds(region.drop_interval_s)
+                          : std::string("all at once");
     out << "drop " << mode << ":\n";
     std::vector<double> settle_s, baseline_s;
     int retries = 0;
@@ -101,14 +100,15 @@ int RunSettleBenchmark(const SettleBenchmarkOptions& options, std::ostream& out)
       settle_s.push_back(cpu_s);
       baseline_s.push_back(sleeping_s);
       out << "  seed " << seed << ": " << cpu_s << " s CPU, " << result.steps << " steps ("
-          << result.simulated_time_s << " s simulated), retries " << result.retries
-          << ", settled " << (result.settled ? "yes" : "no") << ", max penetration "
+          << result.simulated_time_s << " s simulated), retries " << result.retries << ", settled "
+          << (result.settled ? "yes" : "no") << ", max penetration "
           << result.max_penetration_m * 1000 << " mm, 1 s more moved "
           << result.confirm_max_translation_m * 1000 << " mm "
           << result.confirm_max_rotation_rad * 180 / std::numbers::pi << " deg ("
-          << result.failed_confirmations << " failed before); same steps all asleep "
-          << sleeping_s << " s\n";
-      for (const std::string& failure : result.failed_attempts) out << "    retry: " << failure << "\n";
+          << result.failed_confirmations << " failed before); same steps all asleep " << sleeping_s
+          << " s\n";
+      for (const std::string& failure : result.failed_attempts)
+        out << "    retry: " << failure << "\n";
     }
     const double median = Median(settle_s), baseline = Median(baseline_s);
     out << "  settle CPU s per scene (" << mode << "): median " << median << " min "

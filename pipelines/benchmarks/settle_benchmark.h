@@ -24,9 +24,10 @@ struct SettleBenchmarkOptions {
 };
 
 // For each drop mode, prints the CPU seconds per settle (median, min, max over seeds; collision
-// models are built once beforehand and not counted; retries count), and as a baseline in the same run the CPU seconds of as many
-// steps of the settled world with every body asleep (the world's fixed per-step cost), with a
-// line holding the word "ratio". Returns 0 when every scene settled, 1 otherwise.
+// models are built once beforehand and not counted; retries count), and as a baseline in the same
+// run the CPU seconds of as many steps of the settled world with every body asleep (the world's
+// fixed per-step cost), with a line holding the word "ratio". Returns 0 when every scene settled, 1
+// otherwise.
 int RunSettleBenchmark(const SettleBenchmarkOptions& options, std::ostream& out);
 
 }  // namespace posebench::pipelines

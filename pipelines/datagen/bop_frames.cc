@@ -23,11 +23,11 @@ BopFrame MakeBopFrame(const RenderedFrame& rendered, int im_id, const Pose& cam_
     const ObjectRender* alone = nullptr;
     for (const ObjectRender& object : rendered.objects)
       if (object.instance_id == instance.instance_id) alone = &object;
-    POSEBENCH_CHECK(alone != nullptr) << "instance " << instance.instance_id
-                                      << " has no render alone (render_alone = false?)";
+    POSEBENCH_CHECK(alone != nullptr)
+        << "instance " << instance.instance_id << " has no render alone (render_alone = false?)";
     cv::Mat mask, mask_visib;
-    frame.gt_info.push_back(ComputeGroundTruthInfo(frame.rgbd.depth_m, alone->depth_alone_m, k, &mask,
-                                                   &mask_visib, -alone->bbox_alone.tl()));
+    frame.gt_info.push_back(ComputeGroundTruthInfo(frame.rgbd.depth_m, alone->depth_alone_m, k,
+                                                   &mask, &mask_visib, -alone->bbox_alone.tl()));
     frame.masks.push_back(mask);
     frame.masks_visib.push_back(mask_visib);
   }

@@ -12,9 +12,9 @@ namespace posebench::pipelines {
 
 // An object of the frame that gets a ground-truth entry.
 struct GroundTruthInstance {
-  int instance_id = 0;   // its id in the RenderWorld
-  int obj_id = 0;        // BOP object id (models/obj_{obj_id:06d}.ply)
-  Pose cam_from_model;   // in the BOP model frame (bounding-box centered)
+  int instance_id = 0;  // its id in the RenderWorld
+  int obj_id = 0;       // BOP object id (models/obj_{obj_id:06d}.ply)
+  Pose cam_from_model;  // in the BOP model frame (bounding-box centered)
 };
 
 // The BOP frame of `rendered`: noisy color and depth as the sensor delivers them, one gt entry

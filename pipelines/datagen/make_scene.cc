@@ -43,7 +43,8 @@ void MakeSceneOptions::Check() const {
                      std::to_string(meshes.size()) + "), got " + std::to_string(count));
   if (count > 500) throw InputError("--count: must be at most 500, got " + std::to_string(count));
   if (!std::isfinite(density_kg_m3) || density_kg_m3 <= 0 || density_kg_m3 > 30000)
-    throw InputError("--density: must be in (0, 30000] kg/m^3, got " + std::to_string(density_kg_m3));
+    throw InputError("--density: must be in (0, 30000] kg/m^3, got " +
+                     std::to_string(density_kg_m3));
   if (out.empty()) throw InputError("--out: no scene file given");
   if (out.extension() != ".json") throw InputError(out, "--out: a scene file must end in .json");
   MeshLoadOptions load;
@@ -95,28 +96,29 @@ void MakeScene(const MakeSceneOptions& options, std::ostream* log) {
     if (log)
       *log << path.string() << ": " << std::fixed << std::setprecision(3) << size.x() << " x "
            << size.y() << " x " << size.z() << " m, " << mesh.triangles.size() << " triangles, "
-           << (mesh.IsTextured() ? "textured" : "untextured") << ", mass " << mass_kg << " kg, count "
-           << count << "\n";
+           << (mesh.IsTextured() ? "textured" : "untextured") << ", mass " << mass_kg
+           << " kg, count " << count << "\n";
   }
 
   std::string description = "made by posebench make-scene from ";
   description.append(std::to_string(options.meshes.size())).append(" mesh files");
-  json scene = {{"description", description},
-                {"seed", 0},
-                {"objects", objects}};
+  json scene = {{"description", description}, {"seed", 0}, {"objects", objects}};
   // Drop region: about the area the objects need side by side, at least 20 x 15 cm.
   const double side_m = std::max(0.2, 1.5 * mean_size_m * std::sqrt(double(total)));
   Eigen::Vector2d half(0.5 * side_m, 0.375 * side_m);
   Eigen::Vector2d table_m(std::max(1.2, 2.5 * side_m), std::max(0.8, 2.0 * side_m));
   if (options.bin) {
     const double wall_m = std::max(0.1, 1.2 * tallest_side_m);
-    const double area_m2 = std::max(boxes_m3 / (kBinFill * wall_m), 1.5 * largest_footprint_m * largest_footprint_m);
+    const double area_m2 =
+        std::max(boxes_m3 / (kBinFill * wall_m), 1.5 * largest_footprint_m * largest_footprint_m);
     const Eigen::Vector2d inner(std::sqrt(area_m2 * 4.0 / 3.0), std::sqrt(area_m2 * 3.0 / 4.0));
-    const Eigen::Vector2d inner_m = inner.cwiseMax(Eigen::Vector2d::Constant(1.2 * largest_footprint_m));
+    const Eigen::Vector2d inner_m =
+        inner.cwiseMax(Eigen::Vector2d::Constant(1.2 * largest_footprint_m));
     half = 0.35 * inner_m;
     table_m = table_m.cwiseMax(inner_m + Eigen::Vector2d::Constant(0.3));
-    scene["support"] = {{"table", {{"size_m", {table_m.x(), table_m.y()}}, {"texture", "wood"}}},
-                        {"bin", {{"inner_size_m", {inner_m.x(), inner_m.y()}}, {"wall_height_m", wall_m}}}};
+    scene["support"] = {
+        {"table", {{"size_m", {table_m.x(), table_m.y()}}, {"texture", "wood"}}},
+        {"bin", {{"inner_size_m", {inner_m.x(), inner_m.y()}}, {"wall_height_m", wall_m}}}};
   } else {
     scene["support"] = {{"table", {{"size_m", {table_m.x(), table_m.y()}}, {"texture", "wood"}}}};
   }
@@ -124,10 +126,11 @@ void MakeScene(const MakeSceneOptions& options, std::ostream* log) {
                    {"height_m", {0.05, 0.3}},
                    {"mode", "one_after_another"}};
   const double distance_m = std::max(0.8, 2.5 * side_m);
-  scene["camera"] = {{"orbit", {{"elevations_deg", {35, 60}},
-                                {"azimuths_deg", {0, 45, 90, 135, 180, 225, 270, 315}},
-                                {"distance_m", distance_m},
-                                {"target_m", {0, 0, 0.05}}}}};
+  scene["camera"] = {{"orbit",
+                      {{"elevations_deg", {35, 60}},
+                       {"azimuths_deg", {0, 45, 90, 135, 180, 225, 270, 315}},
+                       {"distance_m", distance_m},
+                       {"target_m", {0, 0, 0.05}}}}};
   scene["sensor"] = {{"profile", "kinect_v1"}};
 
   // Checked with the reader before it is put in place: the file is valid or nothing is written.

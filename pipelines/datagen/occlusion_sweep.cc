@@ -12,8 +12,8 @@
 #include "core/progress.h"
 #include "core/random.h"
 #include "core/util.h"
-#include "sim/physics/bullet_world.h"
 #include "pipelines/datagen/bop_frames.h"
+#include "sim/physics/bullet_world.h"
 #include "sim/scene/camera_rig.h"
 #include "sim/scene/scene_file.h"
 #include "sim/sensor/render_world.h"
@@ -26,9 +26,9 @@ using sim::LoadSceneConfig;
 using sim::MakeSensorModel;
 using sim::MakeSupportMesh;
 using sim::OrbitEye;
+using sim::RenderedFrame;
 using sim::RenderOptions;
 using sim::RenderWorld;
-using sim::RenderedFrame;
 using sim::SceneConfig;
 using sim::SensorModel;
 using sim::Support;
@@ -71,15 +71,21 @@ OcclusionSweepSummary RunOcclusionSweep(const OcclusionSweepOptions& options, st
   int target_index = -1;
   for (size_t k = 0; k < config.objects.size(); ++k)
     if (config.objects[k].name == target_name) target_index = static_cast<int>(k);
-  if (target_index < 0) throw InputError("--target: no object named '" + target_name + "' in " + options.config_path.string());
-  if (config.objects.size() < 2) throw InputError(options.config_path, "needs at least one occluder besides the target");
+  if (target_index < 0)
+    throw InputError("--target: no object named '" + target_name + "' in " +
+                     options.config_path.string());
+  if (config.objects.size() < 2)
+    throw InputError(options.config_path, "needs at least one occluder besides the target");
   if (config.camera.kind != CameraRigConfig::Kind::kOrbit)
-    throw InputError(options.config_path, "camera: the occlusion sweep draws cameras from an \"orbit\"");
+    throw InputError(options.config_path,
+                     "camera: the occlusion sweep draws cameras from an \"orbit\"");
 
   std::error_code ec;
   if (fs::exists(options.out_dir, ec) && !fs::is_empty(options.out_dir, ec)) {
-    if (!options.overwrite) throw InputError(options.out_dir, "--out: folder is not empty (pass --overwrite)");
-    for (const char* name : {"models", "test", "posebench.json", "camera.json"}) fs::remove_all(options.out_dir / name, ec);
+    if (!options.overwrite)
+      throw InputError(options.out_dir, "--out: folder is not empty (pass --overwrite)");
+    for (const char* name : {"models", "test", "posebench.json", "camera.json"})
+      fs::remove_all(options.out_dir / name, ec);
   }
 
   std::vector<std::shared_ptr<const Mesh>> meshes;
@@ -100,10 +106,12 @@ OcclusionSweepSummary RunOcclusionSweep(const OcclusionSweepOptions& options, st
   std::vector<Pose> model_from_source;
   for (size_t k = 0; k < meshes.size(); ++k)
     model_from_source.push_back(writer.WriteModel(static_cast<int>(k) + 1, *meshes[k]));
-  writer.SetPosebenchField("occlusion_sweep", nlohmann::json({{"config_file", options.config_path.filename().string()},
-                                                               {"target", target_name},
-                                                               {"seed", config.seed},
-                                                               {"per_bin", options.per_bin}}).dump());
+  writer.SetPosebenchField("occlusion_sweep",
+                           nlohmann::json({{"config_file", options.config_path.filename().string()},
+                                           {"target", target_name},
+                                           {"seed", config.seed},
+                                           {"per_bin", options.per_bin}})
+                               .dump());
   writer.BeginScene(0);
 
   const Mesh& target = *meshes[target_index];
@@ -129,8 +137,8 @@ OcclusionSweepSummary RunOcclusionSweep(const OcclusionSweepOptions& options, st
     const auto& elevations = config.camera.elevations_deg;
     const double elevation = elevations[rng() % elevations.size()];
     const double azimuth = UniformIn(rng, 0, 360);
-    const Pose world_from_cam =
-        WorldFromCamLookingAt(OrbitEye(look_at, elevation, azimuth, config.camera.distance_m), look_at);
+    const Pose world_from_cam = WorldFromCamLookingAt(
+        OrbitEye(look_at, elevation, azimuth, config.camera.distance_m), look_at);
 
     // Occluders stand between the camera and the target, shifted sideways by a drawn amount:
     // no shift hides most, a shift beyond both radii hides nothing.
@@ -152,15 +160,16 @@ OcclusionSweepSummary RunOcclusionSweep(const OcclusionSweepOptions& options, st
       const double along_m = target_radius_m + radius_m + 0.01 + UniformIn(rng, 0, 0.08) + 0.12 * o;
       const double lateral_m = (lateral_base + 0.6 * o) * (target_radius_m + radius_m);
       const Eigen::Vector2d xy = along_m * toward_cam + lateral_m * sideways;
-      instances.push_back({world.AddObject(mesh_ids[k], StandOnTable(*meshes[k], xy.x(), xy.y(), UniformIn(rng, 0, 2 * M_PI))),
+      instances.push_back({world.AddObject(mesh_ids[k], StandOnTable(*meshes[k], xy.x(), xy.y(),
+                                                                     UniformIn(rng, 0, 2 * M_PI))),
                            k + 1, Pose()});
       instance_objects.push_back(k);
     }
     world.AddObject(world.AddMesh(table_mesh), Pose(), /*render_alone=*/false);
     world.Commit();
 
-    const RenderedFrame rendered =
-        world.Render(world_from_cam, config.intrinsics, *sensor, render_options, config.seed, candidate);
+    const RenderedFrame rendered = world.Render(world_from_cam, config.intrinsics, *sensor,
+                                                render_options, config.seed, candidate);
     const Pose cam_from_world = world_from_cam.Inverse();
     for (size_t j = 0; j < instances.size(); ++j)
       instances[j].cam_from_model = cam_from_world * world.object_pose(instances[j].instance_id) *

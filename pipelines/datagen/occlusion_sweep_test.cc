@@ -30,7 +30,8 @@ TEST(OcclusionSweepTest, FillsEveryVisibilityBinAndTheDatasetAgrees) {
   std::ostringstream log;
   const OcclusionSweepSummary summary = RunOcclusionSweep(options, &log);
   EXPECT_TRUE(summary.complete) << log.str();
-  for (int b = 0; b < 10; ++b) EXPECT_EQ(summary.frames_per_bin[b], 2) << "bin " << b << "\n" << log.str();
+  for (int b = 0; b < 10; ++b)
+    EXPECT_EQ(summary.frames_per_bin[b], 2) << "bin " << b << "\n" << log.str();
   EXPECT_NE(log.str().find("90-100 %"), std::string::npos);
 
   // The written gt_info says the same: the target is gt 0 of every frame.

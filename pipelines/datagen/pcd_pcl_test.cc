@@ -61,7 +61,8 @@ TEST(PcdPclTest, TurntableCloudsLoadInPclWithTheFramesPointsColorsAndNormals) {
         const pcl::PointXYZRGBNormal& p = cloud[i++];
         // The depth PNG holds 0.1 mm units; the cloud the exact float depth.
         EXPECT_NEAR(p.z, z, 1e-4);
-        const Eigen::Vector3d expected = frame.rgbd.intrinsics.Unproject(Eigen::Vector2d(u, v), p.z);
+        const Eigen::Vector3d expected =
+            frame.rgbd.intrinsics.Unproject(Eigen::Vector2d(u, v), p.z);
         EXPECT_NEAR(p.x, expected.x(), 1e-6);
         EXPECT_NEAR(p.y, expected.y(), 1e-6);
         const cv::Vec3b bgr = frame.rgbd.color_bgr.at<cv::Vec3b>(v, u);

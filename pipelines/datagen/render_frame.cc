@@ -22,14 +22,13 @@
 namespace posebench::pipelines {
 
 using sim::MakeSensorModel;
+using sim::RenderedFrame;
 using sim::RenderOptions;
 using sim::RenderWorld;
-using sim::RenderedFrame;
 namespace {
 
 namespace fs = std::filesystem;
 using json = nlohmann::json;
-
 
 }  // namespace
 
@@ -54,8 +53,9 @@ Pose ParseCamFromObject(const std::string& text) {
   double v[6];
   for (double& x : v)
     if (!(in >> x) || !std::isfinite(x))
-      throw InputError("--cam-from-object: expected 6 numbers \"tx ty tz rx ry rz\" (m, deg), got '" +
-                       text + "'");
+      throw InputError(
+          "--cam-from-object: expected 6 numbers \"tx ty tz rx ry rz\" (m, deg), got '" + text +
+          "'");
   std::string rest;
   if (in >> rest) throw InputError("--cam-from-object: expected 6 numbers, got '" + text + "'");
   const Eigen::Vector3d rotation_vector_rad = Eigen::Vector3d(v[3], v[4], v[5]) * kDegToRad;
@@ -96,9 +96,9 @@ void RenderSingleFrame(const RenderFrameOptions& options, std::ostream* log) {
       world.Render(options.cam_from_object.Inverse(), options.intrinsics, *sensor, render_options,
                    DeriveSeed(options.seed, 1, 0), 0);
   writer.BeginScene(1);
-  writer.AddFrame(MakeBopFrame(
-      rendered, 0, options.cam_from_object,
-      {{instance, 1, options.cam_from_object * model_from_source.Inverse()}}));
+  writer.AddFrame(
+      MakeBopFrame(rendered, 0, options.cam_from_object,
+                   {{instance, 1, options.cam_from_object * model_from_source.Inverse()}}));
   if (options.write_clouds)
     WriteFileAtomically(writer.SceneDir() / "cloud" / "000000.pcd",
                         EncodePcd(rendered.frame, rendered.normals_in_cam));

@@ -14,15 +14,15 @@ namespace posebench::pipelines {
 
 struct RenderFrameOptions {
   std::filesystem::path mesh_path;
-  double mesh_scale = 1.0;             // meters per mesh unit, > 0
-  Pose cam_from_object;                // camera pose relative to the mesh's frame
-  std::filesystem::path out_dir;       // the BOP dataset root
-  std::string sensor = "kinect_v1";    // sensor profile
-  std::uint64_t seed = 0;              // noise seed
+  double mesh_scale = 1.0;           // meters per mesh unit, > 0
+  Pose cam_from_object;              // camera pose relative to the mesh's frame
+  std::filesystem::path out_dir;     // the BOP dataset root
+  std::string sensor = "kinect_v1";  // sensor profile
+  std::uint64_t seed = 0;            // noise seed
   CameraIntrinsics intrinsics = CameraIntrinsics::KinectV1();
-  bool overwrite = false;              // allow a non-empty out_dir
-  bool write_clouds = false;           // also write the PCD cloud
-  int threads = 0;                     // renderer threads
+  bool overwrite = false;     // allow a non-empty out_dir
+  bool write_clouds = false;  // also write the PCD cloud
+  int threads = 0;            // renderer threads
   std::string command_line;
   std::string generator_version = "posebench";
   void Check() const;

@@ -13,13 +13,13 @@
 #include "core/atomic_file.h"
 #include "core/bop/bop_dataset.h"
 #include "core/error.h"
-#include "core/json_field.h"
 #include "core/io/mesh_io.h"
+#include "core/json_field.h"
 #include "core/parallel.h"
 #include "core/progress.h"
 #include "core/random.h"
-#include "sim/physics/bullet_world.h"
 #include "pipelines/datagen/bop_frames.h"
+#include "sim/physics/bullet_world.h"
 #include "sim/sensor/render_world.h"
 #include "sim/sensor/sensor_model.h"
 #include "sim/shapes/textures.h"
@@ -35,9 +35,9 @@ using sim::MakeCheckerTexture;
 using sim::MakeSensorModel;
 using sim::MakeSupportMesh;
 using sim::PhysicsObject;
+using sim::RenderedFrame;
 using sim::RenderOptions;
 using sim::RenderWorld;
-using sim::RenderedFrame;
 using sim::SceneConfig;
 using sim::SceneObjectConfig;
 using sim::SensorModel;
@@ -78,8 +78,8 @@ Support MakeSupport(const SceneConfig& config) {
   if (config.table && config.bin) {
     support.kind = Support::Kind::kTableAndBin;
     // The bin stands on the table: its inner floor is one floor thickness above z = 0.
-    support.world_from_bin = Pose(Eigen::Quaterniond::Identity(),
-                                  Eigen::Vector3d(0, 0, config.bin->wall_thickness_m));
+    support.world_from_bin =
+        Pose(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, 0, config.bin->wall_thickness_m));
   } else if (config.bin) {
     support.kind = Support::Kind::kBin;
   } else {
@@ -209,11 +209,13 @@ void PrepareOutput(const SceneGenerationOptions& options, const json& generation
     const fs::path posebench_json = out / "posebench.json";
     if (fs::exists(posebench_json, ec)) {
       const json existing = ParseJsonFile(posebench_json);
-      same_dataset = existing.contains("scene_generation") && existing["scene_generation"] == generation;
+      same_dataset =
+          existing.contains("scene_generation") && existing["scene_generation"] == generation;
     }
     if (!same_dataset && !options.overwrite)
-      throw InputError(out, "--out: folder is not empty and holds no dataset of these settings "
-                            "(pass --overwrite to replace it)");
+      throw InputError(out,
+                       "--out: folder is not empty and holds no dataset of these settings "
+                       "(pass --overwrite to replace it)");
     if (!same_dataset) {
       for (const char* name : {"models", kScenesExtrasDir, "posebench.json", "camera.json"})
         fs::remove_all(out / name, ec);
@@ -267,7 +269,8 @@ void ParseShard(const std::string& text, SceneGenerationOptions& options) {
   } catch (const std::exception&) {
     throw InputError("--shard: expected I/K (e.g. 0/4), got '" + text + "'");
   }
-  if (options.shard_count < 1 || options.shard_index < 0 || options.shard_index >= options.shard_count)
+  if (options.shard_count < 1 || options.shard_index < 0 ||
+      options.shard_index >= options.shard_count)
     throw InputError("--shard: must be I/K with 0 <= I < K, got '" + text + "'");
 }
 
@@ -298,12 +301,14 @@ SceneGenerationSummary GenerateScenes(const SceneGenerationOptions& options, std
     model_from_source.push_back(writer.WriteModel(static_cast<int>(k) + 1, *scene.meshes[k]));
   writer.SetPosebenchField("generator", json({{"name", "posebench"}, {"version", "0.1.0"}}).dump());
   writer.SetPosebenchField("scene_generation", generation.dump());
-  writer.SetPosebenchField("scenes_extras", json(std::string(kScenesExtrasDir) + "/{scene_id:06d}.json").dump());
+  writer.SetPosebenchField("scenes_extras",
+                           json(std::string(kScenesExtrasDir) + "/{scene_id:06d}.json").dump());
 
   std::vector<int> todo;
   for (int i = options.shard_index; i < options.scenes; i += options.shard_count) {
     // An arrangement is complete once its extras file exists (it is written last).
-    if (!fs::exists(options.out_dir / kScenesExtrasDir / (SceneDirName(i) + ".json"))) todo.push_back(i);
+    if (!fs::exists(options.out_dir / kScenesExtrasDir / (SceneDirName(i) + ".json")))
+      todo.push_back(i);
   }
   SceneGenerationSummary summary;
   summary.setup_seconds =
@@ -327,8 +332,8 @@ SceneGenerationSummary GenerateScenes(const SceneGenerationOptions& options, std
     for (const auto& mesh : scene.meshes) mesh_ids.push_back(world.AddMesh(mesh));
     std::vector<int> instance_ids;
     for (size_t j = 0; j < arrangement.world_from_object.size(); ++j)
-      instance_ids.push_back(
-          world.AddObject(mesh_ids[arrangement.object_of_instance[j]], arrangement.world_from_object[j]));
+      instance_ids.push_back(world.AddObject(mesh_ids[arrangement.object_of_instance[j]],
+                                             arrangement.world_from_object[j]));
     world.AddObject(world.AddMesh(scene.support_mesh), Pose(), /*render_alone=*/false);
     world.Commit();
 
@@ -341,9 +346,9 @@ SceneGenerationSummary GenerateScenes(const SceneGenerationOptions& options, std
       std::vector<GroundTruthInstance> instances;
       for (size_t j = 0; j < instance_ids.size(); ++j) {
         const int k = arrangement.object_of_instance[j];
-        instances.push_back({instance_ids[j], k + 1,
-                             cam_from_world * arrangement.world_from_object[j] *
-                                 model_from_source[k].Inverse()});
+        instances.push_back(
+            {instance_ids[j], k + 1,
+             cam_from_world * arrangement.world_from_object[j] * model_from_source[k].Inverse()});
       }
       writer.AddFrame(MakeBopFrame(rendered, static_cast<int>(c), cam_from_world, instances));
       progress.Update(++frames_done);
@@ -359,8 +364,10 @@ SceneGenerationSummary GenerateScenes(const SceneGenerationOptions& options, std
                                                        model_from_source[k].Inverse())}});
     }
     const ArrangementSummary& s = arrangement.summary;
-    json extras = {{"scene_id", scene_id},     {"seed_used", s.seed_used},
-                   {"retries", s.retries},      {"settled", s.settled},
+    json extras = {{"scene_id", scene_id},
+                   {"seed_used", s.seed_used},
+                   {"retries", s.retries},
+                   {"settled", s.settled},
                    {"max_penetration_mm", s.max_penetration_m * 1000.0},
                    {"failed_attempts", s.failed_attempts},
                    {"objects", objects}};
@@ -388,9 +395,10 @@ SceneGenerationSummary GenerateScenes(const SceneGenerationOptions& options, std
     const double steady_s = summary.seconds - summary.setup_seconds;
     *log << "wrote " << summary.arrangements.size() << " arrangements (" << summary.frames_written
          << " frames) to " << options.out_dir.string() << " in " << std::fixed
-         << std::setprecision(1) << summary.seconds << " s: "
-         << (summary.seconds > 0 ? summary.frames_written / summary.seconds : 0.0)
-         << " frames/s; after the setup (" << summary.setup_seconds << " s: meshes, collision models) "
+         << std::setprecision(1) << summary.seconds
+         << " s: " << (summary.seconds > 0 ? summary.frames_written / summary.seconds : 0.0)
+         << " frames/s; after the setup (" << summary.setup_seconds
+         << " s: meshes, collision models) "
          << (steady_s > 0 ? summary.frames_written / steady_s : 0.0) << " frames/s"
          << std::setprecision(2) << "; per arrangement: settling "
          << summary.settle_cpu_seconds * per_arrangement << " s CPU ("

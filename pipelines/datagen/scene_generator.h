@@ -22,15 +22,15 @@
 namespace posebench::pipelines {
 
 struct SceneGenerationOptions {
-  std::filesystem::path config_path;   // the scene file
-  std::filesystem::path out_dir;       // the BOP dataset root
-  int scenes = 1;                      // arrangements, scene ids 0 .. scenes-1
-  std::optional<std::uint64_t> seed;   // overrides the scene file's seed
-  int shard_index = 0;                 // this shard writes arrangements i with i % count == index
+  std::filesystem::path config_path;  // the scene file
+  std::filesystem::path out_dir;      // the BOP dataset root
+  int scenes = 1;                     // arrangements, scene ids 0 .. scenes-1
+  std::optional<std::uint64_t> seed;  // overrides the scene file's seed
+  int shard_index = 0;                // this shard writes arrangements i with i % count == index
   int shard_count = 1;
-  bool overwrite = false;              // allow a non-empty out_dir that is not this dataset
-  bool quiet = false;                  // no progress bar
-  int threads = 0;                     // render threads, 0 = one per core
+  bool overwrite = false;  // allow a non-empty out_dir that is not this dataset
+  bool quiet = false;      // no progress bar
+  int threads = 0;         // render threads, 0 = one per core
   std::string split = "test";
   // Throws InputError("--scenes: ...", "--shard: ...") on impossible values.
   void Check() const;
@@ -66,8 +66,8 @@ SceneGenerationSummary GenerateScenes(const SceneGenerationOptions& options, std
 
 // What an arrangement is before rendering: the settled world of a scene file.
 struct Arrangement {
-  std::vector<int> object_of_instance;        // index into SceneConfig::objects, per instance
-  std::vector<Pose> world_from_object;        // per instance, in the mesh's own (source) frame
+  std::vector<int> object_of_instance;  // index into SceneConfig::objects, per instance
+  std::vector<Pose> world_from_object;  // per instance, in the mesh's own (source) frame
   ArrangementSummary summary;
 };
 

@@ -21,7 +21,9 @@ namespace fs = std::filesystem;
 using testing::TempDir;
 
 // A small, fast scene: 5 instances of 4 objects (one repeated), 2 cameras at 160x120.
-std::string SmallScene(const std::string& sensor = R"({"profile": "kinect_v1", "width_px": 160, "height_px": 120, "fx": 131.25, "fy": 131.25})") {
+std::string SmallScene(
+    const std::string& sensor =
+        R"({"profile": "kinect_v1", "width_px": 160, "height_px": 120, "fx": 131.25, "fy": 131.25})") {
   return R"({
     "seed": 7,
     "objects": [{"name": "obj_01_box"}, {"name": "obj_02_can", "count": 2},
@@ -29,7 +31,8 @@ std::string SmallScene(const std::string& sensor = R"({"profile": "kinect_v1", "
     "support": {"table": {"size_m": [1.0, 0.8], "texture": "checker"}},
     "drop": {"region_m": [[-0.12, -0.1], [0.12, 0.1]], "height_m": [0.03, 0.2]},
     "camera": {"orbit": {"elevations_deg": [45], "azimuths_deg": [0, 180], "distance_m": 0.8}},
-    "sensor": )" + sensor + "}";
+    "sensor": )" +
+         sensor + "}";
 }
 
 SceneGenerationOptions Options(const fs::path& config, const fs::path& out, int scenes) {
@@ -109,8 +112,7 @@ TEST(SceneGeneratorTest, WritesABopDatasetWhoseFramesAreConsistent) {
 // (z = 0), no contact deeper than 2 mm, and the rest confirmed (1 s more: under 1 mm and 1 deg).
 TEST(SceneGeneratorTest, ShippedTabletopClutterPassesThePhysicsChecks) {
   TempDir dir;
-  auto options =
-      Options(testing::SourceDir() / "scenes" / "tabletop_clutter.json", dir / "out", 3);
+  auto options = Options(testing::SourceDir() / "scenes" / "tabletop_clutter.json", dir / "out", 3);
   const auto summary = GenerateScenes(options, nullptr);
   ASSERT_EQ(summary.arrangements.size(), 3u);
   const BopReader reader(dir / "out");

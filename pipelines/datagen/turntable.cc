@@ -3,19 +3,19 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
-#include <chrono>
-#include <cmath>
 #include <algorithm>
 #include <atomic>
+#include <chrono>
+#include <cmath>
 #include <exception>
 #include <future>
-#include <mutex>
-#include <thread>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <numbers>
 #include <random>
 #include <sstream>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
@@ -23,17 +23,17 @@
 #include "core/atomic_file.h"
 #include "core/bop/bop_dataset.h"
 #include "core/error.h"
-#include "core/random.h"
 #include "core/io/mesh_io.h"
 #include "core/io/pcd.h"
+#include "core/parallel.h"
 #include "core/progress.h"
+#include "core/random.h"
+#include "core/util.h"
 #include "pipelines/datagen/bop_frames.h"
 #include "pipelines/datagen/turntable_internal.h"
-#include "core/parallel.h"
-#include "core/util.h"
+#include "sim/scene/camera_rig.h"
 #include "sim/sensor/render_world.h"
 #include "sim/sensor/sensor_model.h"
-#include "sim/scene/camera_rig.h"
 #include "sim/shapes/primitives.h"
 #include "sim/shapes/textures.h"
 
@@ -44,9 +44,9 @@ using sim::MakeCheckerTexture;
 using sim::MakeQuadMesh;
 using sim::MakeSensorModel;
 using sim::MakeTableTexture;
+using sim::RenderedFrame;
 using sim::RenderOptions;
 using sim::RenderWorld;
-using sim::RenderedFrame;
 using sim::WorldFromCamLookingAt;
 namespace {
 
@@ -55,7 +55,7 @@ using json = nlohmann::json;
 
 // Frames between rewrites of the scene JSONs and posebench.json: what an interruption can lose.
 constexpr int kFramesPerBatch = 24;
-constexpr float kTurntableSideM = 0.6f;      // the square turntable plate
+constexpr float kTurntableSideM = 0.6f;        // the square turntable plate
 constexpr double kTurntableThicknessM = 0.02;  // its top above the room's table (background)
 constexpr int kClutterCount = 6;
 
@@ -77,13 +77,13 @@ std::vector<SceneryObject> MakeBackground(const std::string& background, std::ui
   // The table the turntable stands on.
   auto table = std::make_shared<Mesh>(
       MakeQuadMesh(3.0f, 3.0f, MakeTableTexture(DeriveSeed(seed, 1, 0), {90, 110, 150})));
-  scenery.push_back({table, Pose(Eigen::Quaterniond::Identity(),
-                                 Eigen::Vector3d(0, 0, -kTurntableThicknessM))});
+  scenery.push_back(
+      {table, Pose(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, 0, -kTurntableThicknessM))});
   // A wall behind the turntable, facing the camera (-y): Rx(90 deg) turns the quad's +z to -y.
   auto wall = std::make_shared<Mesh>(
       MakeQuadMesh(3.0f, 2.0f, MakeTableTexture(DeriveSeed(seed, 2, 0), {200, 200, 190})));
   scenery.push_back({wall, Pose(Eigen::Quaterniond(Eigen::AngleAxisd(std::numbers::pi / 2,
-                                                                      Eigen::Vector3d::UnitX())),
+                                                                     Eigen::Vector3d::UnitX())),
                                 Eigen::Vector3d(0, 1.0, 0.5))});
   if (background == "clutter") {
     std::mt19937_64 rng(DeriveSeed(seed, 3, 0));
@@ -91,7 +91,8 @@ std::vector<SceneryObject> MakeBackground(const std::string& background, std::ui
       const Eigen::Vector3f size_m(0.05f + 0.12f * float(Uniform01(rng)),
                                    0.05f + 0.12f * float(Uniform01(rng)),
                                    0.05f + 0.25f * float(Uniform01(rng)));
-      const cv::Vec3b a(rng() & 255, rng() & 255, rng() & 255), b(rng() & 255, rng() & 255, rng() & 255);
+      const cv::Vec3b a(rng() & 255, rng() & 255, rng() & 255),
+          b(rng() & 255, rng() & 255, rng() & 255);
       auto box = std::make_shared<Mesh>(MakeBoxMesh(size_m, 2, MakeCheckerTexture(128, 4, a, b)));
       // Behind the turntable (y > 0 is away from the camera), clear of its plate.
       const double x = -0.7 + 1.4 * Uniform01(rng);
@@ -204,7 +205,8 @@ void TurntableOptions::Check() const {
   for (std::size_t i = 0; i < placements.size(); ++i) {
     if (placements[i] != "upright" && placements[i] != "side")
       throw InputError("--placements: each must be upright or side, got '" + placements[i] + "'");
-    if (std::find(placements.begin(), placements.begin() + i, placements[i]) != placements.begin() + i)
+    if (std::find(placements.begin(), placements.begin() + i, placements[i]) !=
+        placements.begin() + i)
       throw InputError("--placements: '" + placements[i] + "' is listed twice");
   }
   if (!std::isfinite(pose_noise_trans_m) || pose_noise_trans_m < 0)
@@ -274,7 +276,8 @@ LoadedObject LoadObject(const fs::path& path, double scale,
     // Centered on the turntable axis, its bounding box bottom on the table surface (z = 0).
     Placement placement;
     placement.turntable_from_source =
-        Pose(Eigen::Quaterniond::Identity(), Eigen::Vector3d(-center.x(), -center.y(), -box.min().z())) *
+        Pose(Eigen::Quaterniond::Identity(),
+             Eigen::Vector3d(-center.x(), -center.y(), -box.min().z())) *
         turned;
     placement.bbox_center_in_turntable = Eigen::Vector3d(0, 0, center.z() - box.min().z());
     object.placements.push_back(placement);
@@ -312,24 +315,24 @@ json SettingsJson(const TurntableOptions& o) {
   json meshes = json::array();
   for (const auto& path : o.mesh_paths) meshes.push_back(path.string());
   json settings = {{"mesh", meshes},
-          {"scale", o.mesh_scale},
-          {"elevations", o.elevations_deg},
-          {"distance", o.distance_m},
-          {"frames-per-rev", o.frames_per_rev},
-          {"start-angle", o.start_angle_deg},
-          {"sensor", o.sensor},
-          {"seed", o.seed},
-          {"background", o.background},
-          {"pose-noise-trans-m", o.pose_noise_trans_m},
-          {"pose-noise-rot-deg", o.pose_noise_rot_deg},
-          {"width", o.intrinsics.width_px},
-          {"height", o.intrinsics.height_px},
-          {"fx", o.intrinsics.fx},
-          {"fy", o.intrinsics.fy},
-          {"cx", o.intrinsics.cx},
-          {"cy", o.intrinsics.cy},
-          {"split", o.split},
-          {"write-clouds", o.write_clouds}};
+                   {"scale", o.mesh_scale},
+                   {"elevations", o.elevations_deg},
+                   {"distance", o.distance_m},
+                   {"frames-per-rev", o.frames_per_rev},
+                   {"start-angle", o.start_angle_deg},
+                   {"sensor", o.sensor},
+                   {"seed", o.seed},
+                   {"background", o.background},
+                   {"pose-noise-trans-m", o.pose_noise_trans_m},
+                   {"pose-noise-rot-deg", o.pose_noise_rot_deg},
+                   {"width", o.intrinsics.width_px},
+                   {"height", o.intrinsics.height_px},
+                   {"fx", o.intrinsics.fx},
+                   {"fy", o.intrinsics.fy},
+                   {"cx", o.intrinsics.cx},
+                   {"cy", o.intrinsics.cy},
+                   {"split", o.split},
+                   {"write-clouds", o.write_clouds}};
   // Only when not the default, so that datasets written before placements existed resume.
   if (o.placements != std::vector<std::string>{"upright"}) settings["placements"] = o.placements;
   return settings;
@@ -353,8 +356,9 @@ void CheckResumeSettings(const fs::path& out_dir, const json& settings) {
            << ")";
   }
   if (count > 0)
-    throw InputError(out_dir.string() + ": --resume: the dataset was written with different settings: " +
-                     differ.str());
+    throw InputError(
+        out_dir.string() +
+        ": --resume: the dataset was written with different settings: " + differ.str());
 }
 
 // The exact trajectory of a sequence and its perturbed copy (random-walk drift in the camera
@@ -372,10 +376,12 @@ Trajectories MakeTrajectories(const TurntableOptions& o, const Pose& room_from_c
   Vector6d drift = Vector6d::Zero();
   const Pose cam_from_room = room_from_cam.Inverse();
   for (int i = 0; i < o.frames_per_rev; ++i) {
-    const Pose cam_from_world = cam_from_room * TurntableRoomFromTurntable(i, o.frames_per_rev, o.start_angle_deg);
+    const Pose cam_from_world =
+        cam_from_room * TurntableRoomFromTurntable(i, o.frames_per_rev, o.start_angle_deg);
     t.exact_cam_from_world.push_back(cam_from_world);
     if (i > 0) {
-      for (int a = 0; a < 3; ++a) drift(a) += o.pose_noise_trans_m * step_scale * StandardNormal(rng);
+      for (int a = 0; a < 3; ++a)
+        drift(a) += o.pose_noise_trans_m * step_scale * StandardNormal(rng);
       for (int a = 3; a < 6; ++a)
         drift(a) += o.pose_noise_rot_deg * kDegToRad * step_scale * StandardNormal(rng);
     }
@@ -477,11 +483,11 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
         perturbed.push_back(PoseJson(s.trajectories.perturbed_cam_from_world[i]));
       }
       all[Id06(s.scene_id)] = {{"obj_id", s.object_index + 1},
-                  {"elevation_deg", s.elevation_deg},
-                  {"placement", options.placements[s.placement_index]},
-                  {"frames", frames_done[s.scene_id]},
-                  {"exact", exact},
-                  {"perturbed", perturbed}};
+                               {"elevation_deg", s.elevation_deg},
+                               {"placement", options.placements[s.placement_index]},
+                               {"frames", frames_done[s.scene_id]},
+                               {"exact", exact},
+                               {"perturbed", perturbed}};
     }
     writer.SetPosebenchField(
         "trajectories_note",
@@ -493,8 +499,9 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
   write_trajectories();
 
   const auto sensor = MakeSensorModel(options.sensor);
-  const std::shared_ptr<const Mesh> plate = std::make_shared<Mesh>(MakeQuadMesh(
-      kTurntableSideM, kTurntableSideM, MakeTableTexture(DeriveSeed(options.seed, 0, 0), {60, 90, 130})));
+  const std::shared_ptr<const Mesh> plate = std::make_shared<Mesh>(
+      MakeQuadMesh(kTurntableSideM, kTurntableSideM,
+                   MakeTableTexture(DeriveSeed(options.seed, 0, 0), {60, 90, 130})));
   const std::vector<SceneryObject> scenery = MakeBackground(options.background, options.seed);
 
   ProgressBar progress(summary.frames_total, "frames", options.quiet);
@@ -510,9 +517,8 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
     if (frames_done[s.scene_id] < options.frames_per_rev) todo.push_back(&s);
   const int threads = ResolveThreadCount(options.threads);
   // The frame limit (a test hook) is only meaningful in order: one worker then.
-  const int workers = options.max_frames >= 0
-                          ? 1
-                          : std::clamp(threads, 1, std::max(1, int(todo.size())));
+  const int workers =
+      options.max_frames >= 0 ? 1 : std::clamp(threads, 1, std::max(1, int(todo.size())));
   RenderOptions render_options;
   render_options.threads = std::max(1, threads / workers);
   std::mutex mutex;  // guards writer, frames_done values, progress, summary
@@ -550,7 +556,8 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
         }
         auto render = [&](int i) {
           RigWorld& rig = *worlds[i % 2];
-          SetTurntableAngle(rig, TurntableRoomFromTurntable(i, options.frames_per_rev, options.start_angle_deg));
+          SetTurntableAngle(
+              rig, TurntableRoomFromTurntable(i, options.frames_per_rev, options.start_angle_deg));
           return rig.world.Render(s.room_from_cam, options.intrinsics, *sensor, render_options,
                                   s.seed, std::uint64_t(i));
         };
@@ -563,9 +570,9 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
           const Pose& cam_from_world = s.trajectories.exact_cam_from_world[i];
           const Pose cam_from_model =
               cam_from_world * placement.turntable_from_source * model_from_source[k].Inverse();
-          scene_writer.AddFrame(MakeBopFrame(
-              rendered, i, cam_from_world,
-              {{worlds[i % 2]->object_instance, s.object_index + 1, cam_from_model}}));
+          scene_writer.AddFrame(
+              MakeBopFrame(rendered, i, cam_from_world,
+                           {{worlds[i % 2]->object_instance, s.object_index + 1, cam_from_model}}));
           if (options.write_clouds) {
             WriteFileAtomically(scene_writer.SceneDir() / "cloud" / (Id06(i) + ".pcd"),
                                 EncodePcd(rendered.frame, rendered.normals_in_cam));
@@ -594,8 +601,7 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
   for (auto& thread : pool) thread.join();
   if (error) std::rethrow_exception(error);
   writer.Flush();
-  summary.seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   progress.Finish();
   if (log) {
     rusage usage{};

@@ -34,9 +34,9 @@
 namespace posebench::pipelines {
 
 struct TurntableOptions {
-  std::vector<std::filesystem::path> mesh_paths;  // the objects, one set of sequences each
-  double mesh_scale = 1.0;                        // meters per mesh unit, > 0
-  std::filesystem::path out_dir;                  // the BOP dataset root
+  std::vector<std::filesystem::path> mesh_paths;      // the objects, one set of sequences each
+  double mesh_scale = 1.0;                            // meters per mesh unit, > 0
+  std::filesystem::path out_dir;                      // the BOP dataset root
   std::vector<double> elevations_deg = {30, 45, 60};  // camera heights, degrees in (0, 90)
   // How each object lies on the turntable, one set of sequences per placement: "upright" (as in
   // the mesh file, z up) and "side" (turned 90 degrees about the mesh's x axis: a can or bottle
@@ -54,15 +54,15 @@ struct TurntableOptions {
   double pose_noise_rot_deg = 0;     // perturbed trajectory: rotation drift, std per axis after
                                      // one revolution, degrees
   CameraIntrinsics intrinsics = CameraIntrinsics::KinectV1();  // the camera (Kinect v1 default)
-  std::string split = "train";  // BOP split folder
-  bool write_clouds = false;    // also write cloud/{im_id:06d}.pcd (XYZRGB + normals, camera frame)
-  bool overwrite = false;       // allow a non-empty out_dir: replace our files in it
-  bool resume = false;          // continue a dataset written with the same settings
-  bool quiet = false;           // no progress bar
-  int threads = 0;              // renderer threads, 0 = one per core; never changes the output
-  int max_frames = -1;          // stop after writing this many frames (-1 = all); a test hook
-                                // that simulates an interrupted run
-  std::string command_line;     // recorded in posebench.json
+  std::string split = "train";                                 // BOP split folder
+  bool write_clouds = false;  // also write cloud/{im_id:06d}.pcd (XYZRGB + normals, camera frame)
+  bool overwrite = false;     // allow a non-empty out_dir: replace our files in it
+  bool resume = false;        // continue a dataset written with the same settings
+  bool quiet = false;         // no progress bar
+  int threads = 0;            // renderer threads, 0 = one per core; never changes the output
+  int max_frames = -1;        // stop after writing this many frames (-1 = all); a test hook
+                              // that simulates an interrupted run
+  std::string command_line;   // recorded in posebench.json
   std::string generator_version = "posebench";  // recorded in posebench.json
 
   // Throws InputError naming the flag (--elevations, --distance, --sensor, ...) when a value is
@@ -71,11 +71,11 @@ struct TurntableOptions {
 };
 
 struct TurntableSummary {
-  int scenes = 0;             // BOP scenes of the dataset
-  int frames_total = 0;       // frames of the dataset when complete
-  int frames_written = 0;     // frames this run wrote
-  int frames_resumed = 0;     // frames found done (resume)
-  double seconds = 0;         // wall time of the frame loop
+  int scenes = 0;          // BOP scenes of the dataset
+  int frames_total = 0;    // frames of the dataset when complete
+  int frames_written = 0;  // frames this run wrote
+  int frames_resumed = 0;  // frames found done (resume)
+  double seconds = 0;      // wall time of the frame loop
   double FramesPerSecond() const { return seconds > 0 ? frames_written / seconds : 0; }
 };
 

@@ -138,8 +138,8 @@ TEST(TurntableTest, DatasetReadsBackWithPosesMasksAndRotation) {
       EXPECT_EQ(scene.gt.at(im_id)[0].obj_id, 1);
       EXPECT_TRUE(testing::PosesNear(scene.gt.at(im_id)[0].cam_from_model, expected, 1e-6, 1e-6));
       ASSERT_TRUE(scene.cameras.at(im_id).cam_from_world.has_value());
-      EXPECT_TRUE(testing::PosesNear(*scene.cameras.at(im_id).cam_from_world, cam_from_world,
-                                     1e-6, 1e-6));
+      EXPECT_TRUE(
+          testing::PosesNear(*scene.cameras.at(im_id).cam_from_world, cam_from_world, 1e-6, 1e-6));
       if (im_id > 0) {
         // world_(i-1) from world_i: the table's turn between consecutive frames, about z.
         const Pose step = scene.cameras.at(im_id - 1).cam_from_world->Inverse() *
@@ -176,9 +176,10 @@ TEST(TurntableTest, DatasetReadsBackWithPosesMasksAndRotation) {
         for (int sample = 0; sample < 40; ++sample) {
           double a = double(rng() % 1000) / 1000, b = double(rng() % 1000) / 1000;
           if (a + b > 1) a = 1 - a, b = 1 - b;
-          const Eigen::Vector3d x = model.positions_m[triangle[0]].cast<double>() +
-                                    a * (model.positions_m[triangle[1]] - model.positions_m[triangle[0]]).cast<double>() +
-                                    b * (model.positions_m[triangle[2]] - model.positions_m[triangle[0]]).cast<double>();
+          const Eigen::Vector3d x =
+              model.positions_m[triangle[0]].cast<double>() +
+              a * (model.positions_m[triangle[1]] - model.positions_m[triangle[0]]).cast<double>() +
+              b * (model.positions_m[triangle[2]] - model.positions_m[triangle[0]]).cast<double>();
           // Not along the bottom: at the table contact, the table has the same depth.
           if (x.z() < model_min_z + 0.005 || !visible_pixel(x, &px)) continue;
           ++points_checked;
@@ -282,8 +283,8 @@ TEST(TurntableTest, SidePlacementLaysTheObjectDownOnTheTable) {
     const BopScene scene = reader.ReadScene("train", scene_id);
     for (int im_id : scene.ImageIds()) {
       // The turntable frame (BOP's world) has z up and the table top at z = 0.
-      const Pose world_from_model = scene.cameras.at(im_id).cam_from_world->Inverse() *
-                                    scene.gt.at(im_id)[0].cam_from_model;
+      const Pose world_from_model =
+          scene.cameras.at(im_id).cam_from_world->Inverse() * scene.gt.at(im_id)[0].cam_from_model;
       const double axis_up = (world_from_model.rotation() * Eigen::Vector3d::UnitZ()).z();
       if (scene_id == 1) {
         EXPECT_NEAR(axis_up, 1.0, 1e-9) << "upright: the can's axis is vertical";
@@ -384,7 +385,8 @@ TEST(TurntableTest, PerturbedTrajectoryDriftsFromTheExactOne) {
     return text.substr(begin, text.find('}', begin) - begin);
   };
   EXPECT_EQ(first_entry(exact_at), first_entry(perturbed_at));
-  const auto exact_end = text.find(']', text.find("cam_t_w2c", text.find("cam_t_w2c", exact_at) + 1));
+  const auto exact_end =
+      text.find(']', text.find("cam_t_w2c", text.find("cam_t_w2c", exact_at) + 1));
   const auto perturbed_end =
       text.find(']', text.find("cam_t_w2c", text.find("cam_t_w2c", perturbed_at) + 1));
   EXPECT_NE(text.substr(exact_at + 7, exact_end - exact_at - 7),
@@ -439,7 +441,8 @@ TEST(TurntableTest, RenderSingleFrameWritesThePose) {
   const int depth_pixels = cv::countNonZero(frame.rgbd.depth_m);
   EXPECT_GT(depth_pixels, 100);
   // The cloud has one point per pixel with depth.
-  const std::string pcd = testing::ReadFile(options.out_dir / "test" / "000001" / "cloud" / "000000.pcd");
+  const std::string pcd =
+      testing::ReadFile(options.out_dir / "test" / "000001" / "cloud" / "000000.pcd");
   EXPECT_NE(pcd.find("POINTS " + std::to_string(depth_pixels) + "\n"), std::string::npos);
   const auto data_at = pcd.find("DATA binary\n") + 12;
   EXPECT_EQ(pcd.size() - data_at, std::size_t(depth_pixels) * 28);

@@ -75,8 +75,8 @@ void ReadInputs(const EvaluateOptions& options, const BopReader& reader, Evaluat
   const auto not_in_split = [&](int scene_id, int im_id) -> std::string {
     const auto scene = state.scenes.find(scene_id);
     if (scene != state.scenes.end() && scene->second.cameras.count(im_id)) return "";
-    return "scene " + std::to_string(scene_id) + " image " + std::to_string(im_id) +
-           " is not in " + (options.data_dir / options.split).string();
+    return "scene " + std::to_string(scene_id) + " image " + std::to_string(im_id) + " is not in " +
+           (options.data_dir / options.split).string();
   };
   state.ests = ReadBopResults(options.results_csv);
   for (const BopResult& r : state.ests) {
@@ -150,7 +150,7 @@ EvaluateSummary RunEvaluate(const EvaluateOptions& options, std::ostream& out) {
   const EvaluateSummary summary = ev::Summarize(evaluation);
   const ev::TableRows rows =
       ev::WriteReport(reader, evaluation, summary,
-                  {.out_dir = options.out_dir, .overlay_images = options.overlay_images});
+                      {.out_dir = options.out_dir, .overlay_images = options.overlay_images});
 
   size_t name_width = 0;
   for (const auto& [name, value] : rows) name_width = std::max(name_width, name.size());

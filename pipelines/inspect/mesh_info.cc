@@ -60,9 +60,9 @@ int RunMeshInfo(const MeshInfoOptions& options, std::ostream& out) {
         << std::setprecision(4) << "  size (m)    " << r["size_m"][0].get<double>() << " x "
         << r["size_m"][1].get<double>() << " x " << r["size_m"][2].get<double>() << "\n"
         << "  bbox (m)    [" << r["bbox_min_m"][0].get<double>() << ", "
-        << r["bbox_min_m"][1].get<double>() << ", " << r["bbox_min_m"][2].get<double>()
-        << "] .. [" << r["bbox_max_m"][0].get<double>() << ", "
-        << r["bbox_max_m"][1].get<double>() << ", " << r["bbox_max_m"][2].get<double>() << "]\n"
+        << r["bbox_min_m"][1].get<double>() << ", " << r["bbox_min_m"][2].get<double>() << "] .. ["
+        << r["bbox_max_m"][0].get<double>() << ", " << r["bbox_max_m"][1].get<double>() << ", "
+        << r["bbox_max_m"][2].get<double>() << "]\n"
         << "  diameter    " << r["diameter_m"].get<double>() << " m\n"
         << "  materials   " << r["materials"].size() << "\n";
     for (const auto& m : r["materials"]) {

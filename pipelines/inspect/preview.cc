@@ -23,10 +23,12 @@ int RunPreview(const PreviewOptions& options, std::ostream& out) {
                      (options.data_dir / options.split).string());
   const BopScene scene = reader.ReadScene(options.split, scene_id);
   const std::vector<int> im_ids = scene.ImageIds();
-  if (im_ids.empty()) throw InputError("--scene: scene " + std::to_string(scene_id) + " has no images");
+  if (im_ids.empty())
+    throw InputError("--scene: scene " + std::to_string(scene_id) + " has no images");
   const int im_id = options.im_id < 0 ? im_ids.front() : options.im_id;
   if (std::find(im_ids.begin(), im_ids.end(), im_id) == im_ids.end())
-    throw InputError("--im: no image " + std::to_string(im_id) + " in scene " + std::to_string(scene_id));
+    throw InputError("--im: no image " + std::to_string(im_id) + " in scene " +
+                     std::to_string(scene_id));
   const BopFrame frame = reader.ReadFrame(options.split, scene, im_id);
 
   // Depth: near = warm, far = cool, over the frame's own valid range.
@@ -35,7 +37,7 @@ int RunPreview(const PreviewOptions& options, std::ostream& out) {
   cv::minMaxLoc(frame.rgbd.depth_m, &min_m, &max_m, nullptr, nullptr, valid);
   cv::Mat depth_8u;
   frame.rgbd.depth_m.convertTo(depth_8u, CV_8U, -255.0 / std::max(max_m - min_m, 1e-6),
-                          255.0 * max_m / std::max(max_m - min_m, 1e-6));
+                               255.0 * max_m / std::max(max_m - min_m, 1e-6));
   cv::Mat depth_bgr;
   cv::applyColorMap(depth_8u, depth_bgr, cv::COLORMAP_JET);
   depth_bgr.setTo(cv::Scalar(0, 0, 0), ~valid);
@@ -51,7 +53,8 @@ int RunPreview(const PreviewOptions& options, std::ostream& out) {
   cv::hconcat(std::vector<cv::Mat>{frame.rgbd.color_bgr, depth_bgr, masks_bgr}, panel);
   std::vector<unsigned char> png;
   cv::imencode(".png", panel, png);
-  WriteFileAtomically(options.out_png, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
+  WriteFileAtomically(options.out_png,
+                      std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
   out << "wrote " << options.out_png.string() << ": scene " << scene_id << ", image " << im_id
       << ", " << frame.gt.size() << " objects, depth " << min_m << " .. " << max_m << " m\n";
   return 0;

@@ -29,8 +29,8 @@ using internal::Format;
 using internal::FramesOfObject;
 using internal::ObjectFrame;
 using internal::ReadScenes;
-using internal::SecondsSince;
 using internal::RecognizerInput;
+using internal::SecondsSince;
 using recognizer::FrameWords;
 using recognizer::ObjectModel;
 using recognizer::RecognizerOptions;
@@ -77,9 +77,9 @@ CompareModelsSummary RunCompareModels(const CompareModelsOptions& options, std::
     Pose world_from_model;  // the random rigid transform (ground truth)
     int predicted = -1;     // obj_id of the best-scoring model, -1 when none
     double best_score = 0, translation_error_m = 0, rotation_error_deg = 0, seconds = 0;
-    recognizer::CorrelationCost cost;     // summed over the models compared
-    int components = 0;                   // of the evaluation model
-    std::vector<double> densities;        // best mode density per model (0 = no mode)
+    recognizer::CorrelationCost cost;  // summed over the models compared
+    int components = 0;                // of the evaluation model
+    std::vector<double> densities;     // best mode density per model (0 = no mode)
   };
   std::vector<Trial> trials;
   for (int obj_id : reader.ObjectIds()) {
@@ -103,7 +103,8 @@ CompareModelsSummary RunCompareModels(const CompareModelsOptions& options, std::
       trials.push_back(std::move(trial));
     }
   }
-  if (trials.empty()) throw InputError(options.data_dir, "no object of the dataset has a trained model");
+  if (trials.empty())
+    throw InputError(options.data_dir, "no object of the dataset has a trained model");
 
   const int words = set.vocabulary.size();
   ProgressBar progress(std::int64_t(trials.size()), "models", options.quiet);
@@ -117,7 +118,8 @@ CompareModelsSummary RunCompareModels(const CompareModelsOptions& options, std::
       cv::Mat mask;
       if (frame.masks_visib.size() > std::size_t(ref.gt_index))
         mask = frame.masks_visib[std::size_t(ref.gt_index)];
-      const FrameWords view = recognizer::DescribeFrame(rgbd, set.vocabulary, recognizer_options, mask);
+      const FrameWords view =
+          recognizer::DescribeFrame(rgbd, set.vocabulary, recognizer_options, mask);
       const Pose& cam_from_model = frame.gt[std::size_t(ref.gt_index)].cam_from_model;
       evaluation.AddFrame(view, trial.world_from_model * cam_from_model.Inverse());
     }
@@ -211,11 +213,11 @@ CompareModelsSummary RunCompareModels(const CompareModelsOptions& options, std::
       << Format("%.2f", summary.median_rotation_error_deg) << " deg\n";
   out << "comparison of one evaluation model with " << models.size() << " models: median "
       << Format("%.1f", median(seconds) * 1e3) << " ms (evaluation models of "
-      << Format("%.0f", mean_components) << " components on average: "
-      << Format("%.0f", mean_pairs) << " component pairs of which " << Format("%.0f", mean_built)
-      << " could pass the pruning, " << Format("%.0f", mean_hypotheses)
-      << " hypotheses after pruning; mean " << Format("%.1f", mean_correlation_s * 1e3)
-      << " ms correlation, " << Format("%.1f", mean_modes_s * 1e3) << " ms mode finding)\n";
+      << Format("%.0f", mean_components) << " components on average: " << Format("%.0f", mean_pairs)
+      << " component pairs of which " << Format("%.0f", mean_built) << " could pass the pruning, "
+      << Format("%.0f", mean_hypotheses) << " hypotheses after pruning; mean "
+      << Format("%.1f", mean_correlation_s * 1e3) << " ms correlation, "
+      << Format("%.1f", mean_modes_s * 1e3) << " ms mode finding)\n";
 
   if (!options.out_json.empty()) {
     json trials_json = json::array();

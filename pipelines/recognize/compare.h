@@ -15,11 +15,11 @@ struct CompareModelsOptions {
   std::filesystem::path models_dir;  // trained on the first sequences
   std::filesystem::path data_dir;    // the second sequences (another seed, shifted start angle)
   std::string split = "train";
-  int every = 5;                     // one frame in this many builds the evaluation model
-  std::uint64_t seed = 0;            // the random rigid transforms
-  double max_translation_m = 0.5;    // their translation, uniform in [-max, max]^3
-  std::filesystem::path out_json;    // optional: the figures as JSON
-  int max_hypotheses = 0;            // kept after the correlation of each model, 0 = default
+  int every = 5;                   // one frame in this many builds the evaluation model
+  std::uint64_t seed = 0;          // the random rigid transforms
+  double max_translation_m = 0.5;  // their translation, uniform in [-max, max]^3
+  std::filesystem::path out_json;  // optional: the figures as JSON
+  int max_hypotheses = 0;          // kept after the correlation of each model, 0 = default
   int threads = 0;
   bool quiet = false;
   void Check() const;

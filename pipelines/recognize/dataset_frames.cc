@@ -26,8 +26,8 @@ std::string Format(const char* format, double value) {
   return text;
 }
 
-Pose CamFromWorldOrThrow(const BopReader& reader, const std::string& split, int scene_id,
-                         int im_id, const BopFrame& frame, const std::string& advice) {
+Pose CamFromWorldOrThrow(const BopReader& reader, const std::string& split, int scene_id, int im_id,
+                         const BopFrame& frame, const std::string& advice) {
   if (!frame.rgbd.cam_from_world)
     throw InputError(reader.SceneDir(split, scene_id) / "scene_camera.json",
                      "image " + std::to_string(im_id) +

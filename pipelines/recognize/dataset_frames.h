@@ -27,8 +27,8 @@ std::string Format(const char* format, double value);
 
 // The camera pose of an image, which a scene model needs; else an error naming the scene's
 // scene_camera.json (`advice` is appended to the reason).
-Pose CamFromWorldOrThrow(const BopReader& reader, const std::string& split, int scene_id,
-                         int im_id, const BopFrame& frame, const std::string& advice = "");
+Pose CamFromWorldOrThrow(const BopReader& reader, const std::string& split, int scene_id, int im_id,
+                         const BopFrame& frame, const std::string& advice = "");
 
 // A frame of one object in a dataset: where it is and which annotation is the object.
 struct ObjectFrame {

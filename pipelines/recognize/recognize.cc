@@ -17,8 +17,8 @@
 namespace posebench::pipelines {
 using internal::CamFromWorldOrThrow;
 using internal::Format;
-using internal::SecondsSince;
 using internal::RecognizerInput;
+using internal::SecondsSince;
 using recognizer::FrameWords;
 using recognizer::ObjectModel;
 using recognizer::RecognizerOptions;
@@ -27,7 +27,8 @@ void RecognizeOptions::Check() const {
   if (models_dir.empty()) throw InputError("--models: no models folder given");
   if (data_dir.empty()) throw InputError("--data: no dataset given");
   if (out_csv.empty()) throw InputError("--out: no results file given");
-  if (recognize_every < 0) throw InputError("--recognize-every: must be 0 (once per scene) or more");
+  if (recognize_every < 0)
+    throw InputError("--recognize-every: must be 0 (once per scene) or more");
   if (threads < 0) throw InputError("--threads: must be >= 0");
   if (max_hypotheses < 0) throw InputError("--max-hypotheses: must be >= 0 (0 = default)");
 }
@@ -150,8 +151,7 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
   }
   progress.Finish();
   WriteBopResults(options.out_csv, rows);
-  WriteStageTiming(StageTimingPathFor(options.out_csv),
-                                     stage_rows);
+  WriteStageTiming(StageTimingPathFor(options.out_csv), stage_rows);
   summary.seconds = SecondsSince(start);
   summary.mean_recognition_ms = recognitions ? 1e3 * recognition_seconds / recognitions : 0;
   if (log)

@@ -18,11 +18,11 @@ struct RecognizeOptions {
   // image of it (the scene model's best answer). N >= 1: online, after every N frames; each image
   // gets the latest detections (none before the first recognition).
   int recognize_every = 0;
-  bool single_frame = false;         // every frame its own scene (no camera poses needed)
-  std::vector<int> scene_ids;        // empty = all scenes of the split
-  std::vector<int> obj_ids;          // models to use (empty = every model of the folder)
-  double min_score = 1.0;            // report modes with density / alpha >= this (1 = alpha)
-  int max_hypotheses = 0;            // kept after the correlation of each model, 0 = default
+  bool single_frame = false;   // every frame its own scene (no camera poses needed)
+  std::vector<int> scene_ids;  // empty = all scenes of the split
+  std::vector<int> obj_ids;    // models to use (empty = every model of the folder)
+  double min_score = 1.0;      // report modes with density / alpha >= this (1 = alpha)
+  int max_hypotheses = 0;      // kept after the correlation of each model, 0 = default
   int threads = 0;
   bool quiet = false;
   void Check() const;

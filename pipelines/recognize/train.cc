@@ -26,8 +26,8 @@ using internal::Format;
 using internal::FramesOfObject;
 using internal::ObjectFrame;
 using internal::ReadScenes;
-using internal::SecondsSince;
 using internal::RecognizerInput;
+using internal::SecondsSince;
 using recognizer::CalibrationScene;
 using recognizer::FrameWords;
 using recognizer::ObjectModel;
@@ -105,7 +105,8 @@ TrainSummary RunTrain(const TrainOptions& options, std::ostream* log) {
       options.vocabulary.empty() ? DefaultVocabularyPath() : options.vocabulary;
   const recognizer::Vocabulary vocabulary = recognizer::Vocabulary::Load(vocabulary_path);
   if (vocabulary.descriptor_size() != recognizer::kSiftDescriptorSize)
-    throw InputError(vocabulary_path, "its words have " + std::to_string(vocabulary.descriptor_size()) +
+    throw InputError(vocabulary_path, "its words have " +
+                                          std::to_string(vocabulary.descriptor_size()) +
                                           " numbers, SIFT descriptors " +
                                           std::to_string(recognizer::kSiftDescriptorSize));
   RecognizerOptions recognizer_options;
@@ -172,11 +173,12 @@ TrainSummary RunTrain(const TrainOptions& options, std::ostream* log) {
         d.cam_from_model = frame.gt[std::size_t(ref.gt_index)].cam_from_model;
         if (options.use_noisy_poses) {
           const auto trajectory = perturbed.find(ref.scene_id);
-          if (trajectory == perturbed.end() || std::size_t(ref.im_id) >= trajectory->second.size() ||
-              !frame.rgbd.cam_from_world)
+          if (trajectory == perturbed.end() ||
+              std::size_t(ref.im_id) >= trajectory->second.size() || !frame.rgbd.cam_from_world)
             throw InputError(reader.root() / "posebench.json",
                              "--use-noisy-poses: no perturbed pose of scene " +
-                                 std::to_string(ref.scene_id) + " image " + std::to_string(ref.im_id));
+                                 std::to_string(ref.scene_id) + " image " +
+                                 std::to_string(ref.im_id));
           // The object is fixed in the world; only the camera trajectory is perturbed.
           const Pose world_from_model = frame.rgbd.cam_from_world->Inverse() * d.cam_from_model;
           d.cam_from_model = trajectory->second[std::size_t(ref.im_id)] * world_from_model;
@@ -265,13 +267,18 @@ TrainSummary RunTrain(const TrainOptions& options, std::ostream* log) {
   }
   WriteFileAtomically(options.out_dir / "models.json", manifest.dump(2) + "\n");
   if (log)
-    *log << "keypoints per training frame: " << Format("%.1f", double(summary.detected) / std::max(1, summary.frames))
-         << " SIFT in the mask, dropped " << Format("%.1f", double(summary.dropped_no_depth) / std::max(1, summary.frames))
-         << " without depth, " << Format("%.1f", double(summary.dropped_grazing) / std::max(1, summary.frames))
-         << " grazing, " << Format("%.1f", double(summary.dropped_edge) / std::max(1, summary.frames))
-         << " on depth edges, " << Format("%.1f", double(summary.ambiguous) / std::max(1, summary.frames))
-         << " ambiguous words; " << Format("%.1f", double(summary.votes) / std::max(1, summary.frames))
-         << " votes\n";
+    *log << "keypoints per training frame: "
+         << Format("%.1f", double(summary.detected) / std::max(1, summary.frames))
+         << " SIFT in the mask, dropped "
+         << Format("%.1f", double(summary.dropped_no_depth) / std::max(1, summary.frames))
+         << " without depth, "
+         << Format("%.1f", double(summary.dropped_grazing) / std::max(1, summary.frames))
+         << " grazing, "
+         << Format("%.1f", double(summary.dropped_edge) / std::max(1, summary.frames))
+         << " on depth edges, "
+         << Format("%.1f", double(summary.ambiguous) / std::max(1, summary.frames))
+         << " ambiguous words; "
+         << Format("%.1f", double(summary.votes) / std::max(1, summary.frames)) << " votes\n";
   if (log)
     *log << "trained " << summary.objects << " " << options.method << " models from "
          << summary.frames << " frames in " << Format("%.1f", summary.seconds) << " s ("

@@ -20,13 +20,13 @@ struct TrainOptions {
   bool use_noisy_poses = false;      // camera poses from posebench.json's perturbed trajectory
   double word_ratio = 0.8;           // a keypoint votes when its nearest word is d1 <= ratio * d2
   double sift_contrast_threshold = 0.04;  // SIFT's contrast threshold (OpenCV default 0.04)
-  double min_votes = 1;              // components of fewer votes are dropped from the models
-  int calibration_every = 9;         // one frame in this many is held out to calibrate alpha
-  int calibration_views = 4;         // held-out frames (consecutive) per calibration scene
-  std::vector<int> obj_ids;          // objects to train (empty = all of models_info.json)
-  int threads = 0;                   // 0 = one per core; never changes the output
-  bool overwrite = false;            // allow a non-empty out_dir
-  bool quiet = false;                // no progress bar
+  double min_votes = 1;                   // components of fewer votes are dropped from the models
+  int calibration_every = 9;              // one frame in this many is held out to calibrate alpha
+  int calibration_views = 4;              // held-out frames (consecutive) per calibration scene
+  std::vector<int> obj_ids;               // objects to train (empty = all of models_info.json)
+  int threads = 0;                        // 0 = one per core; never changes the output
+  bool overwrite = false;                 // allow a non-empty out_dir
+  bool quiet = false;                     // no progress bar
   void Check() const;
 };
 struct TrainSummary {
@@ -35,7 +35,7 @@ struct TrainSummary {
   // lift, the ambiguous word assignments, and the votes that remain.
   long long detected = 0, dropped_no_depth = 0, dropped_grazing = 0, dropped_edge = 0;
   long long ambiguous = 0, votes = 0;
-  double seconds = 0;       // wall time of reading, features and integration (not calibration)
+  double seconds = 0;  // wall time of reading, features and integration (not calibration)
   double calibration_seconds = 0;
   double FramesPerSecond() const { return seconds > 0 ? frames / seconds : 0; }
 };

@@ -37,8 +37,8 @@ class DescriptorSample {
 
   void Add(int image_index, const cv::Mat& descriptors) {
     for (int r = 0; r < descriptors.rows; ++r) {
-      const std::uint64_t key = DeriveSeed(seed_, static_cast<std::uint64_t>(image_index),
-                                           static_cast<std::uint64_t>(r));
+      const std::uint64_t key =
+          DeriveSeed(seed_, static_cast<std::uint64_t>(image_index), static_cast<std::uint64_t>(r));
       int slot;
       if (static_cast<int>(heap_.size()) < rows_.rows) {
         slot = static_cast<int>(heap_.size());
@@ -105,8 +105,9 @@ std::vector<std::filesystem::path> CollectImages(const std::vector<std::filesyst
   std::sort(images.begin(), images.end());
   images.erase(std::unique(images.begin(), images.end()), images.end());
   if (images.empty()) {
-    throw InputError(dirs.front(), "no .png or .jpg images" +
-                                       std::string(dirs.size() > 1 ? " in any --images folder" : ""));
+    throw InputError(
+        dirs.front(),
+        "no .png or .jpg images" + std::string(dirs.size() > 1 ? " in any --images folder" : ""));
   }
   return images;
 }

@@ -14,12 +14,13 @@
 namespace posebench::pipelines {
 
 struct VocabOptions {
-  std::vector<std::filesystem::path> image_dirs;  // --images: folders searched recursively for .png/.jpg/.jpeg
-  int words = 200;                                // --words: vocabulary size (k of k-means), >= 2
-  int max_descriptors = 100000;                   // --max-descriptors: descriptors clustered, a seeded random subset
-  std::uint64_t seed = 0;                         // --seed: subsampling and k-means++ initialisation
-  std::filesystem::path out;                      // --out: the vocabulary file to write
-  bool overwrite = false;                         // --overwrite: replace an existing out file
+  std::vector<std::filesystem::path>
+      image_dirs;                // --images: folders searched recursively for .png/.jpg/.jpeg
+  int words = 200;               // --words: vocabulary size (k of k-means), >= 2
+  int max_descriptors = 100000;  // --max-descriptors: descriptors clustered, a seeded random subset
+  std::uint64_t seed = 0;        // --seed: subsampling and k-means++ initialisation
+  std::filesystem::path out;     // --out: the vocabulary file to write
+  bool overwrite = false;        // --overwrite: replace an existing out file
   // Throws InputError naming the flag (or the path) when a value is impossible.
   void Check() const;
 };

@@ -14,8 +14,8 @@
 
 #include "core/atomic_file.h"
 #include "core/bop/bop_dataset.h"
-#include "core/error.h"
 #include "core/bop/results_csv.h"
+#include "core/error.h"
 #include "pipelines/datagen/scene_generator.h"
 #include "pipelines/datagen/turntable.h"
 #include "pipelines/recognize/dataset_frames.h"
@@ -150,9 +150,11 @@ class StageRunner {
     if (fs::exists(state.dir, ec)) fs::rename(state.dir, old, ec);
     if (ec) throw InputError(state.dir, "cannot move the previous stage aside: " + ec.message());
     fs::rename(tmp, state.dir, ec);
-    if (ec) throw InputError(state.dir, "cannot move the finished stage into place: " + ec.message());
+    if (ec)
+      throw InputError(state.dir, "cannot move the finished stage into place: " + ec.message());
     fs::remove_all(old, ec);
-    result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    result.seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     char line[64];
     std::snprintf(line, sizeof(line), "%.1f s", result.seconds);
     out_ << "[" << name << "] done in " << line << "\n";
@@ -181,9 +183,7 @@ json MeshFingerprints(const Suite& suite) {
 }
 
 json Nullable(double value) { return std::isfinite(value) ? json(value) : json(nullptr); }
-double FromNullable(const json& value) {
-  return value.is_number() ? value.get<double>() : kNaN;
-}
+double FromNullable(const json& value) { return value.is_number() ? value.get<double>() : kNaN; }
 
 // The figures the gate needs are saved beside each stage's outputs, so a reused stage still
 // gives them without rerunning (or re-parsing another command's report format).
@@ -250,8 +250,8 @@ json ReadSavedJson(const fs::path& path) {
   try {
     return json::parse(ReadFileContents(path));
   } catch (const json::exception& e) {
-    throw InputError(path, std::string("unreadable (delete the work folder or use --force): ") +
-                               e.what());
+    throw InputError(
+        path, std::string("unreadable (delete the work folder or use --force): ") + e.what());
   }
 }
 
@@ -281,8 +281,9 @@ void PrintGate(const RunSuiteSummary& summary, std::ostream& out) {
     if (text.size() < n) text.append(n - text.size(), ' ');
     return text;
   };
-  out << "\n" << pad("figure", width) << " | " << pad("value", 10) << " | "
-      << pad("threshold", 12) << " | result\n";
+  out << "\n"
+      << pad("figure", width) << " | " << pad("value", 10) << " | " << pad("threshold", 12)
+      << " | result\n";
   out << std::string(width, '-') << "-|-" << std::string(10, '-') << "-|-" << std::string(12, '-')
       << "-|-------\n";
   for (const GateCheck& check : summary.checks) {
@@ -295,11 +296,11 @@ void PrintGate(const RunSuiteSummary& summary, std::ostream& out) {
     out << pad(spec->figure, width) << " | "
         << pad(FormatValue(Figure(spec->key, summary.evaluation, summary.comparison)), 10) << " | "
         << pad("-", 12) << " |\n";
-  const int failed = static_cast<int>(std::count_if(
-      summary.checks.begin(), summary.checks.end(), [](const GateCheck& c) { return !c.passed; }));
-  out << "\n" << (summary.all_passed ? "PASSED" : "FAILED") << ": "
-      << summary.checks.size() - failed << " of " << summary.checks.size()
-      << " thresholds met\n";
+  const int failed = static_cast<int>(std::count_if(summary.checks.begin(), summary.checks.end(),
+                                                    [](const GateCheck& c) { return !c.passed; }));
+  out << "\n"
+      << (summary.all_passed ? "PASSED" : "FAILED") << ": " << summary.checks.size() - failed
+      << " of " << summary.checks.size() << " thresholds met\n";
   if (!summary.report_html.empty()) out << "report: " << summary.report_html.string() << "\n";
 }
 
@@ -415,37 +416,38 @@ RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
       });
 
   const json recognizer_section = suite.raw.value("recognizer", json::object());
-  const StageState models = runner.Run(
-      "models",
-      {{"method", suite.recognizer.method},
-       {"word_ratio", suite.recognizer.word_ratio},
-       {"sift_contrast_threshold", suite.recognizer.sift_contrast},
-       {"min_votes", suite.recognizer.min_votes},
-       {"calibration_every", suite.recognizer.calibration_every},
-       {"vocabulary", DefaultVocabularyPath().string()},
-       {"vocabulary_content", HashText(ReadFileContents(DefaultVocabularyPath()))},
-       {"suite_section", recognizer_section}},
-      {&train_data}, {"models.json"}, [&](const fs::path& tmp) {
-        TrainOptions train;
-        train.data_dir = train_data.dir;
-        train.out_dir = tmp;
-        train.method = suite.recognizer.method;
-        train.word_ratio = suite.recognizer.word_ratio;
-        train.sift_contrast_threshold = suite.recognizer.sift_contrast;
-        train.min_votes = suite.recognizer.min_votes;
-        train.calibration_every = suite.recognizer.calibration_every;
-        train.threads = options.threads;
-        train.quiet = options.quiet;
-        RunTrain(train, log_ptr);
-      });
+  const StageState models =
+      runner.Run("models",
+                 {{"method", suite.recognizer.method},
+                  {"word_ratio", suite.recognizer.word_ratio},
+                  {"sift_contrast_threshold", suite.recognizer.sift_contrast},
+                  {"min_votes", suite.recognizer.min_votes},
+                  {"calibration_every", suite.recognizer.calibration_every},
+                  {"vocabulary", DefaultVocabularyPath().string()},
+                  {"vocabulary_content", HashText(ReadFileContents(DefaultVocabularyPath()))},
+                  {"suite_section", recognizer_section}},
+                 {&train_data}, {"models.json"}, [&](const fs::path& tmp) {
+                   TrainOptions train;
+                   train.data_dir = train_data.dir;
+                   train.out_dir = tmp;
+                   train.method = suite.recognizer.method;
+                   train.word_ratio = suite.recognizer.word_ratio;
+                   train.sift_contrast_threshold = suite.recognizer.sift_contrast;
+                   train.min_votes = suite.recognizer.min_votes;
+                   train.calibration_every = suite.recognizer.calibration_every;
+                   train.threads = options.threads;
+                   train.quiet = options.quiet;
+                   RunTrain(train, log_ptr);
+                 });
 
   if (suite.compare) {
     const CompareSection& c = *suite.compare;
-    const StageState compare_data = runner.Run(
-        "compare_data", turntable_inputs(c.turntable_seed, c.start_angle_deg), {},
-        {"posebench.json"}, [&](const fs::path& tmp) {
-          pipelines::RunTurntable(turntable_options(tmp, c.turntable_seed, c.start_angle_deg), log_ptr);
-        });
+    const StageState compare_data =
+        runner.Run("compare_data", turntable_inputs(c.turntable_seed, c.start_angle_deg), {},
+                   {"posebench.json"}, [&](const fs::path& tmp) {
+                     pipelines::RunTurntable(
+                         turntable_options(tmp, c.turntable_seed, c.start_angle_deg), log_ptr);
+                   });
     const StageState compare = runner.Run(
         "compare",
         {{"every", c.every},
@@ -477,44 +479,43 @@ RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
     std::error_code read_ec;
     if (!fs::is_regular_file(scene_file, read_ec) || ReadFileContents(scene_file) != scene_text)
       WriteFileAtomically(scene_file, scene_text);
-    const StageState test_data = runner.Run(
-        "test_data",
-        {{"scene", suite.derived_scene},
-         {"meshes", meshes},
-         {"scenes", t.scenes},
-         {"seed", t.seed ? json(*t.seed) : json(nullptr)}},
-        {}, {"posebench.json"}, [&](const fs::path& tmp) {
-          pipelines::SceneGenerationOptions scene;
-          scene.config_path = scene_file;
-          scene.out_dir = tmp;
-          scene.scenes = t.scenes;
-          scene.seed = t.seed;
-          scene.quiet = options.quiet;
-          scene.threads = options.threads;
-          pipelines::GenerateScenes(scene, log_ptr);
-        });
-    const StageState results = runner.Run(
-        "results",
-        {{"recognize_every", t.recognize_every},
-         {"single_frame", t.single_frame},
-         {"min_score", t.min_score},
-         {"debug_oracle", suite.debug_oracle}},
-        {&models, &test_data}, {"results.csv"}, [&](const fs::path& tmp) {
-          if (suite.debug_oracle) {
-            WriteOracleResults(test_data.dir, tmp / "results.csv");
-            return;
-          }
-          RecognizeOptions recognize;
-          recognize.models_dir = models.dir;
-          recognize.data_dir = test_data.dir;
-          recognize.out_csv = tmp / "results.csv";
-          recognize.recognize_every = t.recognize_every;
-          recognize.single_frame = t.single_frame;
-          recognize.min_score = t.min_score;
-          recognize.threads = options.threads;
-          recognize.quiet = options.quiet;
-          RunRecognize(recognize, log_ptr);
-        });
+    const StageState test_data = runner.Run("test_data",
+                                            {{"scene", suite.derived_scene},
+                                             {"meshes", meshes},
+                                             {"scenes", t.scenes},
+                                             {"seed", t.seed ? json(*t.seed) : json(nullptr)}},
+                                            {}, {"posebench.json"}, [&](const fs::path& tmp) {
+                                              pipelines::SceneGenerationOptions scene;
+                                              scene.config_path = scene_file;
+                                              scene.out_dir = tmp;
+                                              scene.scenes = t.scenes;
+                                              scene.seed = t.seed;
+                                              scene.quiet = options.quiet;
+                                              scene.threads = options.threads;
+                                              pipelines::GenerateScenes(scene, log_ptr);
+                                            });
+    const StageState results =
+        runner.Run("results",
+                   {{"recognize_every", t.recognize_every},
+                    {"single_frame", t.single_frame},
+                    {"min_score", t.min_score},
+                    {"debug_oracle", suite.debug_oracle}},
+                   {&models, &test_data}, {"results.csv"}, [&](const fs::path& tmp) {
+                     if (suite.debug_oracle) {
+                       WriteOracleResults(test_data.dir, tmp / "results.csv");
+                       return;
+                     }
+                     RecognizeOptions recognize;
+                     recognize.models_dir = models.dir;
+                     recognize.data_dir = test_data.dir;
+                     recognize.out_csv = tmp / "results.csv";
+                     recognize.recognize_every = t.recognize_every;
+                     recognize.single_frame = t.single_frame;
+                     recognize.min_score = t.min_score;
+                     recognize.threads = options.threads;
+                     recognize.quiet = options.quiet;
+                     RunRecognize(recognize, log_ptr);
+                   });
     const StageState report = runner.Run(
         "report",
         {{"vsd", t.vsd}, {"overlays", t.overlays}, {"debug_offset_m", suite.debug_offset_m}},
@@ -523,13 +524,11 @@ RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
           if (suite.debug_offset_m != 0) {
             // Test hook: a deliberately broken recognizer, every pose moved along the camera's
             // x axis, to show that the gate catches it.
-            std::vector<BopResult> rows =
-                ReadBopResults(results_csv);
+            std::vector<BopResult> rows = ReadBopResults(results_csv);
             for (BopResult& row : rows) {
-              row.cam_from_model =
-                  Pose(row.cam_from_model.rotation(),
-                       row.cam_from_model.translation() +
-                           Eigen::Vector3d(suite.debug_offset_m, 0, 0));
+              row.cam_from_model = Pose(
+                  row.cam_from_model.rotation(),
+                  row.cam_from_model.translation() + Eigen::Vector3d(suite.debug_offset_m, 0, 0));
             }
             results_csv = tmp / "results_debug_offset.csv";
             WriteBopResults(results_csv, rows);
@@ -572,8 +571,7 @@ RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
     summary.all_passed = summary.all_passed && check.passed;
     summary.checks.push_back(check);
   }
-  summary.seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   PrintGate(summary, out);
   char line[64];
   std::snprintf(line, sizeof(line), "%.1f s", summary.seconds);

@@ -28,30 +28,30 @@ struct RunSuiteOptions {
 
 // One threshold of the suite against its figure.
 struct GateCheck {
-  std::string threshold;  // the suite's key, e.g. "min_recall_adds_0.1"
-  std::string figure;     // what it bounds, e.g. "recall ADD(-S) < 0.1 d"
-  double value = 0;       // the figure (NaN when it could not be computed: that fails)
-  double limit = 0;       // the threshold
+  std::string threshold;   // the suite's key, e.g. "min_recall_adds_0.1"
+  std::string figure;      // what it bounds, e.g. "recall ADD(-S) < 0.1 d"
+  double value = 0;        // the figure (NaN when it could not be computed: that fails)
+  double limit = 0;        // the threshold
   bool is_minimum = true;  // pass when value >= limit (else value <= limit)
   bool passed = false;
 };
 
 struct SuiteStageResult {
-  std::string name;             // train_data, models, compare_data, compare, test_data, ...
-  bool reused = false;          // true when the stamp matched and nothing was redone
-  double seconds = 0;           // wall time of this run's work on the stage (0 when reused)
-  std::filesystem::path dir;    // the stage's folder in the work folder
+  std::string name;           // train_data, models, compare_data, compare, test_data, ...
+  bool reused = false;        // true when the stamp matched and nothing was redone
+  double seconds = 0;         // wall time of this run's work on the stage (0 when reused)
+  std::filesystem::path dir;  // the stage's folder in the work folder
 };
 
 struct RunSuiteSummary {
   std::filesystem::path work_dir;
-  std::vector<SuiteStageResult> stages;  // in the order they ran
-  std::vector<GateCheck> checks;         // one per threshold, in the order of SUITES.md
-  bool all_passed = false;               // every check passed (the gate)
-  std::optional<EvaluateSummary> evaluation;      // with a "test" section
+  std::vector<SuiteStageResult> stages;            // in the order they ran
+  std::vector<GateCheck> checks;                   // one per threshold, in the order of SUITES.md
+  bool all_passed = false;                         // every check passed (the gate)
+  std::optional<EvaluateSummary> evaluation;       // with a "test" section
   std::optional<CompareModelsSummary> comparison;  // with a "compare" section
-  std::filesystem::path report_html;    // report/report.html, empty without a "test" section
-  double seconds = 0;                   // wall time of the whole run
+  std::filesystem::path report_html;  // report/report.html, empty without a "test" section
+  double seconds = 0;                 // wall time of the whole run
 
   // The stage of that name, or nullptr.
   const SuiteStageResult* Stage(const std::string& name) const;

@@ -99,7 +99,8 @@ json DeriveSceneFile(Suite& suite, const JsonField& objects_field_or_test, bool 
   }
   for (std::size_t j = 0; j < config.objects.size(); ++j) {
     if (!used.count(j))
-      notes << "note: " << scene_path.string() << " objects[" << j << "] (" << config.objects[j].name
+      notes << "note: " << scene_path.string() << " objects[" << j << "] ("
+            << config.objects[j].name
             << ") is not a suite object and is left out of the test scenes\n";
   }
   scene["objects"] = objects;
@@ -133,8 +134,8 @@ Suite LoadSuite(const fs::path& path, std::ostream& notes) {
     for (std::size_t k = 0; k < objects.ArraySize(); ++k) {
       const JsonField item = objects.At(k);
       const std::string name = item.String();
-      const fs::path mesh = LooksLikePath(name) ? suite_dir / name
-                                                : sim::DefaultObjectsDir() / (name + ".glb");
+      const fs::path mesh =
+          LooksLikePath(name) ? suite_dir / name : sim::DefaultObjectsDir() / (name + ".glb");
       std::error_code ec;
       if (!fs::is_regular_file(mesh, ec)) {
         item.Fail(LooksLikePath(name)
@@ -151,8 +152,8 @@ Suite LoadSuite(const fs::path& path, std::ostream& notes) {
 
   if (root.Has("turntable")) {
     const JsonField t = root.Get("turntable");
-    t.CheckKeys({"elevations_deg", "placements", "frames_per_rev", "distance_m", "seed",
-                 "sensor", "background"});
+    t.CheckKeys({"elevations_deg", "placements", "frames_per_rev", "distance_m", "seed", "sensor",
+                 "background"});
     if (t.Has("placements")) {
       const JsonField p = t.Get("placements");
       if (p.ArraySize() == 0) p.Fail("must list at least one placement");
@@ -196,7 +197,8 @@ Suite LoadSuite(const fs::path& path, std::ostream& notes) {
     suite.recognizer.word_ratio = r.NumberOr("word_ratio", suite.recognizer.word_ratio);
     if (suite.recognizer.word_ratio <= 0 || suite.recognizer.word_ratio > 1)
       r.Get("word_ratio").Fail("must be in (0, 1]");
-    if (r.Has("sift_contrast")) suite.recognizer.sift_contrast = PositiveNumber(r.Get("sift_contrast"));
+    if (r.Has("sift_contrast"))
+      suite.recognizer.sift_contrast = PositiveNumber(r.Get("sift_contrast"));
     if (r.Has("min_votes")) suite.recognizer.min_votes = PositiveNumber(r.Get("min_votes"));
     if (r.Has("calibration_every"))
       suite.recognizer.calibration_every = PositiveInt(r.Get("calibration_every"), 1000);
@@ -239,10 +241,9 @@ Suite LoadSuite(const fs::path& path, std::ostream& notes) {
     if (c.Has("seed")) compare.seed = Seed(c.Get("seed"));
     // By default the second sequences differ in noise and see the views halfway between the
     // first ones, as the seed 000 protocol asks (no evaluation view is a training view).
-    compare.turntable_seed = c.Has("turntable_seed") ? Seed(c.Get("turntable_seed"))
-                                                     : suite.turntable.seed + 1;
-    compare.start_angle_deg =
-        c.NumberOr("start_angle_deg", 180.0 / suite.turntable.frames_per_rev);
+    compare.turntable_seed =
+        c.Has("turntable_seed") ? Seed(c.Get("turntable_seed")) : suite.turntable.seed + 1;
+    compare.start_angle_deg = c.NumberOr("start_angle_deg", 180.0 / suite.turntable.frames_per_rev);
     if (c.Has("max_translation_m"))
       compare.max_translation_m = PositiveNumber(c.Get("max_translation_m"));
     suite.compare = compare;
@@ -269,7 +270,8 @@ Suite LoadSuite(const fs::path& path, std::ostream& notes) {
     (void)value;
     if (!spec) {
       std::string known;
-      for (const ThresholdSpec& s : kThresholds) known += (known.empty() ? "" : ", ") + std::string(s.key);
+      for (const ThresholdSpec& s : kThresholds)
+        known += (known.empty() ? "" : ", ") + std::string(s.key);
       field.Fail("unknown threshold (known: " + known + ")");
     }
     const double limit = field.Number();

@@ -44,9 +44,9 @@ struct TestSection {
 
 struct CompareSection {
   int every = 5;
-  std::uint64_t seed = 0;             // the random rigid transforms
-  std::uint64_t turntable_seed = 0;   // the second sequences' noise and textures
-  double start_angle_deg = 0;         // their first turntable angle
+  std::uint64_t seed = 0;            // the random rigid transforms
+  std::uint64_t turntable_seed = 0;  // the second sequences' noise and textures
+  double start_angle_deg = 0;        // their first turntable angle
   double max_translation_m = 0.5;
 };
 

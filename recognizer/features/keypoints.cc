@@ -16,7 +16,6 @@
 namespace posebench::recognizer {
 namespace {
 
-
 void CheckOddWindow(int width_px, const char* field) {
   if (width_px < 1 || width_px % 2 == 0 || width_px > 101) {
     throw InputError(std::string(field),
@@ -248,8 +247,8 @@ Keypoint6D MakeKeypoint(const LocalSurface& surface, const CameraIntrinsics& int
   const Eigen::Matrix3d position_in_cam =
       jacobian * sensor_variance.asDiagonal() * jacobian.transpose();
   Eigen::Matrix3d position_in_keypoint = rotation.transpose() * position_in_cam * rotation;
-  position_in_keypoint.diagonal().array() += options.min_position_sigma_m *
-                                             options.min_position_sigma_m;
+  position_in_keypoint.diagonal().array() +=
+      options.min_position_sigma_m * options.min_position_sigma_m;
 
   // Rotation about x tilts the normal along y and is constrained by the spread along y (and
   // vice versa): var = sigma_n^2 / (N * spread), sigma_n the noise along the normal.
@@ -285,8 +284,7 @@ FrameFeatures ExtractFeatures(const RgbdFrame& frame, const KeypointOptions& opt
   if (frame.depth_m.cols != width || frame.depth_m.rows != height) {
     throw InputError("depth_m", "image size disagrees with the intrinsics (" + size + ")");
   }
-  if (!mask.empty() &&
-      (mask.type() != CV_8UC1 || mask.cols != width || mask.rows != height)) {
+  if (!mask.empty() && (mask.type() != CV_8UC1 || mask.cols != width || mask.rows != height)) {
     throw InputError("mask", "must be CV_8U and " + size);
   }
 
@@ -322,14 +320,21 @@ FrameFeatures ExtractFeatures(const RgbdFrame& frame, const KeypointOptions& opt
   std::vector<int> kept_rows;
   for (std::size_t i = 0; i < sift.size(); ++i) {
     SurfaceStatus status;
-    const std::optional<LocalSurface> surface = EstimateLocalSurface(
-        frame.depth_m, frame.intrinsics, Eigen::Vector2d(sift[i].pt.x, sift[i].pt.y), options,
-        &status);
+    const std::optional<LocalSurface> surface =
+        EstimateLocalSurface(frame.depth_m, frame.intrinsics,
+                             Eigen::Vector2d(sift[i].pt.x, sift[i].pt.y), options, &status);
     switch (status) {
-      case SurfaceStatus::kNoDepth: ++features.dropped_no_depth; continue;
-      case SurfaceStatus::kGrazing: ++features.dropped_grazing; continue;
-      case SurfaceStatus::kEdge: ++features.dropped_edge; continue;
-      case SurfaceStatus::kOk: break;
+      case SurfaceStatus::kNoDepth:
+        ++features.dropped_no_depth;
+        continue;
+      case SurfaceStatus::kGrazing:
+        ++features.dropped_grazing;
+        continue;
+      case SurfaceStatus::kEdge:
+        ++features.dropped_edge;
+        continue;
+      case SurfaceStatus::kOk:
+        break;
     }
     features.keypoints.push_back(MakeKeypoint(*surface, frame.intrinsics, sift[i], options));
     kept_rows.push_back(static_cast<int>(i));

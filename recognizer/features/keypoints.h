@@ -18,8 +18,8 @@ namespace posebench::recognizer {
 inline constexpr int kSiftDescriptorSize = 128;
 
 // A 6-DoF keypoint (seed 000 sec. 2; algorithms.md E): origin at the surface point lifted from
-// depth; z = the surface normal pointing toward the camera; x = the SIFT orientation lifted onto the
-// tangent plane (perspective-correct, E.4); y = z x x.
+// depth; z = the surface normal pointing toward the camera; x = the SIFT orientation lifted onto
+// the tangent plane (perspective-correct, E.4); y = z x x.
 struct Keypoint6D {
   Pose cam_from_keypoint;
   // RIGHT (body) perturbation eta = [d_position; d_rotation] in the keypoint frame
@@ -34,33 +34,37 @@ struct Keypoint6D {
   Matrix6d covariance_in_keypoint = Matrix6d::Identity();
   Eigen::Vector2d pixel = Eigen::Vector2d::Zero();  // SIFT location, pixels (OpenCV convention)
   double size_px = 0;                               // SIFT diameter, pixels
-  double angle_deg = 0;    // SIFT angle, [0, 360), clockwise on screen: direction (cos a, sin a)
-  double response = 0;     // SIFT response (contrast)
+  double angle_deg = 0;  // SIFT angle, [0, 360), clockwise on screen: direction (cos a, sin a)
+  double response = 0;   // SIFT response (contrast)
 };
 
 struct KeypointOptions {
   // SIFT (OpenCV's cv::SIFT defaults).
-  int sift_features = 0;                   // keep the N strongest keypoints; 0 = all
-  int sift_octave_layers = 3;              // layers per octave
-  double sift_contrast_threshold = 0.04;   // DoG contrast threshold (OpenCV divides by layers)
-  double sift_edge_threshold = 10;         // principal curvature ratio limit
-  double sift_sigma = 1.6;                 // Gaussian sigma of octave 0, pixels
+  int sift_features = 0;                  // keep the N strongest keypoints; 0 = all
+  int sift_octave_layers = 3;             // layers per octave
+  double sift_contrast_threshold = 0.04;  // DoG contrast threshold (OpenCV divides by layers)
+  double sift_edge_threshold = 10;        // principal curvature ratio limit
+  double sift_sigma = 1.6;                // Gaussian sigma of octave 0, pixels
   // Lifting to 3-D.
-  double min_depth_m = 0.4;                // keypoints nearer than this are dropped (no depth)
-  double max_depth_m = 4.5;                // keypoints farther than this are dropped (no depth)
-  int depth_window_px = 5;                 // width (odd) of the median-depth window
-  double max_incidence_deg = 75;           // drop keypoints on grazing surfaces (angle between normal and viewing ray)
+  double min_depth_m = 0.4;  // keypoints nearer than this are dropped (no depth)
+  double max_depth_m = 4.5;  // keypoints farther than this are dropped (no depth)
+  int depth_window_px = 5;   // width (odd) of the median-depth window
+  double max_incidence_deg =
+      75;  // drop keypoints on grazing surfaces (angle between normal and viewing ray)
   // Drop keypoints on depth edges: two consecutive valid pixels (along a row or column) of the
   // normal window whose depths differ by more than this per pixel of gap, in meters at 1 m depth,
   // scaled by z^2 (the Kinect's noise and quantisation grow as z^2). 0.03 still passes planes up
   // to ~86 deg incidence at 1 m.
   double max_depth_step_m = 0.03;
-  int normal_window_px = 15;               // width (odd) of the plane-fit window (normal, position), pixels; chosen by measurement (keypoints_test NormalAccuracy)
-  double min_valid_fraction = 0.5;         // drop keypoints whose normal window has less depth than this fraction (no depth)
+  int normal_window_px = 15;  // width (odd) of the plane-fit window (normal, position), pixels;
+                              // chosen by measurement (keypoints_test NormalAccuracy)
+  double min_valid_fraction =
+      0.5;  // drop keypoints whose normal window has less depth than this fraction (no depth)
   // Uncertainty.
-  double angle_sigma_deg = 5;              // SIFT orientation sigma, degrees (36-bin histogram, interpolated)
-  double min_normal_sigma_deg = 1;         // floor of the normal-tilt sigma, degrees (model error of the plane fit)
-  double min_position_sigma_m = 0.0005;    // floor of every position sigma, meters
+  double angle_sigma_deg = 5;  // SIFT orientation sigma, degrees (36-bin histogram, interpolated)
+  double min_normal_sigma_deg =
+      1;  // floor of the normal-tilt sigma, degrees (model error of the plane fit)
+  double min_position_sigma_m = 0.0005;  // floor of every position sigma, meters
   // Throws InputError naming the field when a value is impossible.
   void Check() const;
 };
@@ -86,12 +90,12 @@ cv::Mat ExtractSiftDescriptors(const cv::Mat& color_bgr, const KeypointOptions& 
 
 // The local surface at a pixel: a plane fitted (PCA) to the 3-D points of the normal window.
 struct LocalSurface {
-  Eigen::Vector3d point_in_cam;   // the viewing ray of the pixel intersected with the fitted plane
-  Eigen::Vector3d normal_in_cam;  // unit, facing the camera (normal . point < 0)
-  Eigen::Matrix3d scatter_in_cam; // covariance of the window's points about their centroid, m^2
-  double median_depth_m = 0;      // median of the valid depths in the depth window
-  double incidence_rad = 0;       // angle between the normal and the reversed viewing ray
-  int points = 0;                 // valid points in the window
+  Eigen::Vector3d point_in_cam;    // the viewing ray of the pixel intersected with the fitted plane
+  Eigen::Vector3d normal_in_cam;   // unit, facing the camera (normal . point < 0)
+  Eigen::Matrix3d scatter_in_cam;  // covariance of the window's points about their centroid, m^2
+  double median_depth_m = 0;       // median of the valid depths in the depth window
+  double incidence_rad = 0;        // angle between the normal and the reversed viewing ray
+  int points = 0;                  // valid points in the window
 };
 enum class SurfaceStatus { kOk, kNoDepth, kGrazing, kEdge };
 // Estimates the surface at a (sub)pixel from depth_m (CV_32F). Sets *status; returns the surface

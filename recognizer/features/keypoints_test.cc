@@ -6,8 +6,8 @@
 #include <cstdio>
 #include <numbers>
 
-#include <Eigen/Eigenvalues>
 #include <gtest/gtest.h>
+#include <Eigen/Eigenvalues>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -130,18 +130,18 @@ TEST(KeypointsTest, TiltedPlaneGivesFramesOnThePlane) {
     const Eigen::Vector2d sift_direction(std::cos(keypoint.angle_deg * kDeg),
                                          std::sin(keypoint.angle_deg * kDeg));
     max_direction_deg = std::max(
-        max_direction_deg,
-        AngleDeg(Eigen::Vector3d(step.x(), step.y(), 0),
-                 Eigen::Vector3d(sift_direction.x(), sift_direction.y(), 0)));
+        max_direction_deg, AngleDeg(Eigen::Vector3d(step.x(), step.y(), 0),
+                                    Eigen::Vector3d(sift_direction.x(), sift_direction.y(), 0)));
     // The covariance is symmetric positive definite.
     const Matrix6d& c = keypoint.covariance_in_keypoint;
     EXPECT_LT((c - c.transpose()).norm(), 1e-15);
     EXPECT_GT(Eigen::SelfAdjointEigenSolver<Matrix6d>(c).eigenvalues().minCoeff(), 0.0);
   }
-  std::printf("tilted plane: %zu keypoints of %d; max distance to plane %.3g mm, max normal "
-              "error %.3g deg, max direction error %.3g deg\n",
-              features.keypoints.size(), features.detected, max_distance_m * 1e3, max_normal_deg,
-              max_direction_deg);
+  std::printf(
+      "tilted plane: %zu keypoints of %d; max distance to plane %.3g mm, max normal "
+      "error %.3g deg, max direction error %.3g deg\n",
+      features.keypoints.size(), features.detected, max_distance_m * 1e3, max_normal_deg,
+      max_direction_deg);
   EXPECT_LT(max_distance_m, 0.001);
   EXPECT_LT(max_normal_deg, 2.0);
   EXPECT_LT(max_direction_deg, 1e-3);
@@ -151,8 +151,8 @@ TEST(KeypointsTest, RotatingTheImageRotatesTheKeypointFrames) {
   std::mt19937_64 rng = testing::TestRng(2);
   const cv::Mat texture = MakeTexture(rng, 1024);
   const CameraIntrinsics intrinsics = CameraIntrinsics::KinectV1();
-  const RgbdFrame frame = RenderPlane(intrinsics, PlanePose(0, Eigen::Vector3d::UnitX(), 1.2),
-                                      texture, 2.0);
+  const RgbdFrame frame =
+      RenderPlane(intrinsics, PlanePose(0, Eigen::Vector3d::UnitX(), 1.2), texture, 2.0);
   // Turning the image 90 degrees clockwise is turning the camera about its optical axis:
   // pixel (u, v) moves to (H-1-v, u), and x_in_cam2 = (-y, x, z)_in_cam1.
   RgbdFrame rotated;
@@ -200,9 +200,10 @@ TEST(KeypointsTest, RotatingTheImageRotatesTheKeypointFrames) {
   std::sort(errors_deg.begin(), errors_deg.end());
   const double median = errors_deg[errors_deg.size() / 2];
   const double p90 = errors_deg[errors_deg.size() * 9 / 10];
-  std::printf("90-degree rotation: %zu of %zu keypoints matched; frame rotation error median "
-              "%.3g deg, 90th percentile %.3g deg\n",
-              errors_deg.size(), a.keypoints.size(), median, p90);
+  std::printf(
+      "90-degree rotation: %zu of %zu keypoints matched; frame rotation error median "
+      "%.3g deg, 90th percentile %.3g deg\n",
+      errors_deg.size(), a.keypoints.size(), median, p90);
   EXPECT_LT(median, 1.0);
   EXPECT_LT(p90, 5.0);
 }
@@ -232,8 +233,8 @@ TEST(KeypointsTest, GrazingSurfacesAreDropped) {
   std::mt19937_64 rng = testing::TestRng(4);
   const cv::Mat texture = MakeTexture(rng, 2048);
   KeypointOptions options;
-  const RgbdFrame frame = RenderPlane(
-      CameraIntrinsics::KinectV1(), PlanePose(78, Eigen::Vector3d::UnitY(), 1.5), texture, 6.0);
+  const RgbdFrame frame = RenderPlane(CameraIntrinsics::KinectV1(),
+                                      PlanePose(78, Eigen::Vector3d::UnitY(), 1.5), texture, 6.0);
   const FrameFeatures features = ExtractFeatures(frame, options);
   EXPECT_GT(features.dropped_grazing, 0);
   for (const Keypoint6D& keypoint : features.keypoints) {
@@ -250,9 +251,9 @@ TEST(KeypointsTest, GrazingSurfacesAreDropped) {
 
 TEST(KeypointsTest, MaskRestrictsKeypoints) {
   std::mt19937_64 rng = testing::TestRng(5);
-  const RgbdFrame frame = RenderPlane(CameraIntrinsics::KinectV1(),
-                                      PlanePose(20, Eigen::Vector3d::UnitX(), 1.0),
-                                      MakeTexture(rng, 1024), 2.0);
+  const RgbdFrame frame =
+      RenderPlane(CameraIntrinsics::KinectV1(), PlanePose(20, Eigen::Vector3d::UnitX(), 1.0),
+                  MakeTexture(rng, 1024), 2.0);
   cv::Mat mask(480, 640, CV_8U, cv::Scalar(0));
   mask(cv::Rect(100, 80, 200, 250)).setTo(255);
   const FrameFeatures all = ExtractFeatures(frame, KeypointOptions());
@@ -303,9 +304,9 @@ TEST(KeypointsTest, NoDepthDropsKeypoints) {
 
 TEST(KeypointsTest, IdenticalOnAnyThreadCount) {
   std::mt19937_64 rng = testing::TestRng(7);
-  const RgbdFrame frame = RenderPlane(CameraIntrinsics::KinectV1(),
-                                      PlanePose(30, Eigen::Vector3d(1, 1, 0), 1.1),
-                                      MakeTexture(rng, 1024), 2.0);
+  const RgbdFrame frame =
+      RenderPlane(CameraIntrinsics::KinectV1(), PlanePose(30, Eigen::Vector3d(1, 1, 0), 1.1),
+                  MakeTexture(rng, 1024), 2.0);
   const int threads = cv::getNumThreads();
   cv::setNumThreads(1);
   const FrameFeatures one = ExtractFeatures(frame, KeypointOptions());
@@ -327,9 +328,9 @@ TEST(KeypointsTest, IdenticalOnAnyThreadCount) {
 // Not a timed assertion: prints the cost of SIFT + lifting on a 640x480 frame.
 TEST(KeypointsTest, PrintsTimePerFrame) {
   std::mt19937_64 rng = testing::TestRng(8);
-  const RgbdFrame frame = RenderPlane(CameraIntrinsics::KinectV1(),
-                                      PlanePose(25, Eigen::Vector3d(1, 0, 0), 1.0),
-                                      MakeTexture(rng, 1024), 2.0);
+  const RgbdFrame frame =
+      RenderPlane(CameraIntrinsics::KinectV1(), PlanePose(25, Eigen::Vector3d(1, 0, 0), 1.0),
+                  MakeTexture(rng, 1024), 2.0);
   const int runs = 3;
   FrameFeatures features;
   const auto start = std::chrono::steady_clock::now();
@@ -338,12 +339,14 @@ TEST(KeypointsTest, PrintsTimePerFrame) {
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   const auto sift_start = std::chrono::steady_clock::now();
   for (int i = 0; i < runs; ++i) ExtractSiftDescriptors(frame.color_bgr, KeypointOptions());
-  const double sift_ms = std::chrono::duration<double, std::milli>(
-                             std::chrono::steady_clock::now() - sift_start).count();
-  std::printf("640x480: SIFT + lift %.1f ms per frame (SIFT alone %.1f ms), %zu keypoints of %d, "
-              "%d OpenCV threads\n",
-              total_ms / runs, sift_ms / runs, features.keypoints.size(), features.detected,
-              cv::getNumThreads());
+  const double sift_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - sift_start)
+          .count();
+  std::printf(
+      "640x480: SIFT + lift %.1f ms per frame (SIFT alone %.1f ms), %zu keypoints of %d, "
+      "%d OpenCV threads\n",
+      total_ms / runs, sift_ms / runs, features.keypoints.size(), features.detected,
+      cv::getNumThreads());
   EXPECT_GT(features.keypoints.size(), 0u);
 }
 

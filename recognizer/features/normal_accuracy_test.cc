@@ -32,10 +32,11 @@ struct Surface {
 };
 
 Surface Plane() {
-  const Eigen::Vector3d n =
-      Eigen::AngleAxisd(40 * kDeg, Eigen::Vector3d(1, 0.3, 0).normalized()) * Eigen::Vector3d(0, 0, -1);
+  const Eigen::Vector3d n = Eigen::AngleAxisd(40 * kDeg, Eigen::Vector3d(1, 0.3, 0).normalized()) *
+                            Eigen::Vector3d(0, 0, -1);
   const Eigen::Vector3d origin(0, 0, 1.2);
-  return {"plane 40deg @1.2m", [=](const Eigen::Vector3d& ray, double* depth, Eigen::Vector3d* normal) {
+  return {"plane 40deg @1.2m",
+          [=](const Eigen::Vector3d& ray, double* depth, Eigen::Vector3d* normal) {
             *depth = n.dot(origin) / n.dot(ray);
             *normal = n;
             return *depth > 0;
@@ -45,7 +46,8 @@ Surface Plane() {
 Surface Sphere() {
   const Eigen::Vector3d centre(0.02, -0.01, 1.0);
   const double radius = 0.15;
-  return {"sphere r=0.15m @1m", [=](const Eigen::Vector3d& ray, double* depth, Eigen::Vector3d* normal) {
+  return {"sphere r=0.15m @1m",
+          [=](const Eigen::Vector3d& ray, double* depth, Eigen::Vector3d* normal) {
             // |t ray - c|^2 = r^2, nearest root.
             const double a = ray.squaredNorm(), b = -2 * ray.dot(centre);
             const double c = centre.squaredNorm() - radius * radius;
@@ -60,7 +62,8 @@ Surface Sphere() {
 Surface Cylinder() {
   // Vertical axis (camera y) through (0, *, 1.0), radius 0.1 m.
   const double cx = 0.0, cz = 1.0, radius = 0.1;
-  return {"cylinder r=0.1m @1m", [=](const Eigen::Vector3d& ray, double* depth, Eigen::Vector3d* normal) {
+  return {"cylinder r=0.1m @1m",
+          [=](const Eigen::Vector3d& ray, double* depth, Eigen::Vector3d* normal) {
             const double a = ray.x() * ray.x() + ray.z() * ray.z();
             const double b = -2 * (ray.x() * cx + ray.z() * cz);
             const double c = cx * cx + cz * cz - radius * radius;
@@ -78,7 +81,8 @@ struct Rendered {
   std::vector<Eigen::Vector3d> normals;  // per pixel, row-major; zero where no surface
 };
 
-Rendered Render(const Surface& surface, const CameraIntrinsics& k, bool noisy, std::mt19937_64& rng) {
+Rendered Render(const Surface& surface, const CameraIntrinsics& k, bool noisy,
+                std::mt19937_64& rng) {
   Rendered out;
   out.depth_m = cv::Mat(k.height_px, k.width_px, CV_32F, cv::Scalar(kNoDepth));
   out.normals.assign(static_cast<std::size_t>(k.width_px) * k.height_px, Eigen::Vector3d::Zero());
@@ -190,8 +194,9 @@ TEST(NormalAccuracyTest, PerKeypointFitAgainstPclIntegralImage) {
           pcl::PointCloud<pcl::Normal> normals;
           const auto start = std::chrono::steady_clock::now();
           estimator.compute(normals);
-          const double ms = std::chrono::duration<double, std::milli>(
-                                std::chrono::steady_clock::now() - start).count();
+          const double ms =
+              std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+                  .count();
           std::vector<double> errors;
           int failed = 0;
           for (const Eigen::Vector2i& s : samples) {
@@ -200,7 +205,8 @@ TEST(NormalAccuracyTest, PerKeypointFitAgainstPclIntegralImage) {
               ++failed;
               continue;
             }
-            errors.push_back(AngleDeg(Eigen::Vector3d(n.normal_x, n.normal_y, n.normal_z), truth(s)));
+            errors.push_back(
+                AngleDeg(Eigen::Vector3d(n.normal_x, n.normal_y, n.normal_z), truth(s)));
           }
           const Stats stats = Summarise(errors, failed);
           char time[32];
@@ -235,22 +241,24 @@ TEST(NormalAccuracyTest, PerKeypointFitAgainstPclIntegralImage) {
           const Eigen::Vector3d ray = k.Unproject(s.cast<double>(), 1.0);
           surface.hit(ray, &z_true, &n_true);
           position_errors_mm.push_back((local->point_in_cam - z_true * ray).norm() * 1e3);
-          median_depth_errors_mm.push_back(
-              (local->median_depth_m * ray - z_true * ray).norm() * 1e3);
+          median_depth_errors_mm.push_back((local->median_depth_m * ray - z_true * ray).norm() *
+                                           1e3);
         }
-        const double us = std::chrono::duration<double, std::micro>(
-                              std::chrono::steady_clock::now() - start).count() /
-                          samples.size();
+        const double us =
+            std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start)
+                .count() /
+            samples.size();
         const Stats stats = Summarise(errors, failed);
         char time[32];
         std::snprintf(time, sizeof(time), "%.1fus/kp", us);
         print("ours PCA w=" + std::to_string(window), stats, time);
         const Stats position = Summarise(position_errors_mm, 0);
         const Stats median_depth = Summarise(median_depth_errors_mm, 0);
-        std::printf("%-22s %-5s %-28s position error (mm): plane-fit median %.3f p90 %.3f; "
-                    "median-depth median %.3f p90 %.3f\n",
-                    "", "", "", position.median_deg, position.p90_deg, median_depth.median_deg,
-                    median_depth.p90_deg);
+        std::printf(
+            "%-22s %-5s %-28s position error (mm): plane-fit median %.3f p90 %.3f; "
+            "median-depth median %.3f p90 %.3f\n",
+            "", "", "", position.median_deg, position.p90_deg, median_depth.median_deg,
+            median_depth.p90_deg);
         if (window == KeypointOptions().normal_window_px && surface.name.starts_with("plane")) {
           (noisy ? noisy_plane_ours_deg : exact_plane_ours_deg) = stats.median_deg;
         }

@@ -68,7 +68,8 @@ double BinaryReader::F64() { return std::bit_cast<double>(U64()); }
 void BinaryReader::F32s(std::span<float> values) {
   const std::string_view raw = Take(4 * values.size(), "float array");
   for (std::size_t i = 0; i < values.size(); ++i) {
-    values[i] = std::bit_cast<float>(static_cast<std::uint32_t>(LoadLittleEndian(raw.substr(4 * i, 4))));
+    values[i] =
+        std::bit_cast<float>(static_cast<std::uint32_t>(LoadLittleEndian(raw.substr(4 * i, 4))));
   }
 }
 std::string BinaryReader::String() {
@@ -132,8 +133,8 @@ std::string ReadBinaryFile(const std::filesystem::path& path, std::string_view k
   BinaryReader tail(std::string_view(contents).substr(payload_offset + payload_size), path);
   const std::uint64_t checksum = tail.U64();
   if (tail.remaining() != 0) {
-    throw InputError(path, "corrupt (" + std::to_string(tail.remaining()) +
-                               " bytes after the checksum)");
+    throw InputError(path,
+                     "corrupt (" + std::to_string(tail.remaining()) + " bytes after the checksum)");
   }
   if (checksum != Fnv1a64(payload)) throw InputError(path, "corrupt (checksum mismatch)");
   return payload;

@@ -2,11 +2,10 @@
 
 #include <algorithm>
 #include <bit>
-#include <cstdint>
 #include <cmath>
+#include <cstdint>
 #include <sstream>
 #include <string>
-
 
 #include "core/error.h"
 
@@ -178,7 +177,8 @@ void HypothesisCollector::Add(const PoseMixture& model, const PoseMixture& scene
   word.model_offset = model_root_det_.size();
   word.scene_offset = scene_root_det_.size();
   // det(S)^(1/6), the same for the frame covariance (det Ad = 1).
-  for (int i = 0; i < int(ms.size()); ++i) model_root_det_.push_back(std::exp(model.log_det(i) / 6));
+  for (int i = 0; i < int(ms.size()); ++i)
+    model_root_det_.push_back(std::exp(model.log_det(i) / 6));
   for (int j = 0; j < int(ss.size()); ++j) {
     scene_root_det_.push_back(std::exp(scene.log_det(j) / 6));
     scene_weight_.push_back(ss[j].weight);
@@ -231,19 +231,17 @@ PrunedHypotheses HypothesisCollector::TakePruned() {
     long long in_band = 0;
     while (band_bottom > 0 && in_band < band_target) in_band += histogram[--band_bottom];
     band_target *= 2;
-    ForEachPair([&](const Word& word, std::size_t i, std::size_t j, long long pair,
-                    double bound) {
+    ForEachPair([&](const Word& word, std::size_t i, std::size_t j, long long pair, double bound) {
       const int bin = std::min(BoundBin(bound), kBoundBins - 1);
       if (bin < band_bottom || bin >= band_top || bound < cutoff_) return;
       ++evaluated_;
       // The weight as CrossCorrelate's caller forms it: (w_m * w_s) * weight_scale.
-      const double weight =
-          word.model->components()[i].weight * word.scene->components()[j].weight *
-          word.weight_scale;
+      const double weight = word.model->components()[i].weight *
+                            word.scene->components()[j].weight * word.weight_scale;
       const double peak = PairPeak(weight, word.model->frame_covariance(int(i)),
                                    word.scene->frame_covariance(int(j)));
-      candidates_.push_back({static_cast<int>(&word - words_.data()), static_cast<int>(i),
-                             static_cast<int>(j)});
+      candidates_.push_back(
+          {static_cast<int>(&word - words_.data()), static_cast<int>(i), static_cast<int>(j)});
       peaks_.push_back(peak);
       pair_index_.push_back(pair);
       if (peak > max_peak_) {

@@ -111,8 +111,8 @@ class HypothesisCollector {
   std::vector<double> model_root_det_, scene_root_det_;  // det(S)^(1/6) per component
   std::vector<double> scene_weight_;  // the scene components' weights, side by side
   std::vector<Candidate> candidates_;
-  std::vector<double> peaks_;           // the peak of each candidate's hypothesis
-  std::vector<long long> pair_index_;   // its pair's index in CrossCorrelate's order (ties)
+  std::vector<double> peaks_;          // the peak of each candidate's hypothesis
+  std::vector<long long> pair_index_;  // its pair's index in CrossCorrelate's order (ties)
   double max_peak_ = 0;
   double cutoff_ = 0;  // a lower bound of the smallest peak the final pruning keeps
   long long pairs_ = 0, evaluated_ = 0;

@@ -7,9 +7,9 @@
 #include <random>
 #include <vector>
 
+#include <gtest/gtest.h>
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
-#include <gtest/gtest.h>
 
 #include "core/error.h"
 #include "core/random.h"
@@ -27,7 +27,6 @@ using test_util::SampleNormal;
 using testing::PosesNear;
 using testing::TestRng;
 
-
 TEST(CrossCorrelateTest, Mog6dEqualsMonteCarloIntegralForTranslations) {
   std::mt19937_64 rng = TestRng(1);
   const MixtureKind kind = MixtureKind::kMog6d;
@@ -36,10 +35,10 @@ TEST(CrossCorrelateTest, Mog6dEqualsMonteCarloIntegralForTranslations) {
     std::vector<PoseGaussian> components(n);
     for (PoseGaussian& c : components) {
       c.weight = UniformIn(rng, 0.5, 3);
-      c.mean = Pose(Eigen::Quaterniond::Identity(),
-                    Eigen::Vector3d(UniformIn(rng, -spread_m, spread_m),
-                                    UniformIn(rng, -spread_m, spread_m),
-                                    UniformIn(rng, -spread_m, spread_m)));
+      c.mean = Pose(
+          Eigen::Quaterniond::Identity(),
+          Eigen::Vector3d(UniformIn(rng, -spread_m, spread_m), UniformIn(rng, -spread_m, spread_m),
+                          UniformIn(rng, -spread_m, spread_m)));
       c.covariance = RandomCovariance(rng, 0.01, 0.1);
     }
     PoseMixture mixture(kind);
@@ -65,8 +64,8 @@ TEST(CrossCorrelateTest, Mog6dEqualsMonteCarloIntegralForTranslations) {
   std::vector<double> coefficients;
   for (const PoseGaussian& c : model.components()) {
     precisions.push_back(c.covariance.inverse());
-    coefficients.push_back(c.weight / std::sqrt(std::pow(2 * std::numbers::pi, 6) *
-                                                 c.covariance.determinant()));
+    coefficients.push_back(
+        c.weight / std::sqrt(std::pow(2 * std::numbers::pi, 6) * c.covariance.determinant()));
   }
   std::vector<double> integral(shifts.size(), 0);
   for (const PoseGaussian& s : scene.components()) {
@@ -172,9 +171,10 @@ TEST(CrossCorrelateTest, PairsInModelMajorOrderWithProductWeights) {
         EXPECT_DOUBLE_EQ(h.weight, m[i].weight * s[j].weight);
         EXPECT_TRUE(PosesNear(h.mean * m[i].mean, s[j].mean, 1e-9, 1e-9));
         const Matrix6d ad = h.mean.Adjoint();
-        const Matrix6d expected = kind == MixtureKind::kMog6d
-                                      ? Matrix6d(s[j].covariance + m[i].covariance)
-                                      : Matrix6d(s[j].covariance + ad * m[i].covariance * ad.transpose());
+        const Matrix6d expected =
+            kind == MixtureKind::kMog6d
+                ? Matrix6d(s[j].covariance + m[i].covariance)
+                : Matrix6d(s[j].covariance + ad * m[i].covariance * ad.transpose());
         EXPECT_LT((h.covariance - expected).norm(), 1e-12 * expected.norm());
       }
     }
@@ -230,8 +230,8 @@ TEST(HypothesisCollectorTest, EqualsCorrelatingEveryPairThenPruning) {
         for (PoseGaussian& c : *list) {
           c.weight = std::pow(10.0, UniformIn(rng, -2, 1));
           c.mean = Pose::Random(rng, 0.3);
-          c.covariance = RandomCovariance(rng, UniformIn(rng, 0.001, 0.01),
-                                          UniformIn(rng, 0.01, 0.1));
+          c.covariance =
+              RandomCovariance(rng, UniformIn(rng, 0.001, 0.01), UniformIn(rng, 0.01, 0.1));
         }
       }
       models.emplace_back(kind);

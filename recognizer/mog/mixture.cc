@@ -72,8 +72,8 @@ int HeaviestIndex(std::span<const PoseGaussian> parts) {
 // Runnalls' bound from the log-determinants (weights unnormalised).
 double RunnallsFromLogDets(double weight_a, double log_det_a, double weight_b, double log_det_b,
                            double log_det_merged) {
-  const double cost = 0.5 * ((weight_a + weight_b) * log_det_merged - weight_a * log_det_a -
-                             weight_b * log_det_b);
+  const double cost =
+      0.5 * ((weight_a + weight_b) * log_det_merged - weight_a * log_det_a - weight_b * log_det_b);
   return std::max(0.0, cost);  // >= 0 in exact arithmetic (concavity of log det)
 }
 
@@ -201,9 +201,8 @@ Pose Retract(MixtureKind kind, const Pose& mean, const Vector6d& delta) {
 Matrix6d Se3InverseLeftJacobian(const Vector6d& xi) {
   // J_l^-1 = sum_n B_n / n! ad^n (Bernoulli numbers, B_1 = -1/2). The series converges for
   // |phi| < 2 pi; through n = 10 its error is ~1e-9 at |phi| = 1 rad and ~5e-4 at pi.
-  static constexpr double kCoefficients[] = {1.0,  -0.5, 1.0 / 12, 0, -1.0 / 720, 0,
-                                             1.0 / 30240, 0, -1.0 / 1209600, 0,
-                                             1.0 / 47900160};
+  static constexpr double kCoefficients[] = {1.0,         -0.5, 1.0 / 12,       0, -1.0 / 720,    0,
+                                             1.0 / 30240, 0,    -1.0 / 1209600, 0, 1.0 / 47900160};
   const Matrix6d ad = SmallAdjoint(xi);
   Matrix6d result = Matrix6d::Identity();
   Matrix6d power = Matrix6d::Identity();
@@ -287,9 +286,9 @@ PoseGaussian MergeMoments(MixtureKind kind, std::span<const PoseGaussian> parts)
   Matrix6d covariance = Matrix6d::Zero();
   for (size_t k = 0; k < parts.size(); ++k) {
     const Vector6d centred = coordinates[k] - mean_coordinates;
-    covariance += parts[k].weight *
-                  (MoveCovarianceToChart(kind, coordinates[k], parts[k].covariance) +
-                   centred * centred.transpose());
+    covariance +=
+        parts[k].weight * (MoveCovarianceToChart(kind, coordinates[k], parts[k].covariance) +
+                           centred * centred.transpose());
   }
   PoseGaussian merged;
   merged.weight = total_weight;
@@ -414,9 +413,8 @@ int PoseMixture::CheapestGatedPartner(const PoseGaussian& candidate, const Cache
     const PoseGaussian merged = MergeMoments(kind_, parts);
     const Eigen::LLT<Matrix6d> merged_llt(merged.covariance);
     if (merged_llt.info() != Eigen::Success) continue;
-    const double cost = RunnallsFromLogDets(candidate.weight, candidate_cache.log_det,
-                                            other.weight, other_cache.log_det,
-                                            LogDet(merged_llt));
+    const double cost = RunnallsFromLogDets(candidate.weight, candidate_cache.log_det, other.weight,
+                                            other_cache.log_det, LogDet(merged_llt));
     if (cost < best_cost) {  // strict: ties keep the lowest index
       best_cost = cost;
       best = i;
@@ -438,9 +436,9 @@ void PoseMixture::Add(const PoseGaussian& observation, const MixtureOptions& opt
     const PoseGaussian parts[] = {current, components_[partner]};
     PoseGaussian merged = MergeMoments(kind_, parts);
     if (MergeFidelity(kind_, current, components_[partner], merged) < options.min_fidelity) break;
-    merged.covariance = CapCovariance(kind_, merged.mean, merged.covariance,
-                                      options.max_translation_var_m2,
-                                      options.max_rotation_var_rad2);
+    merged.covariance =
+        CapCovariance(kind_, merged.mean, merged.covariance, options.max_translation_var_m2,
+                      options.max_rotation_var_rad2);
     // The merge takes the lower of the two slots so that the order stays that of first arrival.
     int keep = partner;
     if (current_index >= 0) {
@@ -489,8 +487,8 @@ void PoseMixture::ReduceToMaxComponents(const MixtureOptions& options) {
     }
     POSEBENCH_CHECK(partner >= 0) << "no component to merge into";
     best_merge.covariance =
-        CapCovariance(kind_, best_merge.mean, best_merge.covariance,
-                      options.max_translation_var_m2, options.max_rotation_var_rad2);
+        CapCovariance(kind_, best_merge.mean, best_merge.covariance, options.max_translation_var_m2,
+                      options.max_rotation_var_rad2);
     const int keep = std::min(lightest, partner);
     const int drop = std::max(lightest, partner);
     components_[keep] = best_merge;
@@ -529,8 +527,9 @@ double PoseMixture::Density(const Pose& x) const {
   double density = 0;
   for (size_t i = 0; i < components_.size(); ++i) {
     const Vector6d d = Coordinates(kind_, x, components_[i].mean);
-    density += components_[i].weight * std::exp(-0.5 * (kDim * kLog2Pi + caches_[i].log_det +
-                                                         d.dot(caches_[i].precision * d)));
+    density +=
+        components_[i].weight *
+        std::exp(-0.5 * (kDim * kLog2Pi + caches_[i].log_det + d.dot(caches_[i].precision * d)));
   }
   return density;
 }

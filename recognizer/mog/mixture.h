@@ -133,10 +133,10 @@ class PoseMixture {
  private:
   // What the repeated tests need per component, refreshed whenever the component changes.
   struct Cache {
-    Matrix6d precision;            // covariance^-1
-    double log_det = 0;            // log |covariance|
-    double position_var_trace = 0; // trace of the (first-order) covariance of the mean's position
-    Matrix6d frame_covariance;     // CapFrameCovariance(kind, mean, covariance)
+    Matrix6d precision;             // covariance^-1
+    double log_det = 0;             // log |covariance|
+    double position_var_trace = 0;  // trace of the (first-order) covariance of the mean's position
+    Matrix6d frame_covariance;      // CapFrameCovariance(kind, mean, covariance)
   };
   Cache MakeCache(const PoseGaussian& gaussian) const;
   // Index of the best merge partner of `candidate` (excluding `skip`), or -1.

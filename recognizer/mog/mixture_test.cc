@@ -7,9 +7,9 @@
 #include <random>
 #include <vector>
 
+#include <gtest/gtest.h>
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
-#include <gtest/gtest.h>
 
 #include "core/error.h"
 #include "core/random.h"
@@ -52,8 +52,7 @@ double RelativeFrobenius(const Matrix6d& estimate, const Matrix6d& truth) {
 TEST(Spd6Test, LogDetAndInverseAgreeWithEigen) {
   std::mt19937_64 rng = TestRng(31);
   for (int trial = 0; trial < 200; ++trial) {
-    const Matrix6d s =
-        RandomCovariance(rng, UniformIn(rng, 1e-4, 1e-1), UniformIn(rng, 1e-3, 0.5));
+    const Matrix6d s = RandomCovariance(rng, UniformIn(rng, 1e-4, 1e-1), UniformIn(rng, 1e-3, 0.5));
     double log_det = 0;
     ASSERT_TRUE(LogDetSpd6(s, &log_det));
     EXPECT_NEAR(log_det, std::log(s.determinant()), 1e-9 * std::abs(log_det)) << trial;
@@ -190,7 +189,8 @@ TEST(MergeMomentsTest, MopgMatchesMonteCarlo) {
   // Two nearby keypoint votes (2 cm, ~8 deg apart), one of them 0.4 m from the origin so that the
   // lever arm shows in the left covariance.
   const Pose a_mean(So3Exp(Eigen::Vector3d(0.3, -0.2, 0.5)), Eigen::Vector3d(0.4, 0.1, -0.2));
-  const Pose b_mean = Pose::Exp((Vector6d() << 0.015, -0.01, 0.008, 0.08, 0.1, -0.05).finished()) * a_mean;
+  const Pose b_mean =
+      Pose::Exp((Vector6d() << 0.015, -0.01, 0.008, 0.08, 0.1, -0.05).finished()) * a_mean;
   std::vector<PoseGaussian> parts = {
       ObservationGaussian(kind, a_mean, KeypointCovariance(0.004, 3 * kDegToRad), 3),
       ObservationGaussian(kind, b_mean, KeypointCovariance(0.006, 2 * kDegToRad), 1)};
@@ -225,7 +225,9 @@ TEST(MergeMomentsTest, MopgMatchesMonteCarlo) {
               RelativeFrobenius(merged.covariance, covariance));
   EXPECT_TRUE(PosesNear(merged.mean, mean, 0.2 * kDegToRad, 5e-4));
   EXPECT_LT(RelativeFrobenius(merged.covariance, covariance), 0.03)
-      << "merged\n" << merged.covariance << "\nMonte Carlo\n" << covariance;
+      << "merged\n"
+      << merged.covariance << "\nMonte Carlo\n"
+      << covariance;
 }
 
 TEST(MergeCostTest, RunnallsIsZeroForEqualAndGrowsWithDistance) {
@@ -297,7 +299,8 @@ TEST(MixtureOptionsTest, CheckRejectsBadValues) {
   };
   expect_rejected([](MixtureOptions& o) { o.min_fidelity = 1.5; }, "min_fidelity");
   expect_rejected([](MixtureOptions& o) { o.min_fidelity = std::nan(""); }, "min_fidelity");
-  expect_rejected([](MixtureOptions& o) { o.max_translation_var_m2 = 0; }, "max_translation_var_m2");
+  expect_rejected([](MixtureOptions& o) { o.max_translation_var_m2 = 0; },
+                  "max_translation_var_m2");
   expect_rejected([](MixtureOptions& o) { o.max_rotation_var_rad2 = -1; }, "max_rotation_var_rad2");
   expect_rejected([](MixtureOptions& o) { o.gate_mahalanobis2 = 0; }, "gate_mahalanobis2");
   expect_rejected([](MixtureOptions& o) { o.max_components = -1; }, "max_components");
@@ -390,19 +393,25 @@ TEST(PoseMixtureTest, EigenvalueCapHoldsUnderForcedMerges) {
     options.max_rotation_var_rad2 = std::pow(4 * kDegToRad, 2);
     PoseMixture mixture(kind);
     // Observations spread far wider (3 cm, 15 deg) than the caps allow one component to be.
-    const std::vector<Pose> truths = {Pose(So3Exp(Eigen::Vector3d(0.3, 0, 0)), Eigen::Vector3d(0.2, 0, 0))};
+    const std::vector<Pose> truths = {
+        Pose(So3Exp(Eigen::Vector3d(0.3, 0, 0)), Eigen::Vector3d(0.2, 0, 0))};
     for (const PoseGaussian& o : NoisyObservations(kind, rng, truths, 200, 0.03, 15 * kDegToRad)) {
       PoseGaussian small = o;
-      small.covariance = ObservationGaussian(kind, o.mean, KeypointCovariance(0.002, kDegToRad)).covariance;
+      small.covariance =
+          ObservationGaussian(kind, o.mean, KeypointCovariance(0.002, kDegToRad)).covariance;
       mixture.Add(small, options);
     }
     EXPECT_LT(mixture.components().size(), 200u);  // merges did happen
     for (const PoseGaussian& c : mixture.components()) {
       const Matrix6d frame = CapFrameCovariance(kind, c.mean, c.covariance);
       EXPECT_LE(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(frame.topLeftCorner<3, 3>())
-                    .eigenvalues().maxCoeff(), options.max_translation_var_m2 * (1 + 1e-9));
+                    .eigenvalues()
+                    .maxCoeff(),
+                options.max_translation_var_m2 * (1 + 1e-9));
       EXPECT_LE(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(frame.bottomRightCorner<3, 3>())
-                    .eigenvalues().maxCoeff(), options.max_rotation_var_rad2 * (1 + 1e-9));
+                    .eigenvalues()
+                    .maxCoeff(),
+                options.max_rotation_var_rad2 * (1 + 1e-9));
     }
   }
 }
@@ -469,10 +478,9 @@ TEST(PoseMixtureTest, ThroughputOfTrainingLikeAdds) {
   constexpr int kWords = 200, kFrames = 100, kKeypointsPerFrame = 300;
   // 30000 features: ~150 components per word, few merges (the linear scans dominate);
   // 4000 features: ~20 per word, each seen ~7 times (the merges dominate).
-  for (const auto& [kind, feature_count] : {std::pair(MixtureKind::kMog6d, 30000),
-                                        std::pair(MixtureKind::kMopg, 30000),
-                                        std::pair(MixtureKind::kMog6d, 4000),
-                                        std::pair(MixtureKind::kMopg, 4000)}) {
+  for (const auto& [kind, feature_count] :
+       {std::pair(MixtureKind::kMog6d, 30000), std::pair(MixtureKind::kMopg, 30000),
+        std::pair(MixtureKind::kMog6d, 4000), std::pair(MixtureKind::kMopg, 4000)}) {
     std::mt19937_64 rng = TestRng(17);
     std::vector<Pose> features;
     for (int f = 0; f < feature_count; ++f) features.push_back(RandomPose(rng, 0.15, 3.1));
@@ -481,7 +489,9 @@ TEST(PoseMixtureTest, ThroughputOfTrainingLikeAdds) {
     for (int frame = 0; frame < kFrames; ++frame) {
       for (int k = 0; k < kKeypointsPerFrame; ++k) {
         const int f = static_cast<int>(rng() % feature_count);
-        adds.emplace_back(f % kWords, ObservationGaussian(kind, features[f] * Pose::Exp(SampleNormal(rng, body)), body));
+        adds.emplace_back(
+            f % kWords,
+            ObservationGaussian(kind, features[f] * Pose::Exp(SampleNormal(rng, body)), body));
       }
     }
     std::vector<PoseMixture> words(kWords, PoseMixture(kind));
@@ -495,11 +505,13 @@ TEST(PoseMixtureTest, ThroughputOfTrainingLikeAdds) {
       components += m.components().size();
       largest = std::max(largest, m.components().size());
     }
-    std::printf("[ %s, %d features ] %zu adds in %.3f s: %.0f adds/s = %.1f frames/s at %d keypoints/frame; "
-                "%.1f components/word (largest %zu)\n",
-                std::string(MixtureKindName(kind)).c_str(), feature_count, adds.size(), seconds,
-                adds.size() / seconds, adds.size() / seconds / kKeypointsPerFrame,
-                kKeypointsPerFrame, static_cast<double>(components) / kWords, largest);
+    std::printf(
+        "[ %s, %d features ] %zu adds in %.3f s: %.0f adds/s = %.1f frames/s at %d "
+        "keypoints/frame; "
+        "%.1f components/word (largest %zu)\n",
+        std::string(MixtureKindName(kind)).c_str(), feature_count, adds.size(), seconds,
+        adds.size() / seconds, adds.size() / seconds / kKeypointsPerFrame, kKeypointsPerFrame,
+        static_cast<double>(components) / kWords, largest);
     EXPECT_GT(components, 0u);
   }
 }

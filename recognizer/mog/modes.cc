@@ -31,8 +31,8 @@ constexpr int kMaxStepHalvings = 8;
 struct Prepared {
   double log_coefficient = 0;  // log(w / sqrt((2 pi)^6 |S|))
   Pose mean;
-  Pose mean_inverse;  // kMopg: Log(x * mu^-1)
-  Vector6d mean_vector;  // kMog6d only: v(mu)
+  Pose mean_inverse;             // kMopg: Log(x * mu^-1)
+  Vector6d mean_vector;          // kMog6d only: v(mu)
   double max_rotation_var = -1;  // largest eigenvalue of the rotation block, rad^2; -1 = not yet
 };
 
@@ -44,7 +44,7 @@ double MinAbsQuaternionDot(double max_rotation_var);
 
 // The precisions of a component, computed when a climb first reaches it.
 struct Precisions {
-  Matrix6d precision;              // S^-1
+  Matrix6d precision;                  // S^-1
   Eigen::Matrix3d rotation_precision;  // (S_rr)^-1: the rotation residual's marginal
 };
 
@@ -155,7 +155,8 @@ class TranslationGrid {
             Entry& e = entries_[k];
             if ((e.translation - point).squaredNorm() > radius2) continue;
             if (rotation) {
-              if (std::isnan(e.min_abs_quaternion_dot)) e.min_abs_quaternion_dot = min_abs_dot(e.index);
+              if (std::isnan(e.min_abs_quaternion_dot))
+                e.min_abs_quaternion_dot = min_abs_dot(e.index);
               if (std::abs(q.dot(e.quaternion)) < e.min_abs_quaternion_dot) continue;
             }
             out->push_back(e.index);
@@ -168,7 +169,7 @@ class TranslationGrid {
  private:
   struct Entry {
     Eigen::Vector3d translation;
-    Eigen::Vector4d quaternion;  // coefficients (x, y, z, w)
+    Eigen::Vector4d quaternion;     // coefficients (x, y, z, w)
     double min_abs_quaternion_dot;  // NaN until first needed
     int index;
   };
@@ -239,8 +240,9 @@ class ModeSearch {
   Evaluation Evaluate(const Pose& x, bool with_hessian) {
     Evaluation result;
     const bool mopg = kind_ == MixtureKind::kMopg;
-    grid_->Query(x.translation(), mopg ? &x.rotation() : nullptr, options_.neighbourhood_m,
-                 [this](int i) { return MinAbsQuaternionDot(MaxRotationVar(i)); }, &neighbours_);
+    grid_->Query(
+        x.translation(), mopg ? &x.rotation() : nullptr, options_.neighbourhood_m,
+        [this](int i) { return MinAbsQuaternionDot(MaxRotationVar(i)); }, &neighbours_);
     const Vector6d x_vector = mopg ? Vector6d::Zero() : Mog6dVector(x);
     for (int i : neighbours_) {
       const Prepared& p = prepared_[i];
@@ -387,7 +389,6 @@ double MaxEigenvalueSymmetric3(const Eigen::Matrix3d& a) {
   // bound conservative.
   return (q + 2 * p * std::cos(std::acos(half_det) / 3)) * (1 + 1e-12);
 }
-
 
 std::vector<Mode> FindModes(MixtureKind kind, std::span<const PoseGaussian> mixture,
                             const ModeOptions& options) {

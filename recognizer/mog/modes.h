@@ -15,23 +15,23 @@ struct ModeOptions {
                         // as GMmodes; lighter ones still count in the density) binned by mean
                         // translation in cells of neighbourhood_m / 2; the cells of largest
                         // summed peak (weight * density at mean) start at their highest peak
-  int max_iterations = 100;      // >= 1: fixed-point iterations per start
-  double tolerance = 1e-6;       // > 0: stop when the step norm in chart coordinates is below
-  double neighbourhood_m = 0.05; // m, > 0: only components whose mean translation is within this
-                                 // of the current point contribute (grid hash), so the cost does
-                                 // not grow with N^2
+  int max_iterations = 100;       // >= 1: fixed-point iterations per start
+  double tolerance = 1e-6;        // > 0: stop when the step norm in chart coordinates is below
+  double neighbourhood_m = 0.05;  // m, > 0: only components whose mean translation is within this
+                                  // of the current point contribute (grid hash), so the cost does
+                                  // not grow with N^2
   double merge_translation_m = 0.01;  // m, >= 0: two modes closer than this AND ...
   double merge_rotation_deg = 10;     // deg, >= 0: ... than this are one (keep higher density)
   void Check() const;                 // throws InputError naming the bad field
 };
 
 struct Mode {
-  Pose pose;                    // world_from_object
-  double density = 0;           // sum_m w_m N_m(pose) over the neighbourhood: the score of seed
-                                // 000 (f_CC at the peak)
+  Pose pose;           // world_from_object
+  double density = 0;  // sum_m w_m N_m(pose) over the neighbourhood: the score of seed
+                       // 000 (f_CC at the peak)
   Matrix6d covariance = Matrix6d::Zero();  // -p H^-1 (H negative definite here): local error bar
   int iterations = 0;
-  bool converged = false;       // false: stopped at max_iterations (still a local maximum)
+  bool converged = false;  // false: stopped at max_iterations (still a local maximum)
 };
 
 // What the mode search reads of a mixture. It asks for a covariance only when a climb first

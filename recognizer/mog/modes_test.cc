@@ -7,8 +7,8 @@
 #include <random>
 #include <vector>
 
-#include <Eigen/Cholesky>
 #include <gtest/gtest.h>
+#include <Eigen/Cholesky>
 
 #include "core/error.h"
 #include "core/random.h"
@@ -33,8 +33,8 @@ void AddBlob(MixtureKind kind, std::mt19937_64& rng, const Pose& truth, int coun
   const Matrix6d jitter = KeypointCovariance(0.003, 2 * kDegToRad);
   const Matrix6d width = KeypointCovariance(0.005, 3 * kDegToRad);
   for (int i = 0; i < count; ++i) {
-    mixture->push_back(ObservationGaussian(
-        kind, truth * Pose::Exp(SampleNormal(rng, jitter)), width, UniformIn(rng, 0.5, 1.5)));
+    mixture->push_back(ObservationGaussian(kind, truth * Pose::Exp(SampleNormal(rng, jitter)),
+                                           width, UniformIn(rng, 0.5, 1.5)));
   }
 }
 
@@ -82,8 +82,8 @@ TEST(FindModesTest, OneBlobHasOneMode) {
 TEST(FindModesTest, SingleGaussianGivesItsMeanPeakAndCovariance) {
   std::mt19937_64 rng = TestRng(3);
   for (MixtureKind kind : kKinds) {
-    const PoseGaussian g = ObservationGaussian(kind, Pose::Random(rng, 0.5),
-                                               KeypointCovariance(0.004, 0.05), 7);
+    const PoseGaussian g =
+        ObservationGaussian(kind, Pose::Random(rng, 0.5), KeypointCovariance(0.004, 0.05), 7);
     const std::vector<Mode> modes = FindModes(kind, std::span(&g, 1), ModeOptions());
     ASSERT_EQ(modes.size(), 1u);
     EXPECT_TRUE(PosesNear(modes[0].pose, g.mean, 1e-9, 1e-9));
@@ -182,8 +182,14 @@ TEST(ModeOptionsTest, CheckRejectsBadValues) {
   expect_rejected([](ModeOptions& o) { o.tolerance = 0; }, "tolerance");
   expect_rejected([](ModeOptions& o) { o.neighbourhood_m = -1; }, "neighbourhood_m");
   expect_rejected([](ModeOptions& o) { o.merge_translation_m = -1; }, "merge_translation_m");
-  expect_rejected([](ModeOptions& o) { o.merge_rotation_deg = std::nan(""); }, "merge_rotation_deg");
-  EXPECT_THROW(FindModes(MixtureKind::kMopg, {}, [] { ModeOptions o; o.max_starts = 0; return o; }()),
+  expect_rejected([](ModeOptions& o) { o.merge_rotation_deg = std::nan(""); },
+                  "merge_rotation_deg");
+  EXPECT_THROW(FindModes(MixtureKind::kMopg, {},
+                         [] {
+                           ModeOptions o;
+                           o.max_starts = 0;
+                           return o;
+                         }()),
                InputError);
 }
 

@@ -102,10 +102,9 @@ std::vector<int> Vocabulary::AssignAll(const cv::Mat& descriptors, double max_ra
   std::vector<int> out;
   if (descriptors.empty()) return out;
   if (descriptors.type() != CV_32F || descriptors.cols != descriptor_size()) {
-    throw InputError("descriptors have " + std::to_string(descriptors.cols) +
-                     " columns (type " + std::to_string(descriptors.type()) +
-                     "), the vocabulary's words have " + std::to_string(descriptor_size()) +
-                     " (CV_32F)");
+    throw InputError("descriptors have " + std::to_string(descriptors.cols) + " columns (type " +
+                     std::to_string(descriptors.type()) + "), the vocabulary's words have " +
+                     std::to_string(descriptor_size()) + " (CV_32F)");
   }
   out.reserve(descriptors.rows);
   for (int r = 0; r < descriptors.rows; ++r) {

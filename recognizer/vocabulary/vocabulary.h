@@ -16,7 +16,8 @@ namespace posebench::recognizer {
 
 class Vocabulary {
  public:
-  // The container kind and payload version of vocabulary files (recognizer/model_files/binary_io.h).
+  // The container kind and payload version of vocabulary files
+  // (recognizer/model_files/binary_io.h).
   static constexpr const char* kFileKind = "vocabulary";
   static constexpr std::uint32_t kFormatVersion = 1;
 

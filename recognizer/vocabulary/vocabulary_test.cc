@@ -22,20 +22,21 @@ namespace {
 
 using ::posebench::testing::TempDir;
 
-using ::posebench::testing::InputErrorOf;
 using ::posebench::testing::Contains;
+using ::posebench::testing::InputErrorOf;
 
 // `clusters` random centres in `dims` dimensions (coordinates in [0, 1)), `per_cluster` points
 // each, with uniform noise of +-noise per coordinate.
 cv::Mat ClusteredData(std::mt19937_64& rng, int clusters, int per_cluster, int dims, double noise,
                       cv::Mat* centres) {
   *centres = cv::Mat(clusters, dims, CV_32F);
-  for (int i = 0; i < clusters * dims; ++i) centres->ptr<float>(0)[i] = static_cast<float>(Uniform01(rng));
+  for (int i = 0; i < clusters * dims; ++i)
+    centres->ptr<float>(0)[i] = static_cast<float>(Uniform01(rng));
   cv::Mat data(clusters * per_cluster, dims, CV_32F);
   for (int r = 0; r < data.rows; ++r) {
     for (int d = 0; d < dims; ++d) {
-      data.at<float>(r, d) = centres->at<float>(r % clusters, d) +
-                             static_cast<float>(UniformIn(rng, -noise, noise));
+      data.at<float>(r, d) =
+          centres->at<float>(r % clusters, d) + static_cast<float>(UniformIn(rng, -noise, noise));
     }
   }
   return data;
@@ -85,12 +86,12 @@ TEST(VocabularyTest, AssignHonoursTheTwentyPercentRule) {
     const float d[2] = {x, y};
     return vocabulary.Assign(std::span<const float>(d, 2));
   };
-  EXPECT_EQ(assign(1, 0), 0);        // d1 = 1, d2 = 8
-  EXPECT_EQ(assign(4, 0), 0);        // d1 = 4, d2 = 5: exactly 20 % closer, accepted
+  EXPECT_EQ(assign(1, 0), 0);                 // d1 = 1, d2 = 8
+  EXPECT_EQ(assign(4, 0), 0);                 // d1 = 4, d2 = 5: exactly 20 % closer, accepted
   EXPECT_EQ(assign(4.05f, 0), std::nullopt);  // d1 = 4.05 > 0.8 * d2 = 3.96
-  EXPECT_EQ(assign(5, 0), 1);        // d1 = 4, d2 = 5 the other way round
+  EXPECT_EQ(assign(5, 0), 1);                 // d1 = 4, d2 = 5 the other way round
   EXPECT_EQ(assign(4.5f, 0), std::nullopt);   // equidistant
-  EXPECT_EQ(assign(0, 60), 2);       // d1 = 40 (word 2), d2 = 60 (word 0): ratio 0.67
+  EXPECT_EQ(assign(0, 60), 2);                // d1 = 40 (word 2), d2 = 60 (word 0): ratio 0.67
   const cv::Mat many = (cv::Mat_<float>(3, 2) << 1, 0, 4.5, 0, 9, 1);
   EXPECT_EQ(vocabulary.AssignAll(many), (std::vector<int>{0, -1, 1}));
   // A looser ratio accepts what 0.8 rejects.
@@ -146,7 +147,8 @@ TEST(VocabularyTest, DamagedFilesAreClearInputErrors) {
   EXPECT_TRUE(Contains(message, "missing.vocab")) << message;
 
   // Another version, another kind: same payload in a container with other header fields.
-  const std::string payload = ReadBinaryFile(good, Vocabulary::kFileKind, Vocabulary::kFormatVersion);
+  const std::string payload =
+      ReadBinaryFile(good, Vocabulary::kFileKind, Vocabulary::kFormatVersion);
   WriteBinaryFile(dir / "v2.vocab", Vocabulary::kFileKind, 2, payload);
   message = InputErrorOf([&] { Vocabulary::Load(dir / "v2.vocab"); });
   EXPECT_TRUE(Contains(message, "format version 2, this build reads 1")) << message;
@@ -191,8 +193,9 @@ TEST(VocabularyTest, PrintsAssignmentSpeed) {
   const Vocabulary vocabulary(centres, "speed");
   const auto start = std::chrono::steady_clock::now();
   const std::vector<int> words = vocabulary.AssignAll(data);
-  const double us = std::chrono::duration<double, std::micro>(
-                        std::chrono::steady_clock::now() - start).count() / data.rows;
+  const double us =
+      std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count() /
+      data.rows;
   int assigned = 0;
   for (int w : words) assigned += w >= 0;
   std::printf("AssignAll: %.2f us per 128-D descriptor against 200 words (%d of %d unambiguous)\n",

@@ -1,15 +1,15 @@
 #include "sim/physics/bullet_world.h"
 
-#include <btBulletCollisionCommon.h>
-#include <btBulletDynamicsCommon.h>
 #include <LinearMath/btConvexHullComputer.h>
 #include <LinearMath/btScalar.h>
+#include <btBulletCollisionCommon.h>
+#include <btBulletDynamicsCommon.h>
 
 #include <algorithm>
 #include <cmath>
 #include <ctime>
-#include <mutex>
 #include <map>
+#include <mutex>
 #include <random>
 #include <sstream>
 #include <utility>
@@ -185,13 +185,15 @@ std::unique_ptr<BodyShape> MakeBodyShape(const CollisionModel& model) {
   const bool has_shrunk = model.shrunk_hull_vertices_m.size() == model.hull_vertices_m.size() &&
                           model.hull_margins_m.size() == model.hull_vertices_m.size();
   for (std::size_t h = 0; h < model.hull_vertices_m.size(); ++h) {
-    shrunk.push_back(has_shrunk ? ShrunkHull{model.shrunk_hull_vertices_m[h], model.hull_margins_m[h]}
-                                : ShrinkHull(model.hull_vertices_m[h],
-                                             ConvexDecompositionOptions().collision_margin_m));
+    shrunk.push_back(has_shrunk
+                         ? ShrunkHull{model.shrunk_hull_vertices_m[h], model.hull_margins_m[h]}
+                         : ShrinkHull(model.hull_vertices_m[h],
+                                      ConvexDecompositionOptions().collision_margin_m));
   }
   for (std::size_t h = 0; h < shrunk.size(); ++h) {
     auto hull_shape = std::make_unique<btConvexHullShape>();
-    for (const auto& v : shrunk[h].vertices) hull_shape->addPoint(ToBt(body_from_object * v), false);
+    for (const auto& v : shrunk[h].vertices)
+      hull_shape->addPoint(ToBt(body_from_object * v), false);
     hull_shape->recalcLocalAabb();
     hull_shape->setMargin(static_cast<btScalar>(shrunk[h].margin_m));
     hull_shape->initializePolyhedralFeatures();
@@ -230,7 +232,8 @@ class World {
     // 20 iterations and two friction directions per contact: with Bullet's defaults (10, one
     // direction) leaning objects crept at a few mm/s and piles missed the rest test for seconds.
     info.m_numIterations = 20;
-    info.m_solverMode |= SOLVER_USE_2_FRICTION_DIRECTIONS | SOLVER_ENABLE_FRICTION_DIRECTION_CACHING;
+    info.m_solverMode |=
+        SOLVER_USE_2_FRICTION_DIRECTIONS | SOLVER_ENABLE_FRICTION_DIRECTION_CACHING;
     info.m_splitImpulse = 1;
     // Push resting contacts apart without adding energy for any penetration beyond 0.5 mm.
     info.m_splitImpulsePenetrationThreshold = static_cast<btScalar>(-0.0005);
@@ -296,8 +299,10 @@ class World {
     return bodies_.back().get();
   }
 
-  void Step() { world_.stepSimulation(static_cast<btScalar>(options_.time_step_s), 1,
-                                      static_cast<btScalar>(options_.time_step_s)); }
+  void Step() {
+    world_.stepSimulation(static_cast<btScalar>(options_.time_step_s), 1,
+                          static_cast<btScalar>(options_.time_step_s));
+  }
 
   // Deepest contact among current overlaps (runs collision detection on the current poses).
   double MaxPenetrationM(bool include_support) {
@@ -309,7 +314,8 @@ class World {
                                 manifold->getBody1()->getUserIndex() == kSupportUserIndex;
       if (support_pair && !include_support) continue;
       for (int c = 0; c < manifold->getNumContacts(); ++c)
-        deepest = std::max(deepest, -static_cast<double>(manifold->getContactPoint(c).getDistance()));
+        deepest =
+            std::max(deepest, -static_cast<double>(manifold->getContactPoint(c).getDistance()));
     }
     return deepest;
   }
@@ -426,9 +432,9 @@ Pose DropPose(const PhysicsObject& object, const BodyShape& shape, const Support
     world_from_object = *object.world_from_object_initial;
   } else {
     const Eigen::Quaterniond rotation =
-        region.random_orientation
-            ? RandomRotation(rng)
-            : Eigen::Quaterniond(Eigen::AngleAxisd(UniformIn(rng, 0, 2 * kPi), Eigen::Vector3d::UnitZ()));
+        region.random_orientation ? RandomRotation(rng)
+                                  : Eigen::Quaterniond(Eigen::AngleAxisd(UniformIn(rng, 0, 2 * kPi),
+                                                                         Eigen::Vector3d::UnitZ()));
     const double height = UniformIn(rng, region.min_height_m, region.max_height_m);
     const Pose rotated(rotation, Eigen::Vector3d::Zero());
     const double z = SupportSurfaceHeightM(support) + height - WorldBox(shape, rotated).min().z();
@@ -533,8 +539,7 @@ Attempt RunAttempt(const std::vector<PhysicsObject>& objects, const PreparedObje
   std::int64_t step = 0;
   const auto spawn = [&]() {
     const BodyShape& shape = *prepared.of_object[spawned];
-    const Pose world_from_object =
-        DropPose(objects[spawned], shape, support, region, world, rng);
+    const Pose world_from_object = DropPose(objects[spawned], shape, support, region, world, rng);
     world.AddObject(spawned, objects[spawned], shape, world_from_object * shape.object_from_body,
                     /*never_sleep=*/false);
     ++spawned;
@@ -589,9 +594,8 @@ Attempt RunAttempt(const std::vector<PhysicsObject>& objects, const PreparedObje
     if ((step + 1) % sample_steps != 0) continue;
     std::vector<Pose> now = BodyPoses(world);
     // Speed limits as motion over the sample; bodies added since the last sample are moving.
-    const Motion motion =
-        LargestMotion(sampled, now, options.rest_linear_speed_mps * sample_s,
-                      options.rest_angular_speed_radps * sample_s);
+    const Motion motion = LargestMotion(sampled, now, options.rest_linear_speed_mps * sample_s,
+                                        options.rest_angular_speed_radps * sample_s);
     const bool all_rest = sampled.size() == now.size() && motion.worst_score < 1;
     worst_body = motion.worst_object;
     worst_linear_mps = motion.worst_translation_m / sample_s;
@@ -685,8 +689,7 @@ double MaxPenetrationM(const std::vector<PhysicsObject>& objects, const Support&
                        include_support);
 }
 
-std::vector<Pose> SimulateFurther(const std::vector<PhysicsObject>& objects,
-                                  const Support& support,
+std::vector<Pose> SimulateFurther(const std::vector<PhysicsObject>& objects, const Support& support,
                                   const std::vector<Pose>& world_from_object, double duration_s,
                                   const SettleOptions& options) {
   options.Check();

@@ -91,13 +91,14 @@ struct SettleResult {
   // Why each failed attempt was given up, in order (the returned one too when settled is
   // false), e.g. "seed 12: object 3 fell off the support after 0.81 s" or
   // "seed 13: not at rest after 10 s (object 7 at 0.006 m/s, 0.02 rad/s)" or
-  // "seed 14: not at rest after 10 s (object 2 moved 1.6 mm, 0.4 deg in the last 1 s confirmation)".
+  // "seed 14: not at rest after 10 s (object 2 moved 1.6 mm, 0.4 deg in the last 1 s
+  // confirmation)".
   std::vector<std::string> failed_attempts;
-  std::uint64_t seed_used = 0;          // seed of the attempt returned
-  double simulated_time_s = 0;          // of the attempt returned
-  std::int64_t steps = 0;               // simulation steps of the attempt returned
-  double max_penetration_m = 0;         // deepest contact among the final poses (>= 0)
-  bool settled = false;                 // false: every attempt hit max_time_s (last one returned)
+  std::uint64_t seed_used = 0;   // seed of the attempt returned
+  double simulated_time_s = 0;   // of the attempt returned
+  std::int64_t steps = 0;        // simulation steps of the attempt returned
+  double max_penetration_m = 0;  // deepest contact among the final poses (>= 0)
+  bool settled = false;          // false: every attempt hit max_time_s (last one returned)
   // The largest translation (m) and rotation (rad) of any object during the confirmation that
   // passed (0 when settled is false or confirm_time_s is 0), and how many confirmations of the
   // returned attempt failed before it.
@@ -120,8 +121,7 @@ double MaxPenetrationM(const std::vector<PhysicsObject>& objects, const Support&
 
 // Starts a fresh world from these poses at rest (no contact history, bodies never sleep) and
 // simulates duration_s; returns the new poses.
-std::vector<Pose> SimulateFurther(const std::vector<PhysicsObject>& objects,
-                                  const Support& support,
+std::vector<Pose> SimulateFurther(const std::vector<PhysicsObject>& objects, const Support& support,
                                   const std::vector<Pose>& world_from_object, double duration_s,
                                   const SettleOptions& options);
 

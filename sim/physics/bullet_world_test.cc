@@ -3,8 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <limits>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -33,7 +33,8 @@ const Catalog& TenObjects() {
       c->specs.push_back(MakeObjectSpec(0, i));
       PhysicsObject object;
       object.mesh = std::make_shared<const Mesh>(MakeObjectMesh(c->specs.back(), kTexturePx));
-      object.collision = std::make_shared<const CollisionModel>(ComputeCollisionModel(*object.mesh));
+      object.collision =
+          std::make_shared<const CollisionModel>(ComputeCollisionModel(*object.mesh));
       object.mass_kg = 0.1 + 0.05 * i;
       c->objects.push_back(object);
     }
@@ -116,8 +117,8 @@ TEST(ConvexDecompositionTest, MugInsideIsNotSolid) {
         model, Eigen::Vector3d(axis_x + 0.0031, -(spec.radius_m - spec.wall_m / 2), z)))
         << f;
   }
-  EXPECT_TRUE(
-      CollisionModelContains(model, Eigen::Vector3d(axis_x + 0.0031, 0.0017, box.min().z() + 0.003)));
+  EXPECT_TRUE(CollisionModelContains(
+      model, Eigen::Vector3d(axis_x + 0.0031, 0.0017, box.min().z() + 0.003)));
 }
 
 std::vector<PhysicsObject> Subset(int count) {
@@ -247,13 +248,15 @@ TEST(SettleTest, SmallObjectDroppedIntoAMugRestsInside) {
   PhysicsObject lump;
   lump.collision = cube;
   lump.mass_kg = 0.01;
-  lump.world_from_object_initial = Pose(Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized())),
-                                        Eigen::Vector3d(axis_x, 0, 0.2));
+  lump.world_from_object_initial =
+      Pose(Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized())),
+           Eigen::Vector3d(axis_x, 0, 0.2));
   const std::vector<PhysicsObject> objects = {mug, lump};
   const SettleResult result = SettleObjects(objects, Support(), DropRegion(), SettleOptions(), 5);
   ASSERT_TRUE(result.settled);
   const Pose& world_from_mug = result.world_from_object[0];
-  const Eigen::Vector3d lump_in_mug = world_from_mug.Inverse() * result.world_from_object[1].translation();
+  const Eigen::Vector3d lump_in_mug =
+      world_from_mug.Inverse() * result.world_from_object[1].translation();
   // Inside the cavity: within the inner radius of the axis and below the rim.
   EXPECT_LT(std::hypot(lump_in_mug.x() - axis_x, lump_in_mug.y()),
             mug_spec.radius_m - mug_spec.wall_m);

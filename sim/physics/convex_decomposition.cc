@@ -36,8 +36,8 @@ Moments HullMoments(const Hull& hull) {
       m.first += v * sum / 4;
       // Tetrahedron second moment: V/20 (sum_i p_i p_i^T + s s^T).
       m.second += v / 20 *
-                  (o * o.transpose() + a * a.transpose() + b * b.transpose() +
-                   c * c.transpose() + sum * sum.transpose());
+                  (o * o.transpose() + a * a.transpose() + b * b.transpose() + c * c.transpose() +
+                   sum * sum.transpose());
     }
   }
   if (m.volume < 0) {  // faces wound the other way
@@ -93,10 +93,14 @@ class SolidColumns {
       if (area2 == 0) continue;  // vertical: the column grazes it
       const double x_lo = std::min({a.x(), b.x(), c.x()}), x_hi = std::max({a.x(), b.x(), c.x()});
       const double y_lo = std::min({a.y(), b.y(), c.y()}), y_hi = std::max({a.y(), b.y(), c.y()});
-      const int i0 = std::max(0, static_cast<int>(std::floor((x_lo - box_.min().x()) / cell_m_ - kJitter)));
-      const int i1 = std::min(nx_ - 1, static_cast<int>(std::floor((x_hi - box_.min().x()) / cell_m_)));
-      const int j0 = std::max(0, static_cast<int>(std::floor((y_lo - box_.min().y()) / cell_m_ - kJitter)));
-      const int j1 = std::min(ny_ - 1, static_cast<int>(std::floor((y_hi - box_.min().y()) / cell_m_)));
+      const int i0 =
+          std::max(0, static_cast<int>(std::floor((x_lo - box_.min().x()) / cell_m_ - kJitter)));
+      const int i1 =
+          std::min(nx_ - 1, static_cast<int>(std::floor((x_hi - box_.min().x()) / cell_m_)));
+      const int j0 =
+          std::max(0, static_cast<int>(std::floor((y_lo - box_.min().y()) / cell_m_ - kJitter)));
+      const int j1 =
+          std::min(ny_ - 1, static_cast<int>(std::floor((y_hi - box_.min().y()) / cell_m_)));
       for (int j = std::max(0, CellY(y_lo)); j <= std::min(ny_ - 1, CellY(y_hi)); ++j)
         for (int i = std::max(0, CellX(x_lo)); i <= std::min(nx_ - 1, CellX(x_hi)); ++i)
           cell_triangles_[static_cast<std::size_t>(j) * nx_ + i].push_back(static_cast<int>(ti));
@@ -104,8 +108,10 @@ class SolidColumns {
         for (int i = i0; i <= i1; ++i) {
           const double px = ColumnX(i), py = ColumnY(j);
           // Barycentric coordinates of the column in the triangle's xy projection.
-          const double w1 = ((px - a.x()) * (c.y() - a.y()) - (c.x() - a.x()) * (py - a.y())) / area2;
-          const double w2 = ((b.x() - a.x()) * (py - a.y()) - (px - a.x()) * (b.y() - a.y())) / area2;
+          const double w1 =
+              ((px - a.x()) * (c.y() - a.y()) - (c.x() - a.x()) * (py - a.y())) / area2;
+          const double w2 =
+              ((b.x() - a.x()) * (py - a.y()) - (px - a.x()) * (b.y() - a.y())) / area2;
           const double w0 = 1 - w1 - w2;
           if (w0 < 0 || w1 < 0 || w2 < 0) continue;
           hits[static_cast<std::size_t>(j) * nx_ + i].emplace_back(
@@ -138,8 +144,10 @@ class SolidColumns {
       const Eigen::Vector3d &a = vertices_[t[0]], &b = vertices_[t[1]], &c = vertices_[t[2]];
       const double area2 = (b.x() - a.x()) * (c.y() - a.y()) - (c.x() - a.x()) * (b.y() - a.y());
       if (area2 == 0) continue;
-      const double w1 = ((p.x() - a.x()) * (c.y() - a.y()) - (c.x() - a.x()) * (p.y() - a.y())) / area2;
-      const double w2 = ((b.x() - a.x()) * (p.y() - a.y()) - (p.x() - a.x()) * (b.y() - a.y())) / area2;
+      const double w1 =
+          ((p.x() - a.x()) * (c.y() - a.y()) - (c.x() - a.x()) * (p.y() - a.y())) / area2;
+      const double w2 =
+          ((b.x() - a.x()) * (p.y() - a.y()) - (p.x() - a.x()) * (b.y() - a.y())) / area2;
       const double w0 = 1 - w1 - w2;
       if (w0 < 0 || w1 < 0 || w2 < 0) continue;
       if (w0 * a.z() + w1 * b.z() + w2 * c.z() > p.z()) winding += area2 > 0 ? 1 : -1;
@@ -344,7 +352,8 @@ std::pair<Piece, Piece> CutPiece(const Piece& piece, const SolidColumns& columns
   halves.first.box = halves.second.box = piece.box;
   halves.first.box.max()[axis] = c;
   halves.second.box.min()[axis] = c;
-  for (const auto& v : piece.extras) (v[axis] < c ? halves.first : halves.second).extras.push_back(v);
+  for (const auto& v : piece.extras)
+    (v[axis] < c ? halves.first : halves.second).extras.push_back(v);
   for (const auto& v : CutRectanglePoints(piece, columns, axis, c)) {
     halves.first.extras.push_back(v);
     halves.second.extras.push_back(v);
@@ -406,8 +415,8 @@ std::vector<Eigen::Vector3d> SimplifyHull(const std::vector<Eigen::Vector3d>& ve
     const Hull hull = ComputeHull(subset);
     const auto planes = FacePlanes(hull);
     if (planes.empty()) break;
-    std::vector<std::pair<double, std::size_t>> farthest_of_face(
-        planes.size(), {tolerance_m, vertices.size()});
+    std::vector<std::pair<double, std::size_t>> farthest_of_face(planes.size(),
+                                                                 {tolerance_m, vertices.size()});
     for (std::size_t i = 0; i < vertices.size(); ++i) {
       if (used[i]) continue;
       double outside = -std::numeric_limits<double>::infinity();
@@ -518,8 +527,10 @@ void MergePieces(int max_pieces, double max_added_m3, std::vector<Piece>* pieces
       }
     if (best_pair.first < 0) break;
     if (best >= max_added_m3 && static_cast<int>(pieces->size()) <= max_pieces) break;
-    const int ia = static_cast<int>(std::find(ids.begin(), ids.end(), best_pair.first) - ids.begin());
-    const int ib = static_cast<int>(std::find(ids.begin(), ids.end(), best_pair.second) - ids.begin());
+    const int ia =
+        static_cast<int>(std::find(ids.begin(), ids.end(), best_pair.first) - ids.begin());
+    const int ib =
+        static_cast<int>(std::find(ids.begin(), ids.end(), best_pair.second) - ids.begin());
     MergeCandidate merged = TryMerge((*pieces)[ia], (*pieces)[ib]);
     Piece piece;
     piece.vertices = std::move(merged.points);
@@ -529,8 +540,9 @@ void MergePieces(int max_pieces, double max_added_m3, std::vector<Piece>* pieces
     // Keep only the hull's vertices: merged pieces are never cut again.
     piece.vertices = ComputeHull(piece.vertices).vertices;
     for (auto it = added.begin(); it != added.end();) {
-      const bool stale = it->first.first == best_pair.first || it->first.second == best_pair.first ||
-                         it->first.first == best_pair.second || it->first.second == best_pair.second;
+      const bool stale =
+          it->first.first == best_pair.first || it->first.second == best_pair.first ||
+          it->first.first == best_pair.second || it->first.second == best_pair.second;
       it = stale ? added.erase(it) : std::next(it);
     }
     const int hi = std::max(ia, ib), lo = std::min(ia, ib);
@@ -586,8 +598,8 @@ CollisionModel ComputeCollisionModel(const Mesh& mesh, const ConvexDecomposition
   model.solid_volume_m3 = root.solid_volume;
   const double tolerance_m3 =
       options.max_excess_fraction * std::max(root.solid_volume, 1e-3 * root.hull_volume);
-  const bool convex = root.hull_volume - root.solid_volume <
-                      options.convex_excess_fraction * root.solid_volume;
+  const bool convex =
+      root.hull_volume - root.solid_volume < options.convex_excess_fraction * root.solid_volume;
   std::vector<Piece> pieces;
   pieces.push_back(std::move(root));
   if (convex) pieces.front().final = true;
@@ -619,8 +631,8 @@ CollisionModel ComputeCollisionModel(const Mesh& mesh, const ConvexDecomposition
         const double c = piece.box.min()[axis] + f * size[axis];
         CutPoints(piece, columns, axis, c, &below, &above);
         const double volume = HullVolume(below) + HullVolume(above);
-        const double score = volume + 1e-3 * piece.hull_volume *
-                                          (std::abs(f - 0.5) + (1 - size[axis] / longest));
+        const double score =
+            volume + 1e-3 * piece.hull_volume * (std::abs(f - 0.5) + (1 - size[axis] / longest));
         if (score < best_score) {
           best_score = score;
           best_axis = axis;

@@ -58,8 +58,8 @@ struct CollisionModel {
 };
 
 // Throws InputError when the mesh has no triangles.
-CollisionModel ComputeCollisionModel(const Mesh& mesh, const ConvexDecompositionOptions& options =
-                                                           ConvexDecompositionOptions());
+CollisionModel ComputeCollisionModel(
+    const Mesh& mesh, const ConvexDecompositionOptions& options = ConvexDecompositionOptions());
 
 // Whether x_in_object lies inside any hull of the model (a hollow mug's inside does not).
 bool CollisionModelContains(const CollisionModel& model, const Eigen::Vector3d& x_in_object);

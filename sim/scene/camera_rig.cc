@@ -8,7 +8,6 @@
 namespace posebench::sim {
 namespace {
 
-
 // Centripetal-free uniform Catmull-Rom between p1 and p2 at s in [0, 1].
 Eigen::Vector3d CatmullRom(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
                            const Eigen::Vector3d& p2, const Eigen::Vector3d& p3, double s) {
@@ -37,9 +36,8 @@ Pose WorldFromCamLookingAt(const Eigen::Vector3d& eye_in_world,
 Eigen::Vector3d OrbitEye(const Eigen::Vector3d& target_in_world, double elevation_deg,
                          double azimuth_deg, double distance_m) {
   const double el = elevation_deg * kDegToRad, az = azimuth_deg * kDegToRad;
-  return target_in_world +
-         distance_m * Eigen::Vector3d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az),
-                                      std::sin(el));
+  return target_in_world + distance_m * Eigen::Vector3d(std::cos(el) * std::cos(az),
+                                                        std::cos(el) * std::sin(az), std::sin(el));
 }
 
 std::vector<Pose> OrbitCameras(const Eigen::Vector3d& target_in_world,
@@ -69,7 +67,8 @@ std::vector<Pose> SampleTrajectory(const std::vector<Waypoint>& waypoints, doubl
     const double u = frames == 1 ? 0.0 : double(f) / (frames - 1) * segments;
     const int k = std::min(static_cast<int>(std::floor(u)), segments - 1);
     const double s = u - k;
-    const Eigen::Vector3d eye = CatmullRom(at(k - 1, true), at(k, true), at(k + 1, true), at(k + 2, true), s);
+    const Eigen::Vector3d eye =
+        CatmullRom(at(k - 1, true), at(k, true), at(k + 1, true), at(k + 2, true), s);
     const Eigen::Vector3d target =
         CatmullRom(at(k - 1, false), at(k, false), at(k + 1, false), at(k + 2, false), s);
     poses.push_back(WorldFromCamLookingAt(eye, target));

@@ -41,7 +41,8 @@ TEST(CameraRigTest, OrbitIsElevationMajor) {
 TEST(CameraRigTest, TrajectoryPassesThroughWaypointsAndIsSmooth) {
   std::vector<Waypoint> waypoints;
   for (int i = 0; i < 4; ++i)
-    waypoints.push_back({OrbitEye(Eigen::Vector3d::Zero(), 40, 30.0 * i, 0.8), Eigen::Vector3d::Zero()});
+    waypoints.push_back(
+        {OrbitEye(Eigen::Vector3d::Zero(), 40, 30.0 * i, 0.8), Eigen::Vector3d::Zero()});
   const auto poses = SampleTrajectory(waypoints, 30, 3);  // 91 frames, waypoints at 0, 30, 60, 90
   ASSERT_EQ(poses.size(), 91u);
   for (int i = 0; i < 4; ++i)

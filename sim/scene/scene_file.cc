@@ -5,8 +5,8 @@
 #include <set>
 
 #include "core/error.h"
-#include "core/json_field.h"
 #include "core/io/mesh_io.h"
+#include "core/json_field.h"
 #include "sim/sensor/sensor_model.h"
 
 #ifndef POSEBENCH_DEFAULT_MESHES_DIR
@@ -67,8 +67,8 @@ SceneObjectConfig ParseObject(const JsonField& field) {
     object.name = name.String();
     object.mesh_path = DefaultObjectsDir() / (object.name + ".glb");
     if (!std::filesystem::exists(object.mesh_path))
-      name.Fail("no default object '" + object.name + "' (looked for " +
-                object.mesh_path.string() + ")");
+      name.Fail("no default object '" + object.name + "' (looked for " + object.mesh_path.string() +
+                ")");
   }
   if (field.Has("count")) {
     const JsonField count = field.Get("count");
@@ -121,13 +121,15 @@ void ParseCamera(const JsonField& field, CameraRigConfig& camera) {
       pose.CheckKeys({"eye_m", "target_m", "R_world_from_cam", "t_world_from_cam_m"});
       if (pose.Has("eye_m")) {
         const Waypoint w = ParseWaypoint(pose);
-        if ((w.eye_in_world - w.target_in_world).norm() < 1e-6) pose.Fail("eye and target coincide");
+        if ((w.eye_in_world - w.target_in_world).norm() < 1e-6)
+          pose.Fail("eye and target coincide");
         Eigen::Vector3d forward = (w.target_in_world - w.eye_in_world).normalized();
-        if (std::abs(forward.z()) > 0.9999) pose.Fail("looks straight up or down; give R_world_from_cam");
+        if (std::abs(forward.z()) > 0.9999)
+          pose.Fail("looks straight up or down; give R_world_from_cam");
         camera.world_from_cams.push_back(WorldFromCamLookingAt(w.eye_in_world, w.target_in_world));
       } else {
-        camera.world_from_cams.push_back(Pose(pose.Get("R_world_from_cam").Rotation(),
-                                              Vector3(pose.Get("t_world_from_cam_m"))));
+        camera.world_from_cams.push_back(
+            Pose(pose.Get("R_world_from_cam").Rotation(), Vector3(pose.Get("t_world_from_cam_m"))));
       }
     }
     if (camera.world_from_cams.empty()) poses.Fail("must not be empty");
@@ -136,7 +138,8 @@ void ParseCamera(const JsonField& field, CameraRigConfig& camera) {
     trajectory.CheckKeys({"waypoints", "fps", "duration_s"});
     camera.kind = CameraRigConfig::Kind::kTrajectory;
     const JsonField waypoints = trajectory.Get("waypoints");
-    for (size_t i = 0; i < waypoints.ArraySize(); ++i) camera.waypoints.push_back(ParseWaypoint(waypoints.At(i)));
+    for (size_t i = 0; i < waypoints.ArraySize(); ++i)
+      camera.waypoints.push_back(ParseWaypoint(waypoints.At(i)));
     if (camera.waypoints.size() < 2) waypoints.Fail("needs at least 2 waypoints");
     if (trajectory.Has("fps")) camera.fps = Positive(trajectory.Get("fps"));
     if (trajectory.Has("duration_s")) camera.duration_s = Positive(trajectory.Get("duration_s"));
@@ -186,12 +189,14 @@ SceneConfig LoadSceneConfig(const std::filesystem::path& path) {
   }
 
   const JsonField objects = root.Get("objects");
-  for (size_t i = 0; i < objects.ArraySize(); ++i) config.objects.push_back(ParseObject(objects.At(i)));
+  for (size_t i = 0; i < objects.ArraySize(); ++i)
+    config.objects.push_back(ParseObject(objects.At(i)));
   if (config.objects.empty()) objects.Fail("must list at least one object");
   std::set<std::string> names;
   for (size_t i = 0; i < config.objects.size(); ++i)
     if (!names.insert(config.objects[i].name).second)
-      objects.At(i).Fail("name '" + config.objects[i].name + "' is used twice; raise its count instead");
+      objects.At(i).Fail("name '" + config.objects[i].name +
+                         "' is used twice; raise its count instead");
 
   const JsonField support = root.Get("support");
   support.CheckKeys({"table", "bin"});
@@ -206,7 +211,8 @@ SceneConfig LoadSceneConfig(const std::filesystem::path& path) {
     t.texture = table.StringOr("texture", t.texture);
     if (t.texture != "wood" && t.texture != "checker" && t.texture != "plain") {
       const auto image = (path.parent_path() / t.texture).lexically_normal();
-      if (!std::filesystem::exists(image)) table.Get("texture").Fail("image not found: " + image.string());
+      if (!std::filesystem::exists(image))
+        table.Get("texture").Fail("image not found: " + image.string());
       t.texture = image.string();
     }
     config.table = t;
@@ -226,11 +232,13 @@ SceneConfig LoadSceneConfig(const std::filesystem::path& path) {
     for (const auto& o : config.objects) {
       Eigen::Vector3d s = o.size_m;
       std::sort(s.data(), s.data() + 3);
-      const Eigen::Vector2d inner_sorted = b.inner_size_m.minCoeff() == b.inner_size_m.x()
-                                               ? b.inner_size_m
-                                               : Eigen::Vector2d(b.inner_size_m.y(), b.inner_size_m.x());
+      const Eigen::Vector2d inner_sorted =
+          b.inner_size_m.minCoeff() == b.inner_size_m.x()
+              ? b.inner_size_m
+              : Eigen::Vector2d(b.inner_size_m.y(), b.inner_size_m.x());
       if (s[0] > inner_sorted[0] || s[1] > inner_sorted[1])
-        bin.Get("inner_size_m").Fail("bin too small: object '" + o.name + "' does not fit its floor");
+        bin.Get("inner_size_m")
+            .Fail("bin too small: object '" + o.name + "' does not fit its floor");
       volume_m3 += o.count * s.prod();
     }
     const double capacity_m3 = b.inner_size_m.prod() * b.wall_height_m * kMaxBinFill;
@@ -256,7 +264,8 @@ SceneConfig LoadSceneConfig(const std::filesystem::path& path) {
     }
     if (drop.Has("height_m")) {
       const auto h = drop.Get("height_m").Numbers(2);
-      if (h[0] < 0 || h[1] < h[0]) drop.Get("height_m").Fail("expected [min, max] with 0 <= min <= max");
+      if (h[0] < 0 || h[1] < h[0])
+        drop.Get("height_m").Fail("expected [min, max] with 0 <= min <= max");
       d.min_height_m = h[0];
       d.max_height_m = h[1];
     }
@@ -313,7 +322,8 @@ SceneConfig LoadSceneConfig(const std::filesystem::path& path) {
   if (root.Has("target")) {
     const JsonField target = root.Get("target");
     config.target = target.String();
-    if (!names.count(config.target)) target.Fail("no object named '" + config.target + "' in objects");
+    if (!names.count(config.target))
+      target.Fail("no object named '" + config.target + "' in objects");
   }
   return config;
 }

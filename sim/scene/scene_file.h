@@ -19,13 +19,13 @@
 namespace posebench::sim {
 
 struct SceneObjectConfig {
-  std::string name;                // the object's name (file stem); unique in the scene
+  std::string name;                 // the object's name (file stem); unique in the scene
   std::filesystem::path mesh_path;  // resolved, absolute or relative to the working directory
-  int count = 1;                   // instances dropped, >= 1
-  double scale = 1.0;              // meters per mesh unit, > 0
-  double mass_kg = 0.2;            // per instance, > 0
-  double friction = 0.6;           // Coulomb coefficient, >= 0
-  double restitution = 0.1;        // bounciness, in [0, 1]
+  int count = 1;                    // instances dropped, >= 1
+  double scale = 1.0;               // meters per mesh unit, > 0
+  double mass_kg = 0.2;             // per instance, > 0
+  double friction = 0.6;            // Coulomb coefficient, >= 0
+  double restitution = 0.1;         // bounciness, in [0, 1]
   Eigen::Vector3d size_m = Eigen::Vector3d::Zero();  // bounding-box extents after scale
 };
 

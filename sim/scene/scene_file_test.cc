@@ -72,7 +72,8 @@ TEST_F(BadSceneTest, ValidMinimalSceneLoadsWithDefaults) {
 TEST_F(BadSceneTest, UnknownKeysAndWrongTypes) {
   ExpectError(Scene(R"([{"name": "obj_02_can"}])", R"(, "sede": 3)"), "sede: unknown key");
   ExpectError(Scene(R"([{"name": "obj_02_can", "mass": 1}])"), "objects[0].mass: unknown key");
-  ExpectError(Scene(R"([{"name": "obj_02_can", "count": "two"}])"), "objects[0].count: expected a number");
+  ExpectError(Scene(R"([{"name": "obj_02_can", "count": "two"}])"),
+              "objects[0].count: expected a number");
   ExpectError(Scene(R"({"name": "obj_02_can"})"), "objects: expected an array");
   ExpectError(R"({"objects": [{"name": "obj_02_can"}]})", "missing key 'support'");
   ExpectError("{\"objects\": [", "not valid JSON");
@@ -86,10 +87,14 @@ TEST_F(BadSceneTest, MissingMeshes) {
 }
 
 TEST_F(BadSceneTest, ImpossibleValues) {
-  ExpectError(Scene(R"([{"name": "obj_02_can", "count": -2}])"), "objects[0].count: must be at least 1");
-  ExpectError(Scene(R"([{"name": "obj_02_can", "count": 0}])"), "objects[0].count: must be at least 1");
-  ExpectError(Scene(R"([{"name": "obj_02_can", "mass_kg": 0}])"), "objects[0].mass_kg: must be positive");
-  ExpectError(Scene(R"([{"name": "obj_02_can", "scale": -1}])"), "objects[0].scale: must be positive");
+  ExpectError(Scene(R"([{"name": "obj_02_can", "count": -2}])"),
+              "objects[0].count: must be at least 1");
+  ExpectError(Scene(R"([{"name": "obj_02_can", "count": 0}])"),
+              "objects[0].count: must be at least 1");
+  ExpectError(Scene(R"([{"name": "obj_02_can", "mass_kg": 0}])"),
+              "objects[0].mass_kg: must be positive");
+  ExpectError(Scene(R"([{"name": "obj_02_can", "scale": -1}])"),
+              "objects[0].scale: must be positive");
   ExpectError(Scene(R"([{"name": "obj_02_can", "restitution": 1.5}])"), "restitution: must be in");
   ExpectError(Scene(R"([{"name": "obj_02_can"}])", "", R"({})"), "support: needs");
   ExpectError(Scene(R"([{"name": "obj_02_can", "count": 200}])", "",
@@ -98,8 +103,9 @@ TEST_F(BadSceneTest, ImpossibleValues) {
   ExpectError(Scene(R"([{"name": "obj_01_box"}])", "",
                     R"({"bin": {"inner_size_m": [0.05, 0.05], "wall_height_m": 0.1}})"),
               "does not fit its floor");
-  ExpectError(Scene(R"([{"name": "obj_02_can"}])", R"(, "camera": {"orbit": {"elevations_deg": [95]}})"),
-              "camera.orbit.elevations_deg[0]: elevation must be in (0, 90)");
+  ExpectError(
+      Scene(R"([{"name": "obj_02_can"}])", R"(, "camera": {"orbit": {"elevations_deg": [95]}})"),
+      "camera.orbit.elevations_deg[0]: elevation must be in (0, 90)");
   ExpectError(Scene(R"([{"name": "obj_02_can"}])", R"(, "sensor": {"profile": "lidar"})"),
               "unknown sensor profile 'lidar'");
   ExpectError(Scene(R"([{"name": "obj_02_can"}])", R"(, "sensor": {"width_px": 0})"), "width");

@@ -108,9 +108,9 @@ struct FrameObject {
     const __m128 x = _mm_shuffle_ps(p, p, _MM_SHUFFLE(0, 0, 0, 0));
     const __m128 y = _mm_shuffle_ps(p, p, _MM_SHUFFLE(1, 1, 1, 1));
     const __m128 z = _mm_shuffle_ps(p, p, _MM_SHUFFLE(2, 2, 2, 2));
-    return _mm_add_ps(_mm_mul_ps(rotation_columns[0], x),
-                      _mm_add_ps(_mm_mul_ps(rotation_columns[1], y),
-                                 _mm_mul_ps(rotation_columns[2], z)));
+    return _mm_add_ps(
+        _mm_mul_ps(rotation_columns[0], x),
+        _mm_add_ps(_mm_mul_ps(rotation_columns[1], y), _mm_mul_ps(rotation_columns[2], z)));
   }
 #else
   void SetColumns() {}

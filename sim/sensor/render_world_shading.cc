@@ -25,8 +25,8 @@ inline void InterleaveNormals(const float* x, const float* y, const float* z, in
 #if defined(__SSE2__)
   for (; i + 4 <= n; i += 4) {
     const __m128 vx = _mm_loadu_ps(x + i), vy = _mm_loadu_ps(y + i), vz = _mm_loadu_ps(z + i);
-    const __m128 xy_low = _mm_unpacklo_ps(vx, vy);   // x0 y0 x1 y1
-    const __m128 xy_high = _mm_unpackhi_ps(vx, vy);  // x2 y2 x3 y3
+    const __m128 xy_low = _mm_unpacklo_ps(vx, vy);                             // x0 y0 x1 y1
+    const __m128 xy_high = _mm_unpackhi_ps(vx, vy);                            // x2 y2 x3 y3
     const __m128 z0x1 = _mm_shuffle_ps(vz, xy_low, _MM_SHUFFLE(2, 2, 0, 0));   // z0 z0 x1 x1
     const __m128 y1z1 = _mm_shuffle_ps(xy_low, vz, _MM_SHUFFLE(1, 1, 3, 3));   // y1 y1 z1 z1
     const __m128 z2x3 = _mm_shuffle_ps(vz, xy_high, _MM_SHUFFLE(2, 2, 2, 2));  // z2 z2 x3 x3
@@ -166,13 +166,12 @@ void ShadeStrip(const PixelGrid& f, const std::vector<FrameObject>& frame_object
 #if defined(__SSE2__)
       // One corner normal per register (the fourth lane, the next field, is unused); sums
       // in the order of the scalar code below, so that both give the same bits.
-      const __m128 n_in_object = _mm_add_ps(
-          _mm_add_ps(_mm_mul_ps(_mm_set1_ps(w), _mm_loadu_ps(t.normal[0])),
-                     _mm_mul_ps(_mm_set1_ps(u), _mm_loadu_ps(t.normal[1]))),
-          _mm_mul_ps(_mm_set1_ps(v), _mm_loadu_ps(t.normal[2])));
+      const __m128 n_in_object =
+          _mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_set1_ps(w), _mm_loadu_ps(t.normal[0])),
+                                _mm_mul_ps(_mm_set1_ps(u), _mm_loadu_ps(t.normal[1]))),
+                     _mm_mul_ps(_mm_set1_ps(v), _mm_loadu_ps(t.normal[2])));
       const __m128 n = object.RotateToCam(n_in_object);
-      const __m128 g =
-          object.RotateToCam(_mm_setr_ps(hits.g_x[i], hits.g_y[i], hits.g_z[i], 0.0f));
+      const __m128 g = object.RotateToCam(_mm_setr_ps(hits.g_x[i], hits.g_y[i], hits.g_z[i], 0.0f));
       n_x[i] = _mm_cvtss_f32(n);
       n_y[i] = _mm_cvtss_f32(_mm_shuffle_ps(n, n, _MM_SHUFFLE(1, 1, 1, 1)));
       n_z[i] = _mm_cvtss_f32(_mm_movehl_ps(n, n));
@@ -186,8 +185,8 @@ void ShadeStrip(const PixelGrid& f, const std::vector<FrameObject>& frame_object
           w * normal[0][1] + u * normal[1][1] + v * normal[2][1],
           w * normal[0][2] + u * normal[1][2] + v * normal[2][2]);
       const Eigen::Vector3f n = object.cam_from_object_rotation * normal_in_object;
-      const Eigen::Vector3f g = object.cam_from_object_rotation *
-                                Eigen::Vector3f(hits.g_x[i], hits.g_y[i], hits.g_z[i]);
+      const Eigen::Vector3f g =
+          object.cam_from_object_rotation * Eigen::Vector3f(hits.g_x[i], hits.g_y[i], hits.g_z[i]);
       n_x[i] = n.x();
       n_y[i] = n.y();
       n_z[i] = n.z();
@@ -198,10 +197,9 @@ void ShadeStrip(const PixelGrid& f, const std::vector<FrameObject>& frame_object
       const MaterialRecord& material = m.materials[t.material];
       cv::Vec3f base = material.factor_bgr;
       if (material.texture_bgr != nullptr) {
-        const cv::Vec3f texel =
-            SampleBilinearRepeat(*material.texture_bgr,
-                                 w * t.uv[0][0] + u * t.uv[1][0] + v * t.uv[2][0],
-                                 w * t.uv[0][1] + u * t.uv[1][1] + v * t.uv[2][1]);
+        const cv::Vec3f texel = SampleBilinearRepeat(
+            *material.texture_bgr, w * t.uv[0][0] + u * t.uv[1][0] + v * t.uv[2][0],
+            w * t.uv[0][1] + u * t.uv[1][1] + v * t.uv[2][1]);
         base = base.mul(texel);
       } else if (m.vertex_colors) {
         const std::array<std::uint32_t, 3>& corner = m.mesh->triangles[prim[i]];
@@ -229,8 +227,7 @@ void ShadeStrip(const PixelGrid& f, const std::vector<FrameObject>& frame_object
     g_y[i] *= flip;
     g_z[i] *= flip;
     const float dir_length2 = dir_x[i] * dir_x[i] + dir_y[i] * dir_y[i] + 1.0f;
-    const float cos_i =
-        -(n_x[i] * dir_x[i] + n_y[i] * dir_y[i] + n_z[i]) / std::sqrt(dir_length2);
+    const float cos_i = -(n_x[i] * dir_x[i] + n_y[i] * dir_y[i] + n_z[i]) / std::sqrt(dir_length2);
     // What the images hold where nothing is hit: normal and cosine 0.
     const bool is_hit = hit[i] > 0;
     cos_out[i] = is_hit ? cos_i : 0.0f;

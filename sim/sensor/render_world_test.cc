@@ -6,9 +6,9 @@
 #include <numbers>
 
 #include "core/error.h"
+#include "sim/scene/camera_rig.h"
 #include "sim/sensor/render_world.h"
 #include "sim/sensor/sensor_model.h"
-#include "sim/scene/camera_rig.h"
 #include "sim/shapes/primitives.h"
 #include "sim/shapes/textures.h"
 #include "tests/support/test_support.h"
@@ -412,8 +412,7 @@ TEST(RayCasterTest, ObjectRendersWhereAnOccluderStandsWithinTheObjectsDepthRange
   // bar there but farther than the bar's nearest point.
   double bar_near_m = 0;
   cv::minMaxLoc(s.depth_exact_m, &bar_near_m, nullptr, nullptr, nullptr, bar_px);
-  const cv::Mat plate_over_bar =
-      bar_px & (r.instance_ids == 2) & (r.depth_exact_m > bar_near_m);
+  const cv::Mat plate_over_bar = bar_px & (r.instance_ids == 2) & (r.depth_exact_m > bar_near_m);
   EXPECT_GT(cv::countNonZero(plate_over_bar), 200);
 
   const ObjectRender& o = r.objects[0];

@@ -125,10 +125,9 @@ void KinectV1Sensor::Apply(const SensorInput& input, int row_begin, int row_end,
   // variance: step_var_per_z4 * Z^4.
   const double focal_baseline = k.fx * std::abs(o.baseline_m);
   const bool quantize = o.disparity_step_px > 0;
-  const float steps_z =
-      quantize ? static_cast<float>(focal_baseline / o.disparity_step_px) : 1;
-  const float step_var_per_z4 = static_cast<float>(
-      o.disparity_step_px * o.disparity_step_px / (focal_baseline * focal_baseline) / 12);
+  const float steps_z = quantize ? static_cast<float>(focal_baseline / o.disparity_step_px) : 1;
+  const float step_var_per_z4 = static_cast<float>(o.disparity_step_px * o.disparity_step_px /
+                                                   (focal_baseline * focal_baseline) / 12);
   // The same as floats, which the vectorized loop below can mix with its comparisons.
   const float quantize_flag = quantize ? 1.0f : 0.0f, min_steps = quantize ? 1.0f : -1.0f;
   const float deg = std::numbers::pi_v<float> / 180;
@@ -186,8 +185,7 @@ void KinectV1Sensor::Apply(const SensorInput& input, int row_begin, int row_end,
         g_z[i] = TableGaussian(gaussian, d0, 2);
         u_edge[i] = FieldUniform(d0, 3);
         u_grazing[i] = FieldUniform(d0, 4);
-        for (int c = 0; c < 3; ++c)
-          color_noise[3 * i + c] = color_offset[TableIndex(d1, c)];
+        for (int c = 0; c < 3; ++c) color_noise[3 * i + c] = color_offset[TableIndex(d1, c)];
       }
 
       const std::uint8_t* color_in = input.color_exact_bgr.ptr<std::uint8_t>(y) + 3 * x0;

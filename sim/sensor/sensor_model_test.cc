@@ -9,9 +9,9 @@
 
 #include "core/error.h"
 #include "core/rgbd_frame.h"
+#include "sim/scene/camera_rig.h"
 #include "sim/sensor/counter_rng.h"
 #include "sim/sensor/render_world.h"
-#include "sim/scene/camera_rig.h"
 #include "sim/shapes/primitives.h"
 #include "sim/shapes/textures.h"
 #include "tests/support/test_support.h"
@@ -311,9 +311,9 @@ TEST(KinectV1Test, ProjectorVisibilityFromTheDepthAgreesWithTracingEveryRay) {
   world.Commit();
   long differ = 0, shadowed = 0, pixels = 0;
   for (const double baseline_m : {0.075, -0.075})
-    for (const Eigen::Vector3d& eye : {Eigen::Vector3d(0, -0.75, 0.75),
-                                       Eigen::Vector3d(0.5, -0.5, 0.6),
-                                       Eigen::Vector3d(-0.3, 0.6, 0.9)}) {
+    for (const Eigen::Vector3d& eye :
+         {Eigen::Vector3d(0, -0.75, 0.75), Eigen::Vector3d(0.5, -0.5, 0.6),
+          Eigen::Vector3d(-0.3, 0.6, 0.9)}) {
       const ProjectorFrames r = RenderProjectorFrames(
           world, WorldFromCamLookingAt(eye, Eigen::Vector3d::Zero()), baseline_m);
       differ += cv::countNonZero(r.proof.frame.depth_m != r.every_ray.frame.depth_m);
@@ -347,8 +347,7 @@ TEST(KinectV1Test, AnOccluderBeyondTheImageEdgeCastsItsShadow) {
     cv::minMaxLoc(r.proof.instance_ids, nullptr, &max_id);
     EXPECT_EQ(max_id, 1) << baseline_m;
     // Shadowed: depth without the projector, none with it. On the projector's side only.
-    const cv::Mat shadowed =
-        (r.every_ray.frame.depth_m == 0) & (r.unshadowed.frame.depth_m != 0);
+    const cv::Mat shadowed = (r.every_ray.frame.depth_m == 0) & (r.unshadowed.frame.depth_m != 0);
     const cv::Rect near_edge(baseline_m > 0 ? width_px - 20 : 0, 0, 20, shadowed.rows);
     EXPECT_GT(cv::countNonZero(shadowed(near_edge)), 1500) << baseline_m;
     EXPECT_EQ(cv::countNonZero(r.proof.frame.depth_m != r.every_ray.frame.depth_m), 0)

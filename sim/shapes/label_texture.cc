@@ -218,9 +218,8 @@ class LabelPainter {
       Text(digits, p + cv::Point(0, height + 11), cv::FONT_HERSHEY_PLAIN,
            ScaleFor(digits, cv::FONT_HERSHEY_PLAIN, 8), ink, 1);
     } else if (kind < 62) {  // rectangles, filled or outlined
-      const cv::Rect rect(
-          p, cv::Size(UniformInt(rng_, 6, std::max(7, m / 3)),
-                      UniformInt(rng_, 6, std::max(7, m / 3))));
+      const cv::Rect rect(p, cv::Size(UniformInt(rng_, 6, std::max(7, m / 3)),
+                                      UniformInt(rng_, 6, std::max(7, m / 3))));
       Rect(rect, color, Chance(rng_, 0.6) ? -1 : UniformInt(rng_, 1, 4));
     } else if (kind < 68) {  // checker patch
       const int cell = UniformInt(rng_, 3, 10), n = UniformInt(rng_, 3, 6);
@@ -259,8 +258,8 @@ class LabelPainter {
     } else {  // lines and zigzags
       std::vector<cv::Point> line = {p};
       for (int k = UniformInt(rng_, 1, 4); k > 0; --k)
-        line.push_back(line.back() + cv::Point(UniformInt(rng_, -m / 3, m / 3),
-                                               UniformInt(rng_, -m / 3, m / 3)));
+        line.push_back(line.back() +
+                       cv::Point(UniformInt(rng_, -m / 3, m / 3), UniformInt(rng_, -m / 3, m / 3)));
       const int thickness = UniformInt(rng_, 1, 4);
       Wrapped([&](cv::Point o) {
         std::vector<cv::Point> shifted = line;

@@ -35,8 +35,7 @@ constexpr int kGutterPx = 6;  // texture margin around each atlas region (filter
 // standard library gives the same objects.
 
 std::uint64_t ObjectSeed(std::uint64_t set_seed, int index) {
-  return Mix64(Mix64(set_seed) ^
-                    (0xD1B54A32D192ED03ull * (static_cast<std::uint64_t>(index) + 1)));
+  return Mix64(Mix64(set_seed) ^ (0xD1B54A32D192ED03ull * (static_cast<std::uint64_t>(index) + 1)));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -247,8 +246,7 @@ Mesh MakeObjectMesh(const ObjectSpec& spec, int texture_size_px) {
   for (size_t i = 0; i < parts.size(); ++i) {
     const cv::Rect& padded = atlas.padded_px[i];
     const cv::Rect inner = atlas.inner_px[i] - padded.tl();
-    PaintLabelRegion(rng, palette, texture(padded), inner, parts[i].wrap_u, parts[i].label,
-                     brand);
+    PaintLabelRegion(rng, palette, texture(padded), inner, parts[i].wrap_u, parts[i].label, brand);
     const cv::Rect& r = atlas.inner_px[i];
     const UvRect rect{static_cast<double>(r.x) / atlas.size_px.width,
                       static_cast<double>(r.y) / atlas.size_px.height,

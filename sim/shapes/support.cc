@@ -31,9 +31,10 @@ double SupportSurfaceHeightM(const Support& support) {
 std::vector<SupportBox> SupportBoxes(const Support& support) {
   std::vector<SupportBox> boxes;
   if (support.kind != Support::Kind::kBin) {
-    boxes.push_back({Pose(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, 0, -kTableThicknessM / 2)),
-                     Eigen::Vector3d(support.table_size_m.x() / 2, support.table_size_m.y() / 2,
-                                     kTableThicknessM / 2)});
+    boxes.push_back(
+        {Pose(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, 0, -kTableThicknessM / 2)),
+         Eigen::Vector3d(support.table_size_m.x() / 2, support.table_size_m.y() / 2,
+                         kTableThicknessM / 2)});
   }
   if (support.kind != Support::Kind::kTable) {
     const double x = support.bin_inner_size_m.x(), y = support.bin_inner_size_m.y();

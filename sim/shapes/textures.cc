@@ -33,7 +33,8 @@ cv::Mat MakeWoodTexture(int size_px) {
   for (int row = 0; row < size_px; ++row) {
     for (int col = 0; col < size_px; ++col) {
       const double u = static_cast<double>(col) / size_px, v = static_cast<double>(row) / size_px;
-      const double bend = 0.04 * std::sin(2 * kPi * (2 * u + 0.3)) + 0.02 * std::sin(2 * kPi * 7 * u);
+      const double bend =
+          0.04 * std::sin(2 * kPi * (2 * u + 0.3)) + 0.02 * std::sin(2 * kPi * 7 * u);
       const double ring = 0.5 + 0.5 * std::sin(2 * kPi * 9 * (v + bend));
       const double grain = 0.5 + 0.5 * std::sin(2 * kPi * (61 * v + 3 * std::sin(2 * kPi * 5 * u)));
       const double shade = 0.75 + 0.17 * ring + 0.08 * grain;

@@ -22,8 +22,8 @@ std::uint64_t TestSeed() {
 
 std::mt19937_64 TestRng(std::uint64_t salt) {
   std::seed_seq seq{static_cast<std::uint32_t>(TestSeed()),
-                    static_cast<std::uint32_t>(TestSeed() >> 32),
-                    static_cast<std::uint32_t>(salt), static_cast<std::uint32_t>(salt >> 32)};
+                    static_cast<std::uint32_t>(TestSeed() >> 32), static_cast<std::uint32_t>(salt),
+                    static_cast<std::uint32_t>(salt >> 32)};
   return std::mt19937_64(seq);
 }
 
@@ -87,8 +87,7 @@ CommandResult RunPosebench(const std::string& arguments) {
                                      double max_translation_m) {
   const double angle = a.RotationAngleTo(b);
   const double distance = a.TranslationDistanceTo(b);
-  if (angle <= max_angle_rad && distance <= max_translation_m)
-    return ::testing::AssertionSuccess();
+  if (angle <= max_angle_rad && distance <= max_translation_m) return ::testing::AssertionSuccess();
   return ::testing::AssertionFailure()
          << "poses differ by " << angle << " rad (max " << max_angle_rad << ") and " << distance
          << " m (max " << max_translation_m << ")\n  a: q=" << a.rotation().coeffs().transpose()

@@ -27,8 +27,8 @@ std::filesystem::path BinaryDir();
 std::optional<std::filesystem::path> SharedMeshesDir();
 
 // Skips the current test, saying why, when ../shared/meshes is absent.
-#define POSEBENCH_REQUIRE_SHARED_MESHES(dir_var)                                    \
-  const auto dir_var##_opt = ::posebench::testing::SharedMeshesDir();               \
+#define POSEBENCH_REQUIRE_SHARED_MESHES(dir_var)                                            \
+  const auto dir_var##_opt = ::posebench::testing::SharedMeshesDir();                       \
   if (!dir_var##_opt) GTEST_SKIP() << "../shared/meshes not found beside the project root"; \
   const std::filesystem::path dir_var = *dir_var##_opt
 
