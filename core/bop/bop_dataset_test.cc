@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <functional>
 #include <random>
 
 #include <gmock/gmock.h>
@@ -20,6 +19,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
+using testing::InputErrorOf;
 using testing::MakeTexturedBox;
 using testing::MaxAbsDifference;
 using testing::RandomImage;
@@ -504,16 +504,6 @@ TEST(BopDatasetTest, ExtraGroundTruthOfAnInterruptedFlushIsIgnored) {
 
 // ---------------------------------------------------------------------------------------------
 // Bad input.
-
-std::string InputErrorOf(const std::function<void()>& action) {
-  try {
-    action();
-  } catch (const InputError& error) {
-    return error.what();
-  }
-  ADD_FAILURE() << "no InputError";
-  return "";
-}
 
 TEST(BopDatasetTest, MalformedFilesGiveInputErrorsNamingFileAndKey) {
   testing::TempDir dir;
