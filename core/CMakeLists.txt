@@ -11,6 +11,7 @@ posebench_add_library(core
     progress.cc
     parallel.cc
     util.cc
+    output_folder.cc
   PUBLIC_LIBS
     Eigen3::Eigen
     opencv_core

@@ -12,6 +12,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/io/glb_writer.h"
+#include "core/output_folder.h"
 
 namespace posebench::pipelines {
 
@@ -35,16 +36,12 @@ bool IsOurObjectFile(const std::string& name) {
 // Checks out_dir and creates it when missing; throws before anything is written.
 void PrepareOutDir(const MakeObjectsOptions& options) {
   const std::filesystem::path& dir = options.out_dir;
-  std::error_code error;
-  const auto status = std::filesystem::status(dir, error);
-  if (std::filesystem::exists(status)) {
-    if (!std::filesystem::is_directory(status)) throw InputError(dir, "exists and is not a folder");
-    const bool empty = std::filesystem::is_empty(dir, error);
-    if (error) throw InputError(dir, "cannot be read: " + error.message());
-    if (!empty && !options.overwrite)
+  if (CheckOutputFolder(dir)) {
+    if (!options.overwrite)
       throw InputError(dir, "folder is not empty (pass --overwrite to replace its objects)");
     return;
   }
+  std::error_code error;
   std::filesystem::create_directories(dir, error);
   if (error) throw InputError(dir, "cannot create folder: " + error.message());
 }

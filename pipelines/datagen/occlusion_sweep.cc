@@ -9,6 +9,7 @@
 #include "core/bop/bop_dataset.h"
 #include "core/error.h"
 #include "core/io/mesh_io.h"
+#include "core/output_folder.h"
 #include "core/progress.h"
 #include "core/random.h"
 #include "core/util.h"
@@ -81,7 +82,7 @@ OcclusionSweepSummary RunOcclusionSweep(const OcclusionSweepOptions& options, st
                      "camera: the occlusion sweep draws cameras from an \"orbit\"");
 
   std::error_code ec;
-  if (fs::exists(options.out_dir, ec) && !fs::is_empty(options.out_dir, ec)) {
+  if (CheckOutputFolder(options.out_dir)) {
     if (!options.overwrite)
       throw InputError(options.out_dir, "--out: folder is not empty (pass --overwrite)");
     for (const char* name : {"models", "test", "posebench.json", "camera.json"})

@@ -15,6 +15,7 @@
 #include "core/error.h"
 #include "core/io/mesh_io.h"
 #include "core/json_field.h"
+#include "core/output_folder.h"
 #include "core/parallel.h"
 #include "core/progress.h"
 #include "core/random.h"
@@ -201,9 +202,7 @@ json GenerationJson(const LoadedScene& scene, const SceneGenerationOptions& opti
 void PrepareOutput(const SceneGenerationOptions& options, const json& generation) {
   const fs::path& out = options.out_dir;
   std::error_code ec;
-  if (fs::exists(out, ec) && !fs::is_directory(out, ec))
-    throw InputError(out, "--out: exists and is not a folder");
-  const bool empty = !fs::exists(out, ec) || fs::is_empty(out, ec);
+  const bool empty = !CheckOutputFolder(out);
   if (!empty) {
     bool same_dataset = false;
     const fs::path posebench_json = out / "posebench.json";

@@ -25,6 +25,7 @@
 #include "core/error.h"
 #include "core/io/mesh_io.h"
 #include "core/io/pcd.h"
+#include "core/output_folder.h"
 #include "core/parallel.h"
 #include "core/progress.h"
 #include "core/random.h"
@@ -156,25 +157,10 @@ void CheckMeshScale(double mesh_scale) {
 
 bool CheckOutputFolder(const fs::path& out_dir, bool overwrite, bool resume) {
   if (out_dir.empty()) throw InputError("--out: no output folder given");
-  std::error_code ec;
-  if (fs::exists(out_dir, ec)) {
-    if (!fs::is_directory(out_dir, ec)) throw InputError(out_dir, "exists and is not a folder");
-    if (access(out_dir.c_str(), W_OK | X_OK) != 0)
-      throw InputError(out_dir, "the output folder is not writable");
-    const bool empty = fs::is_empty(out_dir, ec);
-    if (!empty && !overwrite && !resume)
-      throw InputError(out_dir, "the output folder is not empty (use --overwrite or --resume)");
-    return !empty;
-  }
-  // The nearest existing ancestor must be a writable folder, so that it can be created.
-  fs::path ancestor = fs::absolute(out_dir, ec).parent_path();
-  while (!ancestor.empty() && !fs::exists(ancestor, ec) && ancestor != ancestor.root_path())
-    ancestor = ancestor.parent_path();
-  if (!fs::is_directory(ancestor, ec))
-    throw InputError(out_dir, "cannot be created: " + ancestor.string() + " is not a folder");
-  if (access(ancestor.c_str(), W_OK | X_OK) != 0)
-    throw InputError(out_dir, "cannot be created: " + ancestor.string() + " is not writable");
-  return false;
+  const bool holds_files = ::posebench::CheckOutputFolder(out_dir);
+  if (holds_files && !overwrite && !resume)
+    throw InputError(out_dir, "the output folder is not empty (use --overwrite or --resume)");
+  return holds_files;
 }
 
 }  // namespace internal

@@ -13,6 +13,7 @@
 #include "core/bop/bop_dataset.h"
 #include "core/error.h"
 #include "core/json_field.h"
+#include "core/output_folder.h"
 #include "core/parallel.h"
 #include "core/progress.h"
 #include "core/util.h"
@@ -78,12 +79,8 @@ std::string ObjectName(const std::map<int, BopModelSource>& sources, int obj_id)
 
 void CheckOutputFolder(const fs::path& out_dir, bool overwrite) {
   if (out_dir.empty()) throw InputError("--out: no models folder given");
-  std::error_code ec;
-  if (fs::exists(out_dir, ec)) {
-    if (!fs::is_directory(out_dir, ec)) throw InputError(out_dir, "exists and is not a folder");
-    if (!fs::is_empty(out_dir, ec) && !overwrite)
-      throw InputError(out_dir, "is not empty (use --overwrite to replace the models in it)");
-  }
+  if (::posebench::CheckOutputFolder(out_dir) && !overwrite)
+    throw InputError(out_dir, "is not empty (use --overwrite to replace the models in it)");
 }
 
 }  // namespace
