@@ -7,14 +7,13 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/io/mesh_io.h"
 #include "sim/scene/scene_file.h"
 
 namespace posebench::pipelines {
 
-using sim::LoadSceneConfig;
+using sim::WriteSceneFile;
 namespace {
 
 namespace fs = std::filesystem;
@@ -133,22 +132,7 @@ void MakeScene(const MakeSceneOptions& options, std::ostream* log) {
                        {"target_m", {0, 0, 0.05}}}}};
   scene["sensor"] = {{"profile", "kinect_v1"}};
 
-  // Checked with the reader before it is put in place: the file is valid or nothing is written.
-  std::string draft_name = ".";  // appended piecewise: GCC 12's false -Wrestrict on "." + string
-  draft_name.append(options.out.filename().string()).append(".draft.json");
-  const fs::path draft = options.out.parent_path() / draft_name;
-  WriteFileAtomically(draft, scene.dump(2) + "\n");
-  try {
-    LoadSceneConfig(draft);
-  } catch (...) {
-    fs::remove(draft, ec);
-    throw;
-  }
-  fs::rename(draft, options.out, ec);
-  if (ec) {
-    fs::remove(draft, ec);
-    throw InputError(options.out, "--out: cannot write: " + ec.message());
-  }
+  WriteSceneFile(options.out, scene.dump(2) + "\n");
   if (log) *log << "wrote " << options.out.string() << " (" << total << " objects)\n";
 }
 

@@ -475,10 +475,7 @@ RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
     // The derived scene file sits in the work folder, outside the stage folder (the scene
     // generator wants an empty output folder); it is a function of the suite alone.
     const fs::path scene_file = summary.work_dir / "test_scene.json";
-    const std::string scene_text = suite.derived_scene.dump(2) + "\n";
-    std::error_code read_ec;
-    if (!fs::is_regular_file(scene_file, read_ec) || ReadFileContents(scene_file) != scene_text)
-      WriteFileAtomically(scene_file, scene_text);
+    sim::WriteSceneFile(scene_file, suite.derived_scene.dump(2) + "\n");
     const StageState test_data = runner.Run("test_data",
                                             {{"scene", suite.derived_scene},
                                              {"meshes", meshes},

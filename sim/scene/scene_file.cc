@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <set>
 
+#include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/io/mesh_io.h"
 #include "core/json_field.h"
@@ -326,6 +327,27 @@ SceneConfig LoadSceneConfig(const std::filesystem::path& path) {
       target.Fail("no object named '" + config.target + "' in objects");
   }
   return config;
+}
+
+void WriteSceneFile(const std::filesystem::path& path, const std::string& text) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::is_regular_file(path, ec) && ReadFileContents(path) == text) return;
+  std::string draft_name = ".";  // appended piecewise: GCC 12's false -Wrestrict on "." + string
+  draft_name.append(path.filename().string()).append(".draft.json");
+  const fs::path draft = path.parent_path() / draft_name;
+  WriteFileAtomically(draft, text);
+  try {
+    LoadSceneConfig(draft);
+  } catch (...) {
+    fs::remove(draft, ec);
+    throw;
+  }
+  fs::rename(draft, path, ec);
+  if (ec) {
+    fs::remove(draft, ec);
+    throw InputError(path, "cannot write: " + ec.message());
+  }
 }
 
 }  // namespace posebench::sim

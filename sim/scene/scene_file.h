@@ -97,4 +97,11 @@ std::filesystem::path DefaultObjectsDir();
 // Reads and validates a scene file; meshes are loaded once to check them and measure their size.
 SceneConfig LoadSceneConfig(const std::filesystem::path& path);
 
+// The one writer of scene files (make-scene's, a suite's derived one): `text` goes to a draft
+// beside `path` that LoadSceneConfig reads back before it is renamed into place, so only a valid
+// file is ever put there and a failed check leaves nothing (LoadSceneConfig's error names the
+// draft). Does nothing when `path` already holds exactly `text`. Throws InputError naming path
+// when it cannot be written.
+void WriteSceneFile(const std::filesystem::path& path, const std::string& text);
+
 }  // namespace posebench::sim
