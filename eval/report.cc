@@ -17,14 +17,6 @@ namespace posebench::eval {
 namespace {
 
 namespace fs = std::filesystem;
-namespace ev = posebench::eval;
-using ev::EvaluateSummary;
-using ev::Evaluation;
-using ev::Histogram;
-using ev::ImageKey;
-using ev::Json;
-using ev::kVisibBins;
-using ev::Ratio;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 // Overlays show at most this many estimates per image (the best-scored), so frames stay legible.
@@ -222,8 +214,8 @@ std::vector<OverlayInfo> AddOverlays(const ReportOptions& options, const BopRead
       for (const int g : gt_indices) {
         const auto p = state.pair_of.find({e, g});
         if (p != state.pair_of.end())
-          best_add = std::min(best_add, ev::NormalizedError(state.table.pairs[p->second],
-                                                            ev::ErrorType::kAddOrAddS));
+          best_add = std::min(best_add,
+                              NormalizedError(state.table.pairs[p->second], ErrorType::kAddOrAddS));
       }
       const bool correct = state.gt_of_est_10[e] >= 0;
       info.rows.push_back("<tr><td>" + std::to_string(ests[e].obj_id) + "</td><td>" +
@@ -349,9 +341,9 @@ TableRows WriteReport(const BopReader& reader, const Evaluation& evaluation,
                       const EvaluateSummary& summary, const ReportOptions& options) {
   // Everything is encoded in memory first and then written (temporaries, then renames), so a
   // failure leaves no half-written report; report.html goes last.
-  const Histogram rot_hist = ev::RotationErrorHistogram(evaluation);
-  const Histogram trans_hist = ev::TranslationErrorHistogram(evaluation);
-  const Json metrics = ev::MetricsJson(evaluation, summary, rot_hist, trans_hist);
+  const Histogram rot_hist = RotationErrorHistogram(evaluation);
+  const Histogram trans_hist = TranslationErrorHistogram(evaluation);
+  const Json metrics = MetricsJson(evaluation, summary, rot_hist, trans_hist);
   Files files;
   AddPlots(evaluation, rot_hist, trans_hist, options.out_dir, files);
   const std::vector<OverlayInfo> overlays = AddOverlays(options, reader, evaluation, files);
