@@ -29,6 +29,7 @@ target_include_directories(posebench_assimp INTERFACE
 find_package(TinyGLTF REQUIRED)
 find_package(embree 3 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(ZLIB REQUIRED)  # the PNG chunk check (core/io/image_file.cc)
 find_package(CLI11 REQUIRED)
 find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)

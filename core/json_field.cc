@@ -118,8 +118,12 @@ json ParseJsonFile(const std::filesystem::path& path) {
   const std::string text = ReadFileContents(path);
   try {
     return json::parse(text);
-  } catch (const json::parse_error& error) {
-    throw InputError(path, std::string("not valid JSON: ") + error.what());
+  } catch (const json::exception& error) {
+    // Syntax errors and numbers out of range (1e999) alike; without nlohmann's "[json.exception.
+    // out_of_range.406] " tag, which says nothing to a user.
+    std::string reason = error.what();
+    if (reason.starts_with("[json.exception.")) reason.erase(0, reason.find("] ") + 2);
+    throw InputError(path, "not valid JSON: " + reason);
   }
 }
 

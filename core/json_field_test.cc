@@ -48,6 +48,11 @@ TEST(JsonFieldTest, ParseJsonFileReportsSyntaxErrorsAndMissingFiles) {
   EXPECT_NE(error.find("bad.json: not valid JSON"), std::string::npos) << error;
   EXPECT_NE(InputErrorOf([&] { ParseJsonFile(dir / "none.json"); }).find("none.json: missing"),
             std::string::npos);
+  // A number beyond double's range is nlohmann's out_of_range, not a parse_error: it once escaped
+  // as exit 1 without the file's name (issue 25).
+  testing::WriteFile(dir / "huge.json", "{\"fx\": 1e999}");
+  EXPECT_EQ(InputErrorOf([&] { ParseJsonFile(dir / "huge.json"); }),
+            (dir / "huge.json").string() + ": not valid JSON: number overflow parsing '1e999'");
 }
 
 }  // namespace

@@ -5,7 +5,9 @@
 
 #include <malloc.h>
 
+#include <filesystem>
 #include <iostream>
+#include <new>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -82,6 +84,12 @@ int main(int argc, char** argv) {
     return Fail(2, e.what());
   } catch (const posebench::CheckError& e) {
     return Fail(1, std::string("internal error: ") + e.what());
+  } catch (const std::filesystem::filesystem_error& e) {
+    // A folder or file the environment refuses (read-only, full, gone): input, not a bug.
+    const std::string path = e.path1().empty() ? std::string("filesystem") : e.path1().string();
+    return Fail(2, path + ": " + e.code().message());
+  } catch (const std::bad_alloc&) {
+    return Fail(1, "out of memory");
   } catch (const std::exception& e) {
     return Fail(1, e.what());
   }

@@ -18,6 +18,7 @@ posebench_add_library(core_io
     nlohmann_json::nlohmann_json
     TinyGLTF::TinyGLTF
     posebench_assimp
+    ZLIB::ZLIB
 )
 
 # assimp is linked ahead of core_io on purpose: it guards against glTF loads binding to libdraco's

@@ -12,6 +12,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/error.h"
+#include "core/io/image_file.h"
 #include "core/io/mesh_io.h"
 #include "core/io/mesh_loaders.h"
 
@@ -26,11 +27,11 @@ std::string OneLine(std::string text) {
 
 namespace {
 
-cv::Mat DecodeEmbedded(const aiTexture& texture) {
+cv::Mat DecodeEmbedded(const aiTexture& texture, const std::filesystem::path& source) {
   if (texture.mHeight == 0) {  // compressed (PNG/JPEG bytes), mWidth is the byte count
-    cv::Mat encoded(1, static_cast<int>(texture.mWidth), CV_8U,
-                    const_cast<aiTexel*>(texture.pcData));
-    return cv::imdecode(encoded, cv::IMREAD_COLOR);
+    return DecodeImage(
+        std::string_view(reinterpret_cast<const char*>(texture.pcData), texture.mWidth),
+        cv::IMREAD_COLOR, source);
   }
   cv::Mat bgr(static_cast<int>(texture.mHeight), static_cast<int>(texture.mWidth), CV_8UC3);
   for (unsigned y = 0; y < texture.mHeight; ++y)
@@ -62,10 +63,9 @@ Material ReadMaterial(const std::filesystem::path& path, const aiScene& scene,
   if (material.base_color_factor.head<3>().isZero()) material.base_color_factor.head<3>().setOnes();
   const std::string reference = texture_path.C_Str();
   if (const aiTexture* embedded = scene.GetEmbeddedTexture(reference.c_str())) {
-    material.base_color_bgr = DecodeEmbedded(*embedded);
+    material.base_color_bgr =
+        DecodeEmbedded(*embedded, path.string() + ": embedded texture '" + reference + "'");
     material.texture_source = "embedded";
-    if (material.base_color_bgr.empty())
-      throw InputError(path, "embedded texture '" + reference + "' cannot be decoded");
     return material;
   }
   std::string relative = reference;
@@ -81,9 +81,7 @@ Material ReadMaterial(const std::filesystem::path& path, const aiScene& scene,
     if (!std::filesystem::is_regular_file(resolved, ec))
       throw InputError(path, "texture image '" + reference + "' not found (looked for " +
                                  resolved.string() + ")");
-    cv::Mat bgr = cv::imread(resolved.string(), cv::IMREAD_COLOR);
-    if (bgr.empty())
-      throw InputError(path, "texture image " + resolved.string() + " cannot be decoded");
+    const cv::Mat bgr = ReadImage(resolved, cv::IMREAD_COLOR);
     cached = image_cache.emplace(resolved.string(), bgr).first;
   }
   material.base_color_bgr = cached->second;

@@ -12,6 +12,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/error.h"
+#include "core/io/image_file.h"
 #include "core/io/mesh_loaders.h"
 
 namespace posebench::internal {
@@ -33,18 +34,22 @@ struct ImageContext {
   std::map<int, std::string> failures;
 };
 
-bool DecodeImage(tinygltf::Image* image, const int image_index, std::string*, std::string*, int,
-                 int, const unsigned char* bytes, int size, void* user_data) {
+bool DecodeGltfImage(tinygltf::Image* image, const int image_index, std::string*, std::string*, int,
+                     int, const unsigned char* bytes, int size, void* user_data) {
   auto* context = static_cast<ImageContext*>(user_data);
   const std::string head(reinterpret_cast<const char*>(bytes), std::min(size, 12));
   if (head.rfind("\xABKTX 20", 0) == 0) {
     context->failures[image_index] = "is a KTX2 texture, which is not supported";
     return true;
   }
-  cv::Mat encoded(1, size, CV_8U, const_cast<unsigned char*>(bytes));
-  cv::Mat bgr = cv::imdecode(encoded, cv::IMREAD_COLOR);
-  if (bgr.empty()) {
-    context->failures[image_index] = "cannot be decoded as PNG or JPEG";
+  cv::Mat bgr;
+  try {
+    bgr = DecodeImage(std::string_view(reinterpret_cast<const char*>(bytes), size_t(size)),
+                      cv::IMREAD_COLOR, "");
+  } catch (const InputError& error) {
+    // The message without the empty source name: the caller adds the file and the image.
+    context->failures[image_index] =
+        "cannot be decoded as PNG or JPEG (" + std::string(error.what()).substr(2) + ")";
     return true;
   }
   image->width = bgr.cols;
@@ -392,7 +397,7 @@ class GltfReader {
 Mesh LoadGltfMesh(const std::filesystem::path& path, bool binary) {
   tinygltf::TinyGLTF loader;
   ImageContext images;
-  loader.SetImageLoader(&DecodeImage, &images);
+  loader.SetImageLoader(&DecodeGltfImage, &images);
   tinygltf::Model model;
   std::string error, warning;
   const bool ok = binary ? loader.LoadBinaryFromFile(&model, &error, &warning, path.string())

@@ -9,6 +9,7 @@
 
 #include "core/error.h"
 #include "core/io/mesh_loaders.h"
+#include "core/io/ply.h"
 
 namespace posebench {
 namespace {
@@ -116,6 +117,9 @@ std::string DetectMeshFormat(const std::filesystem::path& path) {
 Mesh LoadMesh(const std::filesystem::path& path, const MeshLoadOptions& options) {
   options.Check();
   const std::string format = DetectMeshFormat(path);
+  // Counts a header declares are checked against the file's size first: assimp believes them
+  // and allocates (or loops) for ever on a lie.
+  if (format == "PLY") CheckPlyDeclaredSize(path);
   Mesh mesh = (format == "GLB" || format == "glTF") ? internal::LoadGltfMesh(path, format == "GLB")
                                                     : internal::LoadAssimpMesh(path);
   mesh.source_path = path;

@@ -9,11 +9,14 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/error.h"
+#include "core/io/image_file.h"
+#include "core/io/ply.h"
 #include "tests/support/test_support.h"
 
 namespace posebench {
 namespace {
 
+using testing::ReadFile;
 using testing::TempDir;
 using testing::WriteFile;
 
@@ -257,6 +260,58 @@ TEST(MeshIoBadInputTest, TruncatedFiles) {
             "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
             "end_header\n0 0 0\n1 0");
   ExpectInputError(dir / "cut.ply", "cut.ply");
+}
+
+// A header that declares far more items than the file holds: assimp allocated and looped for
+// minutes on it (issue 25); now it is refused at once, for binary and ascii bodies alike.
+TEST(MeshIoBadInputTest, PlyHeaderCountsBeyondTheFileSize) {
+  TempDir dir;
+  const std::string properties =
+      "property float x\nproperty float y\nproperty float z\nelement face 1\n"
+      "property list uchar int vertex_indices\nend_header\n";
+  std::string body(1200, '\0');
+  WriteFile(dir / "huge.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 99999999999\n" +
+                                  properties + body);
+  ExpectInputError(dir / "huge.ply", "declares 99999999999 vertex items");
+  WriteFile(dir / "many.ply",
+            "ply\nformat ascii 1.0\nelement vertex 40\n" + properties + "0 0 0\n1 0 0\n");
+  ExpectInputError(dir / "many.ply", "declares 40 vertex items");
+  // An exact body passes the check (and loads).
+  std::string exact =
+      "ply\nformat ascii 1.0\nelement vertex 3\n" + properties + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  WriteFile(dir / "exact.ply", exact);
+  EXPECT_EQ(LoadMesh(dir / "exact.ply").triangles.size(), 1u);
+  EXPECT_EQ(ReadBopPly(dir / "exact.ply").triangles.size(), 1u);
+}
+
+// Images: every failure is one InputError naming the file, and libpng prints nothing of its own
+// (it did: "libpng error: IDAT: CRC error" before ours, and an empty PNG escaped as OpenCV's
+// assertion text; issue 25).
+TEST(ImageFileTest, EmptyTruncatedAndCorruptPngsFailQuietlyNamingTheFile) {
+  TempDir dir;
+  WritePng(dir / "good.png", 32, 32);
+  const std::string good = ReadFile(dir / "good.png");
+  EXPECT_EQ(ReadImage(dir / "good.png", cv::IMREAD_COLOR).size(), cv::Size(32, 32));
+  std::string flipped = good;
+  flipped[good.size() / 2] ^= 0x5a;
+  std::string lying_length = good;
+  lying_length[33 + 3] = '\x7f';  // the first chunk after IHDR claims more than the file has
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"empty.png", ""},
+      {"truncated.png", good.substr(0, good.size() - 20)},
+      {"flipped.png", flipped},
+      {"lying.png", lying_length},
+      {"signature_only.png", good.substr(0, 8)},
+      {"not_an_image.png", "hello"}};
+  for (const auto& [name, bytes] : cases) {
+    WriteFile(dir / name, bytes);
+    ::testing::internal::CaptureStderr();
+    const std::string error =
+        testing::InputErrorOf([&] { ReadImage(dir / name, cv::IMREAD_UNCHANGED); });
+    const std::string printed = ::testing::internal::GetCapturedStderr();
+    EXPECT_TRUE(testing::Contains(error, (dir / name).string() + ": ")) << name << ": " << error;
+    EXPECT_EQ(printed, "") << name;
+  }
 }
 
 TEST(MeshIoBadInputTest, SuffixThatLiesAboutTheContent) {

@@ -51,4 +51,9 @@ std::string EncodePly(const BopPlyModel& model, const std::string& texture_file)
 // posebench::LoadMesh (assimp) reads the same files too.
 Mesh ReadBopPly(const std::filesystem::path& path, double meters_per_unit = 0.001);
 
+// Throws InputError naming the file when its header is not PLY or declares more items than the
+// file's size can hold (a lying count would make a loader allocate or loop for ever). Reads the
+// header only; any loader can be given the file afterwards.
+void CheckPlyDeclaredSize(const std::filesystem::path& path);
+
 }  // namespace posebench

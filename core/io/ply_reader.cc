@@ -5,6 +5,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstring>
+#include <fstream>
 #include <map>
 #include <optional>
 #include <sstream>
@@ -132,10 +133,16 @@ class PlyBodyReader {
   const fs::path& path_;
 };
 
-}  // namespace
+// What a PLY header declares; body_offset is where the body starts in the bytes parsed.
+struct PlyHeader {
+  int format = -1;  // 0 ascii, 1 binary little endian, 2 binary big endian
+  std::string texture_file;
+  std::vector<PlyElement> elements;
+  size_t body_offset = 0;
+};
 
-Mesh ReadBopPly(const fs::path& path, double meters_per_unit) {
-  const std::string bytes = ReadFileContents(path);
+// Parses the header at the start of bytes (which hold at least the header).
+PlyHeader ParsePlyHeader(const std::string& bytes, const fs::path& path) {
   size_t offset = 0;
   auto next_line = [&]() -> std::optional<std::string> {
     if (offset >= bytes.size()) return std::nullopt;
@@ -147,9 +154,10 @@ Mesh ReadBopPly(const fs::path& path, double meters_per_unit) {
     return line;
   };
   if (next_line() != "ply") throw InputError(path, "not a PLY file (no 'ply' magic)");
-  int format = -1;
-  std::string texture_file;
-  std::vector<PlyElement> elements;
+  PlyHeader header;
+  int& format = header.format;
+  std::string& texture_file = header.texture_file;
+  std::vector<PlyElement>& elements = header.elements;
   for (;;) {
     const std::optional<std::string> line = next_line();
     if (!line) throw InputError(path, "the header has no end_header");
@@ -207,6 +215,54 @@ Mesh ReadBopPly(const fs::path& path, double meters_per_unit) {
     }
   }
   if (format < 0) throw InputError(path, "the header has no format line");
+  header.body_offset = std::min(offset, bytes.size());
+  return header;
+}
+
+// The fewest body bytes an element's items can take: each property one byte (binary: its size;
+// a list its count) and, in ascii, a separator after each value (the last may be missing).
+void CheckDeclaredCounts(const PlyHeader& header, std::uintmax_t body_bytes, const fs::path& path) {
+  std::uintmax_t budget = body_bytes + 1;
+  for (const PlyElement& element : header.elements) {
+    std::uintmax_t item_bytes = 0;
+    for (const PlyProperty& property : element.properties)
+      item_bytes += header.format == 0
+                        ? 2
+                        : PlyTypeSize(property.is_list ? property.count_type : property.type);
+    if (item_bytes == 0 || element.count == 0) continue;
+    if (element.count > budget / item_bytes)
+      throw InputError(path, "the header declares " + std::to_string(element.count) + " " +
+                                 element.name + " items, more than the file's " +
+                                 std::to_string(body_bytes) + " body bytes can hold");
+    budget -= element.count * item_bytes;
+  }
+}
+
+}  // namespace
+
+void CheckPlyDeclaredSize(const fs::path& path) {
+  std::error_code ec;
+  const std::uintmax_t file_size = fs::file_size(path, ec);
+  if (ec) throw InputError(path, "cannot read its size: " + ec.message());
+  // A header is a few hundred bytes; one longer than this is not a mesh's.
+  constexpr size_t kMaxHeaderBytes = 1 << 20;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, "cannot open for reading");
+  std::string head(std::min<std::uintmax_t>(file_size, kMaxHeaderBytes), '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<size_t>(in.gcount()));
+  const PlyHeader header = ParsePlyHeader(head, path);
+  CheckDeclaredCounts(header, file_size - header.body_offset, path);
+}
+
+Mesh ReadBopPly(const fs::path& path, double meters_per_unit) {
+  const std::string bytes = ReadFileContents(path);
+  const PlyHeader header = ParsePlyHeader(bytes, path);
+  CheckDeclaredCounts(header, bytes.size() - header.body_offset, path);
+  const int format = header.format;
+  const std::string& texture_file = header.texture_file;
+  const std::vector<PlyElement>& elements = header.elements;
+  const size_t offset = header.body_offset;
 
   Mesh mesh;
   mesh.source_path = path;

@@ -13,6 +13,7 @@
 #include "core/atomic_file.h"
 #include "core/bop/bop_dataset.h"
 #include "core/error.h"
+#include "core/io/image_file.h"
 #include "core/io/mesh_io.h"
 #include "core/json_field.h"
 #include "core/output_folder.h"
@@ -112,8 +113,7 @@ void ApplySupportTexture(const std::string& texture, Mesh& mesh) {
     image = MakeCheckerTexture(kSupportTexturePx, kSupportTexturePx / 64, cv::Vec3b(210, 210, 210),
                                cv::Vec3b(60, 60, 60));
   } else {
-    image = cv::imread(texture, cv::IMREAD_COLOR);
-    if (image.empty()) throw InputError(texture, "table texture cannot be decoded as an image");
+    image = ReadImage(texture, cv::IMREAD_COLOR);
   }
   for (Material& material : mesh.materials) {
     material.base_color_bgr = image;

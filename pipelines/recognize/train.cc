@@ -222,7 +222,9 @@ TrainSummary RunTrain(const TrainOptions& options, std::ostream* log) {
       recognizer::CalibrateThresholds(&models, calibration, recognizer_options);
   summary.calibration_seconds = SecondsSince(calibration_start);
 
-  fs::create_directories(options.out_dir);
+  std::error_code ec;
+  fs::create_directories(options.out_dir, ec);
+  if (ec) throw InputError(options.out_dir, "cannot create the models folder: " + ec.message());
   vocabulary.Save(recognizer::VocabularyPathIn(options.out_dir));
   json manifest = {{"method", options.method},
                    {"data", options.data_dir.string()},

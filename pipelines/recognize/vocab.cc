@@ -11,6 +11,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/io/image_file.h"
 #include "core/progress.h"
 #include "core/random.h"
 #include "recognizer/features/keypoints.h"
@@ -122,8 +123,7 @@ void RunVocab(const VocabOptions& options, std::ostream* log) {
   {
     ProgressBar progress(static_cast<std::int64_t>(images.size()), "images", /*quiet=*/false);
     for (std::size_t i = 0; i < images.size(); ++i) {
-      const cv::Mat color = cv::imread(images[i].string(), cv::IMREAD_COLOR);
-      if (color.empty()) throw InputError(images[i], "cannot read image");
+      const cv::Mat color = ReadImage(images[i], cv::IMREAD_COLOR);
       const cv::Mat descriptors = recognizer::ExtractSiftDescriptors(color, keypoint_options);
       total_descriptors += descriptors.rows;
       sample.Add(static_cast<int>(i), descriptors);
