@@ -1,9 +1,11 @@
 #include "core/atomic_file.h"
 
+#include <signal.h>
 #include <unistd.h>
 
 #include <atomic>
 #include <cerrno>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -35,6 +37,18 @@ void CreateParent(const std::filesystem::path& path) {
   if (ec) throw InputError(path.parent_path(), "cannot create folder: " + ec.message());
 }
 
+// The kill-and-resume tests' hook: with POSEBENCH_TEST_KILL_AFTER_WRITES=N in the environment,
+// the process kills itself (SIGKILL, as a user's kill -9 or the OOM killer would) right after its
+// N-th temporary is written and before it is renamed into place: the worst moment to die.
+void MaybeKillForTest() {
+  static const long kill_after = [] {
+    const char* text = std::getenv("POSEBENCH_TEST_KILL_AFTER_WRITES");
+    return text ? std::atol(text) : 0L;
+  }();
+  static std::atomic<long> writes{0};
+  if (kill_after > 0 && ++writes == kill_after) ::raise(SIGKILL);
+}
+
 std::filesystem::path WriteTemporary(const std::filesystem::path& path, std::string_view contents) {
   CreateParent(path);
   const std::filesystem::path temporary = TemporaryPathFor(path);
@@ -49,6 +63,7 @@ std::filesystem::path WriteTemporary(const std::filesystem::path& path, std::str
       throw InputError(path, "write failed (disk full?)");
     }
   }
+  MaybeKillForTest();
   return temporary;
 }
 
@@ -89,13 +104,36 @@ bool IsAtomicTemporary(const std::filesystem::path& path) {
          name.ends_with(kAtomicTemporarySuffix);
 }
 
+namespace {
+
+// Whether the process that wrote a temporary (".NAME.PID.N.posebench-tmp") is still running. A
+// name without a readable pid counts as gone. (A pid reused by an unrelated process keeps a
+// leftover until that process ends: harmless, it is hidden and matches no glob.)
+bool WriterIsAlive(const std::filesystem::path& temporary) {
+  std::string stem = temporary.filename().string();
+  stem.resize(stem.size() - kAtomicTemporarySuffix.size());
+  const size_t counter_dot = stem.rfind('.');
+  if (counter_dot == std::string::npos || counter_dot == 0) return false;
+  const size_t pid_dot = stem.rfind('.', counter_dot - 1);
+  if (pid_dot == std::string::npos) return false;
+  const std::string pid_text = stem.substr(pid_dot + 1, counter_dot - pid_dot - 1);
+  if (pid_text.empty() || pid_text.size() > 9 ||
+      pid_text.find_first_not_of("0123456789") != std::string::npos)
+    return false;
+  const pid_t pid = static_cast<pid_t>(std::stol(pid_text));
+  if (pid <= 0) return false;
+  return pid == ::getpid() || ::kill(pid, 0) == 0 || errno == EPERM;
+}
+
+}  // namespace
+
 int RemoveAtomicTemporaries(const std::filesystem::path& folder) {
   std::error_code ec;
   if (!std::filesystem::is_directory(folder, ec)) return 0;
   int removed = 0;
   for (const auto& entry : std::filesystem::directory_iterator(folder, ec)) {
     if (entry.is_regular_file(ec) && IsAtomicTemporary(entry.path()) &&
-        std::filesystem::remove(entry.path(), ec))
+        !WriterIsAlive(entry.path()) && std::filesystem::remove(entry.path(), ec))
       ++removed;
   }
   return removed;

@@ -30,6 +30,8 @@ void WriteFilesAtomically(
 bool IsAtomicTemporary(const std::filesystem::path& path);
 
 // Removes our leftover temporaries directly inside folder (not recursively); returns how many.
+// Only those of processes that are gone (the name holds the writer's pid): a temporary of a live
+// process, this one or a concurrent shard writing into the same dataset, is still being written.
 int RemoveAtomicTemporaries(const std::filesystem::path& folder);
 
 // The whole content of a file; throws InputError naming the path when it cannot be read.

@@ -16,6 +16,11 @@ struct CameraIntrinsics {
   int height_px = 480;  // image height, pixels (1..kMaxSizePx)
 
   static constexpr int kMaxSizePx = 4096;
+  // The principal point may lie outside the image (a shifted lens), but not absurdly far.
+  static constexpr double kMaxPrincipalPointPx = 1e6;
+  // The largest |u - cx| / fx (and |v - cy| / fy) at the image edge: 89.994 deg off the axis.
+  // Wider is no pinhole camera, and far wider gives infinite ray directions.
+  static constexpr double kMaxRaySlope = 1e4;
 
   // Microsoft Kinect v1 / PrimeSense at 640x480 (the RGB-D Object Dataset's sensor).
   static CameraIntrinsics KinectV1() { return CameraIntrinsics{}; }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <limits>
+#include <sstream>
 
 namespace posebench {
 
@@ -17,6 +18,12 @@ std::string Id06(int id) {
   char buffer[16];
   std::snprintf(buffer, sizeof(buffer), "%06d", id);
   return buffer;
+}
+
+std::string FormatNumber(double value) {
+  std::ostringstream text;
+  text << value;
+  return text.str();
 }
 
 }  // namespace posebench

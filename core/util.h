@@ -1,6 +1,6 @@
 #pragma once
-// Small utilities that every layer uses, each defined once: angle constants, the median, and BOP's
-// zero-padded ids.
+// Small utilities that every layer uses, each defined once: angle constants, the median, BOP's
+// zero-padded ids and numbers in messages.
 
 #include <numbers>
 #include <string>
@@ -21,5 +21,8 @@ double Median(std::vector<double> values);
 
 // BOP's six-digit zero-padded id ("000042"), as in obj_000042.ply and scene folder names.
 std::string Id06(int id);
+
+// A number as a message shows it: six significant digits, the shortest form ("0.03", "1e-320").
+std::string FormatNumber(double value);
 
 }  // namespace posebench

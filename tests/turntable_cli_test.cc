@@ -60,6 +60,10 @@ TEST(TurntableCliTest, BadInputExitsWithTwoAndWritesNothing) {
   ExpectUsageError(SmallTurntable(out) + " --sensor kinect_v9", "--sensor");
   ExpectUsageError(SmallTurntable(out) + " --fx 0", "--fx");
   ExpectUsageError(SmallTurntable(out) + " --fy -1", "--fy");
+  // Positive but so small that the rays are infinite: aborted in Embree once (issue 25).
+  const std::string bare = "turntable --mesh " + Box() + " --out " + testing::ShellQuoted(out);
+  ExpectUsageError(bare + " --fx 1e-320", "--fx: the image edge lies");
+  ExpectUsageError(bare + " --fy 1e-300", "--fy: the image edge lies");
   ExpectUsageError(SmallTurntable(out) + " --width 0", "--width");
   ExpectUsageError(SmallTurntable(out) + " --height 5000", "--height");
   ExpectUsageError(SmallTurntable(out) + " --distance 0.03", "inside");
@@ -74,6 +78,9 @@ TEST(TurntableCliTest, BadInputExitsWithTwoAndWritesNothing) {
   ExpectUsageError(
       "render --mesh " + Box() + " --cam-from-object '0 0 1' --out " + testing::ShellQuoted(out),
       "--cam-from-object");
+  ExpectUsageError("render --mesh " + Box() + " --cam-from-object '0 0 0.7 0 0 0' --fx 1e-320 " +
+                       "--out " + testing::ShellQuoted(out),
+                   "--fx: the image edge lies");
   EXPECT_FALSE(fs::exists(out));
 }
 

@@ -425,7 +425,8 @@ TEST(BopDatasetTest, InterruptedWriteLeavesTheFlushedFramesAndResumeContinues) {
   }
   // A leftover temporary of a killed write, to be cleaned up on resume.
   testing::WriteFile(
-      scene_dir / "rgb" / (".000002.png.123.0" + std::string(kAtomicTemporarySuffix)), "partial");
+      scene_dir / "rgb" / (".000002.png.999999999.0" + std::string(kAtomicTemporarySuffix)),
+      "partial");
   {
     BopWriter writer(snapshot.path(), "test", options);
     writer.BeginScene(1);

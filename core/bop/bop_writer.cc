@@ -68,6 +68,9 @@ BopWriter::BopWriter(fs::path root, std::string split, BopWriterOptions options)
   std::error_code ec;
   fs::create_directories(root_, ec);
   if (ec) throw InputError(root_, "cannot create the dataset folder: " + ec.message());
+  // Temporaries a killed run left outside the scene folders (BeginScene cleans those).
+  for (const fs::path& folder : {root_, root_ / "models", root_ / split_})
+    RemoveAtomicTemporaries(folder);
   const fs::path models_info_path = root_ / "models" / "models_info.json";
   if (fs::exists(models_info_path)) models_info_ = ParseModelsInfo(models_info_path);
   const fs::path posebench_path = root_ / "posebench.json";

@@ -153,7 +153,7 @@ TEST(MakeObjectsTest, OverwriteReplacesOnlyTheObjectFiles) {
   testing::WriteFile(dir / "README.md", "# the set\n");
   testing::WriteFile(dir / "obj_07_jar.glb", "stale");
   testing::WriteFile(dir / "objects.json", "{}");
-  testing::WriteFile(dir / ".obj_01_box.glb.123.0.posebench-tmp", "killed run");
+  testing::WriteFile(dir / ".obj_01_box.glb.999999999.0.posebench-tmp", "killed run");
   MakeObjectsOptions options;
   options.count = 2;
   options.texture_size_px = 128;

@@ -60,12 +60,6 @@ constexpr float kTurntableSideM = 0.6f;        // the square turntable plate
 constexpr double kTurntableThicknessM = 0.02;  // its top above the room's table (background)
 constexpr int kClutterCount = 6;
 
-std::string FormatNumber(double value) {
-  std::ostringstream text;
-  text << value;
-  return text.str();
-}
-
 struct SceneryObject {
   std::shared_ptr<const Mesh> mesh;
   Pose room_from_object;
@@ -410,6 +404,9 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
   if (options.resume && has_content) {
     BopReader reader(options.out_dir);
     for (int scene_id : reader.SceneIds(options.split)) {
+      // A scene killed before its first flush has images but no JSON yet: nothing is recorded,
+      // so it starts over (BeginScene removes the unrecorded images).
+      if (!fs::exists(reader.SceneDir(options.split, scene_id) / "scene_camera.json")) continue;
       const std::vector<int> ids = reader.ReadScene(options.split, scene_id).ImageIds();
       // Frames 0..n-1 in order, as this rig writes them; anything else is not ours to continue.
       for (int i = 0; i < int(ids.size()); ++i)

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include "core/atomic_file.h"
 #include "core/bop/bop_dataset.h"
 #include "core/error.h"
 #include "core/io/mesh_io.h"
@@ -232,9 +233,17 @@ TEST(TurntableTest, ResumeAfterInterruptionEndsWithTheSameBytes) {
   EXPECT_EQ(BopReader(part.out_dir).ReadScene("train", 1).ImageIds().size(), 2u);
   const fs::path first_frame = part.out_dir / "train" / "000001" / "rgb" / "000000.png";
   const auto first_frame_time = fs::last_write_time(first_frame);
+  // Killed inside scene 2's first batch: images, no JSON yet (refused by resume once, issue 25),
+  // and a temporary of posebench.json in the root.
+  testing::WriteFile(part.out_dir / "train" / "000002" / "rgb" / "000000.png", "partial");
+  testing::WriteFile(part.out_dir / "train" / "000002" / "depth" / "000000.png", "partial");
+  const fs::path root_temporary =
+      part.out_dir / (".posebench.json.999999999.7" + std::string(kAtomicTemporarySuffix));
+  testing::WriteFile(root_temporary, "");
   part.resume = true;
   part.max_frames = 6;  // continues scene 1 after its 2 frames, stops in scene 2
   const TurntableSummary second = RunTurntable(part, nullptr);
+  EXPECT_FALSE(fs::exists(root_temporary));
   EXPECT_EQ(second.frames_resumed, 2);
   EXPECT_EQ(second.frames_written, 6);
   EXPECT_EQ(fs::last_write_time(first_frame), first_frame_time) << "a recorded frame was redone";

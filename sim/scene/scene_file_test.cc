@@ -109,6 +109,10 @@ TEST_F(BadSceneTest, ImpossibleValues) {
   ExpectError(Scene(R"([{"name": "obj_02_can"}])", R"(, "sensor": {"profile": "lidar"})"),
               "unknown sensor profile 'lidar'");
   ExpectError(Scene(R"([{"name": "obj_02_can"}])", R"(, "sensor": {"width_px": 0})"), "width");
+  // Positive but tiny: passed the check once, then aborted in Embree (issue 25).
+  ExpectError(Scene(R"([{"name": "obj_02_can"}])", R"(, "sensor": {"fx": 1e-300})"),
+              "sensor: fx: the image edge lies");
+  ExpectError(Scene(R"([{"name": "obj_02_can"}])", R"(, "sensor": {"cy": 1e300})"), "sensor: cy:");
   ExpectError(Scene(R"([{"name": "obj_02_can"}])", R"(, "target": "obj_05_mug")"),
               "target: no object named 'obj_05_mug'");
   ExpectError(Scene(R"([{"name": "obj_02_can"}])", R"(, "drop": {"region_m": [[-2, -2], [2, 2]]})"),
