@@ -5,6 +5,7 @@
 #include <string>
 #include <system_error>
 
+#include "core/atomic_file.h"
 #include "core/error.h"
 
 namespace posebench {
@@ -17,9 +18,17 @@ bool CheckOutputFolder(const fs::path& folder) {
     if (!fs::is_directory(folder, ec)) throw InputError(folder, "exists and is not a folder");
     if (access(folder.c_str(), W_OK | X_OK) != 0)
       throw InputError(folder, "the output folder is not writable");
-    const bool empty = fs::is_empty(folder, ec);
+    // Temporaries a killed run left before its first file was complete do not count: the
+    // folder is as empty as before that run.
+    bool holds_files = false;
+    for (const auto& entry : fs::directory_iterator(folder, ec)) {
+      if (!entry.is_regular_file(ec) || !IsAtomicTemporary(entry.path())) {
+        holds_files = true;
+        break;
+      }
+    }
     if (ec) throw InputError(folder, "cannot be read: " + ec.message());
-    return !empty;
+    return holds_files;
   }
   // The nearest existing ancestor must be a writable folder, so that it can be created.
   fs::path ancestor = fs::absolute(folder, ec).parent_path();

@@ -19,6 +19,16 @@ posebench_add_test(tests/evaluate_test SOURCES evaluate_test.cc
 posebench_add_test(tests/recognizer_cli_test SOURCES recognizer_cli_test.cc
   LIBS posebench::recognizer posebench::core_bop nlohmann_json::nlohmann_json TIMEOUT 600)
 add_dependencies(tests_recognizer_cli_test posebench)
+# Kill and resume (issue 25): three jobs, each its own CTest test so that they run in parallel.
+add_executable(tests_kill_resume_test kill_resume_test.cc)
+target_link_libraries(tests_kill_resume_test PRIVATE posebench::test_support nlohmann_json::nlohmann_json)
+target_compile_options(tests_kill_resume_test PRIVATE ${POSEBENCH_WARNINGS})
+add_dependencies(tests_kill_resume_test posebench)
+foreach(job Turntable SceneGeneration SuiteRunner)
+  add_test(NAME tests/kill_resume_${job} COMMAND tests_kill_resume_test --gtest_filter=*.${job}*)
+  set_tests_properties(tests/kill_resume_${job} PROPERTIES TIMEOUT 300
+    ENVIRONMENT "POSEBENCH_SOURCE_DIR=${PROJECT_SOURCE_DIR};POSEBENCH_BINARY_DIR=${PROJECT_BINARY_DIR}")
+endforeach()
 posebench_add_test(tests/run_suite_test SOURCES run_suite_test.cc
   LIBS posebench::pipelines nlohmann_json::nlohmann_json)
 # The regression gate (issue 6): the fixed-seed suite must pass its thresholds, so CI fails when

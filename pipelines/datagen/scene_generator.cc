@@ -221,16 +221,10 @@ void PrepareOutput(const SceneGenerationOptions& options, const json& generation
       fs::remove_all(out / options.split, ec);
     }
   }
+  // (CheckOutputFolder found the folder writable. No probe file: a kill between its write and
+  // its removal would leave a folder that no longer reads as empty.)
   fs::create_directories(out, ec);
   if (ec) throw InputError(out, "--out: cannot create the folder: " + ec.message());
-  // Probe writability now, before any work, so a read-only target fails at once.
-  const fs::path probe = out / ".posebench_write_probe";
-  try {
-    WriteFileAtomically(probe, "");
-  } catch (const InputError&) {
-    throw InputError(out, "--out: folder is not writable");
-  }
-  fs::remove(probe, ec);
 }
 
 std::string SceneDirName(int scene_id) {
@@ -295,13 +289,15 @@ SceneGenerationSummary GenerateScenes(const SceneGenerationOptions& options, std
   render_options.Check();
 
   BopWriter writer(options.out_dir, options.split);
+  // The settings first: a run killed after this first complete file is recognized as this
+  // dataset and resumed; one killed before it left only temporaries (an empty folder).
+  writer.SetPosebenchField("scene_generation", generation.dump());
+  writer.SetPosebenchField("generator", json({{"name", "posebench"}, {"version", "0.1.0"}}).dump());
+  writer.SetPosebenchField("scenes_extras",
+                           json(std::string(kScenesExtrasDir) + "/{scene_id:06d}.json").dump());
   std::vector<Pose> model_from_source;
   for (size_t k = 0; k < scene.meshes.size(); ++k)
     model_from_source.push_back(writer.WriteModel(static_cast<int>(k) + 1, *scene.meshes[k]));
-  writer.SetPosebenchField("generator", json({{"name", "posebench"}, {"version", "0.1.0"}}).dump());
-  writer.SetPosebenchField("scene_generation", generation.dump());
-  writer.SetPosebenchField("scenes_extras",
-                           json(std::string(kScenesExtrasDir) + "/{scene_id:06d}.json").dump());
 
   std::vector<int> todo;
   for (int i = options.shard_index; i < options.scenes; i += options.shard_count) {

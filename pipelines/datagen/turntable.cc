@@ -420,11 +420,13 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
   BopWriterOptions writer_options;
   writer_options.frames_per_flush = 1 << 30;  // we flush per batch, then update posebench.json
   BopWriter writer(options.out_dir, options.split, writer_options);
+  // The settings first: a run killed after this first complete file resumes (--resume checks
+  // them); one killed before it left only temporaries (an empty folder).
+  writer.SetPosebenchField("turntable_settings", settings.dump());
   writer.SetPosebenchField("generator", json(options.generator_version).dump());
   writer.SetPosebenchField("command_line", json(options.command_line).dump());
   writer.SetPosebenchField("seed", json(options.seed).dump());
   writer.SetPosebenchField("sensor", json(options.sensor).dump());
-  writer.SetPosebenchField("turntable_settings", settings.dump());
 
   std::vector<Pose> model_from_source;
   for (size_t k = 0; k < objects.size(); ++k)
