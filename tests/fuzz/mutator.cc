@@ -134,7 +134,9 @@ std::string LastKey(const Json::json_pointer& pointer) {
 
 void CollectPointers(const Json& value, const Json::json_pointer& at,
                      std::vector<Json::json_pointer>& out) {
-  if (out.size() > 200000) return;  // a huge file: its first nodes are enough
+  // A huge file: its first nodes are enough. A deep one (an earlier mutation nested 100000
+  // arrays): a pointer per level would take memory quadratic in the depth.
+  if (out.size() > 200000 || at.to_string().size() > 2000) return;
   out.push_back(at);
   if (value.is_object()) {
     for (const auto& item : value.items()) CollectPointers(item.value(), at / item.key(), out);
@@ -143,7 +145,24 @@ void CollectPointers(const Json& value, const Json::json_pointer& at,
   }
 }
 
+// Brackets open at the deepest point of a JSON text (strings ignored).
+std::size_t NestingDepth(const std::string& text) {
+  std::size_t depth = 0, deepest = 0;
+  bool in_string = false;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (c == '"' && (i == 0 || text[i - 1] != '\\')) in_string = !in_string;
+    if (in_string) continue;
+    if (c == '[' || c == '{') deepest = std::max(deepest, ++depth);
+    if ((c == ']' || c == '}') && depth > 0) --depth;
+  }
+  return deepest;
+}
+
+// The JSON tree of a text, discarded when it is not JSON or too deep for a tree walk (nlohmann's
+// dump recurses: an earlier mutation's 100000 levels would overflow this thread's stack).
 Json ParseOrDiscarded(const std::string& text) {
+  if (NestingDepth(text) > 200) return Json(Json::value_t::discarded);
   try {
     return Json::parse(text, nullptr, /*allow_exceptions=*/false);
   } catch (...) {
@@ -267,14 +286,10 @@ std::string Mutator::WeirdNumber() {
 }
 
 std::string Mutator::LyingCount(long long count) {
-  const std::vector<long long> lies = {0,
-                                       count + 1,
-                                       std::max(0ll, count - 1),
-                                       count * 1000 + 7,
-                                       99999999999ll,
-                                       4294967295ll,
-                                       2147483647ll,
-                                       -1};
+  std::vector<long long> lies;
+  for (const long long lie : {0ll, count + 1, count - 1, count * 1000 + 7, 99999999999ll,
+                              4294967295ll, 2147483647ll, -1ll})
+    if (lie != count) lies.push_back(lie);  // a lie, never the truth
   return std::to_string(Pick(lies));
 }
 
@@ -789,11 +804,11 @@ Mutation Mutator::MutateObj(std::string& text) {
   if (choice < 5 && !materials.empty()) {
     const std::size_t i = Pick(materials);
     const std::string before = lines[i];
-    lines[i] =
-        lines[i].substr(0, lines[i].find(' ') + 1) +
+    const std::string name =
         Pick(std::vector<std::string>{"missing.mtl", "no_such_material", "", "/", "mesh.obj"});
+    lines[i] = lines[i].substr(0, lines[i].find(' ') + 1) + name;
     text = JoinLines(lines);
-    return {"obj line '" + before + "' -> '" + lines[i] + "'", ""};
+    return {"obj line '" + before + "' -> '" + lines[i] + "'", NameableKey(name)};
   }
   if (choice < 8) return ReplaceNumber(text, false);
   if (choice < 9) return MutateLines(text);
@@ -808,10 +823,12 @@ Mutation Mutator::MutateMtl(std::string& text) {
   if (!maps.empty() && Chance(0.4)) {
     const std::size_t i = Pick(maps);
     const std::string before = lines[i];
-    lines[i] = lines[i].substr(0, lines[i].find(' ') + 1) +
-               Pick(std::vector<std::string>{"missing.png", "mesh.obj", "", "/", "-bm 1e999"});
+    const std::string path =
+        Pick(std::vector<std::string>{"missing.png", "mesh.obj", "", "/", "-bm 1e999"});
+    lines[i] = lines[i].substr(0, lines[i].find(' ') + 1) + path;
     text = JoinLines(lines);
-    return {"mtl line '" + before + "' -> '" + lines[i] + "'", ""};
+    // The image path is what a message about it names (with the OBJ that uses the material).
+    return {"mtl line '" + before + "' -> '" + lines[i] + "'", NameableKey(path)};
   }
   if (Chance(0.5)) return ReplaceNumber(text, false);
   return Chance(0.5) ? MutateLines(text) : ByteLevel(text);
@@ -1113,9 +1130,13 @@ Mutation Mutator::MutatePosebenchBinary(std::string& bytes) {
   const Field& field = Pick(fields);
   std::string value;
   if (field.count) {
-    const std::uint32_t lie = Pick(std::vector<std::uint32_t>{
-        0, 1, 0xFFFFFFFF, 0x7FFFFFFF, 0x80000000,
-        static_cast<std::uint32_t>(LoadLe(bytes, field.offset, 4)) + 1, 1000001, 100000});
+    // Lies only: a value equal to the field's own would test nothing.
+    const auto current = static_cast<std::uint32_t>(LoadLe(bytes, field.offset, 4));
+    std::vector<std::uint32_t> lies;
+    for (const std::uint32_t lie :
+         {0u, 1u, 0xFFFFFFFFu, 0x7FFFFFFFu, 0x80000000u, current + 1, 1000001u, 100000u})
+      if (lie != current) lies.push_back(lie);
+    const std::uint32_t lie = Pick(lies);
     StoreLe(bytes, field.offset, 4, lie);
     value = std::to_string(lie);
   } else if (field.size == 4) {
