@@ -43,3 +43,20 @@ add_test(NAME tools/check_layers COMMAND bash ${PROJECT_SOURCE_DIR}/tools/check_
 add_test(NAME tools/check_layers_test COMMAND bash ${PROJECT_SOURCE_DIR}/tools/check_layers_test.sh)
 # Every C++ source follows .clang-format (clang-format is installed by tools/dev.sh).
 add_test(NAME tools/check_format COMMAND bash ${PROJECT_SOURCE_DIR}/tools/check_format.sh ${PROJECT_SOURCE_DIR})
+
+# The fuzz test of every parser the CLI exposes (tests/fuzz/README.md): seeded mutations of seed
+# inputs, each run through the posebench binary and judged by the CLI's contract. Here a fixed
+# seed and 120 cases (about 30 s on 2 cores, plus 8 s per hang); `bash tools/dev.sh fuzz` runs
+# thousands. It fails when any case fails. Not posebench_add_test: it is a plain program (it
+# forks, has no gtest main); its mutator has a unit test of its own.
+add_executable(tests_fuzz fuzz/fuzz_main.cc fuzz/mutator.cc fuzz/runner.cc fuzz/seeds.cc)
+target_include_directories(tests_fuzz PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(tests_fuzz PRIVATE nlohmann_json::nlohmann_json Threads::Threads)
+target_compile_options(tests_fuzz PRIVATE ${POSEBENCH_WARNINGS})
+target_compile_definitions(tests_fuzz PRIVATE POSEBENCH_DEFAULT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(tests_fuzz posebench)
+add_test(NAME tests/fuzz COMMAND tests_fuzz --seed 1 --cases 120 --timeout 8 --jobs 2)
+set_tests_properties(tests/fuzz PROPERTIES TIMEOUT 600
+  ENVIRONMENT "POSEBENCH_SOURCE_DIR=${PROJECT_SOURCE_DIR};POSEBENCH_BINARY_DIR=${PROJECT_BINARY_DIR}")
+posebench_add_test(tests/fuzz_mutator_test SOURCES fuzz/mutator_test.cc fuzz/mutator.cc
+  LIBS nlohmann_json::nlohmann_json)
