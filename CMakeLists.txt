@@ -12,6 +12,15 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 include(cmake/posebench.cmake)
 
+# bash tools/dev.sh sanitize: AddressSanitizer and UndefinedBehaviorSanitizer over the whole build;
+# any report fails the test that triggers it (tools/sanitizer_suppressions.txt: what is not ours).
+option(POSEBENCH_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+if(POSEBENCH_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 # Every dependency is a Debian 12 package; nothing is vendored or downloaded.
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs features2d)

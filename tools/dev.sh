@@ -3,15 +3,16 @@
 #   bash tools/dev.sh demo   install what is missing, build, run the demo
 #   bash tools/dev.sh test   install what is missing, build, run the whole test suite
 #   bash tools/dev.sh build  install what is missing, build
-# Environment: BUILD_DIR (default build), JOBS (default: all cores).
+#   bash tools/dev.sh sanitize  the whole test suite built with ASan + UBSan (in build-sanitize)
+# Environment: BUILD_DIR (default build, build-sanitize for sanitize), JOBS (default: all cores).
 set -euo pipefail
 
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$root"
 mode=${1:-}
 case "$mode" in
-  demo|test|build) ;;
-  *) echo "usage: bash tools/dev.sh demo|test|build" >&2; exit 2 ;;
+  demo|test|build|sanitize) ;;
+  *) echo "usage: bash tools/dev.sh demo|test|build|sanitize" >&2; exit 2 ;;
 esac
 
 # Every dependency is a Debian 12 package (see CMakeLists.txt).
@@ -38,15 +39,30 @@ if ((${#missing[@]})); then
   "${sudo[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 fi
 
-build_dir=${BUILD_DIR:-build}
 jobs=${JOBS:-$(nproc)}
-cmake -S . -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+if [ "$mode" = sanitize ]; then
+  build_dir=${BUILD_DIR:-build-sanitize}
+  # Optimized (the suite must stay fast) with line numbers in the reports.
+  cmake -S . -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPOSEBENCH_SANITIZE=ON >/dev/null
+else
+  build_dir=${BUILD_DIR:-build}
+  cmake -S . -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+fi
 cmake --build "$build_dir" -j "$jobs"
 
 case "$mode" in
   build) ;;
   test)
     ctest --test-dir "$build_dir" --output-on-failure -j "$jobs"
+    ;;
+  sanitize)
+    # Any report ends the process with an error, so the test that triggered it fails.
+    export ASAN_OPTIONS="halt_on_error=1:detect_leaks=1:abort_on_error=0:exitcode=86"
+    export LSAN_OPTIONS="suppressions=$root/tools/sanitizer_suppressions.txt:print_suppressions=0"
+    export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:exitcode=87"
+    start=$(date +%s)
+    ctest --test-dir "$build_dir" --output-on-failure -j "$jobs" --timeout 1800
+    echo "sanitize: the whole suite passed under ASan + UBSan in $(( $(date +%s) - start )) s"
     ;;
   demo)
     # The main job: the demo suite (turntables of five default objects, training, the
