@@ -4,16 +4,22 @@
 #   bash tools/dev.sh test   install what is missing, build, run the whole test suite
 #   bash tools/dev.sh build  install what is missing, build
 #   bash tools/dev.sh sanitize  the whole test suite built with ASan + UBSan (in build-sanitize)
-# Environment: BUILD_DIR (default build, build-sanitize for sanitize), JOBS (default: all cores).
+#   bash tools/dev.sh fuzz [FLAGS]  install what is missing, build, run the long fuzz test of the
+#                            CLI's parsers (tests/fuzz/README.md); FLAGS go to tests_fuzz, e.g.
+#                            --cases 5000 --seed 7 --keep-failures DIR
+# Environment: BUILD_DIR (default build, build-sanitize for sanitize), JOBS (default: all cores);
+# for fuzz also FUZZ_CASES (default 2000), FUZZ_SEED (default: the date, printed), FUZZ_KEEP
+# (default BUILD_DIR/fuzz_failures).
 set -euo pipefail
 
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$root"
 mode=${1:-}
 case "$mode" in
-  demo|test|build|sanitize) ;;
-  *) echo "usage: bash tools/dev.sh demo|test|build|sanitize" >&2; exit 2 ;;
+  demo|test|build|sanitize|fuzz) ;;
+  *) echo "usage: bash tools/dev.sh demo|test|build|sanitize|fuzz [fuzz flags]" >&2; exit 2 ;;
 esac
+shift || true
 
 # Every dependency is a Debian 12 package (see CMakeLists.txt).
 packages=(
@@ -63,6 +69,13 @@ case "$mode" in
     start=$(date +%s)
     ctest --test-dir "$build_dir" --output-on-failure -j "$jobs" --timeout 1800
     echo "sanitize: the whole suite passed under ASan + UBSan in $(( $(date +%s) - start )) s"
+    ;;
+  fuzz)
+    # The long run of the fuzz test (CTest's tests/fuzz runs 120 cases of seed 1). Two cases at a
+    # time (each posebench runs one thread); a new seed each day unless FUZZ_SEED says otherwise.
+    # Later flags win, so "bash tools/dev.sh fuzz --cases 100" overrides FUZZ_CASES.
+    "$build_dir/tests/tests_fuzz" --cases "${FUZZ_CASES:-2000}" --seed "${FUZZ_SEED:-$(date +%Y%m%d)}" \
+      --jobs 2 --keep-failures "${FUZZ_KEEP:-$build_dir/fuzz_failures}" "$@"
     ;;
   demo)
     # The main job: the demo suite (turntables of five default objects, training, the
