@@ -23,6 +23,7 @@
 #include <iostream>
 #include <map>
 #include <mutex>
+#include <numeric>
 #include <random>
 #include <sstream>
 #include <string>
@@ -187,8 +188,11 @@ std::vector<Target> BuildTargets(const fs::path& seeds) {
   {
     Variant mtl = mesh_info("cube.obj", Format::kObj, {"cube.mtl", "tex.png"});
     mtl.mutables = {{"cube.mtl", Format::kMtl}};
+    // The OBJ is the file the user named; "cube.obj: texture image 'te' not found" is right.
+    mtl.also_named = {"cube.obj"};
     Variant texture = mtl;
     texture.mutables = {{"tex.png", Format::kPng}};
+    texture.also_named.clear();
     targets.push_back({"mesh-info/obj_mtl_texture", 1, {mtl, texture}, {}});
   }
   targets.push_back(
@@ -491,14 +495,20 @@ CaseResult RunCase(const Options& options, const std::vector<Target>& targets, s
   std::vector<std::string> args = variant.args;
   std::vector<Mutation> mutations;
   if (!variant.flag_values.empty()) {
-    const std::size_t i = variant.flag_values[std::uniform_int_distribution<std::size_t>(
-        0, variant.flag_values.size() - 1)(rng)];
+    // Flags x weird numbers are few (a few hundred pairs): the cases walk through them in an
+    // order of the seed's (a stride coprime to their count), so N cases try N different pairs.
+    const std::vector<std::string>& numbers = Mutator::WeirdNumbers();
+    const std::size_t pairs = variant.flag_values.size() * numbers.size();
+    std::size_t stride = 7919;  // a prime
+    while (std::gcd(stride, pairs) != 1) ++stride;
+    const std::size_t pair = (number * stride + (NameHash(target.name) ^ options.seed)) % pairs;
+    const std::size_t i = variant.flag_values[pair % variant.flag_values.size()];
     const std::string before = args[i];
     std::istringstream words(before);
     std::vector<std::string> parts;
     for (std::string w; words >> w;) parts.push_back(w);
     parts[std::uniform_int_distribution<std::size_t>(0, parts.size() - 1)(rng)] =
-        mutator.WeirdNumber();
+        numbers[pair / variant.flag_values.size()];
     args[i].clear();
     for (const std::string& p : parts) args[i] += (args[i].empty() ? "" : " ") + p;
     mutations.push_back({args[i - 1] + " '" + before + "' -> '" + args[i] + "'", args[i - 1]});
@@ -528,6 +538,11 @@ CaseResult RunCase(const Options& options, const std::vector<Target>& targets, s
     if (!m.key.empty()) result.names.push_back(m.key);
   }
   result.command = ShellLine(options.posebench, args);
+  // The inputs as they were before the run: a kept failure holds these, not the outputs (with
+  // which the same command would stop at "output folder is not empty").
+  std::vector<fs::path> inputs;
+  for (const auto& entry : fs::recursive_directory_iterator(result.case_dir))
+    if (entry.is_regular_file()) inputs.push_back(fs::relative(entry.path(), result.case_dir));
   result.outcome = RunProcess(options.posebench, args, result.case_dir, result.case_dir / ".stdout",
                               options.limits);
   result.failure = Judge(result.outcome, result.names, options.report_memory_mib);
@@ -537,7 +552,7 @@ CaseResult RunCase(const Options& options, const std::vector<Target>& targets, s
   if (!result.failure.empty() && !options.keep_failures.empty()) {
     result.kept = options.keep_failures / case_name;
     fs::remove_all(result.kept);
-    CopyInto(result.case_dir, result.kept);
+    for (const fs::path& input : inputs) CopyInto(result.case_dir / input, result.kept / input);
     WriteBytes(result.kept / "repro.sh",
                "#!/bin/sh\n# " + target.name + " case " + std::to_string(number) + " of seed " +
                    std::to_string(options.seed) + ": " + result.mutated + ": " + result.mutations +
@@ -655,12 +670,14 @@ int Main(int argc, char** argv) {
   // The cases: each target's share of --cases, interleaved so that every target starts early.
   std::vector<std::pair<std::size_t, std::size_t>> cases;
   std::vector<std::size_t> counts(targets.size(), 0);
-  double weights = 0;
-  for (const Target& target : targets) weights += target.weight;
+  const auto selected = [&](const Target& target) {
+    return target.name.find(options.target_filter) != std::string::npos;
+  };
+  double weights = 0;  // of the selected targets: --target recognize --cases 300 runs 300
+  for (const Target& target : targets)
+    if (selected(target)) weights += target.weight;
   for (std::size_t t = 0; t < targets.size(); ++t) {
-    if (!options.target_filter.empty() &&
-        targets[t].name.find(options.target_filter) == std::string::npos)
-      continue;
+    if (!selected(targets[t])) continue;
     counts[t] = std::max<std::size_t>(
         1, static_cast<std::size_t>(std::llround(options.cases * targets[t].weight / weights)));
   }

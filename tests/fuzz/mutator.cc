@@ -275,15 +275,17 @@ std::uint64_t Fnv1a64(const std::string& bytes, std::size_t begin, std::size_t e
   return hash;
 }
 
-std::string Mutator::WeirdNumber() {
+const std::vector<std::string>& Mutator::WeirdNumbers() {
   static const std::vector<std::string> kNumbers = {
       "1e999",      "-1e999",     "1e308",      "-1e308",     "1e-320",      "-1e-320",
       "4.9e-324",   "0",          "-0",         "-1",         "-1e-9",       "99999999999",
       "4294967295", "4294967296", "2147483647", "2147483648", "-2147483649", "18446744073709551616",
       "1e19",       "3.5e38",     "nan",        "NaN",        "inf",         "-inf",
       "1e",         "0.5",        "1.5",        "--1",        "0x10",        "1e400000000000"};
-  return Pick(kNumbers);
+  return kNumbers;
 }
+
+std::string Mutator::WeirdNumber() { return Pick(WeirdNumbers()); }
 
 std::string Mutator::LyingCount(long long count) {
   std::vector<long long> lies;
@@ -1082,7 +1084,7 @@ Mutation Mutator::MutatePosebenchBinary(std::string& bytes) {
     const std::size_t words_at = p + 12 + LoadLe(bytes, p + 8, 4);
     if (words_at + 4 <= p + payload_size)
       fields.push_back({words_at, 4, false, "first word value"});
-  } else if (kind == "model" && payload_size >= 8) {
+  } else if (kind == "object model" && payload_size >= 8) {
     // obj_id, name, mixture kind, 3 f64 center, f64 extent, i32 frames, i32 votes, f64 alpha,
     // u64 vocabulary checksum, f64 word ratio, f64 contrast, u32 words, per word u32 count and
     // its Gaussians (f64 weight, 4 f64 quaternion, 3 f64 translation, 21 f32 covariance).

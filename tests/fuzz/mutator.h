@@ -46,6 +46,8 @@ class Mutator {
 
   // A number literal that parsers get wrong: overflow, underflow, NaN, huge counts, negatives.
   std::string WeirdNumber();
+  // All of them, in a fixed order (the flag targets go through them one by one).
+  static const std::vector<std::string>& WeirdNumbers();
 
   // Byte-level operators (any format).
   Mutation FlipBytes(std::string& bytes);
