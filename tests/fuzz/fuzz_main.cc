@@ -513,6 +513,11 @@ CaseResult RunCase(const Options& options, const std::vector<Target>& targets, s
     for (const std::string& p : parts) args[i] += (args[i].empty() ? "" : " ") + p;
     mutations.push_back({args[i - 1] + " '" + before + "' -> '" + args[i] + "'", args[i - 1]});
     result.mutated = args[i - 1];
+    // A bad value may show as a bad consequence: --scale 16 puts the camera inside the mesh, and
+    // "--cam-from-object: the camera is inside the bounding box of can.glb" says so rightly.
+    for (std::size_t a = 1; a < args.size(); ++a)
+      if (args[a].compare(0, 2, "--") == 0 || args[a - 1] == "--mesh")
+        result.names.push_back(args[a]);
   } else {
     const Mutable& m = variant.mutables[std::uniform_int_distribution<std::size_t>(
         0, variant.mutables.size() - 1)(rng)];
