@@ -516,8 +516,15 @@ ObjectModel LoadObjectModel(const std::filesystem::path& path) {
     if (count > in.remaining()) throw InputError(path, "corrupt: truncated mixture");
     std::vector<PoseGaussian> components;
     components.reserve(count);
-    for (std::uint32_t i = 0; i < count; ++i) components.push_back(GetGaussian(in));
-    mixture.SetComponents(std::move(components));
+    // A component that fails its checks (a covariance that is not positive definite) is an
+    // error of this file: its message gets the path.
+    try {
+      for (std::uint32_t i = 0; i < count; ++i) components.push_back(GetGaussian(in));
+      mixture.SetComponents(std::move(components));
+    } catch (const InputError& error) {
+      if (std::string_view(error.what()).starts_with(path.string())) throw;
+      throw InputError(path, std::string("corrupt: ") + error.what());
+    }
   }
   in.ExpectEnd();
   return model;

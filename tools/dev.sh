@@ -27,7 +27,7 @@ packages=(
   libeigen3-dev libopencv-dev libopencv-contrib-dev libpcl-dev
   libembree-dev libbullet-dev libassimp-dev libtinygltf-dev
   nlohmann-json3-dev libcli11-dev libspdlog-dev libtbb-dev
-  libgtest-dev libgmock-dev libbenchmark-dev zlib1g-dev
+  libgtest-dev libgmock-dev libbenchmark-dev zlib1g-dev libpng-dev
 )
 missing=()
 for p in "${packages[@]}"; do

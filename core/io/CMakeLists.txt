@@ -19,11 +19,12 @@ posebench_add_library(core_io
     TinyGLTF::TinyGLTF
     posebench_assimp
     ZLIB::ZLIB
+    PNG::PNG
 )
 
 # assimp is linked ahead of core_io on purpose: it guards against glTF loads binding to libdraco's
 # copy of tinygltf (see posebench_assimp in the top-level CMakeLists.txt).
-posebench_add_test(core/mesh_io_test SOURCES mesh_io_test.cc LIBS posebench_assimp posebench::core_io)
+posebench_add_test(core/mesh_io_test SOURCES mesh_io_test.cc LIBS posebench_assimp posebench::core_io ZLIB::ZLIB)
 posebench_add_test(core/glb_writer_test SOURCES glb_writer_test.cc
   LIBS posebench::core_io nlohmann_json::nlohmann_json)
 posebench_add_test(core/ply_test SOURCES ply_test.cc LIBS posebench::core_io opencv_imgcodecs)

@@ -5,12 +5,14 @@
 
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <map>
 #include <optional>
 
 #include <spdlog/spdlog.h>
 #include <opencv2/imgcodecs.hpp>
 
+#include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/io/image_file.h"
 #include "core/io/mesh_loaders.h"
@@ -392,12 +394,44 @@ class GltfReader {
   bool missing_normals_ = false;
 };
 
+// tinygltf's file access, replaced: its default reads whatever a URI decodes to, and a URI that
+// decodes to the glTF's folder (uri "%ZZ" decodes to a NUL) gave a read of a directory and a
+// bad_alloc. Only regular files are read; paths are not shell-expanded (its default runs
+// wordexp on them).
+bool GltfFileExists(const std::string& path, void*) {
+  std::error_code ec;
+  return std::filesystem::is_regular_file(path, ec);
+}
+std::string GltfExpandFilePath(const std::string& path, void*) { return path; }
+bool GltfReadWholeFile(std::vector<unsigned char>* out, std::string* error, const std::string& path,
+                       void*) {
+  if (!GltfFileExists(path, nullptr)) {
+    if (error) *error += "not a file: " + path + "\n";
+    return false;
+  }
+  try {
+    const std::string bytes = ReadFileContents(path);
+    out->assign(bytes.begin(), bytes.end());
+    return true;
+  } catch (const InputError& e) {
+    if (error) *error += std::string(e.what()) + "\n";
+    return false;
+  }
+}
+bool GltfWriteWholeFile(std::string* error, const std::string&, const std::vector<unsigned char>&,
+                        void*) {
+  if (error) *error += "the glTF reader writes nothing\n";
+  return false;
+}
+
 }  // namespace
 
 Mesh LoadGltfMesh(const std::filesystem::path& path, bool binary) {
   tinygltf::TinyGLTF loader;
   ImageContext images;
   loader.SetImageLoader(&DecodeGltfImage, &images);
+  loader.SetFsCallbacks(
+      {&GltfFileExists, &GltfExpandFilePath, &GltfReadWholeFile, &GltfWriteWholeFile, nullptr});
   tinygltf::Model model;
   std::string error, warning;
   const bool ok = binary ? loader.LoadBinaryFromFile(&model, &error, &warning, path.string())
@@ -405,6 +439,12 @@ Mesh LoadGltfMesh(const std::filesystem::path& path, bool binary) {
   if (!ok) {
     // tinygltf's messages can span lines; the CLI prints one line.
     std::string reason = error.empty() ? "cannot be parsed as glTF" : error;
+    // nlohmann's tag ("[json.exception.out_of_range.406] ") says nothing to a user.
+    for (size_t tag = reason.find("[json.exception."); tag != std::string::npos;
+         tag = reason.find("[json.exception.", tag))
+      reason.erase(tag, reason.find("] ", tag) == std::string::npos
+                            ? std::string::npos
+                            : reason.find("] ", tag) + 2 - tag);
     for (char& c : reason)
       if (c == '\n' || c == '\r') c = ' ';
     while (!reason.empty() && reason.back() == ' ') reason.pop_back();

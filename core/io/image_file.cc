@@ -1,9 +1,13 @@
 #include "core/io/image_file.h"
 
+#include <png.h>
 #include <zlib.h>
 
+#include <csetjmp>
 #include <cstdint>
+#include <cstring>
 #include <string>
+#include <vector>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -18,6 +22,62 @@ constexpr std::string_view kPngSignature = "\x89PNG\r\n\x1a\n";
 std::uint32_t BigEndian32(std::string_view bytes, size_t offset) {
   const auto byte = [&](size_t i) { return std::uint32_t(std::uint8_t(bytes[offset + i])); };
   return byte(0) << 24 | byte(1) << 16 | byte(2) << 8 | byte(3);
+}
+
+// libpng's callbacks for the decode check: errors are kept (not printed) and jump back; warnings
+// about the image data are errors too (OpenCV would print them and decode a damaged image); other
+// warnings (a color profile libpng dislikes) are harmless.
+struct PngCheck {
+  std::string_view bytes;
+  size_t offset = 0;
+  std::string error;
+};
+
+void OnPngError(png_structp png, png_const_charp message) {
+  static_cast<PngCheck*>(png_get_error_ptr(png))->error = message;
+  png_longjmp(png, 1);
+}
+
+void OnPngWarning(png_structp png, png_const_charp message) {
+  if (std::strstr(message, "IDAT") || std::strstr(message, "CRC")) png_error(png, message);
+}
+
+void OnPngRead(png_structp png, png_bytep out, size_t count) {
+  auto* check = static_cast<PngCheck*>(png_get_io_ptr(png));
+  if (count > check->bytes.size() - check->offset) png_error(png, "the file ends early");
+  std::memcpy(out, check->bytes.data() + check->offset, count);
+  check->offset += count;
+}
+
+// The largest side of an image we decode: far beyond any texture or frame, and a bound on the
+// memory a lying IHDR can ask for.
+constexpr png_uint_32 kMaxPngSidePx = 16384;
+
+// Decodes every row once (into one row buffer) with libpng itself, so that a damaged stream is
+// found here, quietly, and not by OpenCV's decoder, which lets libpng print to stderr. Returns
+// libpng's message, empty when the image decodes.
+std::string PngDecodeError(std::string_view bytes) {
+  PngCheck check{bytes, 0, {}};
+  png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &check, OnPngError, OnPngWarning);
+  if (!png) return "cannot start the PNG decoder";
+  png_infop info = png_create_info_struct(png);
+  std::vector<png_byte> row;  // before setjmp: nothing with a destructor is skipped by longjmp
+  if (info && setjmp(png_jmpbuf(png)) == 0) {
+    png_set_user_limits(png, kMaxPngSidePx, kMaxPngSidePx);
+    png_set_read_fn(png, &check, OnPngRead);
+    png_read_info(png, info);
+    const int passes = png_set_interlace_handling(png);
+    png_read_update_info(png, info);
+    row.resize(png_get_rowbytes(png, info));
+    const png_uint_32 height = png_get_image_height(png, info);
+    for (int pass = 0; pass < passes; ++pass)
+      for (png_uint_32 y = 0; y < height; ++y) png_read_row(png, row.data(), nullptr);
+    png_read_end(png, nullptr);
+  } else if (check.error.empty()) {
+    check.error = "cannot start the PNG decoder";
+  }
+  png_destroy_read_struct(&png, info ? &info : nullptr, nullptr);
+  return check.error;
 }
 
 }  // namespace
@@ -51,6 +111,10 @@ void CheckPngStructure(std::string_view bytes, const std::filesystem::path& sour
 cv::Mat DecodeImage(std::string_view bytes, int flags, const std::filesystem::path& source) {
   if (bytes.empty()) throw InputError(source, "image file is empty");
   CheckPngStructure(bytes, source);
+  if (bytes.starts_with(kPngSignature)) {
+    const std::string error = PngDecodeError(bytes);
+    if (!error.empty()) throw InputError(source, "PNG cannot be decoded: " + error);
+  }
   const cv::Mat buffer(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data()));
   cv::Mat image;
   try {

@@ -1,8 +1,9 @@
 #pragma once
 // Reading an image file through OpenCV, with the errors the rest of the project expects: every
-// failure is one InputError naming the file, and nothing reaches stderr on the way (OpenCV's
-// PNG decoder lets libpng print "libpng error: ..." itself before it fails, so a PNG's chunk
-// structure is checked first, see README.md).
+// failure is one InputError naming the file, and nothing reaches stderr on the way. (OpenCV's PNG
+// decoder lets libpng print "libpng error: ..." itself before it fails, so a PNG's chunks and CRCs
+// are checked first and then its rows decoded once by libpng with quiet error handlers; OpenCV
+// decodes only images that passed. Costs a second decode of each PNG.)
 
 #include <cstddef>
 #include <filesystem>

@@ -6,6 +6,9 @@
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include "core/error.h"
 #include "core/io/mesh_loaders.h"
@@ -58,6 +61,64 @@ std::string SniffContent(const std::string& head, std::uintmax_t file_size) {
       return "OBJ";
   }
   return binary ? "binary" : "";
+}
+
+// OFF: a header line (OFF, COFF, NOFF, ...), then "vertices faces edges" (on the same line or the
+// next); a vertex takes at least "0 0 0\n", a face "3 0 1 2\n". assimp believes the counts.
+void CheckOffDeclaredSize(const std::filesystem::path& path) {
+  std::error_code ec;
+  const std::uintmax_t file_size = std::filesystem::file_size(path, ec);
+  std::ifstream in(path, std::ios::binary);
+  if (ec || !in) throw InputError(path, "cannot open for reading");
+  std::vector<std::string> words;
+  std::string line;
+  for (int lines = 0; words.size() < 3 && lines < 64 && std::getline(in, line); ++lines) {
+    line = line.substr(0, line.find('#'));
+    std::istringstream tokens(line);
+    for (std::string word; tokens >> word;) words.push_back(word);
+    if (!words.empty() && words[0].find("OFF") != std::string::npos) words.erase(words.begin());
+  }
+  if (words.size() < 2) return;  // no counts: assimp will say what is wrong
+  auto count = [&](const std::string& word, const char* what) {
+    if (word.empty() || word.find_first_not_of("0123456789") != std::string::npos ||
+        word.size() > 18)
+      throw InputError(
+          path, std::string("the OFF header's ") + what + " count '" + word + "' is not a number");
+    return std::stoull(word);
+  };
+  const std::uintmax_t vertices = count(words[0], "vertex");
+  const std::uintmax_t faces = count(words[1], "face");
+  if (vertices > (file_size + 1) / 6 || faces > (file_size + 1) / 8 ||
+      vertices * 6 + faces * 8 > file_size + 1)
+    throw InputError(path, "the OFF header declares " + std::to_string(vertices) +
+                               " vertices and " + std::to_string(faces) +
+                               " faces, more than the file's " + std::to_string(file_size) +
+                               " bytes can hold");
+}
+
+// The MTL files an OBJ names: assimp crashes (SIGSEGV) on one whose statements come before any
+// newmtl, so each is read first.
+void CheckObjMaterialFiles(const std::filesystem::path& path) {
+  std::ifstream obj(path, std::ios::binary);
+  std::string line;
+  while (std::getline(obj, line)) {
+    if (!StartsWith(line, "mtllib")) continue;
+    std::istringstream names(line.substr(6));
+    for (std::string name; names >> name;) {
+      const std::filesystem::path mtl = path.parent_path() / name;
+      std::ifstream in(mtl, std::ios::binary);
+      if (!in) continue;  // assimp goes on without it, as viewers do
+      std::string statement;
+      for (int number = 1; std::getline(in, statement); ++number) {
+        std::istringstream words(statement);
+        std::string keyword;
+        if (!(words >> keyword) || keyword[0] == '#') continue;
+        if (keyword == "newmtl") break;
+        throw InputError(mtl, "line " + std::to_string(number) + ": '" + keyword +
+                                  "' before any newmtl (named by " + path.string() + ")");
+      }
+    }
+  }
 }
 
 }  // namespace
@@ -117,9 +178,12 @@ std::string DetectMeshFormat(const std::filesystem::path& path) {
 Mesh LoadMesh(const std::filesystem::path& path, const MeshLoadOptions& options) {
   options.Check();
   const std::string format = DetectMeshFormat(path);
-  // Counts a header declares are checked against the file's size first: assimp believes them
-  // and allocates (or loops) for ever on a lie.
-  if (format == "PLY") CheckPlyDeclaredSize(path);
+  // A PLY is read by posebench's own strict reader first (its header's counts checked against
+  // the file's size): assimp believes lying counts and allocates or loops for ever, and aborts on
+  // some broken bodies. assimp then loads it (the meshes stay what they were).
+  if (format == "PLY") ReadBopPly(path, 1.0);
+  if (format == "assimp.off") CheckOffDeclaredSize(path);
+  if (format == "OBJ") CheckObjMaterialFiles(path);
   Mesh mesh = (format == "GLB" || format == "glTF") ? internal::LoadGltfMesh(path, format == "GLB")
                                                     : internal::LoadAssimpMesh(path);
   mesh.source_path = path;

@@ -1,5 +1,7 @@
 #include "core/io/mesh_io.h"
 
+#include <zlib.h>
+
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -276,6 +278,15 @@ TEST(MeshIoBadInputTest, PlyHeaderCountsBeyondTheFileSize) {
   WriteFile(dir / "many.ply",
             "ply\nformat ascii 1.0\nelement vertex 40\n" + properties + "0 0 0\n1 0 0\n");
   ExpectInputError(dir / "many.ply", "declares 40 vertex items");
+  // Items without properties take no bytes: 4294967295 of them looped for minutes.
+  WriteFile(dir / "empty_items.ply",
+            "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+            "property float z\nelement face 4294967295\nend_header\n0 0 0\n1 0 0\n0 1 0\n");
+  ExpectInputError(dir / "empty_items.ply", "4294967295 face items without any property");
+  // A face of fewer than 3 vertices: assimp's triangulation aborted (SIGABRT) on it.
+  WriteFile(dir / "short_face.ply",
+            "ply\nformat ascii 1.0\nelement vertex 3\n" + properties + "0 0 0\n1 0 0\n0 1 0\n0\n");
+  ExpectInputError(dir / "short_face.ply", "a face of 0 vertices");
   // An exact body passes the check (and loads).
   std::string exact =
       "ply\nformat ascii 1.0\nelement vertex 3\n" + properties + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
@@ -296,13 +307,28 @@ TEST(ImageFileTest, EmptyTruncatedAndCorruptPngsFailQuietlyNamingTheFile) {
   flipped[good.size() / 2] ^= 0x5a;
   std::string lying_length = good;
   lying_length[33 + 3] = '\x7f';  // the first chunk after IHDR claims more than the file has
-  const std::vector<std::pair<std::string, std::string>> cases = {
+  std::vector<std::pair<std::string, std::string>> cases = {
       {"empty.png", ""},
       {"truncated.png", good.substr(0, good.size() - 20)},
       {"flipped.png", flipped},
       {"lying.png", lying_length},
       {"signature_only.png", good.substr(0, 8)},
       {"not_an_image.png", "hello"}};
+  // Damaged image data behind a correct CRC: only a decode finds it (libpng printed "IDAT:
+  // incorrect data check" then).
+  std::string damaged = good;
+  const size_t idat = damaged.find("IDAT");
+  ASSERT_NE(idat, std::string::npos);
+  const size_t idat_length = size_t(std::uint8_t(damaged[idat - 4])) << 24 |
+                             size_t(std::uint8_t(damaged[idat - 3])) << 16 |
+                             size_t(std::uint8_t(damaged[idat - 2])) << 8 |
+                             size_t(std::uint8_t(damaged[idat - 1]));
+  for (size_t i = idat + 4 + 2; i < idat + 4 + idat_length; i += 3) damaged[i] ^= 0x33;
+  const std::uint32_t crc =
+      crc32(crc32(0, nullptr, 0), reinterpret_cast<const Bytef*>(damaged.data() + idat),
+            static_cast<uInt>(idat_length + 4));
+  for (int k = 0; k < 4; ++k) damaged[idat + 4 + idat_length + k] = char(crc >> (24 - 8 * k));
+  cases.push_back({"damaged_data.png", damaged});
   for (const auto& [name, bytes] : cases) {
     WriteFile(dir / name, bytes);
     ::testing::internal::CaptureStderr();
@@ -312,6 +338,31 @@ TEST(ImageFileTest, EmptyTruncatedAndCorruptPngsFailQuietlyNamingTheFile) {
     EXPECT_TRUE(testing::Contains(error, (dir / name).string() + ": ")) << name << ": " << error;
     EXPECT_EQ(printed, "") << name;
   }
+}
+
+// Other loaders' crashes found by the fuzz test (tests/fuzz): each now a one-line error.
+TEST(MeshIoBadInputTest, OffCountsObjMaterialsAndGltfUrisThatCrashedAssimpOrTinygltf) {
+  TempDir dir;
+  // OFF counts beyond the file: assimp allocated 1.7 GB and ran past the time limit.
+  WriteFile(dir / "lie.off", "OFF\n3 99999999999 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+  ExpectInputError(dir / "lie.off", "declares 3 vertices and 99999999999 faces");
+  WriteFile(dir / "ok.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+  EXPECT_EQ(LoadMesh(dir / "ok.off").triangles.size(), 1u);
+  // An MTL whose statements come before any newmtl: assimp crashed (SIGSEGV).
+  WriteFile(dir / "m.mtl", "Kd 1 0 0\nmap_Kd tex.png\n");
+  WriteFile(dir / "m.obj", "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  ExpectInputError(dir / "m.obj", "line 1: 'Kd' before any newmtl");
+  // An image URI that decodes to the glTF's own folder ("%ZZ" is a NUL): tinygltf read the
+  // directory and failed with bad_alloc.
+  WritePng(dir / "tex.png");
+  WriteFile(dir / "uri.gltf", TriangleGltf("%ZZ").dump());
+  const std::string error = testing::InputErrorOf([&] { LoadMesh(dir / "uri.gltf"); });
+  EXPECT_TRUE(testing::Contains(error, "uri.gltf: ")) << error;
+  // A number beyond double's range: nlohmann's tag is not shown.
+  WriteFile(dir / "huge.gltf", "{\"asset\": {\"version\": \"2.0\"}, \"scene\": 1e999}");
+  const std::string huge = testing::InputErrorOf([&] { LoadMesh(dir / "huge.gltf"); });
+  EXPECT_TRUE(testing::Contains(huge, "huge.gltf: invalid glTF")) << huge;
+  EXPECT_FALSE(testing::Contains(huge, "json.exception")) << huge;
 }
 
 TEST(MeshIoBadInputTest, SuffixThatLiesAboutTheContent) {

@@ -229,7 +229,12 @@ void CheckDeclaredCounts(const PlyHeader& header, std::uintmax_t body_bytes, con
       item_bytes += header.format == 0
                         ? 2
                         : PlyTypeSize(property.is_list ? property.count_type : property.type);
-    if (item_bytes == 0 || element.count == 0) continue;
+    if (element.count == 0) continue;
+    // Items without properties take no bytes: any count would fit, and a reader would loop over
+    // them for ever (4294967295 of them took minutes).
+    if (item_bytes == 0)
+      throw InputError(path, "the header declares " + std::to_string(element.count) + " " +
+                                 element.name + " items without any property");
     if (element.count > budget / item_bytes)
       throw InputError(path, "the header declares " + std::to_string(element.count) + " " +
                                  element.name + " items, more than the file's " +
@@ -328,7 +333,11 @@ Mesh ReadBopPly(const fs::path& path, double meters_per_unit) {
                                           float(get("blue")) * scale);
         }
         if (has_uvs) mesh.uvs.emplace_back(float(get(uv_u)), float(1.0 - get(uv_v)));
-      } else if (is_face && indices.size() >= 3) {
+      } else if (is_face) {
+        // assimp's triangulation asserts on faces of fewer than 3 vertices (SIGABRT).
+        if (indices.size() < 3)
+          throw InputError(path, where + ": a face of " + std::to_string(indices.size()) +
+                                     " vertices (at least 3 are needed)");
         for (double index : indices)
           if (index < 0 || index >= double(mesh.positions_m.size()) || index != std::floor(index))
             throw InputError(path,
