@@ -53,10 +53,29 @@ void OnPngRead(png_structp png, png_bytep out, size_t count) {
 // memory a lying IHDR can ask for.
 constexpr png_uint_32 kMaxPngSidePx = 16384;
 
-// Decodes every row once (into one row buffer) with libpng itself, so that a damaged stream is
-// found here, quietly, and not by OpenCV's decoder, which lets libpng print to stderr. Returns
+// The cv::Mat type OpenCV's decoder gives for this PNG and these flags when libpng's rows are
+// that Mat's rows unchanged (after png_set_bgr / png_set_swap, as OpenCV sets them), -1 for the
+// other cases (palettes, transparency chunks, conversions between gray and color, 16 to 8 bits).
+int DirectMatType(int color_type, int bit_depth, bool has_trns, int flags) {
+  if (has_trns) return -1;
+  const bool unchanged = flags == cv::IMREAD_UNCHANGED;
+  const bool any_depth = unchanged || flags == cv::IMREAD_ANYDEPTH;
+  if (color_type == PNG_COLOR_TYPE_GRAY && bit_depth == 8 &&
+      (any_depth || flags == cv::IMREAD_GRAYSCALE))
+    return CV_8UC1;
+  if (color_type == PNG_COLOR_TYPE_GRAY && bit_depth == 16 && any_depth) return CV_16UC1;
+  if (color_type == PNG_COLOR_TYPE_RGB && bit_depth == 8 && (unchanged || flags == cv::IMREAD_COLOR))
+    return CV_8UC3;
+  if (color_type == PNG_COLOR_TYPE_RGB_ALPHA && bit_depth == 8 && unchanged) return CV_8UC4;
+  return -1;
+}
+
+// Decodes a PNG with libpng itself and quiet handlers, so that a damaged stream is found here and
+// not by OpenCV's decoder, which lets libpng print to stderr. The common cases (BOP's 8-bit color
+// and gray, 16-bit depth) are decoded straight into `image`, as OpenCV would; the others are only
+// checked, row by row into one buffer, and left empty for OpenCV (a second decode). Returns
 // libpng's message, empty when the image decodes.
-std::string PngDecodeError(std::string_view bytes) {
+std::string DecodePngQuietly(std::string_view bytes, int flags, cv::Mat& image) {
   PngCheck check{bytes, 0, {}};
   png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &check, OnPngError, OnPngWarning);
   if (!png) return "cannot start the PNG decoder";
@@ -66,17 +85,31 @@ std::string PngDecodeError(std::string_view bytes) {
     png_set_user_limits(png, kMaxPngSidePx, kMaxPngSidePx);
     png_set_read_fn(png, &check, OnPngRead);
     png_read_info(png, info);
+    const png_uint_32 width = png_get_image_width(png, info);
+    const png_uint_32 height = png_get_image_height(png, info);
+    const int type =
+        DirectMatType(png_get_color_type(png, info), png_get_bit_depth(png, info),
+                      png_get_valid(png, info, PNG_INFO_tRNS) != 0, flags);
+    if (type == CV_8UC3 || type == CV_8UC4) png_set_bgr(png);
+    if (type == CV_16UC1) png_set_swap(png);  // PNG is big-endian; the host is little-endian
     const int passes = png_set_interlace_handling(png);
     png_read_update_info(png, info);
-    row.resize(png_get_rowbytes(png, info));
-    const png_uint_32 height = png_get_image_height(png, info);
-    for (int pass = 0; pass < passes; ++pass)
-      for (png_uint_32 y = 0; y < height; ++y) png_read_row(png, row.data(), nullptr);
+    if (type >= 0) {
+      image.create(int(height), int(width), type);
+      // Each pass of an interlaced image fills its pixels into the same rows.
+      for (int pass = 0; pass < passes; ++pass)
+        for (png_uint_32 y = 0; y < height; ++y) png_read_row(png, image.ptr(int(y)), nullptr);
+    } else {
+      row.resize(png_get_rowbytes(png, info));
+      for (int pass = 0; pass < passes; ++pass)
+        for (png_uint_32 y = 0; y < height; ++y) png_read_row(png, row.data(), nullptr);
+    }
     png_read_end(png, nullptr);
   } else if (check.error.empty()) {
     check.error = "cannot start the PNG decoder";
   }
   png_destroy_read_struct(&png, info ? &info : nullptr, nullptr);
+  if (!check.error.empty()) image.release();
   return check.error;
 }
 
@@ -112,8 +145,10 @@ cv::Mat DecodeImage(std::string_view bytes, int flags, const std::filesystem::pa
   if (bytes.empty()) throw InputError(source, "image file is empty");
   CheckPngStructure(bytes, source);
   if (bytes.starts_with(kPngSignature)) {
-    const std::string error = PngDecodeError(bytes);
+    cv::Mat decoded;
+    const std::string error = DecodePngQuietly(bytes, flags, decoded);
     if (!error.empty()) throw InputError(source, "PNG cannot be decoded: " + error);
+    if (!decoded.empty()) return decoded;
   }
   const cv::Mat buffer(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data()));
   cv::Mat image;

@@ -2,8 +2,9 @@
 // Reading an image file through OpenCV, with the errors the rest of the project expects: every
 // failure is one InputError naming the file, and nothing reaches stderr on the way. (OpenCV's PNG
 // decoder lets libpng print "libpng error: ..." itself before it fails, so a PNG's chunks and CRCs
-// are checked first and then its rows decoded once by libpng with quiet error handlers; OpenCV
-// decodes only images that passed. Costs a second decode of each PNG.)
+// are checked first and then it is decoded by libpng with quiet error handlers: the common
+// formats straight into the cv::Mat OpenCV would give, the others checked and then decoded by
+// OpenCV.)
 
 #include <cstddef>
 #include <filesystem>

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <random>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -363,6 +365,29 @@ TEST(MeshIoBadInputTest, OffCountsObjMaterialsAndGltfUrisThatCrashedAssimpOrTiny
   const std::string huge = testing::InputErrorOf([&] { LoadMesh(dir / "huge.gltf"); });
   EXPECT_TRUE(testing::Contains(huge, "huge.gltf: invalid glTF")) << huge;
   EXPECT_FALSE(testing::Contains(huge, "json.exception")) << huge;
+}
+
+// DecodeImage decodes the common PNGs with libpng itself: the result must be OpenCV's, bit for
+// bit, for every image type and read flag (the others go to OpenCV).
+TEST(ImageFileTest, DecodesPngsExactlyAsOpenCvDoes) {
+  std::mt19937 rng(3);
+  for (const int type : {CV_8UC1, CV_16UC1, CV_8UC3, CV_8UC4, CV_16UC3}) {
+    cv::Mat image(37, 53, type);
+    cv::randu(image, 0, type == CV_16UC1 || type == CV_16UC3 ? 65536 : 256);
+    std::vector<unsigned char> encoded;
+    ASSERT_TRUE(cv::imencode(".png", image, encoded));
+    const std::string bytes(encoded.begin(), encoded.end());
+    for (const int flags :
+         std::vector<int>{cv::IMREAD_UNCHANGED, cv::IMREAD_ANYDEPTH, cv::IMREAD_GRAYSCALE,
+                          cv::IMREAD_COLOR, cv::IMREAD_ANYDEPTH | cv::IMREAD_COLOR}) {
+      const cv::Mat expected = cv::imdecode(encoded, flags);
+      const cv::Mat actual = DecodeImage(bytes, flags, "image.png");
+      ASSERT_EQ(actual.type(), expected.type()) << "type " << type << " flags " << flags;
+      ASSERT_EQ(actual.size(), expected.size());
+      EXPECT_EQ(cv::norm(actual, expected, cv::NORM_INF), 0)
+          << "type " << type << " flags " << flags;
+    }
+  }
 }
 
 TEST(MeshIoBadInputTest, SuffixThatLiesAboutTheContent) {
