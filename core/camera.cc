@@ -17,13 +17,7 @@ void CameraIntrinsics::Check() const {
   };
   positive(fx, "fx");
   positive(fy, "fy");
-  auto principal = [](double value, const char* name) {
-    if (!std::isfinite(value) || std::abs(value) > kMaxPrincipalPointPx)
-      throw InputError(std::string(name) + ": must be a finite number within +-" +
-                       FormatNumber(kMaxPrincipalPointPx) + " px, got " + FormatNumber(value));
-  };
-  principal(cx, "cx");
-  principal(cy, "cy");
+  // The size first: a default principal point is derived from it.
   auto size = [](int value, const char* name) {
     if (value < 1 || value > kMaxSizePx)
       throw InputError(std::string(name) + ": must be in 1.." + std::to_string(kMaxSizePx) +
@@ -31,6 +25,13 @@ void CameraIntrinsics::Check() const {
   };
   size(width_px, "width");
   size(height_px, "height");
+  auto principal = [](double value, const char* name) {
+    if (!std::isfinite(value) || std::abs(value) > kMaxPrincipalPointPx)
+      throw InputError(std::string(name) + ": must be a finite number within +-" +
+                       FormatNumber(kMaxPrincipalPointPx) + " px, got " + FormatNumber(value));
+  };
+  principal(cx, "cx");
+  principal(cy, "cy");
   // Every pixel's ray must be a finite direction the ray caster accepts: a focal length that is
   // positive but tiny (1e-320) passes the test above, yet gives infinite ray slopes.
   auto slope = [](double focal_px, double center_px, int size_px, const char* name) {

@@ -57,15 +57,17 @@ TEST(TurntableCliTest, WritesADatasetQuietlyWhenNotATerminal) {
 TEST(TurntableCliTest, BadInputExitsWithTwoAndWritesNothing) {
   TempDir dir;
   const fs::path out = dir / "out";
+  const std::string bare = "turntable --mesh " + Box() + " --out " + testing::ShellQuoted(out);
   ExpectUsageError(SmallTurntable(out) + " --sensor kinect_v9", "--sensor");
   ExpectUsageError(SmallTurntable(out) + " --fx 0", "--fx");
   ExpectUsageError(SmallTurntable(out) + " --fy -1", "--fy");
   // Positive but so small that the rays are infinite: aborted in Embree once (issue 25).
-  const std::string bare = "turntable --mesh " + Box() + " --out " + testing::ShellQuoted(out);
   ExpectUsageError(bare + " --fx 1e-320", "--fx: the image edge lies");
   ExpectUsageError(bare + " --fy 1e-300", "--fy: the image edge lies");
   ExpectUsageError(SmallTurntable(out) + " --width 0", "--width");
   ExpectUsageError(SmallTurntable(out) + " --height 5000", "--height");
+  // Named before the principal point derived from it (was "--cx: ...", issue 25's fuzz test).
+  ExpectUsageError(bare + " --width 2147483647", "--width: must be in 1..4096");
   ExpectUsageError(SmallTurntable(out) + " --distance 0.03", "inside");
   ExpectUsageError(SmallTurntable(out) + " --elevations 30,90", "--elevations");
   ExpectUsageError(SmallTurntable(out) + " --elevations 0", "--elevations");
