@@ -19,6 +19,11 @@ if(POSEBENCH_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all
                       -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+  # Everything runs several times slower under the sanitizers: every test's time limit (and the
+  # fuzz test's per-case limit) is scaled by this.
+  set(POSEBENCH_TIMEOUT_SCALE 8)
+else()
+  set(POSEBENCH_TIMEOUT_SCALE 1)
 endif()
 
 # Every dependency is a Debian 12 package; nothing is vendored or downloaded.

@@ -26,7 +26,8 @@ target_compile_options(tests_kill_resume_test PRIVATE ${POSEBENCH_WARNINGS})
 add_dependencies(tests_kill_resume_test posebench)
 foreach(job Turntable SceneGeneration SuiteRunner)
   add_test(NAME tests/kill_resume_${job} COMMAND tests_kill_resume_test --gtest_filter=*.${job}*)
-  set_tests_properties(tests/kill_resume_${job} PROPERTIES TIMEOUT 300
+  math(EXPR timeout "300 * ${POSEBENCH_TIMEOUT_SCALE}")
+  set_tests_properties(tests/kill_resume_${job} PROPERTIES TIMEOUT ${timeout}
     ENVIRONMENT "POSEBENCH_SOURCE_DIR=${PROJECT_SOURCE_DIR};POSEBENCH_BINARY_DIR=${PROJECT_BINARY_DIR}")
 endforeach()
 posebench_add_test(tests/run_suite_test SOURCES run_suite_test.cc
@@ -36,7 +37,8 @@ posebench_add_test(tests/run_suite_test SOURCES run_suite_test.cc
 add_test(NAME tests/regression_suite
   COMMAND $<TARGET_FILE:posebench> run ${PROJECT_SOURCE_DIR}/scenes/regression_suite.json
           --work ${PROJECT_BINARY_DIR}/regression_work --quiet --force)
-set_tests_properties(tests/regression_suite PROPERTIES TIMEOUT 600)
+math(EXPR timeout "600 * ${POSEBENCH_TIMEOUT_SCALE}")
+set_tests_properties(tests/regression_suite PROPERTIES TIMEOUT ${timeout})
 
 # The layout's include edges (README.md, "Layout"): the check on the tree, and the check's own test.
 add_test(NAME tools/check_layers COMMAND bash ${PROJECT_SOURCE_DIR}/tools/check_layers.sh ${PROJECT_SOURCE_DIR})
@@ -55,8 +57,10 @@ target_link_libraries(tests_fuzz PRIVATE nlohmann_json::nlohmann_json Threads::T
 target_compile_options(tests_fuzz PRIVATE ${POSEBENCH_WARNINGS})
 target_compile_definitions(tests_fuzz PRIVATE POSEBENCH_DEFAULT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(tests_fuzz posebench)
-add_test(NAME tests/fuzz COMMAND tests_fuzz --seed 1 --cases 120 --timeout 8 --jobs 2)
-set_tests_properties(tests/fuzz PROPERTIES TIMEOUT 600
+math(EXPR case_timeout "8 * ${POSEBENCH_TIMEOUT_SCALE}")
+math(EXPR timeout "600 * ${POSEBENCH_TIMEOUT_SCALE}")
+add_test(NAME tests/fuzz COMMAND tests_fuzz --seed 1 --cases 120 --timeout ${case_timeout} --jobs 2)
+set_tests_properties(tests/fuzz PROPERTIES TIMEOUT ${timeout}
   ENVIRONMENT "POSEBENCH_SOURCE_DIR=${PROJECT_SOURCE_DIR};POSEBENCH_BINARY_DIR=${PROJECT_BINARY_DIR}")
 posebench_add_test(tests/fuzz_mutator_test SOURCES fuzz/mutator_test.cc fuzz/mutator.cc
   LIBS nlohmann_json::nlohmann_json)
