@@ -64,7 +64,8 @@ int DirectMatType(int color_type, int bit_depth, bool has_trns, int flags) {
       (any_depth || flags == cv::IMREAD_GRAYSCALE))
     return CV_8UC1;
   if (color_type == PNG_COLOR_TYPE_GRAY && bit_depth == 16 && any_depth) return CV_16UC1;
-  if (color_type == PNG_COLOR_TYPE_RGB && bit_depth == 8 && (unchanged || flags == cv::IMREAD_COLOR))
+  if (color_type == PNG_COLOR_TYPE_RGB && bit_depth == 8 &&
+      (unchanged || flags == cv::IMREAD_COLOR))
     return CV_8UC3;
   if (color_type == PNG_COLOR_TYPE_RGB_ALPHA && bit_depth == 8 && unchanged) return CV_8UC4;
   return -1;
@@ -87,9 +88,8 @@ std::string DecodePngQuietly(std::string_view bytes, int flags, cv::Mat& image) 
     png_read_info(png, info);
     const png_uint_32 width = png_get_image_width(png, info);
     const png_uint_32 height = png_get_image_height(png, info);
-    const int type =
-        DirectMatType(png_get_color_type(png, info), png_get_bit_depth(png, info),
-                      png_get_valid(png, info, PNG_INFO_tRNS) != 0, flags);
+    const int type = DirectMatType(png_get_color_type(png, info), png_get_bit_depth(png, info),
+                                   png_get_valid(png, info, PNG_INFO_tRNS) != 0, flags);
     if (type == CV_8UC3 || type == CV_8UC4) png_set_bgr(png);
     if (type == CV_16UC1) png_set_swap(png);  // PNG is big-endian; the host is little-endian
     const int passes = png_set_interlace_handling(png);
