@@ -12,6 +12,7 @@ posebench_add_library(sim
     sensor/sensor_model.cc
     physics/bullet_world.cc
     physics/convex_decomposition.cc
+    physics/resting_poses.cc
     shapes/label_texture.cc
     shapes/procedural_meshes.cc
     shapes/procedural_objects.cc
@@ -49,3 +50,6 @@ posebench_add_test(sim/procedural_objects_test SOURCES shapes/procedural_objects
 posebench_add_test(sim/camera_rig_test SOURCES scene/camera_rig_test.cc LIBS posebench::sim)
 posebench_add_test(sim/scene_file_test SOURCES scene/scene_file_test.cc LIBS posebench::sim)
 posebench_add_test(sim/bullet_world_test SOURCES physics/bullet_world_test.cc LIBS posebench::sim)
+# Named physics/ so that `ctest -R physics` runs it.
+posebench_add_test(sim/physics/resting_poses_test SOURCES physics/resting_poses_test.cc
+  LIBS posebench::sim)
