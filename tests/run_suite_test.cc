@@ -105,8 +105,9 @@ TEST_F(RunSuiteTest, BadSuitesNameTheFileAndKeyPath) {
 
   suite = TinySuite();
   suite["turntable"]["placements"] = {"upright", "standing"};
-  EXPECT_NE(SuiteError(suite).find(file + ": turntable.placements[1]: must be upright or side"),
-            std::string::npos)
+  EXPECT_NE(
+      SuiteError(suite).find(file + ": turntable.placements[1]: must be upright, side or resting"),
+      std::string::npos)
       << SuiteError(suite);
 
   suite = TinySuite();

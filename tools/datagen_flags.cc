@@ -186,7 +186,8 @@ void AddTurntableCommand(CLI::App& app, Run& run, const std::string& command_lin
   turntable_cmd
       ->add_option("--placements", turntable.placements,
                    "how objects lie on the turntable: upright, side (turned 90 deg about the "
-                   "mesh's x axis); one set of sequences each (default upright)")
+                   "mesh's x axis), resting (each stable resting pose on a table, found by "
+                   "dropping the mesh with Bullet); one set of sequences each (default upright)")
       ->delimiter(',');
   turntable_cmd->add_option("--distance", turntable.distance_m,
                             "camera to turntable center, meters (default 0.8)");

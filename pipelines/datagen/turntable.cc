@@ -183,11 +183,19 @@ void TurntableOptions::Check() const {
     throw InputError("--background: must be none, wall or clutter, got '" + background + "'");
   if (placements.empty()) throw InputError("--placements: at least one placement is required");
   for (std::size_t i = 0; i < placements.size(); ++i) {
-    if (placements[i] != "upright" && placements[i] != "side")
-      throw InputError("--placements: each must be upright or side, got '" + placements[i] + "'");
+    if (placements[i] != "upright" && placements[i] != "side" && placements[i] != "resting")
+      throw InputError("--placements: each must be upright, side or resting, got '" +
+                       placements[i] + "'");
     if (std::find(placements.begin(), placements.begin() + i, placements[i]) !=
         placements.begin() + i)
       throw InputError("--placements: '" + placements[i] + "' is listed twice");
+  }
+  if (std::find(placements.begin(), placements.end(), "resting") != placements.end()) {
+    try {
+      resting_poses.Check();
+    } catch (const InputError& error) {
+      throw InputError(std::string("--placements resting: ") + error.what());
+    }
   }
   if (!std::isfinite(pose_noise_trans_m) || pose_noise_trans_m < 0)
     throw InputError("--pose-noise-trans-m: must be >= 0, got " + FormatNumber(pose_noise_trans_m));
@@ -225,14 +233,22 @@ namespace {
 
 // An object in one placement on the turntable.
 struct Placement {
+  std::string name;  // as in TurntableOptions::placements
   Pose turntable_from_source;
   Eigen::Vector3d bbox_center_in_turntable;  // of the placed mesh's box in the turntable frame
+  // Of "resting": which of the object's rests (0 = the most frequent) and the rest itself.
+  int rest_index = -1;
+  sim::RestingPose rest;
 };
 
 struct LoadedObject {
   std::shared_ptr<const Mesh> mesh;
-  std::vector<Placement> placements;  // one per TurntableOptions::placements
+  // One per TurntableOptions::placements entry, "resting" expanded to the object's rests.
+  std::vector<Placement> placements;
 };
+
+// Seed purpose of the resting-pose search (DeriveSeed(seed, purpose, object index)).
+constexpr std::uint64_t kRestingPosesPurpose = 0x72657374;  // "rest"
 
 Eigen::Quaterniond PlacementRotation(const std::string& placement) {
   if (placement == "side")
@@ -240,27 +256,69 @@ Eigen::Quaterniond PlacementRotation(const std::string& placement) {
   return Eigen::Quaterniond::Identity();  // "upright" (names are checked by Check())
 }
 
-LoadedObject LoadObject(const fs::path& path, double scale,
-                        const std::vector<std::string>& placements) {
+// The mesh turned by table_from_source_rotation, centered on the turntable axis with its
+// bounding box bottom on the table surface (z = 0).
+Placement PlaceOnTurntable(const Mesh& mesh, const std::string& name,
+                           const Eigen::Quaterniond& table_from_source_rotation) {
+  const Pose turned(table_from_source_rotation, Eigen::Vector3d::Zero());
+  Eigen::AlignedBox3d box;
+  for (const auto& p : mesh.positions_m) box.extend(turned * p.cast<double>());
+  const Eigen::Vector3d center = box.center();
+  Placement placement;
+  placement.name = name;
+  placement.turntable_from_source =
+      Pose(Eigen::Quaterniond::Identity(),
+           Eigen::Vector3d(-center.x(), -center.y(), -box.min().z())) *
+      turned;
+  placement.bbox_center_in_turntable = Eigen::Vector3d(0, 0, center.z() - box.min().z());
+  return placement;
+}
+
+LoadedObject LoadObject(const fs::path& path, const TurntableOptions& options, int object_index,
+                        std::ostream* log) {
   MeshLoadOptions load;
-  load.scale = scale;
+  load.scale = options.mesh_scale;
   auto mesh = std::make_shared<Mesh>(LoadMesh(path, load));
   if (mesh->positions_m.empty() || mesh->triangles.empty())
     throw InputError(path, "the mesh has no triangles");
   LoadedObject object;
-  for (const std::string& name : placements) {
-    const Pose turned(PlacementRotation(name), Eigen::Vector3d::Zero());
-    Eigen::AlignedBox3d box;
-    for (const auto& p : mesh->positions_m) box.extend(turned * p.cast<double>());
-    const Eigen::Vector3d center = box.center();
-    // Centered on the turntable axis, its bounding box bottom on the table surface (z = 0).
-    Placement placement;
-    placement.turntable_from_source =
-        Pose(Eigen::Quaterniond::Identity(),
-             Eigen::Vector3d(-center.x(), -center.y(), -box.min().z())) *
-        turned;
-    placement.bbox_center_in_turntable = Eigen::Vector3d(0, 0, center.z() - box.min().z());
-    object.placements.push_back(placement);
+  for (const std::string& name : options.placements) {
+    if (name != "resting") {
+      object.placements.push_back(PlaceOnTurntable(*mesh, name, PlacementRotation(name)));
+      continue;
+    }
+    sim::RestingPoseOptions resting = options.resting_poses;
+    resting.threads = options.threads;
+    const auto start = std::chrono::steady_clock::now();
+    const sim::RestingPoses rests = sim::FindRestingPoses(
+        *mesh, nullptr, resting,
+        DeriveSeed(options.seed, kRestingPosesPurpose, std::uint64_t(object_index)));
+    if (rests.poses.empty())
+      throw InputError(path, "--placements resting: no resting pose found (" +
+                                 std::to_string(rests.drops_settled) + " of " +
+                                 std::to_string(rests.drops) + " drops came to rest)");
+    for (std::size_t r = 0; r < rests.poses.size(); ++r) {
+      Placement placement =
+          PlaceOnTurntable(*mesh, name, rests.poses[r].table_from_object.rotation());
+      placement.rest_index = int(r);
+      placement.rest = rests.poses[r];
+      object.placements.push_back(std::move(placement));
+    }
+    if (log) {
+      std::ostringstream line;
+      line << "resting poses of " << path.filename().string() << ": " << rests.poses.size() << " (";
+      for (std::size_t r = 0; r < rests.poses.size(); ++r)
+        line << (r ? ", " : "") << FormatNumber(std::round(rests.poses[r].share * 1000) / 10)
+             << " %";
+      line << " of " << rests.drops_settled << " drops) in "
+           << FormatNumber(
+                  std::round(std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+                                 .count() *
+                             100) /
+                  100)
+           << " s\n";
+      *log << line.str();
+    }
   }
   object.mesh = std::move(mesh);
   return object;
@@ -315,6 +373,19 @@ json SettingsJson(const TurntableOptions& o) {
                    {"write-clouds", o.write_clouds}};
   // Only when not the default, so that datasets written before placements existed resume.
   if (o.placements != std::vector<std::string>{"upright"}) settings["placements"] = o.placements;
+  // The search decides which rests are recorded; only with "resting", so that other datasets
+  // keep their bytes.
+  if (std::find(o.placements.begin(), o.placements.end(), "resting") != o.placements.end()) {
+    const sim::RestingPoseOptions& r = o.resting_poses;
+    settings["resting-poses"] = {{"drops", r.drops},
+                                 {"drop_height_m", r.drop_height_m},
+                                 {"cluster_angle_deg", r.cluster_angle_deg},
+                                 {"roll_height_tolerance_m", r.roll_height_tolerance_m},
+                                 {"min_share", r.min_share},
+                                 {"mass_kg", r.mass_kg},
+                                 {"friction", r.friction},
+                                 {"restitution", r.restitution}};
+  }
   return settings;
 }
 
@@ -370,6 +441,23 @@ Trajectories MakeTrajectories(const TurntableOptions& o, const Pose& room_from_c
   return t;
 }
 
+// Which rest a "resting" scene shows: its rank, share of the drops, the table's up direction in
+// the source (mesh) frame, and the rotation table_from_source (row-wise) that the scene's
+// turntable_from_source applies before centering the object on the table.
+json RestJson(const Placement& placement) {
+  const sim::RestingPose& rest = placement.rest;
+  const Eigen::Matrix3d r = rest.table_from_object.RotationMatrix();
+  json rotation = json::array();
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) rotation.push_back(r(i, j));
+  return {{"index", placement.rest_index},
+          {"share", rest.share},
+          {"drops", rest.drops},
+          {"up_in_source", {rest.up_in_object.x(), rest.up_in_object.y(), rest.up_in_object.z()}},
+          {"R_table_from_source", rotation},
+          {"spread_deg", rest.spread_deg}};
+}
+
 }  // namespace
 
 TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log) {
@@ -377,7 +465,7 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
   // Everything that can fail on input is checked before anything is written.
   std::vector<LoadedObject> objects;
   for (const auto& path : options.mesh_paths) {
-    objects.push_back(LoadObject(path, options.mesh_scale, options.placements));
+    objects.push_back(LoadObject(path, options, int(objects.size()), log));
     CheckCameraOutsideObject(options, objects.back(), path);
   }
   const bool has_content =
@@ -392,8 +480,9 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
   }
 
   const int num_elevations = int(options.elevations_deg.size());
-  const int num_placements = int(options.placements.size());
-  const int num_scenes = int(objects.size()) * num_placements * num_elevations;
+  int num_scenes = 0;
+  for (const LoadedObject& object : objects)
+    num_scenes += int(object.placements.size()) * num_elevations;
   TurntableSummary summary;
   summary.scenes = num_scenes;
   summary.frames_total = num_scenes * options.frames_per_rev;
@@ -442,10 +531,11 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
   };
   std::vector<SceneInfo> scenes;
   for (size_t k = 0; k < objects.size(); ++k) {
-    for (int p = 0; p < num_placements; ++p) {
+    for (int p = 0; p < int(objects[k].placements.size()); ++p) {
       for (int e = 0; e < num_elevations; ++e) {
         SceneInfo s;
-        s.scene_id = (int(k) * num_placements + p) * num_elevations + e + 1;
+        // In order (see the file comment): the same ids as before for equal placement counts.
+        s.scene_id = int(scenes.size()) + 1;
         s.object_index = int(k);
         s.placement_index = p;
         s.elevation_deg = options.elevations_deg[e];
@@ -467,12 +557,15 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
         exact.push_back(PoseJson(s.trajectories.exact_cam_from_world[i]));
         perturbed.push_back(PoseJson(s.trajectories.perturbed_cam_from_world[i]));
       }
-      all[Id06(s.scene_id)] = {{"obj_id", s.object_index + 1},
-                               {"elevation_deg", s.elevation_deg},
-                               {"placement", options.placements[s.placement_index]},
-                               {"frames", frames_done[s.scene_id]},
-                               {"exact", exact},
-                               {"perturbed", perturbed}};
+      const Placement& placement = objects[s.object_index].placements[s.placement_index];
+      json entry = {{"obj_id", s.object_index + 1},
+                    {"elevation_deg", s.elevation_deg},
+                    {"placement", placement.name},
+                    {"frames", frames_done[s.scene_id]},
+                    {"exact", exact},
+                    {"perturbed", perturbed}};
+      if (placement.rest_index >= 0) entry["rest"] = RestJson(placement);
+      all[Id06(s.scene_id)] = std::move(entry);
     }
     writer.SetPosebenchField(
         "trajectories_note",

@@ -1,8 +1,12 @@
 #pragma once
 // The turntable rig (`posebench turntable`), after the RGB-D Object Dataset: each object stands
 // on a textured turntable that turns by 360 / frames_per_rev degrees per frame, seen by a camera
-// at a fixed elevation and distance; one labeled BOP scene per (object, placement, elevation),
-// scene id = (object * placements + placement) * elevations + elevation + 1.
+// at a fixed elevation and distance; one labeled BOP scene per (object, placement, elevation).
+// Placement "resting" stands for as many placements as the object has resting poses
+// (sim/physics/resting_poses.h), so objects can have different numbers of placements: scene
+// ids count 1, 2, ... over objects, then each object's placements (in the order given, a
+// "resting" entry expanded to its poses, most frequent first), then elevations. Without
+// "resting" that is (object * placements + placement) * elevations + elevation + 1, as before.
 //
 // Frames:
 //  - room: fixed, z up, origin at the center of the turntable's top surface. The camera and the
@@ -11,7 +15,8 @@
 //    room_from_turntable = Rz(2 pi * frame / frames_per_rev); equal to room at frame 0.
 //  - source: the mesh file's frame. The object stands at the turntable center with its bounding
 //    box bottom on the table surface: turntable_from_source is a translation ("upright") or a
-//    translation after a 90 degree turn about the source's x axis ("side").
+//    translation after a 90 degree turn about the source's x axis ("side") or after the rest's
+//    table_from_object rotation ("resting").
 //  - model: BOP's model frame (bbox center at the origin), cam_from_model = cam_from_source *
 //    model_from_source^-1.
 // The camera sits at (0, -distance cos(elevation), distance sin(elevation)) in the room, looking
@@ -30,6 +35,7 @@
 
 #include "core/camera.h"
 #include "core/pose.h"
+#include "sim/physics/resting_poses.h"
 
 namespace posebench::pipelines {
 
@@ -39,9 +45,13 @@ struct TurntableOptions {
   std::filesystem::path out_dir;                      // the BOP dataset root
   std::vector<double> elevations_deg = {30, 45, 60};  // camera heights, degrees in (0, 90)
   // How each object lies on the turntable, one set of sequences per placement: "upright" (as in
-  // the mesh file, z up) and "side" (turned 90 degrees about the mesh's x axis: a can or bottle
-  // lying on its side, a box on a side face). Distinct, at least one.
+  // the mesh file, z up), "side" (turned 90 degrees about the mesh's x axis: a can or bottle
+  // lying on its side, a box on a side face) and "resting" (each of the object's stable resting
+  // poses on a table, found by dropping it with Bullet from resting_poses.drops random
+  // orientations, seeded from seed). Distinct, at least one.
   std::vector<std::string> placements = {"upright"};
+  // The resting-pose search of placement "resting" (its threads come from `threads`).
+  sim::RestingPoseOptions resting_poses;
   double distance_m = 0.8;     // camera to turntable center, meters
   int frames_per_rev = 72;     // frames per revolution (5 degrees apart by default), >= 1
   double start_angle_deg = 0;  // turntable angle of frame 0, degrees (a second sequence that does

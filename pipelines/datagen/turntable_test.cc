@@ -3,10 +3,12 @@
 #include <cmath>
 #include <map>
 #include <numbers>
+#include <numeric>
 #include <random>
 #include <sstream>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "core/atomic_file.h"
@@ -14,6 +16,7 @@
 #include "core/error.h"
 #include "core/io/mesh_io.h"
 #include "core/progress.h"
+#include "core/util.h"
 #include "pipelines/datagen/render_frame.h"
 #include "tests/support/test_support.h"
 
@@ -312,6 +315,174 @@ TEST(TurntableTest, SidePlacementLaysTheObjectDownOnTheTable) {
   EXPECT_NE(posebench_json.find("\"placement\": \"side\""), std::string::npos);
 }
 
+// The share of sampled surface points of the model, visible at their ground-truth pose (the depth
+// there agrees) and not touching the table, that land inside the object's mask; the count of
+// such points in *checked.
+double VisiblePointsInMask(const Mesh& model, const BopFrame& frame, const Pose& cam_from_model,
+                           const Pose& world_from_model, std::uint64_t seed, int* checked) {
+  const cv::Mat& mask = frame.masks.at(0);
+  std::mt19937_64 rng = testing::TestRng(seed);
+  int visible = 0, in_mask = 0;
+  for (const auto& triangle : model.triangles) {
+    for (int sample = 0; sample < 4; ++sample) {
+      double a = double(rng() % 1000) / 1000, b = double(rng() % 1000) / 1000;
+      if (a + b > 1) a = 1 - a, b = 1 - b;
+      const Eigen::Vector3d x_in_model =
+          model.positions_m[triangle[0]].cast<double>() +
+          a * (model.positions_m[triangle[1]] - model.positions_m[triangle[0]]).cast<double>() +
+          b * (model.positions_m[triangle[2]] - model.positions_m[triangle[0]]).cast<double>();
+      // Not along the bottom: at the table contact, the table has the same depth.
+      if ((world_from_model * x_in_model).z() < 0.005) continue;
+      const Eigen::Vector3d x_in_cam = cam_from_model * x_in_model;
+      const Eigen::Vector2d pixel = frame.rgbd.intrinsics.Project(x_in_cam);
+      if (!frame.rgbd.intrinsics.Contains(pixel)) continue;
+      const cv::Point px(int(std::lround(pixel.x())), int(std::lround(pixel.y())));
+      if (std::abs(frame.rgbd.depth_m.at<float>(px) - x_in_cam.z()) > 0.002) continue;  // hidden
+      ++visible;
+      if (mask.at<std::uint8_t>(px) == 255) ++in_mask;
+    }
+  }
+  *checked = visible;
+  return visible > 0 ? double(in_mask) / visible : 0;
+}
+
+TEST(TurntableTest, RestingPlacementRecordsEachRestOfEachObject) {
+  TempDir dir;
+  TurntableOptions options = SmallOptions(dir / "out");
+  options.mesh_paths = {testing::SourceDir() / "meshes" / "obj_02_can.glb", BoxMesh()};
+  options.sensor = "ideal";
+  options.elevations_deg = {45};
+  options.frames_per_rev = 2;
+  options.distance_m = 1.0;
+  options.placements = {"upright", "resting"};
+  std::ostringstream log;
+  const TurntableSummary summary = RunTurntable(options, &log);
+  std::printf("%s", log.str().c_str());
+  BopReader reader(options.out_dir);
+  const nlohmann::json posebench = nlohmann::json::parse(reader.ReadPosebenchJson());
+  const nlohmann::json& trajectories = posebench.at("trajectories");
+  EXPECT_TRUE(posebench.at("turntable_settings").contains("resting-poses"));
+  // Scene ids in order over (object, placement with "resting" expanded, elevation): the can's
+  // upright scene, its rests, then the box's upright scene and its rests.
+  std::vector<int> ids(summary.scenes);
+  std::iota(ids.begin(), ids.end(), 1);
+  ASSERT_EQ(reader.SceneIds("train"), ids);
+  std::vector<std::vector<Eigen::Vector3d>> rests_up(2);  // per object, in scene order
+  int checked_total = 0, previous_obj_id = 0, first_of_object = 0;
+  for (int scene_id : ids) {
+    const nlohmann::json& entry = trajectories.at(Id06(scene_id));
+    const int obj_id = entry.at("obj_id");
+    ASSERT_TRUE(obj_id == previous_obj_id || obj_id == previous_obj_id + 1) << scene_id;
+    // Each object's first scene is its upright one.
+    const bool upright = obj_id != previous_obj_id;
+    if (upright) first_of_object = scene_id;
+    previous_obj_id = obj_id;
+    EXPECT_EQ(entry.at("placement"), upright ? "upright" : "resting") << scene_id;
+    ASSERT_EQ(entry.contains("rest"), !upright) << scene_id;
+    // BOP's model frame is the source frame moved (not turned): the same up direction.
+    Eigen::Vector3d up_in_model = Eigen::Vector3d::UnitZ();
+    if (!upright) {
+      const nlohmann::json& rest = entry.at("rest");
+      EXPECT_EQ(rest.at("index"), scene_id - first_of_object - 1);
+      EXPECT_GE(rest.at("share").get<double>(), options.resting_poses.min_share);
+      for (int a = 0; a < 3; ++a) up_in_model(a) = rest.at("up_in_source")[a];
+      rests_up[obj_id - 1].push_back(up_in_model);
+    }
+    const Mesh model = reader.ReadModel(obj_id);
+    const BopScene scene = reader.ReadScene("train", scene_id);
+    ASSERT_EQ(scene.ImageIds(), (std::vector<int>{0, 1}));
+    for (int im_id : scene.ImageIds()) {
+      const Pose& cam_from_model = scene.gt.at(im_id)[0].cam_from_model;
+      const Pose world_from_model =
+          scene.cameras.at(im_id).cam_from_world->Inverse() * cam_from_model;
+      // The rest's up direction points up in the turntable frame, the mesh on the table.
+      EXPECT_NEAR((world_from_model.rotation() * up_in_model).z(), 1, 1e-9) << scene_id;
+      double lowest_m = 1e9;
+      for (const auto& p : model.positions_m)
+        lowest_m = std::min(lowest_m, (world_from_model * p.cast<double>()).z());
+      EXPECT_NEAR(lowest_m, 0.0, 1e-6) << "scene " << scene_id << " rests on the table";
+      EXPECT_GT(scene.gt_info.at(im_id)[0].visib_fract, 0.9) << scene_id;
+      int checked = 0;
+      const BopFrame frame = reader.ReadFrame("train", scene, im_id);
+      EXPECT_GE(VisiblePointsInMask(model, frame, cam_from_model, world_from_model,
+                                    scene_id * 10 + im_id, &checked),
+                0.99)
+          << "scene " << scene_id << " im " << im_id;
+      checked_total += checked;
+    }
+  }
+  EXPECT_GT(checked_total, 500);
+  EXPECT_EQ(summary.scenes, 2 + int(rests_up[0].size() + rests_up[1].size()));
+  // The can: on its side most often, upright and upside down too (a rare tilted rest on its
+  // chamfer may pass the share limit with some seeds).
+  ASSERT_GE(rests_up[0].size(), 3u);
+  EXPECT_NEAR(rests_up[0][0].z(), 0, 0.02);
+  int ends = 0;
+  for (const auto& up : rests_up[0]) ends += std::abs(up.z()) > 0.999;
+  EXPECT_EQ(ends, 2);
+  // The box: on its faces, the two large ones first.
+  EXPECT_GE(rests_up[1].size(), 4u);
+  EXPECT_LE(rests_up[1].size(), 6u);
+  for (const auto& up : rests_up[1]) EXPECT_NEAR(up.cwiseAbs().maxCoeff(), 1, 1e-3);
+  EXPECT_NEAR(std::abs(rests_up[1][0].y()), 1, 1e-3);
+  EXPECT_NEAR(std::abs(rests_up[1][1].y()), 1, 1e-3);
+}
+
+TEST(TurntableTest, RestingPlacementIsByteIdenticalForAnyThreadCountAndResumes) {
+  TempDir dir;
+  TurntableOptions one = SmallOptions(dir / "one");
+  one.mesh_paths = {testing::SourceDir() / "meshes" / "obj_05_mug.glb"};
+  one.placements = {"resting"};
+  one.resting_poses.drops = 48;
+  one.elevations_deg = {45};
+  one.frames_per_rev = 2;
+  one.threads = 1;
+  TurntableOptions two = one;
+  two.out_dir = dir / "two";
+  two.threads = 2;
+  const TurntableSummary summary = RunTurntable(one, nullptr);
+  EXPECT_GE(summary.scenes, 3);
+  RunTurntable(two, nullptr);
+  ExpectSameTree(one.out_dir, two.out_dir);
+  // Interrupted and resumed: the search runs again and finds the same rests.
+  TurntableOptions part = two;
+  part.out_dir = dir / "part";
+  part.max_frames = 3;
+  RunTurntable(part, nullptr);
+  part.max_frames = -1;
+  part.resume = true;
+  EXPECT_EQ(RunTurntable(part, nullptr).frames_resumed, 3);
+  ExpectSameTree(one.out_dir, part.out_dir);
+  // A resume with other search settings is refused (they decide the rests).
+  part.resting_poses.drops = 40;
+  EXPECT_NE(InputErrorOf(part).find("--resting-poses"), std::string::npos) << InputErrorOf(part);
+}
+
+TEST(TurntableTest, NamedPlacementsKeepTheirSceneIdsAndFiles) {
+  // Datasets written before "resting" existed: ids (object * placements + placement) *
+  // elevations + elevation + 1 and no trace of the resting-pose search anywhere.
+  TempDir dir;
+  TurntableOptions options = SmallOptions(dir / "out");
+  options.mesh_paths = {BoxMesh(), testing::SourceDir() / "meshes" / "obj_02_can.glb"};
+  options.placements = {"upright", "side"};
+  options.frames_per_rev = 1;
+  RunTurntable(options, nullptr);
+  BopReader reader(options.out_dir);
+  ASSERT_EQ(reader.SceneIds("train"), (std::vector<int>{1, 2, 3, 4, 5, 6, 7, 8}));
+  const nlohmann::json posebench = nlohmann::json::parse(reader.ReadPosebenchJson());
+  for (int k = 0; k < 2; ++k)
+    for (int p = 0; p < 2; ++p)
+      for (int e = 0; e < 2; ++e) {
+        const nlohmann::json& entry =
+            posebench.at("trajectories").at(Id06((k * 2 + p) * 2 + e + 1));
+        EXPECT_EQ(entry.at("obj_id"), k + 1);
+        EXPECT_EQ(entry.at("placement"), p == 0 ? "upright" : "side");
+        EXPECT_EQ(entry.at("elevation_deg"), options.elevations_deg[e]);
+        EXPECT_FALSE(entry.contains("rest"));
+      }
+  EXPECT_FALSE(posebench.at("turntable_settings").contains("resting-poses"));
+}
+
 TEST(TurntableTest, BadInputThrowsNamingTheProblemAndWritesNothing) {
   TempDir dir;
   const fs::path out = dir / "out";
@@ -349,7 +520,7 @@ TEST(TurntableTest, BadInputThrowsNamingTheProblemAndWritesNothing) {
   expect_error(o, "--frames-per-rev");
   o = SmallOptions(out);
   o.placements = {"upright", "upside_down"};
-  expect_error(o, "--placements: each must be upright or side, got 'upside_down'");
+  expect_error(o, "--placements: each must be upright, side or resting, got 'upside_down'");
   o.placements = {"side", "side"};
   expect_error(o, "--placements: 'side' is listed twice");
   o.placements = {};

@@ -160,7 +160,8 @@ Suite LoadSuite(const fs::path& path, std::ostream& notes) {
       suite.turntable.placements.clear();
       for (std::size_t i = 0; i < p.ArraySize(); ++i) {
         const std::string value = p.At(i).String();
-        if (value != "upright" && value != "side") p.At(i).Fail("must be upright or side");
+        if (value != "upright" && value != "side" && value != "resting")
+          p.At(i).Fail("must be upright, side or resting");
         if (std::find(suite.turntable.placements.begin(), suite.turntable.placements.end(),
                       value) != suite.turntable.placements.end())
           p.At(i).Fail("is listed twice");
