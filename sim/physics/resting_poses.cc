@@ -6,6 +6,7 @@
 #include <memory>
 #include <numbers>
 #include <numeric>
+#include <utility>
 
 #include "core/error.h"
 #include "core/parallel.h"
@@ -81,6 +82,17 @@ int Medoid(const std::vector<Eigen::Vector3d>& up, const std::vector<int>& membe
     if (sum < best_sum) best_sum = sum, medoid = a;
   }
   return medoid;
+}
+
+// The members of a and b whose up directions are closest (the first such pair).
+std::pair<int, int> ClosestPair(const std::vector<Eigen::Vector3d>& up, const std::vector<int>& a,
+                                const std::vector<int>& b) {
+  std::pair<int, int> closest(a.front(), b.front());
+  double best = -2;
+  for (int i : a)
+    for (int j : b)
+      if (const double cosine = up[i].dot(up[j]); cosine > best) best = cosine, closest = {i, j};
+  return closest;
 }
 
 // What the roll test needs: the collision hulls' vertices (what touches the table in the
@@ -202,11 +214,30 @@ RestingPoses FindRestingPoses(const Mesh& mesh, const CollisionModel* collision,
   const RollGeometry roll = MakeRollGeometry(*object.collision);
   std::vector<int> cluster_parent(clusters.size());
   std::iota(cluster_parent.begin(), cluster_parent.end(), 0);
+  // Sum of the members' center-of-mass heights and their count, per merged group (at its root):
+  // groups merge only at the same mean height, so that small steps along a slope (a mug rolled
+  // from its handle's side towards the top) do not chain into one pose.
+  std::vector<double> height_sum_m(clusters.size(), 0);
+  std::vector<int> height_count(clusters.size(), 0);
+  for (std::size_t c = 0; c < clusters.size(); ++c) {
+    for (int a : clusters[c]) height_sum_m[c] += CenterOfMassHeightM(roll, up[a]);
+    height_count[c] = static_cast<int>(clusters[c].size());
+  }
   for (std::size_t a = 0; a < clusters.size(); ++a) {
-    const Eigen::Vector3d& up_a = up[Medoid(up, clusters[a])];
-    for (std::size_t b = a + 1; b < clusters.size(); ++b)
-      if (RollsBetween(roll, up_a, up[Medoid(up, clusters[b])], options.roll_height_tolerance_m))
-        cluster_parent[Root(cluster_parent, int(b))] = Root(cluster_parent, int(a));
+    for (std::size_t b = a + 1; b < clusters.size(); ++b) {
+      const int root_a = Root(cluster_parent, int(a)), root_b = Root(cluster_parent, int(b));
+      if (root_a == root_b) continue;
+      if (std::abs(height_sum_m[root_a] / height_count[root_a] -
+                   height_sum_m[root_b] / height_count[root_b]) > options.roll_height_tolerance_m)
+        continue;
+      // Rolled from the nearest ends of the two: the parts of a ring (a can on its side) can
+      // lie opposite each other, where no one great circle joins their medoids.
+      const auto [i, j] = ClosestPair(up, clusters[a], clusters[b]);
+      if (!RollsBetween(roll, up[i], up[j], options.roll_height_tolerance_m)) continue;
+      cluster_parent[root_b] = root_a;
+      height_sum_m[root_a] += height_sum_m[root_b];
+      height_count[root_a] += height_count[root_b];
+    }
   }
   std::vector<std::vector<int>> merged;
   for (const auto& group : Groups(cluster_parent)) {

@@ -35,20 +35,22 @@ namespace posebench::sim {
 
 struct RestingPoseOptions {
   // Orientations dropped (uniform on SO(3)), >= 1. The share of a pose is known to about
-  // sqrt(share / drops): 160 drops tell a 3 % pose (5 drops) from the rare tilted rests.
-  int drops = 160;
+  // sqrt(share / drops): 200 drops tell a 3 % pose (6 drops) from a can's rests tilted
+  // on its chamfer (1-3 %).
+  int drops = 200;
   // Height of the object's lowest point above the table at release, meters (low, so the object
   // lands where it was put down and bounces little, as a hand places it).
   double drop_height_m = 0.01;
   // Two rests are the same pose when their up directions in the object frame are within this
   // angle, degrees in (0, 90); chains of such pairs are one pose.
   double cluster_angle_deg = 12;
-  // Two poses are one when, rolled along the great circle from one up direction to the other,
-  // the height of the center of mass above the table never differs from either end's by more
-  // than this, meters (a 32-sided can rolls over its edges 0.16 mm up).
+  // Two poses are one when the mean heights of their drops' centers of mass agree within this,
+  // meters, and the object rolls from the nearest drop of one to the nearest of the other along
+  // the great circle between their up directions with its center of mass never farther than
+  // this from the start's height (a 32-sided can rolls over its edges 0.16 mm up).
   double roll_height_tolerance_m = 0.001;
   // Poses held by fewer than this share of the settled drops are dropped, in [0, 1].
-  double min_share = 0.025;
+  double min_share = 0.03;
   // The object's material (as PhysicsObject's; the table is bullet_world.cc's).
   double mass_kg = 0.2;
   double friction = 0.6;

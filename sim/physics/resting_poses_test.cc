@@ -133,10 +133,15 @@ TEST(RestingPosesTest, MugRestsUprightUpsideDownAndOnItsSide) {
   ExpectConsistent(found, options);
   EXPECT_GE(PoseWithUp(found.rests, Eigen::Vector3d::UnitZ(), 3), 0);
   EXPECT_GE(PoseWithUp(found.rests, -Eigen::Vector3d::UnitZ(), 3), 0);
-  // Lying on its side it cannot roll over its handle (+x): handle to the left and to the right
-  // are two poses (up near +y and near -y).
-  EXPECT_GE(PoseWithUp(found.rests, Eigen::Vector3d::UnitY(), 15), 0);
-  EXPECT_GE(PoseWithUp(found.rests, -Eigen::Vector3d::UnitY(), 15), 0);
+  // Lying on its side: rolling friction holds it anywhere from handle left over handle up to
+  // handle right (its center of mass lies near the body's axis), one pose with a wide spread.
+  int lying = 0;
+  for (const RestingPose& pose : found.rests.poses) {
+    if (std::abs(pose.up_in_object.z()) > 0.1) continue;
+    ++lying;
+    EXPECT_GT(pose.spread_deg, 60);
+  }
+  EXPECT_EQ(lying, 1);
   // Open at the top: the center of mass is lower standing than upside down.
   const RestingPose& upright =
       found.rests.poses[PoseWithUp(found.rests, Eigen::Vector3d::UnitZ(), 3)];
