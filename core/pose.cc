@@ -4,6 +4,7 @@
 
 #include "core/error.h"
 #include "core/random.h"
+#include "core/util.h"
 
 namespace posebench {
 namespace {
@@ -155,6 +156,21 @@ double Pose::RotationAngleTo(const Pose& other) const {
 
 double Pose::TranslationDistanceTo(const Pose& other) const {
   return (translation_ - other.translation_).norm();
+}
+
+std::string ImplausiblePositionReason(const Eigen::Vector3d& position_m) {
+  if (!position_m.allFinite()) return "is not finite";
+  // The stable norm: the plain one overflows to infinity beyond 1e154.
+  const double distance_m = position_m.stableNorm();
+  if (distance_m <= kMaxPlausibleDistanceM) return "";
+  return "lies " + FormatNumber(distance_m) + " m from the origin, beyond the plausible " +
+         FormatNumber(kMaxPlausibleDistanceM) + " m";
+}
+
+std::string ImplausiblePoseReason(const Pose& pose) {
+  if (!pose.rotation().coeffs().allFinite()) return "its rotation is not finite";
+  const std::string reason = ImplausiblePositionReason(pose.translation());
+  return reason.empty() ? "" : "its translation " + reason;
 }
 
 }  // namespace posebench

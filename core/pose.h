@@ -7,11 +7,19 @@
 // so Exp(xi) = [Exp_SO3(phi), V(phi) rho; 0 1] and Adjoint() = [R, [t]x R; 0, R].
 
 #include <random>
+#include <string>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
 namespace posebench {
+
+// The farthest from the origin that a position may plausibly lie, meters: a camera center, an
+// object's position, a mesh vertex (after its unit scale). Far beyond any scene measured in meters
+// (a room, a warehouse, a model in millimeters read as meters), and far below where float
+// arithmetic breaks: the ray caster (Embree) works in float and aborts on coordinates beyond
+// about 1.8e18, and at 1e5 m a float still resolves 8 mm. The one bound every input is held to.
+inline constexpr double kMaxPlausibleDistanceM = 1e5;
 
 using Vector6d = Eigen::Matrix<double, 6, 1>;
 using Matrix6d = Eigen::Matrix<double, 6, 6>;
@@ -60,5 +68,12 @@ class Pose {
   Eigen::Quaterniond rotation_;
   Eigen::Vector3d translation_;
 };
+
+// "" when `position_m` is finite and within kMaxPlausibleDistanceM of the origin, else why not
+// ("lies 1e+19 m from the origin, beyond the plausible 100000 m"), for messages that name it.
+std::string ImplausiblePositionReason(const Eigen::Vector3d& position_m);
+// "" when the pose is finite and its translation a plausible position, else why not.
+std::string ImplausiblePoseReason(const Pose& pose);
+inline bool IsPlausiblePose(const Pose& pose) { return ImplausiblePoseReason(pose).empty(); }
 
 }  // namespace posebench

@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
+
 #include "core/error.h"
 #include "tests/support/test_support.h"
 
@@ -132,6 +135,27 @@ TEST(PoseTest, RandomRotationsAreUniform) {
   }
   EXPECT_LT((sum / n).norm(), 0.03);
   EXPECT_NEAR(upper / double(n), 0.5, 0.02);
+}
+
+TEST(PoseTest, PlausiblePosesAreFiniteAndWithinTheBound) {
+  EXPECT_TRUE(IsPlausiblePose(Pose()));
+  EXPECT_TRUE(IsPlausiblePose(Pose(So3Exp({0.1, 2, 3}), {0, 0, kMaxPlausibleDistanceM})));
+  EXPECT_EQ(ImplausiblePositionReason({3e4, -4e4, 5e4}), "");
+  // Beyond the bound, measured as a distance (each coordinate alone is within it).
+  EXPECT_EQ(ImplausiblePositionReason({8e4, 8e4, 0}),
+            "lies 113137 m from the origin, beyond the plausible 100000 m");
+  // Far beyond: the distance is still finite (a plain norm would overflow to inf).
+  EXPECT_EQ(ImplausiblePositionReason({1e308, 1e308, 0}),
+            "lies 1.41421e+308 m from the origin, beyond the plausible 100000 m");
+  EXPECT_EQ(ImplausiblePositionReason({0, std::nan(""), 0}), "is not finite");
+  EXPECT_EQ(ImplausiblePoseReason(Pose(Eigen::Quaterniond::Identity(), {1e19, 0, 0})),
+            "its translation lies 1e+19 m from the origin, beyond the plausible 100000 m");
+  const double inf = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(ImplausiblePoseReason(Pose(Eigen::Quaterniond::Identity(), {0, inf, 0})),
+            "its translation is not finite");
+  EXPECT_EQ(ImplausiblePoseReason(Pose(So3Exp({inf, 0, 0}), {0, 0, 1})),
+            "its rotation is not finite");
+  EXPECT_FALSE(IsPlausiblePose(Pose(So3Exp({inf, 0, 0}), {0, 0, 1})));
 }
 
 }  // namespace
