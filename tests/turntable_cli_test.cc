@@ -86,6 +86,19 @@ TEST(TurntableCliTest, BadInputExitsWithTwoAndWritesNothing) {
   EXPECT_FALSE(fs::exists(out));
 }
 
+// Positions beyond float's reach aborted in Embree (an assertion on the rays); each is refused
+// with exit 2 and a line naming the file or flag.
+TEST(TurntableCliTest, FarAwayMeshVerticesAreBadInput) {
+  TempDir dir;
+  const fs::path mesh = dir / "far.obj";
+  testing::WriteFile(mesh, "v 0 1e19 0\nv 0 0.1 0\nv 0.1 0 0\nv 0.1 0.1 0.1\nf 1 2 3\nf 2 3 4\n");
+  const std::string out = " --out " + testing::ShellQuoted(dir / "out");
+  ExpectUsageError("turntable --mesh " + testing::ShellQuoted(mesh) + out +
+                       " --frames-per-rev 2 --width 160 --height 120 --fx 131.25 --fy 131.25",
+                   "far.obj: vertex 0 lies 1e+19 m from the origin");
+  EXPECT_FALSE(fs::exists(dir / "out"));
+}
+
 TEST(TurntableCliTest, RenderWritesOneFrame) {
   TempDir dir;
   const CommandResult r = RunPosebench(

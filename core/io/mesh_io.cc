@@ -13,6 +13,8 @@
 #include "core/error.h"
 #include "core/io/mesh_loaders.h"
 #include "core/io/ply.h"
+#include "core/pose.h"
+#include "core/util.h"
 
 namespace posebench {
 namespace {
@@ -123,6 +125,25 @@ void CheckObjMaterialFiles(const std::filesystem::path& path) {
 
 }  // namespace
 
+namespace internal {
+
+void CheckVertexPositions(const std::filesystem::path& path, const Mesh& mesh_in_file_units,
+                          double scale) {
+  for (size_t i = 0; i < mesh_in_file_units.positions_m.size(); ++i) {
+    const Eigen::Vector3f& p = mesh_in_file_units.positions_m[i];
+    if (!p.allFinite())
+      throw InputError(path, "vertex " + std::to_string(i) + " has a NaN or infinite coordinate");
+    // In double: the scaled coordinate may overflow float.
+    const std::string reason = ImplausiblePositionReason(p.cast<double>() * scale);
+    if (!reason.empty())
+      throw InputError(path, "vertex " + std::to_string(i) +
+                                 (scale != 1.0 ? " (scaled by " + FormatNumber(scale) + ")" : "") +
+                                 " " + reason + ": no object is that large");
+  }
+}
+
+}  // namespace internal
+
 void MeshLoadOptions::Check() const {
   if (!std::isfinite(scale) || scale <= 0)
     throw InputError("--scale: must be a positive finite number, got " + std::to_string(scale));
@@ -189,9 +210,7 @@ Mesh LoadMesh(const std::filesystem::path& path, const MeshLoadOptions& options)
   mesh.source_path = path;
   mesh.format = format;
   if (mesh.triangles.empty()) throw InputError(path, "has no triangles");
-  for (size_t i = 0; i < mesh.positions_m.size(); ++i)
-    if (!mesh.positions_m[i].allFinite())
-      throw InputError(path, "vertex " + std::to_string(i) + " has a NaN or infinite coordinate");
+  internal::CheckVertexPositions(path, mesh, options.scale);
   for (const auto& uv : mesh.uvs)
     if (!uv.allFinite()) throw InputError(path, "has a NaN or infinite texture coordinate");
   if (options.scale != 1.0)

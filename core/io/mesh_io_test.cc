@@ -413,6 +413,36 @@ TEST(MeshIoBadInputTest, NoTrianglesAndNonFiniteCoordinates) {
   ExpectInputError(dir / "inf.stl", "NaN or infinite");
 }
 
+TEST(MeshIoBadInputTest, VerticesFarFromTheOriginAreRefused) {
+  TempDir dir;
+  // 1e19 is a finite float, but no object is that large (and the ray caster aborts on it).
+  WriteFile(dir / "far.obj", "v 0 0 0\nv 1e19 0 0\nv 0 1 0\nf 1 2 3\n");
+  ExpectInputError(dir / "far.obj", "far.obj: vertex 1 lies 1e+19 m from the origin");
+  WriteFile(dir / "far.ply",
+            "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+            "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+            "end_header\n0 0 0\n0 0 -2e5\n0 1 0\n3 0 1 2\n");
+  ExpectInputError(dir / "far.ply", "far.ply: vertex 1 lies 200000 m from the origin");
+  // The bound holds after the scale: 1000 units are plausible meters, not at 1000 m per unit.
+  WriteFile(dir / "km.obj", "v 0 0 0\nv 1000 0 0\nv 0 1 0\nf 1 2 3\n");
+  EXPECT_NO_THROW(LoadMesh(dir / "km.obj"));
+  MeshLoadOptions km;
+  km.scale = 1000;
+  ExpectInputError(dir / "km.obj", "vertex 1 (scaled by 1000) lies 1e+06 m from the origin", km);
+  // A BOP model in millimeters: 2e8 mm is 200 km.
+  WriteFile(dir / "bop.ply",
+            "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+            "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+            "end_header\n0 0 0\n2e8 0 0\n0 1 0\n3 0 1 2\n");
+  try {
+    ReadBopPly(dir / "bop.ply");
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("bop.ply: vertex 1 lies 200000 m"), std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(MeshIoBadInputTest, MissingTextureImageFailsWithItsPath) {
   TempDir dir;
   WriteFile(dir / "tri.gltf", TriangleGltf("textures/missing.png").dump());

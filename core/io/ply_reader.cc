@@ -16,6 +16,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/io/image_file.h"
+#include "core/io/mesh_loaders.h"
 
 namespace posebench {
 
@@ -350,6 +351,7 @@ Mesh ReadBopPly(const fs::path& path, double meters_per_unit) {
     }
   }
   if (mesh.positions_m.empty()) throw InputError(path, "no vertices");
+  internal::CheckVertexPositions(path, mesh, 1.0);  // already in meters
   if (!has_normals) mesh.ComputeVertexNormals();
   mesh.triangle_materials.assign(mesh.triangles.size(), 0);
   Material material;
