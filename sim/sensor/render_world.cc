@@ -11,6 +11,7 @@
 
 #include "core/error.h"
 #include "core/parallel.h"
+#include "core/pose.h"
 #include "sim/sensor/projector_visibility.h"
 #include "sim/sensor/render_world.h"
 #include "sim/sensor/render_world_internal.h"
@@ -35,6 +36,16 @@ constexpr int kBandRows = 8;           // a thread takes bands of 8 full rows at
 constexpr int kSensorRowsPerTask = 8;  // rows of the sensor model's tasks
 constexpr int kAloneRowsPerTask = 16;
 constexpr std::uint16_t kMaxObjects = std::numeric_limits<std::uint16_t>::max();
+
+// The last guard before Embree, which aborts (an assertion) on rays and geometry beyond float's
+// reach (about 1.8e18): positions are held to kMaxPlausibleDistanceM where they are read (mesh
+// files, scene files, suites, flags), with messages that name the file or key; this only keeps
+// a path those checks miss from aborting. InputError, as for bad intrinsics: such a pose comes
+// from input, not from a bug.
+void CheckPlausible(const Pose& pose, const std::string& name) {
+  const std::string reason = ImplausiblePoseReason(pose);
+  if (!reason.empty()) throw InputError(name + ": " + reason);
+}
 
 void ThrowOnDeviceError(RTCDevice device, const char* what) {
   const RTCError error = rtcGetDeviceError(device);
@@ -195,6 +206,11 @@ class RenderWorld::Impl {
     const Mesh& mesh = *mesh_ptr;
     mesh.CheckConsistent();
     POSEBENCH_CHECK(!mesh.triangles.empty()) << "a mesh to render needs triangles";
+    for (size_t i = 0; i < mesh.positions_m.size(); ++i) {
+      const std::string reason = ImplausiblePositionReason(mesh.positions_m[i].cast<double>());
+      if (!reason.empty())
+        throw InputError("a mesh to render: vertex " + std::to_string(i) + " " + reason);
+    }
     MeshRecord record;
     record.box = mesh.BoundingBox();
     record.shading = internal::MakeMeshShading(mesh_ptr);
@@ -228,6 +244,8 @@ class RenderWorld::Impl {
     POSEBENCH_CHECK(mesh_id >= 0 && mesh_id < static_cast<int>(meshes_.size()))
         << "no mesh " << mesh_id;
     POSEBENCH_CHECK(objects_.size() < kMaxObjects) << "at most " << kMaxObjects << " objects";
+    CheckPlausible(world_from_object,
+                   "the pose of object " + std::to_string(objects_.size() + 1) + " to render");
     ObjectRecord object;
     object.mesh_id = mesh_id;
     object.world_from_object = world_from_object;
@@ -248,6 +266,8 @@ class RenderWorld::Impl {
 
   void SetObjectPose(int instance_id, const Pose& world_from_object) {
     ObjectRecord& object = objects_.at(CheckedIndex(instance_id));
+    CheckPlausible(world_from_object,
+                   "the pose of object " + std::to_string(instance_id) + " to render");
     object.world_from_object = world_from_object;
     const auto transform = ToEmbreeTransform(world_from_object);
     rtcSetGeometryTransform(object.instance, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, transform.data());
@@ -504,6 +524,7 @@ class RenderWorld::Impl {
               std::uint64_t frame_index, RenderedFrame& result) const {
     POSEBENCH_CHECK(committed_) << "RenderWorld::Commit() must follow AddObject/SetObjectPose";
     intrinsics.Check();
+    CheckPlausible(world_from_cam, "the camera pose to render from");
     options.Check();
     const int threads = ResolveThreadCount(options.threads);
     const FrameSetup f(world_from_cam, intrinsics);
@@ -634,6 +655,7 @@ class RenderWorld::Impl {
     POSEBENCH_CHECK(committed_) << "RenderWorld::Commit() must follow AddObject/SetObjectPose";
     POSEBENCH_CHECK(threads >= 0);
     intrinsics.Check();
+    CheckPlausible(world_from_cam, "the camera pose to render from");
     const FrameSetup f(world_from_cam, intrinsics);
     Reuse(depth_m, cv::Size(f.width, f.height), CV_32F);
     ParallelFor(f.num_bands, ResolveThreadCount(threads),

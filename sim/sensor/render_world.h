@@ -87,6 +87,11 @@ class RenderWorld {
   RenderWorld(const RenderWorld&) = delete;
   RenderWorld& operator=(const RenderWorld&) = delete;
 
+  // Positions: every vertex, object position and camera center must be finite and within
+  // kMaxPlausibleDistanceM (core/pose.h) of the origin, or AddMesh, AddObject, SetObjectPose and
+  // Render throw InputError (Embree would abort on rays beyond float's reach). Callers check
+  // their inputs first, naming the file or key; this is the last guard.
+  //
   // Adds a mesh (checked with Mesh::CheckConsistent) and returns its id, 0, 1, 2, ...
   int AddMesh(std::shared_ptr<const Mesh> mesh);
   // Adds an object and returns its instance id, 1, 2, 3, ... (0 is the background). Scenery
@@ -130,7 +135,8 @@ class RenderWorld {
 
 // Renders one frame of the committed world seen from world_from_cam through the pinhole
 // intrinsics (up to CameraIntrinsics::kMaxSizePx on a side), with the sensor model's noise
-// drawn from (seed, frame_index). Throws InputError for bad intrinsics or options.
+// drawn from (seed, frame_index). Throws InputError for bad intrinsics or options, or a camera
+// pose that is not finite or lies beyond kMaxPlausibleDistanceM.
 inline RenderedFrame Render(const RenderWorld& world, const Pose& world_from_cam,
                             const CameraIntrinsics& intrinsics, const SensorModel& sensor,
                             const RenderOptions& options, std::uint64_t seed,

@@ -523,5 +523,50 @@ TEST(RayCasterTest, BadArgumentsThrow) {
   EXPECT_TRUE(empty.objects.empty());
 }
 
+// Embree aborts (an assertion on the rays) on positions beyond float's reach; the world throws
+// InputError first, whatever path the pose or the mesh came by.
+TEST(RayCasterTest, PosesAndVerticesBeyondThePlausibleBoundThrow) {
+  RenderWorld world;
+  const int quad = world.AddMesh(std::make_shared<const Mesh>(MakeQuadMesh(1, 1)));
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const Pose far(Eigen::Quaterniond::Identity(), Eigen::Vector3d(1e19, 0, 0));
+  const Pose not_finite(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, nan, 0));
+  const auto message = [](auto&& call) { return testing::InputErrorOf(call); };
+  EXPECT_EQ(message([&] { world.AddObject(quad, far); }),
+            "the pose of object 1 to render: its translation lies 1e+19 m from the origin, "
+            "beyond the plausible 100000 m");
+  EXPECT_THROW(world.AddObject(quad, not_finite), InputError);
+  EXPECT_EQ(world.num_objects(), 0);
+  const int id = world.AddObject(quad, FacingCamera(2.0));
+  EXPECT_THROW(world.SetObjectPose(id, far), InputError);
+  EXPECT_EQ(world.object_pose(id).translation().z(), 2.0);  // unchanged
+  world.Commit();
+
+  CameraIntrinsics k;
+  k.width_px = 32;
+  k.height_px = 24;
+  k.cx = 15.5;
+  k.cy = 11.5;
+  for (const Pose& camera :
+       {far, not_finite, Pose(Eigen::Quaterniond::Identity(), {1e308, 0, 0})}) {
+    EXPECT_THROW(Render(world, camera, k, IdealSensor(), UnlitOptions(), 1, 0), InputError);
+    EXPECT_THROW(world.RenderDepthOnly(camera, k, 1), InputError);
+  }
+  EXPECT_NE(
+      message([&] { world.RenderDepthOnly(far, k, 1); }).find("the camera pose to render from"),
+      std::string::npos);
+  // Within the bound, far away is fine: the quad is too small to cover a pixel center.
+  const Pose distant(Eigen::Quaterniond::Identity(),
+                     Eigen::Vector3d(0, 0, -0.99 * kMaxPlausibleDistanceM));
+  EXPECT_EQ(cv::countNonZero(world.RenderDepthOnly(distant, k, 1)), 0);
+
+  Mesh huge = MakeQuadMesh(1, 1);
+  huge.positions_m[0].x() = 1e19f;
+  EXPECT_NE(message([&] {
+              world.AddMesh(std::make_shared<const Mesh>(huge));
+            }).find("a mesh to render: vertex 0 lies 1e+19 m from the origin"),
+            std::string::npos);
+}
+
 }  // namespace
 }  // namespace posebench::sim
