@@ -88,7 +88,7 @@ TEST(TurntableCliTest, BadInputExitsWithTwoAndWritesNothing) {
 
 // Positions beyond float's reach aborted in Embree (an assertion on the rays); each is refused
 // with exit 2 and a line naming the file or flag.
-TEST(TurntableCliTest, FarAwayMeshVerticesAreBadInput) {
+TEST(TurntableCliTest, FarAwayPositionsAreBadInput) {
   TempDir dir;
   const fs::path mesh = dir / "far.obj";
   testing::WriteFile(mesh, "v 0 1e19 0\nv 0 0.1 0\nv 0.1 0 0\nv 0.1 0.1 0.1\nf 1 2 3\nf 2 3 4\n");
@@ -96,6 +96,17 @@ TEST(TurntableCliTest, FarAwayMeshVerticesAreBadInput) {
   ExpectUsageError("turntable --mesh " + testing::ShellQuoted(mesh) + out +
                        " --frames-per-rev 2 --width 160 --height 120 --fx 131.25 --fy 131.25",
                    "far.obj: vertex 0 lies 1e+19 m from the origin");
+  ExpectUsageError(SmallTurntable(dir / "out") + " --distance 1e19",
+                   "--distance: 1e+19 m is beyond the plausible 100000 m");
+  ExpectUsageError(SmallTurntable(dir / "out") + " --pose-noise-trans-m 1e300",
+                   "--pose-noise-trans-m");
+  const std::string render = "render --mesh " + Box() + out + " --cam-from-object ";
+  ExpectUsageError(render + "'1e308 0 0.5 120 0 0'",
+                   "--cam-from-object: its translation lies 1e+308 m from the origin");
+  ExpectUsageError(render + "'0 0 -2e5 0 0 0'", "--cam-from-object: its translation lies 200000 m");
+  // Angles whose rotation vector overflows: a NaN rotation.
+  ExpectUsageError(render + "'0 0 0.5 1e308 1e308 1e308'",
+                   "--cam-from-object: its rotation is not finite");
   EXPECT_FALSE(fs::exists(dir / "out"));
 }
 

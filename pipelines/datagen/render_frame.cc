@@ -12,6 +12,7 @@
 #include "core/error.h"
 #include "core/io/mesh_io.h"
 #include "core/io/pcd.h"
+#include "core/pose.h"
 #include "core/random.h"
 #include "core/util.h"
 #include "pipelines/datagen/bop_frames.h"
@@ -46,6 +47,8 @@ void RenderFrameOptions::Check() const {
     throw InputError(std::string("--") + error.what());
   }
   if (threads < 0) throw InputError("--threads: must be >= 0, got " + std::to_string(threads));
+  const std::string implausible = ImplausiblePoseReason(cam_from_object);
+  if (!implausible.empty()) throw InputError("--cam-from-object: " + implausible);
 }
 
 Pose ParseCamFromObject(const std::string& text) {

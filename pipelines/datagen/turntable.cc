@@ -27,6 +27,7 @@
 #include "core/io/pcd.h"
 #include "core/output_folder.h"
 #include "core/parallel.h"
+#include "core/pose.h"
 #include "core/progress.h"
 #include "core/random.h"
 #include "core/util.h"
@@ -170,6 +171,9 @@ void TurntableOptions::Check() const {
   if (!std::isfinite(distance_m) || distance_m <= 0)
     throw InputError("--distance: must be a positive number of meters, got " +
                      FormatNumber(distance_m));
+  if (distance_m > kMaxPlausibleDistanceM)
+    throw InputError("--distance: " + FormatNumber(distance_m) + " m is beyond the plausible " +
+                     FormatNumber(kMaxPlausibleDistanceM) + " m");
   if (frames_per_rev < 1)
     throw InputError("--frames-per-rev: must be at least 1, got " + std::to_string(frames_per_rev));
   if (!std::isfinite(start_angle_deg))
@@ -197,8 +201,11 @@ void TurntableOptions::Check() const {
       throw InputError(std::string("--placements resting: ") + error.what());
     }
   }
-  if (!std::isfinite(pose_noise_trans_m) || pose_noise_trans_m < 0)
-    throw InputError("--pose-noise-trans-m: must be >= 0, got " + FormatNumber(pose_noise_trans_m));
+  if (!std::isfinite(pose_noise_trans_m) || pose_noise_trans_m < 0 ||
+      pose_noise_trans_m > kMaxPlausibleDistanceM)
+    throw InputError("--pose-noise-trans-m: must be in [0, " +
+                     FormatNumber(kMaxPlausibleDistanceM) + "] m, got " +
+                     FormatNumber(pose_noise_trans_m));
   if (!std::isfinite(pose_noise_rot_deg) || pose_noise_rot_deg < 0)
     throw InputError("--pose-noise-rot-deg: must be >= 0, got " + FormatNumber(pose_noise_rot_deg));
   try {

@@ -17,6 +17,7 @@
 #include "core/bop/bop_dataset.h"
 #include "core/error.h"
 #include "core/parallel.h"
+#include "core/pose.h"
 #include "core/progress.h"
 #include "core/random.h"
 #include "core/util.h"
@@ -45,8 +46,10 @@ void CompareModelsOptions::Check() const {
   if (models_dir.empty()) throw InputError("--models: no models folder given");
   if (data_dir.empty()) throw InputError("--data: no dataset given");
   if (every < 1) throw InputError("--every: must be at least 1");
-  if (!(max_translation_m >= 0) || !std::isfinite(max_translation_m))
-    throw InputError("--max-translation: must be a finite number of meters >= 0");
+  if (!(max_translation_m >= 0 && max_translation_m <= kMaxPlausibleDistanceM))
+    throw InputError("--max-translation: must be a number of meters in [0, " +
+                     FormatNumber(kMaxPlausibleDistanceM) + "], got " +
+                     FormatNumber(max_translation_m));
   if (threads < 0) throw InputError("--threads: must be >= 0");
   if (max_hypotheses < 0) throw InputError("--max-hypotheses: must be >= 0 (0 = default)");
 }
