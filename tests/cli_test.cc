@@ -55,6 +55,27 @@ TEST(CliTest, UsageErrorsExitWithTwo) {
   ExpectUsageError("mesh-info --scale abc x.glb", "--scale");
 }
 
+// A camera 1e19 m away (beyond float's reach for the ray caster) aborted in Embree; a scene file
+// or a suite that asks for one is bad input, named by its key.
+TEST(CliTest, FarAwayCamerasInSceneFilesAndSuitesExitWithTwo) {
+  TempDir dir;
+  std::string scene = ReadFile(testing::SourceDir() / "scenes" / "demo.json");
+  const std::string distance = "\"distance_m\": 0.9";
+  ASSERT_NE(scene.find(distance), std::string::npos);
+  scene.replace(scene.find(distance), distance.size(), "\"distance_m\": 1e19");
+  WriteFile(dir / "far.json", scene);
+  ExpectUsageError("scene --config '" + (dir / "far.json").string() + "' --out '" +
+                       (dir / "out").string() + "' --scenes 1",
+                   "far.json: camera.orbit.distance_m: must be at most 100000 m, got 1e+19");
+  WriteFile(dir / "far_suite.json",
+            R"({"objects": ["obj_01_box"], "turntable": {"distance_m": 1e19}, "compare": {},
+                "thresholds": {"min_compare_recognition_rate": 0.5}})");
+  ExpectUsageError(
+      "run '" + (dir / "far_suite.json").string() + "' --work '" + (dir / "work").string() + "'",
+      "far_suite.json: turntable.distance_m: must be at most 100000 m");
+  EXPECT_FALSE(std::filesystem::exists(dir / "out"));
+}
+
 TEST(CliTest, MeshInfoBadInputNamesTheFile) {
   TempDir dir;
   ExpectUsageError("mesh-info '" + (dir / "missing.glb").string() + "'",

@@ -158,6 +158,23 @@ TEST_F(RunSuiteTest, BadSuitesNameTheFileAndKeyPath) {
   EXPECT_NE(SuiteError(suite).find("thresholds.min_compare_recognition_rate: needs a \"compare\""),
             std::string::npos);
 
+  // Lengths beyond kMaxPlausibleDistanceM: a turntable camera 1e19 m away aborted in Embree.
+  suite = TinySuite();
+  suite["turntable"]["distance_m"] = 1e19;
+  EXPECT_NE(SuiteError(suite).find(file + ": turntable.distance_m: must be at most 100000 m"),
+            std::string::npos)
+      << SuiteError(suite);
+  suite = TinySuite();
+  suite["compare"]["max_translation_m"] = 1e300;
+  EXPECT_NE(SuiteError(suite).find(file + ": compare.max_translation_m: must be at most"),
+            std::string::npos)
+      << SuiteError(suite);
+  suite = TinySuite();
+  suite["debug_offset_m"] = -1e19;
+  EXPECT_NE(SuiteError(suite).find(file + ": debug_offset_m: must be within +-100000 m"),
+            std::string::npos)
+      << SuiteError(suite);
+
   // RunSuite itself rejects it before any stage runs.
   suite = TinySuite();
   suite["test"]["seeed"] = 3;

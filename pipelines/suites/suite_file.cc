@@ -8,6 +8,8 @@
 
 #include "core/error.h"
 #include "core/json_field.h"
+#include "core/pose.h"
+#include "core/util.h"
 #include "sim/scene/scene_file.h"
 
 namespace posebench::pipelines::internal {
@@ -41,6 +43,15 @@ int PositiveInt(const JsonField& field, int max) {
 double PositiveNumber(const JsonField& field) {
   const double value = field.Number();
   if (value <= 0) field.Fail("must be positive, got " + std::to_string(value));
+  return value;
+}
+
+// A length in meters: positive and at most kMaxPlausibleDistanceM (core/pose.h).
+double PositiveLength(const JsonField& field) {
+  const double value = PositiveNumber(field);
+  if (value > kMaxPlausibleDistanceM)
+    field.Fail("must be at most " + FormatNumber(kMaxPlausibleDistanceM) + " m, got " +
+               FormatNumber(value));
   return value;
 }
 
@@ -180,7 +191,7 @@ Suite LoadSuite(const fs::path& path, std::ostream& notes) {
     }
     if (t.Has("frames_per_rev"))
       suite.turntable.frames_per_rev = PositiveInt(t.Get("frames_per_rev"), 3600);
-    if (t.Has("distance_m")) suite.turntable.distance_m = PositiveNumber(t.Get("distance_m"));
+    if (t.Has("distance_m")) suite.turntable.distance_m = PositiveLength(t.Get("distance_m"));
     if (t.Has("seed")) suite.turntable.seed = Seed(t.Get("seed"));
     suite.turntable.sensor = t.StringOr("sensor", suite.turntable.sensor);
     suite.turntable.background = t.StringOr("background", suite.turntable.background);
@@ -246,7 +257,7 @@ Suite LoadSuite(const fs::path& path, std::ostream& notes) {
         c.Has("turntable_seed") ? Seed(c.Get("turntable_seed")) : suite.turntable.seed + 1;
     compare.start_angle_deg = c.NumberOr("start_angle_deg", 180.0 / suite.turntable.frames_per_rev);
     if (c.Has("max_translation_m"))
-      compare.max_translation_m = PositiveNumber(c.Get("max_translation_m"));
+      compare.max_translation_m = PositiveLength(c.Get("max_translation_m"));
     suite.compare = compare;
   }
   if (!suite.test && !suite.compare)
@@ -254,6 +265,10 @@ Suite LoadSuite(const fs::path& path, std::ostream& notes) {
 
   if (root.Has("debug_offset_m")) {
     suite.debug_offset_m = root.Get("debug_offset_m").Number();
+    if (std::abs(suite.debug_offset_m) > kMaxPlausibleDistanceM)
+      root.Get("debug_offset_m")
+          .Fail("must be within +-" + FormatNumber(kMaxPlausibleDistanceM) + " m, got " +
+                FormatNumber(suite.debug_offset_m));
     if (!suite.test) root.Get("debug_offset_m").Fail("only applies with a \"test\" section");
   }
 

@@ -8,6 +8,8 @@
 #include "core/error.h"
 #include "core/io/mesh_io.h"
 #include "core/json_field.h"
+#include "core/pose.h"
+#include "core/util.h"
 #include "sim/sensor/sensor_model.h"
 
 #ifndef POSEBENCH_DEFAULT_MESHES_DIR
@@ -35,6 +37,15 @@ double InRange(const JsonField& field, double low, double high) {
   return value;
 }
 
+// A length (a size, a distance): positive and at most kMaxPlausibleDistanceM.
+double Length(const JsonField& field) {
+  const double value = Positive(field);
+  if (value > kMaxPlausibleDistanceM)
+    field.Fail("must be at most " + FormatNumber(kMaxPlausibleDistanceM) + " m, got " +
+               FormatNumber(value));
+  return value;
+}
+
 Eigen::Vector2d Vector2(const JsonField& field) {
   const auto n = field.Numbers(2);
   return {n[0], n[1]};
@@ -43,6 +54,24 @@ Eigen::Vector2d Vector2(const JsonField& field) {
 Eigen::Vector3d Vector3(const JsonField& field) {
   const auto n = field.Numbers(3);
   return {n[0], n[1], n[2]};
+}
+
+// A point in the world, within kMaxPlausibleDistanceM of the origin.
+Eigen::Vector3d Position(const JsonField& field) {
+  const Eigen::Vector3d position = Vector3(field);
+  const std::string reason = ImplausiblePositionReason(position);
+  if (!reason.empty()) field.Fail(reason);
+  return position;
+}
+
+// Extents along x and y, each positive and at most kMaxPlausibleDistanceM.
+Eigen::Vector2d Sizes(const JsonField& field) {
+  const Eigen::Vector2d sizes = Vector2(field);
+  if (sizes.minCoeff() <= 0) field.Fail("sizes must be positive");
+  if (sizes.maxCoeff() > kMaxPlausibleDistanceM)
+    field.Fail("sizes must be at most " + FormatNumber(kMaxPlausibleDistanceM) + " m, got " +
+               FormatNumber(sizes.maxCoeff()));
+  return sizes;
 }
 
 std::vector<double> NumberList(const JsonField& field) {
@@ -94,7 +123,7 @@ SceneObjectConfig ParseObject(const JsonField& field) {
 
 Waypoint ParseWaypoint(const JsonField& field) {
   field.CheckKeys({"eye_m", "target_m"});
-  return {Vector3(field.Get("eye_m")), Vector3(field.Get("target_m"))};
+  return {Position(field.Get("eye_m")), Position(field.Get("target_m"))};
 }
 
 void ParseCamera(const JsonField& field, CameraRigConfig& camera) {
@@ -112,11 +141,20 @@ void ParseCamera(const JsonField& field, CameraRigConfig& camera) {
           orbit.Get("elevations_deg").At(i).Fail("elevation must be in (0, 90) degrees");
     }
     if (orbit.Has("azimuths_deg")) camera.azimuths_deg = NumberList(orbit.Get("azimuths_deg"));
-    if (orbit.Has("distance_m")) camera.distance_m = Positive(orbit.Get("distance_m"));
-    if (orbit.Has("target_m")) camera.target_m = Vector3(orbit.Get("target_m"));
+    if (orbit.Has("distance_m")) camera.distance_m = Length(orbit.Get("distance_m"));
+    if (orbit.Has("target_m")) camera.target_m = Position(orbit.Get("target_m"));
+    const size_t cameras = camera.elevations_deg.size() * camera.azimuths_deg.size();
+    if (cameras > kMaxSceneCameras)
+      orbit.Fail(std::to_string(camera.elevations_deg.size()) + " elevations x " +
+                 std::to_string(camera.azimuths_deg.size()) + " azimuths are " +
+                 std::to_string(cameras) + " cameras, more than " +
+                 std::to_string(kMaxSceneCameras));
   } else if (field.Has("poses")) {
     const JsonField poses = field.Get("poses");
     camera.kind = CameraRigConfig::Kind::kPoses;
+    if (poses.ArraySize() > kMaxSceneCameras)
+      poses.Fail(std::to_string(poses.ArraySize()) + " cameras, more than " +
+                 std::to_string(kMaxSceneCameras));
     for (size_t i = 0; i < poses.ArraySize(); ++i) {
       const JsonField pose = poses.At(i);
       pose.CheckKeys({"eye_m", "target_m", "R_world_from_cam", "t_world_from_cam_m"});
@@ -129,8 +167,8 @@ void ParseCamera(const JsonField& field, CameraRigConfig& camera) {
           pose.Fail("looks straight up or down; give R_world_from_cam");
         camera.world_from_cams.push_back(WorldFromCamLookingAt(w.eye_in_world, w.target_in_world));
       } else {
-        camera.world_from_cams.push_back(
-            Pose(pose.Get("R_world_from_cam").Rotation(), Vector3(pose.Get("t_world_from_cam_m"))));
+        camera.world_from_cams.push_back(Pose(pose.Get("R_world_from_cam").Rotation(),
+                                              Position(pose.Get("t_world_from_cam_m"))));
       }
     }
     if (camera.world_from_cams.empty()) poses.Fail("must not be empty");
@@ -145,6 +183,13 @@ void ParseCamera(const JsonField& field, CameraRigConfig& camera) {
     if (trajectory.Has("fps")) camera.fps = Positive(trajectory.Get("fps"));
     if (trajectory.Has("duration_s")) camera.duration_s = Positive(trajectory.Get("duration_s"));
     if (camera.fps * camera.duration_s > 10000) trajectory.Fail("more than 10000 frames");
+  }
+  // Each part is within the bound; their sum (an orbit's eye lies distance_m from its target, a
+  // trajectory's spline overshoots its waypoints) must be too.
+  const std::vector<Pose> world_from_cams = camera.WorldFromCams();
+  for (size_t i = 0; i < world_from_cams.size(); ++i) {
+    const std::string reason = ImplausiblePositionReason(world_from_cams[i].translation());
+    if (!reason.empty()) field.Fail("camera " + std::to_string(i) + " " + reason);
   }
 }
 
@@ -190,8 +235,14 @@ SceneConfig LoadSceneConfig(const std::filesystem::path& path) {
   }
 
   const JsonField objects = root.Get("objects");
-  for (size_t i = 0; i < objects.ArraySize(); ++i)
+  for (size_t i = 0; i < objects.ArraySize(); ++i) {
     config.objects.push_back(ParseObject(objects.At(i)));
+    // Counted as they come: each object's mesh is loaded, so a list of thousands fails early.
+    if (config.TotalInstances() > kMaxSceneInstances)
+      objects.Fail("more than " + std::to_string(kMaxSceneInstances) +
+                   " instances (the counts of objects[0.." + std::to_string(i) + "] add up to " +
+                   std::to_string(config.TotalInstances()) + ")");
+  }
   if (config.objects.empty()) objects.Fail("must list at least one object");
   std::set<std::string> names;
   for (size_t i = 0; i < config.objects.size(); ++i)
@@ -205,10 +256,7 @@ SceneConfig LoadSceneConfig(const std::filesystem::path& path) {
     const JsonField table = support.Get("table");
     table.CheckKeys({"size_m", "texture"});
     TableConfig t;
-    if (table.Has("size_m")) {
-      t.size_m = Vector2(table.Get("size_m"));
-      if (t.size_m.minCoeff() <= 0) table.Get("size_m").Fail("sizes must be positive");
-    }
+    if (table.Has("size_m")) t.size_m = Sizes(table.Get("size_m"));
     t.texture = table.StringOr("texture", t.texture);
     if (t.texture != "wood" && t.texture != "checker" && t.texture != "plain") {
       const auto image = (path.parent_path() / t.texture).lexically_normal();
@@ -222,12 +270,9 @@ SceneConfig LoadSceneConfig(const std::filesystem::path& path) {
     const JsonField bin = support.Get("bin");
     bin.CheckKeys({"inner_size_m", "wall_height_m", "wall_thickness_m"});
     BinConfig b;
-    if (bin.Has("inner_size_m")) {
-      b.inner_size_m = Vector2(bin.Get("inner_size_m"));
-      if (b.inner_size_m.minCoeff() <= 0) bin.Get("inner_size_m").Fail("sizes must be positive");
-    }
-    if (bin.Has("wall_height_m")) b.wall_height_m = Positive(bin.Get("wall_height_m"));
-    if (bin.Has("wall_thickness_m")) b.wall_thickness_m = Positive(bin.Get("wall_thickness_m"));
+    if (bin.Has("inner_size_m")) b.inner_size_m = Sizes(bin.Get("inner_size_m"));
+    if (bin.Has("wall_height_m")) b.wall_height_m = Length(bin.Get("wall_height_m"));
+    if (bin.Has("wall_thickness_m")) b.wall_thickness_m = Length(bin.Get("wall_thickness_m"));
     // Too small: an object whose smallest footprint does not fit, or more volume than fits.
     double volume_m3 = 0;
     for (const auto& o : config.objects) {
@@ -267,6 +312,10 @@ SceneConfig LoadSceneConfig(const std::filesystem::path& path) {
       const auto h = drop.Get("height_m").Numbers(2);
       if (h[0] < 0 || h[1] < h[0])
         drop.Get("height_m").Fail("expected [min, max] with 0 <= min <= max");
+      if (h[1] > kMaxPlausibleDistanceM)
+        drop.Get("height_m")
+            .Fail("must be at most " + FormatNumber(kMaxPlausibleDistanceM) + " m, got " +
+                  FormatNumber(h[1]));
       d.min_height_m = h[0];
       d.max_height_m = h[1];
     }

@@ -18,6 +18,12 @@
 
 namespace posebench::sim {
 
+// Bounds far above any real scene, so that a file cannot ask for hours of work by mistake (a file
+// with 62444 azimuths ran for minutes). Positions and lengths are held to kMaxPlausibleDistanceM
+// (core/pose.h).
+inline constexpr int kMaxSceneCameras = 1000;    // camera.orbit (elevations x azimuths), .poses
+inline constexpr int kMaxSceneInstances = 1000;  // objects, their counts summed
+
 struct SceneObjectConfig {
   std::string name;                 // the object's name (file stem); unique in the scene
   std::filesystem::path mesh_path;  // resolved, absolute or relative to the working directory

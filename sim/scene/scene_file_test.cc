@@ -121,5 +121,62 @@ TEST_F(BadSceneTest, ImpossibleValues) {
               "exactly one of");
 }
 
+// Positions and lengths beyond kMaxPlausibleDistanceM: a camera 1e19 m away aborted in Embree.
+TEST_F(BadSceneTest, FarAwayCamerasAndHugeSupportsAreRefused) {
+  const std::string can = R"([{"name": "obj_02_can"}])";
+  ExpectError(Scene(can, R"(, "camera": {"orbit": {"distance_m": 1e19}})"),
+              "camera.orbit.distance_m: must be at most 100000 m, got 1e+19");
+  ExpectError(Scene(can, R"(, "camera": {"orbit": {"target_m": [0, 2e5, 0]}})"),
+              "camera.orbit.target_m: lies 200000 m from the origin, beyond the plausible");
+  // Each within the bound, their sum not.
+  ExpectError(Scene(can, R"(, "camera": {"orbit": {"distance_m": 9e4, "target_m": [9e4, 0, 0]}})"),
+              "camera: camera 0 lies");
+  ExpectError(
+      Scene(can, R"(, "camera": {"poses": [{"eye_m": [1e300, 0, 1], "target_m": [0, 0, 0]}]})"),
+      "camera.poses[0].eye_m: lies 1e+300 m from the origin");
+  ExpectError(
+      Scene(
+          can,
+          R"(, "camera": {"poses": [{"R_world_from_cam": [1, 0, 0, 0, 1, 0, 0, 0, 1], "t_world_from_cam_m": [0, 0, -1e19]}]})"),
+      "camera.poses[0].t_world_from_cam_m: lies 1e+19 m");
+  ExpectError(
+      Scene(
+          can,
+          R"(, "camera": {"trajectory": {"waypoints": [{"eye_m": [1, 0, 1], "target_m": [0, 0, 0]}, {"eye_m": [0, 1e6, 1], "target_m": [0, 0, 0]}]}})"),
+      "camera.trajectory.waypoints[1].eye_m: lies 1e+06 m");
+  ExpectError(Scene(can, "", R"({"table": {"size_m": [1e19, 1]}})"),
+              "support.table.size_m: sizes must be at most 100000 m");
+  ExpectError(Scene(can, "", R"({"bin": {"wall_height_m": 1e19}})"),
+              "support.bin.wall_height_m: must be at most 100000 m");
+  ExpectError(Scene(can, R"(, "drop": {"height_m": [0.1, 1e19]})"),
+              "drop.height_m: must be at most");
+  // Just within the bound a camera is fine.
+  EXPECT_NO_THROW(LoadSceneConfig(
+      Write(Scene(can, R"(, "camera": {"orbit": {"distance_m": 9.9e4, "target_m": [0, 0, 0]}})"))));
+}
+
+// Work bounds far above real use: a file with 62444 azimuths ran for minutes.
+TEST_F(BadSceneTest, TooManyCamerasOrInstancesAreRefused) {
+  const std::string can = R"([{"name": "obj_02_can"}])";
+  std::string azimuths = "[0";
+  for (int i = 1; i < 501; ++i) azimuths += ", " + std::to_string(i * 0.5);
+  azimuths += "]";
+  ExpectError(Scene(can, R"(, "camera": {"orbit": {"elevations_deg": [30, 60], "azimuths_deg": )" +
+                             azimuths + "}}"),
+              "camera.orbit: 2 elevations x 501 azimuths are 1002 cameras, more than 1000");
+  std::string poses = "[";
+  for (int i = 0; i < 1001; ++i)
+    poses += std::string(i ? ", " : "") + R"({"eye_m": [1, 0, 1], "target_m": [0, 0, 0]})";
+  poses += "]";
+  ExpectError(Scene(can, R"(, "camera": {"poses": )" + poses + "}"),
+              "camera.poses: 1001 cameras, more than 1000");
+  const SceneConfig many = LoadSceneConfig(Write(
+      Scene(R"([{"name": "obj_02_can", "count": 500}, {"name": "obj_01_box", "count": 500}])")));
+  EXPECT_EQ(many.TotalInstances(), kMaxSceneInstances);
+  ExpectError(Scene(R"([{"name": "obj_02_can", "count": 500}, {"name": "obj_01_box", "count": 500},
+                        {"name": "obj_05_mug"}])"),
+              "objects: more than 1000 instances (the counts of objects[0..2] add up to 1001)");
+}
+
 }  // namespace
 }  // namespace posebench::sim
