@@ -8,6 +8,7 @@
 #include <span>
 
 #include "core/error.h"
+#include "core/pose.h"
 #include "core/progress.h"
 #include "core/util.h"
 #include "eval/pose_error.h"
@@ -119,11 +120,10 @@ void ComputeErrors(const GradeOptions& options, const BopReader& reader, Evaluat
     auto gt_depth = cache.gt_depth_m.find(g.gt_id);
     if (gt_depth == cache.gt_depth_m.end())
       gt_depth =
-          cache.gt_depth_m.emplace(g.gt_id, state.render_depth_m(g.obj_id, g.cam_from_model, K))
-              .first;
+          cache.gt_depth_m.emplace(g.gt_id, state.ModelDepthM(g.obj_id, g.cam_from_model, K)).first;
     if (cache.estimate != &e) {
       cache.estimate = &e;
-      cache.est_depth_m = state.render_depth_m(e.obj_id, e.cam_from_model, K);
+      cache.est_depth_m = state.ModelDepthM(e.obj_id, e.cam_from_model, K);
       if (&e >= ests.data() && &e < ests.data() + ests.size())
         progress.Update(&e - ests.data() + 1);
     }
@@ -327,6 +327,12 @@ Json PerObjectJson(const Evaluation& state) {
 }
 
 }  // namespace
+
+cv::Mat Evaluation::ModelDepthM(int obj_id, const Pose& cam_from_model,
+                                const CameraIntrinsics& K) const {
+  if (!IsPlausiblePose(cam_from_model)) return cv::Mat::zeros(K.height_px, K.width_px, CV_32F);
+  return render_depth_m(obj_id, cam_from_model, K);
+}
 
 double Ratio(double num, double den) { return den > 0 ? num / den : 0.0; }
 

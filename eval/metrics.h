@@ -111,6 +111,12 @@ struct Evaluation {
   int under_5cm_10deg = 0;
   std::map<int, int> under_5cm_10deg_by_obj;
 
+  // The model obj_id rendered alone through render_depth_m, or all 0 (not visible) at a pose that
+  // is not finite or lies beyond kMaxPlausibleDistanceM (core/pose.h): an estimate that far off is
+  // not visible (nothing a renderer's far plane keeps, as with bop_toolkit's), so its VSD is 1,
+  // the worst error, and the renderer never gets a pose it cannot take.
+  cv::Mat ModelDepthM(int obj_id, const Pose& cam_from_model, const CameraIntrinsics& K) const;
+
   CameraIntrinsics Intrinsics(int scene_id, int im_id) const {
     return scenes.at(scene_id).cameras.at(im_id).intrinsics;
   }

@@ -13,6 +13,16 @@ namespace posebench::eval {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// |v|, finite for every finite v: the plain norm squares and overflows to infinity beyond 1e154
+// (an estimate 1e305 m off is a valid results CSV number), so it falls back to the stable norm
+// there. The same bits as norm() wherever norm() is finite, so valid inputs score the same.
+template <typename Vector>
+double Length(const Vector& v) {
+  const double length = v.norm();
+  return std::isfinite(length) ? length : v.stableNorm();
+}
 
 // A static 3-D k-d tree over a point set for nearest-neighbour queries (what scipy's cKDTree
 // does for bop_toolkit's adi). Built by median splits on the widest axis: O(n log n) to build,
@@ -30,6 +40,10 @@ class KdTree {
   double NearestDistance(const Eigen::Vector3d& query) const {
     double best_sq = std::numeric_limits<double>::infinity();
     Search(0, query, best_sq);
+    // Every squared distance overflowed: the query is beyond 1e154 of every point, so far that
+    // the distance to any one of them is the nearest one to double precision (the points lie
+    // within kMaxPlausibleDistanceM of each other).
+    if (!std::isfinite(best_sq)) return Length(Eigen::Vector3d(points_[order_[0]] - query));
     return std::sqrt(best_sq);
   }
 
@@ -177,12 +191,15 @@ double RotationErrorDeg(const Pose& est, const Pose& gt) {
   return est.RotationAngleTo(gt) * 180.0 / kPi;
 }
 
-double TranslationErrorM(const Pose& est, const Pose& gt) { return est.TranslationDistanceTo(gt); }
+double TranslationErrorM(const Pose& est, const Pose& gt) {
+  const double te = est.TranslationDistanceTo(gt);
+  return std::isfinite(te) ? te : Length(Eigen::Vector3d(est.translation() - gt.translation()));
+}
 
 double Add(const Pose& est, const Pose& gt, std::span<const Eigen::Vector3d> model_points_m) {
   POSEBENCH_CHECK(!model_points_m.empty()) << "ADD needs model points";
   double sum = 0;
-  for (const Eigen::Vector3d& p : model_points_m) sum += (est * p - gt * p).norm();
+  for (const Eigen::Vector3d& p : model_points_m) sum += Length(Eigen::Vector3d(est * p - gt * p));
   return sum / static_cast<double>(model_points_m.size());
 }
 
@@ -233,7 +250,13 @@ double Mssd(const Pose& est, const Pose& gt, std::span<const Eigen::Vector3d> pt
     double worst_sq = 0;
     for (size_t i = 0; i < pts.size(); ++i)
       worst_sq = std::max(worst_sq, (pts_est[i] - gt_sym * pts[i]).squaredNorm());
-    best = std::min(best, std::sqrt(worst_sq));
+    double worst = std::sqrt(worst_sq);
+    if (!std::isfinite(worst)) {  // overflowed: again without squares
+      worst = 0;
+      for (size_t i = 0; i < pts.size(); ++i)
+        worst = std::max(worst, Length(Eigen::Vector3d(pts_est[i] - gt_sym * pts[i])));
+    }
+    best = std::min(best, worst);
   }
   return best;
 }
@@ -252,9 +275,21 @@ double Mspd(const Pose& est, const Pose& gt, std::span<const Eigen::Vector3d> pt
   for (const Pose& sym : syms) {
     const Pose gt_sym = gt * sym;
     double worst_sq = 0;
-    for (size_t i = 0; i < pts.size(); ++i)
-      worst_sq = std::max(worst_sq, (proj_est[i] - project(gt_sym * pts[i])).squaredNorm());
-    best = std::min(best, std::sqrt(worst_sq));
+    for (size_t i = 0; i < pts.size(); ++i) {
+      // A point in the camera's plane (Z = 0) projects to infinity, or to NaN at the center:
+      // bop_toolkit's max is then NaN and the estimate wrong; std::max would drop the NaN.
+      const double d_sq = (proj_est[i] - project(gt_sym * pts[i])).squaredNorm();
+      worst_sq = std::max(worst_sq, std::isnan(d_sq) ? kInf : d_sq);
+    }
+    double worst = std::sqrt(worst_sq);
+    if (std::isinf(worst)) {  // overflowed, or a point at infinity: again without squares
+      worst = 0;
+      for (size_t i = 0; i < pts.size(); ++i) {
+        const double d = Length(Eigen::Vector2d(proj_est[i] - project(gt_sym * pts[i])));
+        worst = std::max(worst, std::isnan(d) ? kInf : d);
+      }
+    }
+    best = std::min(best, worst);
   }
   return best;
 }

@@ -13,6 +13,9 @@
 //   VSD   from depth maps rendered at both poses and the test depth     Vsd, VsdNormalized
 // Normalisation (by the diameter, or MSPD by 640 / image width) is the caller's, as in
 // eval_calc_scores.py; see matching.h.
+// For finite poses every length error is finite, however far off the estimate (no overflow of
+// squares); MSPD is +inf where a model point lies in the camera's plane (Z = 0), where
+// bop_toolkit's is NaN or inf: above every threshold either way.
 
 #include <span>
 #include <vector>

@@ -1,6 +1,7 @@
 #include "eval/pose_error.h"
 
 #include <cmath>
+#include <limits>
 
 #include <gtest/gtest.h>
 
@@ -146,6 +147,35 @@ TEST(PoseErrorTest, MspdOfAKnownPixelShift) {
   const std::vector<Pose> identity_only = {Pose::Identity()};
   EXPECT_NEAR(Mspd(est, gt, flat, identity_only, K), 525.0 * 0.005, 1e-9);
   EXPECT_NEAR(Mspd(gt, gt, flat, identity_only, K), 0.0, 1e-12);
+}
+
+// A results CSV may hold any finite number: an estimate 1e305 m off has finite errors (no square
+// overflows to infinity), so it is still associated and its distance reported.
+TEST(PoseErrorTest, ErrorsOfAFarAwayEstimateAreFinite) {
+  CameraIntrinsics K;
+  const auto points = RandomPoints(300, 0.03, 5);
+  const Pose gt = RotationZ(0.3, {0, 0, 1.0});
+  const Pose far = Translation(1e305, -1e305, 1e305) * gt;
+  const double expected = std::sqrt(3.0) * 1e305;
+  const std::vector<Pose> identity_only = {Pose::Identity()};
+  EXPECT_NEAR(TranslationErrorM(far, gt) / expected, 1.0, 1e-12);
+  EXPECT_NEAR(Add(far, gt, points) / expected, 1.0, 1e-12);
+  EXPECT_NEAR(AddS(far, gt, points) / expected, 1.0, 1e-12);
+  EXPECT_NEAR(Mssd(far, gt, points, identity_only) / expected, 1.0, 1e-12);
+  const double mspd = Mspd(far, gt, points, identity_only, K);
+  EXPECT_TRUE(std::isfinite(mspd)) << mspd;
+  EXPECT_GT(mspd, 500.0);  // the estimate projects near the principal point's ray at 45 deg
+}
+
+// A model point in the camera's plane projects to NaN (0 / 0) or infinity: bop_toolkit's MSPD is
+// then NaN or inf, never correct; std::max used to drop the NaN and call the estimate perfect.
+TEST(PoseErrorTest, MspdOfAPointInTheCameraPlaneIsInfinite) {
+  CameraIntrinsics K;
+  const std::vector<Eigen::Vector3d> points = {{0, 0, 0}, {0, 0, 1}};
+  const Pose at_camera;                  // the first point at the camera center: 0 / 0
+  const Pose gt = Translation(0, 0, 1);  // both points on the optical axis: the principal point
+  const std::vector<Pose> identity_only = {Pose::Identity()};
+  EXPECT_EQ(Mspd(at_camera, gt, points, identity_only, K), std::numeric_limits<double>::infinity());
 }
 
 // VSD: depth maps of a fronto-parallel square patch.

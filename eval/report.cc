@@ -199,7 +199,7 @@ std::vector<OverlayInfo> AddOverlays(const ReportOptions& options, const BopRead
     for (int g = 0; g < static_cast<int>(gts.size()); ++g) {
       if (ImageKey{gts[g].scene_id, gts[g].im_id} != key) continue;
       gt_indices.push_back(g);
-      gt_depths.push_back(state.render_depth_m(gts[g].obj_id, gts[g].cam_from_model, K));
+      gt_depths.push_back(state.ModelDepthM(gts[g].obj_id, gts[g].cam_from_model, K));
     }
     std::vector<int> shown;
     if (state.ests_of_image.count(key)) shown = state.ests_of_image.at(key);
@@ -227,7 +227,7 @@ std::vector<OverlayInfo> AddOverlays(const ReportOptions& options, const BopRead
     std::vector<std::pair<cv::Mat, bool>> est_depths;
     std::vector<std::string> labels;
     for (const int e : shown) {
-      est_depths.emplace_back(state.render_depth_m(ests[e].obj_id, ests[e].cam_from_model, K),
+      est_depths.emplace_back(state.ModelDepthM(ests[e].obj_id, ests[e].cam_from_model, K),
                               state.gt_of_est_10[e] >= 0);
       labels.push_back("obj " + std::to_string(ests[e].obj_id) + " " + Fixed(ests[e].score, 2));
     }

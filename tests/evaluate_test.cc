@@ -205,6 +205,31 @@ TEST_F(EvaluateTest, ResultsOffsetByFiveCentimetersFailTheTenthOfDiameterRule) {
             nlohmann::json::parse("[[0, 0, 2], [0, 0, 2]]"));
 }
 
+// Estimates far off (t = 3.5e38 mm and 1e308 mm are valid CSV numbers) aborted in Embree when
+// VSD rendered them. They are not rendered: not visible, the worst VSD error; their other errors
+// are finite, so they are still associated and metrics.json holds numbers, not nulls.
+TEST_F(EvaluateTest, FarAwayEstimatesGetTheWorstErrorsInsteadOfAborting) {
+  for (const Eigen::Vector3d& offset :
+       {Eigen::Vector3d(0, 0, 3.5e35), Eigen::Vector3d(1e305, -1e305, 1e305)}) {
+    SCOPED_TRACE(offset.z());
+    const EvaluateOptions options =
+        Options(WriteResults(GroundTruthResults(offset), "far.csv"), "report");
+    std::ostringstream out;
+    const EvaluateSummary s = RunEvaluate(options, out);
+    EXPECT_EQ(s.estimates, 4);
+    EXPECT_EQ(s.ar_vsd, 0.0);
+    EXPECT_EQ(s.ar_mssd, 0.0);
+    EXPECT_EQ(s.ar_mspd, 0.0);
+    EXPECT_EQ(s.recall_015, 0.0);
+    EXPECT_NEAR(s.median_trans_err_m / offset.stableNorm(), 1.0, 1e-9);
+    const auto metrics =
+        nlohmann::json::parse(::posebench::testing::ReadFile(options.out_dir / "metrics.json"));
+    EXPECT_TRUE(metrics["errors"]["associated"]["median_trans_err_m"].is_number())
+        << metrics["errors"].dump();
+    EXPECT_EQ(metrics["bop19"]["ar_vsd"], 0.0);
+  }
+}
+
 TEST_F(EvaluateTest, WithoutVsdArIsTheMeanOfMssdAndMspd) {
   EvaluateOptions options = Options(WriteResults(GroundTruthResults(), "gt.csv"), "report");
   options.vsd = false;
