@@ -32,6 +32,7 @@ foreach(job Turntable SceneGeneration SuiteRunner)
 endforeach()
 posebench_add_test(tests/run_suite_test SOURCES run_suite_test.cc
   LIBS posebench::pipelines nlohmann_json::nlohmann_json)
+add_dependencies(tests_run_suite_test posebench)  # the gate's exit code and line, through the CLI
 # The regression gate (issue 6): the fixed-seed suite must pass its thresholds, so CI fails when
 # accuracy drops. --force: never reuse stages of an earlier build.
 add_test(NAME tests/regression_suite

@@ -229,6 +229,8 @@ TEST_F(RunSuiteTest, GateAndReuse) {
   EXPECT_LT(failed.evaluation->recall_01, 0.9);
   EXPECT_NE(printed.find("FAIL"), std::string::npos);
   EXPECT_NE(printed.find("FAILED"), std::string::npos);
+  EXPECT_EQ(failed.ThresholdsMet(), 0);
+  EXPECT_EQ(failed.GateFailure(), "suite gate failed: 0 of 2 thresholds met");
 
   // Thresholds are in no stamp: loosening them reruns nothing, and the gate passes.
   broken["thresholds"]["max_median_trans_err_m"] = 0.2;
@@ -255,6 +257,18 @@ TEST_F(RunSuiteTest, GateAndReuse) {
   const RunSuiteSummary forced = Run(reseeded);
   EXPECT_EQ(Redone(forced), all);
   EXPECT_EQ(forced.evaluation->median_trans_err_m, third.evaluation->median_trans_err_m);
+
+  // Through the CLI, a failed gate exits 1 with one line on stderr saying why (it was silent).
+  // Last: the executable's build fingerprint differs from this test's, so it redoes the stages.
+  json strict = reseeded;
+  strict["thresholds"]["min_recall_adds_0.1"] = 1.5;  // no recall reaches it
+  WriteSuite(strict);
+  const ::posebench::testing::CommandResult cli = ::posebench::testing::RunPosebench(
+      "run " + ::posebench::testing::ShellQuoted(options_.suite_path) + " --work " +
+      ::posebench::testing::ShellQuoted(options_.work_dir) + " --quiet --threads 2");
+  EXPECT_EQ(cli.exit_code, 1) << cli.err;
+  EXPECT_EQ(cli.err, "posebench: error: suite gate failed: 1 of 2 thresholds met\n");
+  EXPECT_NE(cli.out.find("FAILED: 1 of 2 thresholds met"), std::string::npos) << cli.out;
 }
 
 }  // namespace

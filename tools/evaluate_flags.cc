@@ -63,7 +63,12 @@ void AddRunCommand(CLI::App& app, Run& run) {
                     "redo every stage even when its inputs have not changed");
   run_cmd->callback([&run, suite_run] {
     run = [suite_run] {
-      return posebench::pipelines::RunSuite(*suite_run, std::cout).all_passed ? 0 : 1;
+      const posebench::pipelines::RunSuiteSummary summary =
+          posebench::pipelines::RunSuite(*suite_run, std::cout);
+      if (summary.all_passed) return 0;
+      // The table is on stdout; stderr says in one line why the exit code is 1.
+      std::cerr << "posebench: error: " << summary.GateFailure() << "\n";
+      return 1;
     };
   });
 }

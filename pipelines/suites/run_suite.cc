@@ -296,11 +296,9 @@ void PrintGate(const RunSuiteSummary& summary, std::ostream& out) {
     out << pad(spec->figure, width) << " | "
         << pad(FormatValue(Figure(spec->key, summary.evaluation, summary.comparison)), 10) << " | "
         << pad("-", 12) << " |\n";
-  const int failed = static_cast<int>(std::count_if(summary.checks.begin(), summary.checks.end(),
-                                                    [](const GateCheck& c) { return !c.passed; }));
   out << "\n"
-      << (summary.all_passed ? "PASSED" : "FAILED") << ": " << summary.checks.size() - failed
-      << " of " << summary.checks.size() << " thresholds met\n";
+      << (summary.all_passed ? "PASSED" : "FAILED") << ": " << summary.ThresholdsMet() << " of "
+      << summary.checks.size() << " thresholds met\n";
   if (!summary.report_html.empty()) out << "report: " << summary.report_html.string() << "\n";
 }
 
@@ -342,6 +340,16 @@ const SuiteStageResult* RunSuiteSummary::Stage(const std::string& name) const {
   for (const SuiteStageResult& stage : stages)
     if (stage.name == name) return &stage;
   return nullptr;
+}
+
+int RunSuiteSummary::ThresholdsMet() const {
+  return static_cast<int>(
+      std::count_if(checks.begin(), checks.end(), [](const GateCheck& c) { return c.passed; }));
+}
+
+std::string RunSuiteSummary::GateFailure() const {
+  return "suite gate failed: " + std::to_string(ThresholdsMet()) + " of " +
+         std::to_string(checks.size()) + " thresholds met";
 }
 
 void ValidateSuiteFile(const fs::path& suite_path) {

@@ -55,6 +55,11 @@ struct RunSuiteSummary {
 
   // The stage of that name, or nullptr.
   const SuiteStageResult* Stage(const std::string& name) const;
+  // How many checks passed.
+  int ThresholdsMet() const;
+  // "suite gate failed: 2 of 3 thresholds met": the CLI's line on stderr when !all_passed (the
+  // table on out says which).
+  std::string GateFailure() const;
 };
 
 // Reads and validates the suite file, runs (or reuses) the stages, prints one line per stage
