@@ -547,6 +547,13 @@ TEST(BopDatasetTest, MalformedFilesGiveInputErrorsNamingFileAndKey) {
                                   gt.substr(close));
   EXPECT_THAT(InputErrorOf([&] { reader.ReadScene("test", 0); }),
               HasSubstr("scene_gt.json: key '0'[0].cam_R_m2c: not a rotation matrix"));
+  // A translation beyond kMaxPlausibleDistanceM (the ray caster aborted on such poses).
+  const size_t t_open = gt.find("\"cam_t_m2c\": [") + 14;
+  testing::WriteFile(gt_path,
+                     gt.substr(0, t_open) + "0.0, 0.0, 1e22" + gt.substr(gt.find(']', t_open)));
+  EXPECT_THAT(InputErrorOf([&] { reader.ReadScene("test", 0); }),
+              HasSubstr("scene_gt.json: key '0'[0].cam_t_m2c: lies 1e+19 m from the origin, "
+                        "beyond the plausible 100000 m (the file is in mm)"));
   testing::WriteFile(gt_path, gt);
   EXPECT_NO_THROW(reader.ReadScene("test", 0));
 

@@ -11,6 +11,7 @@
 #include "core/bop/bop_dataset_internal.h"
 #include "core/error.h"
 #include "core/json_field.h"
+#include "core/pose.h"
 
 namespace posebench::internal {
 
@@ -176,8 +177,12 @@ std::map<int, JsonField> TopLevelEntries(const json& content, const fs::path& fi
 Pose PoseFromBop(const JsonField& entry, const std::string& rotation_key,
                  const std::string& translation_key) {
   const Eigen::Matrix3d rotation = entry.Get(rotation_key).Rotation();
-  const std::vector<double> t_mm = entry.Get(translation_key).Numbers(3);
-  return Pose(Eigen::Quaterniond(rotation), Eigen::Vector3d(t_mm[0], t_mm[1], t_mm[2]) / kMmPerM);
+  const JsonField translation = entry.Get(translation_key);
+  const std::vector<double> t_mm = translation.Numbers(3);
+  const Eigen::Vector3d t_m = Eigen::Vector3d(t_mm[0], t_mm[1], t_mm[2]) / kMmPerM;
+  const std::string implausible = ImplausiblePositionReason(t_m);
+  if (!implausible.empty()) translation.Fail(implausible + " (the file is in mm)");
+  return Pose(Eigen::Quaterniond(rotation), t_m);
 }
 
 BopSceneCamera ParseCamera(const JsonField& entry) {
