@@ -556,6 +556,16 @@ ModelSet LoadModelSet(const std::filesystem::path& models_dir) {
     if (int(model.words.size()) != set.vocabulary.size())
       throw InputError(file, "has " + std::to_string(model.words.size()) +
                                  " words, the vocabulary " + std::to_string(set.vocabulary.size()));
+    // One folder, one front end (ApplyModelSettings): a file that differs is named here.
+    if (!set.models.empty()) {
+      const ObjectModel& first = set.models.front();
+      if (model.kind != first.kind || model.max_word_ratio != first.max_word_ratio ||
+          model.sift_contrast_threshold != first.sift_contrast_threshold)
+        throw InputError(file,
+                         "trained with other settings (method, word ratio or SIFT contrast "
+                         "threshold) than " +
+                             files.front().string());
+    }
     set.models.push_back(std::move(model));
   }
   std::sort(set.models.begin(), set.models.end(),

@@ -259,6 +259,16 @@ TEST_P(RecognizerTest, ModelSetsAreChecked) {
   const ModelSet set = LoadModelSet(dir.path());
   ASSERT_EQ(set.models.size(), 1u);
   EXPECT_EQ(set.models[0].obj_id, 1);
+  // A model trained with another front end is named, beside the first one (the message named
+  // neither file once; found by the fuzz test).
+  ObjectModel other = models_[0];
+  other.obj_id = 2;
+  other.sift_contrast_threshold *= 2;
+  SaveObjectModel(other, ObjectModelPath(dir.path(), 2));
+  const std::string error = testing::InputErrorOf([&] { LoadModelSet(dir.path()); });
+  EXPECT_TRUE(testing::Contains(
+      error, ObjectModelPath(dir.path(), 2).string() + ": trained with other settings"))
+      << error;
 }
 
 TEST_P(RecognizerTest, SameInputSameOutputOnAnyThreadCount) {

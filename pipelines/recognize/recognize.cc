@@ -51,11 +51,7 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
   const BopReader reader(options.data_dir);
   RecognizerOptions recognizer_options;
   recognizer_options.threads = options.threads;
-  try {
-    recognizer_options = recognizer::ApplyModelSettings(set.models, recognizer_options);
-  } catch (const InputError& error) {
-    throw InputError(options.models_dir, error.what());
-  }
+  recognizer_options = recognizer::ApplyModelSettings(set.models, recognizer_options);
   recognizer_options.min_score = options.min_score;
   if (options.max_hypotheses > 0)
     recognizer_options.correlation.max_hypotheses = options.max_hypotheses;
