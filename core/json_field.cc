@@ -119,12 +119,18 @@ json ParseJsonFile(const std::filesystem::path& path) {
   try {
     return json::parse(text);
   } catch (const json::exception& error) {
-    // Syntax errors and numbers out of range (1e999) alike; without nlohmann's "[json.exception.
-    // out_of_range.406] " tag, which says nothing to a user.
-    std::string reason = error.what();
-    if (reason.starts_with("[json.exception.")) reason.erase(0, reason.find("] ") + 2);
-    throw InputError(path, "not valid JSON: " + reason);
+    // Syntax errors and numbers out of range (1e999) alike.
+    throw InputError(path, "not valid JSON: " + WithoutJsonExceptionTags(error.what()));
   }
+}
+
+std::string WithoutJsonExceptionTags(std::string text) {
+  for (size_t tag = text.find("[json.exception."); tag != std::string::npos;
+       tag = text.find("[json.exception.", tag)) {
+    const size_t end = text.find("] ", tag);
+    text.erase(tag, end == std::string::npos ? std::string::npos : end + 2 - tag);
+  }
+  return text;
 }
 
 }  // namespace posebench

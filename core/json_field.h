@@ -58,4 +58,8 @@ class JsonField {
 // nlohmann's line and column).
 nlohmann::json ParseJsonFile(const std::filesystem::path& path);
 
+// text without nlohmann's exception tags ("[json.exception.out_of_range.406] "), which say nothing
+// to a user; wherever they stand in it (tinygltf passes them on inside its own messages).
+std::string WithoutJsonExceptionTags(std::string text);
+
 }  // namespace posebench

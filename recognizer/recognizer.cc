@@ -395,13 +395,20 @@ CalibrationSummary CalibrateThresholds(std::vector<ObjectModel>* models,
   return summary;
 }
 
+namespace {
+// Whether two models describe scenes the same way (method, word ratio, SIFT contrast).
+bool SameFrontEnd(const ObjectModel& a, const ObjectModel& b) {
+  return a.kind == b.kind && a.max_word_ratio == b.max_word_ratio &&
+         a.sift_contrast_threshold == b.sift_contrast_threshold;
+}
+}  // namespace
+
 RecognizerOptions ApplyModelSettings(const std::vector<ObjectModel>& models,
                                      RecognizerOptions options) {
   if (models.empty()) return options;
   const ObjectModel& first = models.front();
   for (const ObjectModel& model : models) {
-    if (model.kind != first.kind || model.max_word_ratio != first.max_word_ratio ||
-        model.sift_contrast_threshold != first.sift_contrast_threshold)
+    if (!SameFrontEnd(model, first))
       throw InputError("object models " + std::to_string(first.obj_id) + " and " +
                        std::to_string(model.obj_id) +
                        " were trained with different settings (method, word ratio or SIFT "
@@ -557,15 +564,11 @@ ModelSet LoadModelSet(const std::filesystem::path& models_dir) {
       throw InputError(file, "has " + std::to_string(model.words.size()) +
                                  " words, the vocabulary " + std::to_string(set.vocabulary.size()));
     // One folder, one front end (ApplyModelSettings): a file that differs is named here.
-    if (!set.models.empty()) {
-      const ObjectModel& first = set.models.front();
-      if (model.kind != first.kind || model.max_word_ratio != first.max_word_ratio ||
-          model.sift_contrast_threshold != first.sift_contrast_threshold)
-        throw InputError(file,
-                         "trained with other settings (method, word ratio or SIFT contrast "
-                         "threshold) than " +
-                             files.front().string());
-    }
+    if (!set.models.empty() && !SameFrontEnd(model, set.models.front()))
+      throw InputError(file,
+                       "trained with other settings (method, word ratio or SIFT contrast "
+                       "threshold) than " +
+                           files.front().string());
     set.models.push_back(std::move(model));
   }
   std::sort(set.models.begin(), set.models.end(),

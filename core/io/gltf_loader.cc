@@ -16,6 +16,7 @@
 #include "core/error.h"
 #include "core/io/image_file.h"
 #include "core/io/mesh_loaders.h"
+#include "core/json_field.h"
 
 namespace posebench::internal {
 namespace {
@@ -438,13 +439,8 @@ Mesh LoadGltfMesh(const std::filesystem::path& path, bool binary) {
                          : loader.LoadASCIIFromFile(&model, &error, &warning, path.string());
   if (!ok) {
     // tinygltf's messages can span lines; the CLI prints one line.
-    std::string reason = error.empty() ? "cannot be parsed as glTF" : error;
-    // nlohmann's tag ("[json.exception.out_of_range.406] ") says nothing to a user.
-    for (size_t tag = reason.find("[json.exception."); tag != std::string::npos;
-         tag = reason.find("[json.exception.", tag))
-      reason.erase(tag, reason.find("] ", tag) == std::string::npos
-                            ? std::string::npos
-                            : reason.find("] ", tag) + 2 - tag);
+    std::string reason =
+        error.empty() ? "cannot be parsed as glTF" : WithoutJsonExceptionTags(error);
     for (char& c : reason)
       if (c == '\n' || c == '\r') c = ' ';
     while (!reason.empty() && reason.back() == ' ') reason.pop_back();
