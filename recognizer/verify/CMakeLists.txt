@@ -1,0 +1,12 @@
+# posebench::recognizer_verify: hypothesis verification against measured depth and point-to-plane
+# ICP refinement, on the model's surface sample. Uses core/ only.
+posebench_add_library(recognizer_verify
+  SOURCES
+    surface.cc
+    verification.cc
+  PUBLIC_LIBS
+    posebench::core
+)
+
+posebench_add_test(recognizer/verification_test SOURCES verification_test.cc
+  LIBS posebench::recognizer_verify)

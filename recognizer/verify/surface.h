@@ -1,0 +1,30 @@
+#pragma once
+// The object's surface as the verification sees it: points with outward normals in the model frame,
+// about one per cube of side spacing_m, sampled from the object's mesh (BOP's model) at training.
+
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/mesh.h"
+
+namespace posebench::recognizer {
+
+struct SurfaceSample {
+  double spacing_m = 0;                           // side of the thinning voxel
+  std::vector<Eigen::Vector3f> points_in_model;   // on the surface
+  std::vector<Eigen::Vector3f> normals_in_model;  // unit, outward (the triangle's)
+  bool empty() const { return points_in_model.empty(); }
+  std::size_t size() const { return points_in_model.size(); }
+};
+
+// The spacing used for an object of this diameter: diameter / 40, within [3 mm, 20 mm] (a 25 cm
+// box gets 6 mm, about 3 500 points, 80 KiB in the model file).
+double DefaultSurfaceSpacingM(double diameter_m);
+
+// Deterministic: every triangle is sampled on a barycentric grid finer than spacing_m / 2, and each
+// voxel of side spacing_m keeps the sample nearest its center (with its triangle's normal, exact on
+// flat faces; no averaging across edges). Degenerate triangles are skipped.
+SurfaceSample SampleSurface(const Mesh& mesh, double spacing_m);
+
+}  // namespace posebench::recognizer

@@ -1,0 +1,253 @@
+#include "recognizer/verify/verification.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <Eigen/Cholesky>
+
+#include "core/error.h"
+#include "core/rgbd_frame.h"
+#include "core/util.h"
+
+namespace posebench::recognizer {
+namespace {
+
+constexpr int kCellPx = 4;  // competition cells
+
+// A surface point seen in a view.
+struct Visible {
+  int index;      // into the surface
+  int u, v;       // nearest pixel
+  float z;        // predicted depth
+};
+
+// Front-facing surface points inside the image that no nearer surface point hides. The coarse
+// z-buffer's cells are about 1.5 point spacings wide at the object's depth, so that the points of
+// one surface cover it; a point is hidden when it lies more than a margin behind its cell's
+// nearest point.
+void VisiblePoints(const SurfaceSample& surface, const DepthView& view, const Pose& cam_from_model,
+                   const VerificationOptions& options, std::vector<Visible>* out,
+                   std::vector<float>* zbuffer) {
+  out->clear();
+  const CameraIntrinsics& k = view.intrinsics;
+  const Eigen::Matrix3f r = cam_from_model.RotationMatrix().cast<float>();
+  const Eigen::Vector3f t = cam_from_model.translation().cast<float>();
+  const double z_center = cam_from_model.translation().z();
+  if (!(z_center > 0.05)) return;
+  const int n = int(surface.size());
+  const int stride = std::max(1, n / std::max(1, 2 * options.max_points_per_view));
+  const double spacing_px = surface.spacing_m * stride * std::max(k.fx, k.fy) / z_center;
+  const int cell = std::clamp(int(std::ceil(1.5 * spacing_px)), 1, 64);
+  const int gw = (k.width_px + cell - 1) / cell, gh = (k.height_px + cell - 1) / cell;
+  zbuffer->assign(std::size_t(gw) * std::size_t(gh), std::numeric_limits<float>::infinity());
+  std::vector<Visible> front;
+  front.reserve(std::size_t(n / stride + 1));
+  for (int i = 0; i < n; i += stride) {
+    const Eigen::Vector3f p = r * surface.points_in_model[std::size_t(i)] + t;
+    if (!(p.z() > 0.05f)) continue;
+    const Eigen::Vector3f normal = r * surface.normals_in_model[std::size_t(i)];
+    if (normal.dot(p) >= 0) continue;  // back face
+    const double x = k.fx * p.x() / p.z() + k.cx, y = k.fy * p.y() / p.z() + k.cy;
+    const int u = int(std::lround(x)), v = int(std::lround(y));
+    if (u < 0 || v < 0 || u >= k.width_px || v >= k.height_px) continue;
+    front.push_back({i, u, v, p.z()});
+    float& z = (*zbuffer)[std::size_t(v / cell) * std::size_t(gw) + std::size_t(u / cell)];
+    z = std::min(z, p.z());
+  }
+  const float margin = float(std::max(2.0 * surface.spacing_m * stride, 0.01));
+  for (const Visible& point : front)
+    if (point.z <=
+        (*zbuffer)[std::size_t(point.v / cell) * std::size_t(gw) + std::size_t(point.u / cell)] +
+            margin)
+      out->push_back(point);
+}
+
+float DepthAt(const cv::Mat& depth_m, int u, int v) { return depth_m.at<float>(v, u); }
+
+// The measured surface's normal at a pixel (camera frame, toward the camera), from the points two
+// pixels left, right, above and below; false at a depth step or a hole.
+bool MeasuredNormal(const DepthView& view, int u, int v, Eigen::Vector3d* normal) {
+  constexpr int kStep = 2;
+  const cv::Mat& depth = view.depth_m;
+  if (u < kStep || v < kStep || u + kStep >= depth.cols || v + kStep >= depth.rows) return false;
+  const float z0 = DepthAt(depth, u, v);
+  const float zl = DepthAt(depth, u - kStep, v), zr = DepthAt(depth, u + kStep, v);
+  const float zu = DepthAt(depth, u, v - kStep), zd = DepthAt(depth, u, v + kStep);
+  const float jump = 0.03f * std::max(1.0f, z0 * z0);  // a depth step, not a slanted surface
+  for (float z : {zl, zr, zu, zd})
+    if (!HasDepth(z) || std::abs(z - z0) > jump) return false;
+  const CameraIntrinsics& k = view.intrinsics;
+  const Eigen::Vector3d pl = k.Unproject({double(u - kStep), double(v)}, zl);
+  const Eigen::Vector3d pr = k.Unproject({double(u + kStep), double(v)}, zr);
+  const Eigen::Vector3d pu = k.Unproject({double(u), double(v - kStep)}, zu);
+  const Eigen::Vector3d pd = k.Unproject({double(u), double(v + kStep)}, zd);
+  Eigen::Vector3d n = (pr - pl).cross(pd - pu);
+  const double norm = n.norm();
+  if (!(norm > 0)) return false;
+  n /= norm;
+  if (n.dot(k.Unproject({double(u), double(v)}, z0)) > 0) n = -n;
+  *normal = n;
+  return true;
+}
+
+// One Gauss-Newton step of point-to-plane ICP over every view, with projective data association
+// (a model point is paired with the measured point at its pixel). The increment is a rotation
+// about the model's current centroid and a translation, both in the world frame. False when too
+// few pairs constrain it.
+bool IcpStep(const SurfaceSample& surface, std::span<const DepthView> views, double gate_m,
+             const VerificationOptions& options, Pose* world_from_model,
+             std::vector<Visible>* visible, std::vector<float>* zbuffer) {
+  const double cos_normal = std::cos(60.0 * kDegToRad);  // looser than the inlier test
+  Eigen::Vector3d centroid_in_model = Eigen::Vector3d::Zero();
+  for (const auto& p : surface.points_in_model) centroid_in_model += p.cast<double>();
+  centroid_in_model /= double(surface.size());
+  const Eigen::Vector3d center = *world_from_model * centroid_in_model;
+  Matrix6d h = Matrix6d::Zero();
+  Vector6d g = Vector6d::Zero();
+  int pairs = 0;
+  for (const DepthView& view : views) {
+    const Pose cam_from_model = view.cam_from_world * *world_from_model;
+    VisiblePoints(surface, view, cam_from_model, options, visible, zbuffer);
+    const Pose world_from_cam = view.cam_from_world.Inverse();
+    const Eigen::Matrix3d world_r_cam = world_from_cam.RotationMatrix();
+    for (const Visible& point : *visible) {
+      const float measured = DepthAt(view.depth_m, point.u, point.v);
+      if (!HasDepth(measured)) continue;
+      const Eigen::Vector3d p_cam = cam_from_model * surface.points_in_model[std::size_t(point.index)].cast<double>();
+      const Eigen::Vector3d q_cam = view.intrinsics.Unproject({double(point.u), double(point.v)}, measured);
+      if ((p_cam - q_cam).norm() > gate_m) continue;
+      Eigen::Vector3d n_cam;
+      if (!MeasuredNormal(view, point.u, point.v, &n_cam)) continue;
+      const Eigen::Vector3d model_n_cam =
+          cam_from_model.RotationMatrix() * surface.normals_in_model[std::size_t(point.index)].cast<double>();
+      if (n_cam.dot(model_n_cam) < cos_normal) continue;
+      const Eigen::Vector3d p = world_from_cam * p_cam, q = world_from_cam * q_cam;
+      const Eigen::Vector3d n = world_r_cam * n_cam;
+      const double residual = n.dot(p - q);
+      Vector6d j;
+      j.head<3>() = n;
+      j.tail<3>() = (p - center).cross(n);
+      // Huber weights at half the gate: a few wrong pairs do not pull the pose.
+      const double delta = 0.5 * std::max(gate_m, 1e-3);
+      const double w = std::abs(residual) <= delta ? 1.0 : delta / std::abs(residual);
+      h += w * j * j.transpose();
+      g += w * j * residual;
+      ++pairs;
+    }
+  }
+  if (pairs < 12) return false;
+  // A little damping: a single flat face leaves directions unconstrained.
+  h.diagonal().array() += 1e-6 * std::max(h.trace() / 6.0, 1e-12);
+  const Vector6d step = -h.ldlt().solve(g);
+  if (!step.allFinite()) return false;
+  Eigen::Vector3d translation = step.head<3>(), rotation = step.tail<3>();
+  // One step moves at most the gate and 10 degrees.
+  if (translation.norm() > gate_m) translation *= gate_m / translation.norm();
+  const double max_angle = 10.0 * kDegToRad;
+  if (rotation.norm() > max_angle) rotation *= max_angle / rotation.norm();
+  const Eigen::Quaterniond q = So3Exp(rotation);
+  *world_from_model = Pose(q, center + translation - q * center) * *world_from_model;
+  return translation.norm() > 1e-5 || rotation.norm() > 1e-4;
+}
+
+}  // namespace
+
+void VerificationOptions::Check() const {
+  if (!(depth_tolerance_m > 0 && depth_tolerance_m < 1))
+    throw InputError("verification: depth tolerance must be in (0, 1) m");
+  if (!(max_normal_angle_deg > 0 && max_normal_angle_deg <= 180))
+    throw InputError("verification: normal angle must be in (0, 180] deg");
+  if (icp_iterations < 0 || icp_iterations > 1000)
+    throw InputError("verification: ICP iterations must be in [0, 1000]");
+  if (!(icp_start_distance_m > 0 && icp_start_distance_m < 1))
+    throw InputError("verification: ICP start distance must be in (0, 1) m");
+  if (max_points_per_view < 1) throw InputError("verification: points per view must be >= 1");
+  if (min_predicted_points < 1) throw InputError("verification: min points must be >= 1");
+}
+
+double DepthToleranceM(const VerificationOptions& options, double z_m) {
+  return options.depth_tolerance_m * std::max(1.0, z_m * z_m);
+}
+
+Verification VerifyHypothesis(const SurfaceSample& surface, std::span<const DepthView> views,
+                              const Pose& world_from_model, const VerificationOptions& options) {
+  Verification result;
+  result.world_from_model = world_from_model;
+  if (surface.empty() || views.empty()) return result;
+  std::vector<Visible> visible;
+  std::vector<float> zbuffer;
+  const double z_ref = std::max(
+      1.0, (views.front().cam_from_world * world_from_model).translation().z());
+  const double final_gate = 2.0 * DepthToleranceM(options, z_ref);
+  for (int i = 0; i < options.icp_iterations; ++i) {
+    // The gate shrinks geometrically from the start distance to twice the tolerance.
+    const double fraction = options.icp_iterations > 1 ? double(i) / (options.icp_iterations - 1) : 1;
+    const double gate = std::max(final_gate, options.icp_start_distance_m *
+                                                 std::pow(final_gate / options.icp_start_distance_m,
+                                                          std::min(1.0, 1.5 * fraction)));
+    Pose refined = result.world_from_model;
+    const bool moved = IcpStep(surface, views, gate, options, &refined, &visible, &zbuffer);
+    result.world_from_model = refined;
+    ++result.icp_steps;
+    if (!moved && gate <= final_gate) break;
+  }
+
+  const double cos_normal = std::cos(options.max_normal_angle_deg * kDegToRad);
+  VerificationCounts& c = result.counts;
+  for (std::size_t f = 0; f < views.size(); ++f) {
+    const DepthView& view = views[f];
+    const Pose cam_from_model = view.cam_from_world * result.world_from_model;
+    const Eigen::Matrix3d cam_r_model = cam_from_model.RotationMatrix();
+    VisiblePoints(surface, view, cam_from_model, options, &visible, &zbuffer);
+    const int cells_x = (view.intrinsics.width_px + kCellPx - 1) / kCellPx;
+    for (const Visible& point : visible) {
+      const float measured = DepthAt(view.depth_m, point.u, point.v);
+      if (!HasDepth(measured)) continue;
+      ++c.predicted;
+      const double error = double(measured) - double(point.z);
+      const double tolerance = DepthToleranceM(options, point.z);
+      if (error > tolerance) {
+        ++c.violations;
+      } else if (error < -tolerance) {
+        ++c.occluded;
+      } else {
+        Eigen::Vector3d n_cam;
+        const bool agrees =
+            !MeasuredNormal(view, point.u, point.v, &n_cam) ||
+            n_cam.dot(cam_r_model * surface.normals_in_model[std::size_t(point.index)].cast<double>()) >=
+                cos_normal;
+        if (!agrees) {
+          ++c.normal_mismatches;
+          continue;
+        }
+        ++c.inliers;
+        result.inlier_cells.push_back((std::uint64_t(f) << 40) |
+                                      std::uint64_t((point.v / kCellPx) * cells_x + point.u / kCellPx));
+      }
+    }
+  }
+  std::sort(result.inlier_cells.begin(), result.inlier_cells.end());
+  result.inlier_cells.erase(std::unique(result.inlier_cells.begin(), result.inlier_cells.end()),
+                            result.inlier_cells.end());
+  if (c.predicted >= options.min_predicted_points) {
+    result.score = double(c.inliers) / c.predicted;
+    result.violation_share = double(c.violations) / c.predicted;
+    result.occluded_share = double(c.occluded) / c.predicted;
+  }
+  return result;
+}
+
+double OwnedShare(const std::vector<std::uint64_t>& cells, const std::vector<std::uint64_t>& owned) {
+  if (cells.empty()) return 0;
+  std::size_t shared = 0;
+  auto o = owned.begin();
+  for (std::uint64_t cell : cells) {
+    o = std::lower_bound(o, owned.end(), cell);
+    if (o == owned.end()) break;
+    if (*o == cell) ++shared;
+  }
+  return double(shared) / double(cells.size());
+}
+
+}  // namespace posebench::recognizer

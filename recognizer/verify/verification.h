@@ -1,0 +1,75 @@
+#pragma once
+// Hypothesis verification and refinement (issue 20): a pose hypothesis of an object is checked
+// against the measured depth of every frame of the scene, after a point-to-plane ICP refinement.
+// See recognizer/README.md, "Verification".
+//
+// Per frame, the model's surface points (SurfaceSample) are moved to the camera, back faces
+// dropped, self-occlusion removed with a coarse z-buffer, and each remaining point with a
+// measured depth at its pixel is one of
+//  - an inlier: |measured - predicted| within the tolerance and the normals agree;
+//  - a violation: the measured surface lies behind the predicted one (free space where the object
+//    would be);
+//  - occluded: the measured surface lies in front (something hides it);
+//  - a normal mismatch: the depth agrees, the surface orientation does not.
+// The score is the inliers' share of all those points, summed over frames: the share of the
+// predicted visible surface that the measurements confirm.
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "core/camera.h"
+#include "core/pose.h"
+#include "recognizer/verify/surface.h"
+
+namespace posebench::recognizer {
+
+// One measured depth image of the scene and where its camera was.
+struct DepthView {
+  cv::Mat depth_m;  // CV_32F, kNoDepth = no return
+  CameraIntrinsics intrinsics;
+  Pose cam_from_world;
+};
+
+struct VerificationOptions {
+  // Depth agreement: |measured - predicted| <= this at up to 1 m, growing with z^2 beyond (the
+  // depth quantization of a structured-light or stereo sensor grows so).
+  double depth_tolerance_m = 0.01;
+  double max_normal_angle_deg = 45;  // inliers: measured and model normal within this angle
+  int icp_iterations = 12;           // point-to-plane steps (0 = no refinement)
+  double icp_start_distance_m = 0.03;  // correspondence gate of the first step, shrinking to
+                                       // the depth tolerance
+  int max_points_per_view = 1500;      // the surface is thinned by a stride to at most ~this
+  int min_predicted_points = 30;       // fewer predicted visible points: score 0 (not seen)
+  void Check() const;
+};
+
+struct VerificationCounts {
+  int predicted = 0;  // visible points with a measured depth
+  int inliers = 0, violations = 0, occluded = 0, normal_mismatches = 0;
+};
+
+struct Verification {
+  Pose world_from_model;  // refined (the hypothesis when icp_iterations = 0)
+  double score = 0;       // inliers / predicted; 0 below min_predicted_points
+  double violation_share = 0, occluded_share = 0;
+  VerificationCounts counts;
+  int icp_steps = 0;
+  // The image cells (4 x 4 px, tagged with the frame) of the inliers, sorted and unique: what
+  // this hypothesis explains, for the competition between overlapping detections.
+  std::vector<std::uint64_t> inlier_cells;
+};
+
+// The depth tolerance at depth z_m.
+double DepthToleranceM(const VerificationOptions& options, double z_m);
+
+// Refines the hypothesis by ICP, then scores it. Deterministic; no state.
+Verification VerifyHypothesis(const SurfaceSample& surface, std::span<const DepthView> views,
+                              const Pose& world_from_model, const VerificationOptions& options);
+
+// The share of `cells` already in `owned` (both sorted).
+double OwnedShare(const std::vector<std::uint64_t>& cells, const std::vector<std::uint64_t>& owned);
+
+}  // namespace posebench::recognizer

@@ -1,0 +1,207 @@
+// Verification and ICP refinement on depth images ray-cast analytically from a box on a table
+// (no sim/: recognizer tests may not use the renderer).
+#include "recognizer/verify/verification.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <optional>
+
+#include "core/rgbd_frame.h"
+#include "core/util.h"
+
+namespace posebench::recognizer {
+namespace {
+
+// An axis-aligned box mesh centred at the origin (outward, counter-clockwise triangles).
+Mesh BoxMesh(const Eigen::Vector3f& size_m) {
+  Mesh mesh;
+  const Eigen::Vector3f h = 0.5f * size_m;
+  for (int i = 0; i < 8; ++i)
+    mesh.positions_m.emplace_back((i & 1) ? h.x() : -h.x(), (i & 2) ? h.y() : -h.y(),
+                                  (i & 4) ? h.z() : -h.z());
+  const int faces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                           {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  for (const auto& f : faces) {
+    mesh.triangles.push_back({std::uint32_t(f[0]), std::uint32_t(f[1]), std::uint32_t(f[2])});
+    mesh.triangles.push_back({std::uint32_t(f[0]), std::uint32_t(f[2]), std::uint32_t(f[3])});
+  }
+  mesh.normals.assign(8, Eigen::Vector3f::UnitZ());
+  mesh.triangle_materials.assign(mesh.triangles.size(), 0);
+  mesh.materials.resize(1);
+  return mesh;
+}
+
+// Ray-box distance along a ray in the box frame (slabs), or nothing.
+std::optional<double> HitBox(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
+                             const Eigen::Vector3d& half) {
+  double t0 = 0, t1 = 1e9;
+  for (int a = 0; a < 3; ++a) {
+    if (std::abs(dir(a)) < 1e-12) {
+      if (std::abs(origin(a)) > half(a)) return std::nullopt;
+      continue;
+    }
+    double ta = (-half(a) - origin(a)) / dir(a), tb = (half(a) - origin(a)) / dir(a);
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+    if (t0 > t1) return std::nullopt;
+  }
+  return t0;
+}
+
+struct World {
+  Eigen::Vector3d box_size{0.16, 0.08, 0.2};
+  Pose world_from_box;  // the object (model frame = box frame)
+  // Optional occluder: a thin wall box.
+  std::optional<std::pair<Pose, Eigen::Vector3d>> occluder;
+};
+
+// Depth of the table (z = 0 plane), the box and the occluder seen from a camera.
+DepthView Render(const World& world, const Pose& world_from_cam) {
+  DepthView view;
+  view.intrinsics = CameraIntrinsics();
+  view.cam_from_world = world_from_cam.Inverse();
+  const CameraIntrinsics& k = view.intrinsics;
+  view.depth_m = cv::Mat(k.height_px, k.width_px, CV_32F, cv::Scalar(kNoDepth));
+  const Eigen::Vector3d origin = world_from_cam.translation();
+  for (int v = 0; v < k.height_px; ++v) {
+    for (int u = 0; u < k.width_px; ++u) {
+      const Eigen::Vector3d ray_cam = k.Unproject({double(u), double(v)}, 1.0);  // z = 1
+      const Eigen::Vector3d dir = world_from_cam.RotationMatrix() * ray_cam;
+      double best = 1e9;
+      if (dir.z() < 0) best = -origin.z() / dir.z();  // the table
+      auto try_box = [&](const Pose& world_from_b, const Eigen::Vector3d& size) {
+        const Pose b_from_world = world_from_b.Inverse();
+        const auto t = HitBox(b_from_world * origin, b_from_world.RotationMatrix() * dir,
+                              0.5 * size);
+        if (t && *t > 0) best = std::min(best, *t);
+      };
+      try_box(world.world_from_box, world.box_size);
+      if (world.occluder) try_box(world.occluder->first, world.occluder->second);
+      if (best < 5) view.depth_m.at<float>(v, u) = float(best);  // z along the axis: ray z = 1
+    }
+  }
+  return view;
+}
+
+// A camera at `distance_m` looking at the target from azimuth/elevation (degrees).
+Pose LookAt(const Eigen::Vector3d& target, double azimuth_deg, double elevation_deg,
+            double distance_m) {
+  const double a = azimuth_deg * kDegToRad, e = elevation_deg * kDegToRad;
+  const Eigen::Vector3d eye =
+      target + distance_m * Eigen::Vector3d(std::cos(e) * std::cos(a), std::cos(e) * std::sin(a),
+                                            std::sin(e));
+  const Eigen::Vector3d z = (target - eye).normalized();
+  const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
+  const Eigen::Vector3d y = z.cross(x);
+  Eigen::Matrix3d r;
+  r << x, y, z;
+  return Pose(r, eye);
+}
+
+class VerificationTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    world_.world_from_box =
+        Pose(So3Exp(Eigen::Vector3d(0, 0, 0.4)), Eigen::Vector3d(0.02, -0.01, 0.1));
+    surface_ = SampleSurface(BoxMesh(world_.box_size.cast<float>()), 0.005);
+    for (double azimuth : {0.0, 120.0, 240.0})
+      views_.push_back(Render(world_, LookAt({0, 0, 0.1}, azimuth, 40, 1.0)));
+  }
+  World world_;
+  SurfaceSample surface_;
+  std::vector<DepthView> views_;
+  VerificationOptions options_;
+};
+
+TEST_F(VerificationTest, SurfaceSampleCoversTheBoxAtTheSpacing) {
+  // 2 (16x8 + 16x20 + 8x20) cm^2 at 5 mm: about 2 * (512 + 1280 + 640) = 4864 voxels' worth.
+  EXPECT_GT(surface_.size(), 3500u);
+  EXPECT_LT(surface_.size(), 7000u);
+  for (std::size_t i = 0; i < surface_.size(); ++i) {
+    const Eigen::Vector3f& p = surface_.points_in_model[i];
+    const Eigen::Vector3f& n = surface_.normals_in_model[i];
+    EXPECT_NEAR(n.norm(), 1.0f, 1e-5f);
+    // Outward: the normal points away from the center, and the point is on the face it names.
+    EXPECT_GT(n.dot(p), 0.0f);
+  }
+  const SurfaceSample again = SampleSurface(BoxMesh(world_.box_size.cast<float>()), 0.005);
+  ASSERT_EQ(again.size(), surface_.size());
+  for (std::size_t i = 0; i < surface_.size(); ++i)
+    EXPECT_EQ(again.points_in_model[i], surface_.points_in_model[i]);
+}
+
+TEST_F(VerificationTest, TrueHypothesisScoresHighAndStays) {
+  const Verification v = VerifyHypothesis(surface_, views_, world_.world_from_box, options_);
+  EXPECT_GT(v.score, 0.9);
+  EXPECT_LT(v.violation_share, 0.03);
+  EXPECT_GT(v.counts.predicted, 1000);
+  EXPECT_LT(v.world_from_model.TranslationDistanceTo(world_.world_from_box), 5e-4);
+  EXPECT_LT(v.world_from_model.RotationAngleTo(world_.world_from_box), 0.3 * kDegToRad);
+}
+
+TEST_F(VerificationTest, IcpPullsAPerturbedHypothesisIn) {
+  const Pose perturbed = Pose(So3Exp(Eigen::Vector3d(0.05, -0.08, 0.1)),
+                              Eigen::Vector3d(0.012, -0.009, 0.006)) *
+                         world_.world_from_box;
+  VerificationOptions no_icp = options_;
+  no_icp.icp_iterations = 0;
+  const Verification before = VerifyHypothesis(surface_, views_, perturbed, no_icp);
+  const Verification after = VerifyHypothesis(surface_, views_, perturbed, options_);
+  EXPECT_LT(before.score, 0.6);
+  EXPECT_GT(after.score, 0.9);
+  EXPECT_LT(after.world_from_model.TranslationDistanceTo(world_.world_from_box), 1e-3);
+  EXPECT_LT(after.world_from_model.RotationAngleTo(world_.world_from_box), 0.5 * kDegToRad);
+}
+
+TEST_F(VerificationTest, FloatingHypothesisViolatesFreeSpace) {
+  // 15 cm above the box, in the air: the cameras see the table through it.
+  const Pose floating =
+      Pose(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.25, 0.2, 0.12)) * world_.world_from_box;
+  const Verification v = VerifyHypothesis(surface_, views_, floating, options_);
+  EXPECT_LT(v.score, 0.1);
+  EXPECT_GT(v.violation_share, 0.5);
+}
+
+TEST_F(VerificationTest, BuriedHypothesisIsOccludedNotConfirmed) {
+  const Pose buried =
+      Pose(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, 0, -0.3)) * world_.world_from_box;
+  const Verification v = VerifyHypothesis(surface_, views_, buried, options_);
+  EXPECT_LT(v.score, 0.05);
+  EXPECT_GT(v.occluded_share, 0.8);
+}
+
+TEST_F(VerificationTest, HalfHiddenBoxScoresAboutItsVisibleShare) {
+  World hidden = world_;
+  // A wall half way between the first camera and the box, hiding its left half (x < 0 at 1 m).
+  const Pose cam = LookAt({0, 0, 0.1}, 0, 40, 1.0);
+  const Eigen::Vector3d wall_center = cam * Eigen::Vector3d(-0.05, 0, 0.5);
+  hidden.occluder = {Pose(cam.rotation(), wall_center), Eigen::Vector3d(0.1, 0.5, 0.01)};
+  const std::vector<DepthView> one{Render(hidden, cam)};
+  const std::vector<DepthView> clear{Render(world_, cam)};
+  const Verification seen = VerifyHypothesis(surface_, clear, world_.world_from_box, options_);
+  const Verification half = VerifyHypothesis(surface_, one, world_.world_from_box, options_);
+  EXPECT_GT(seen.score, 0.9);
+  EXPECT_GT(half.occluded_share, 0.2);
+  EXPECT_LT(half.score, seen.score - 0.2);
+  EXPECT_LT(half.violation_share, 0.03);
+  // Still where it was: the visible half holds the pose.
+  EXPECT_LT(half.world_from_model.TranslationDistanceTo(world_.world_from_box), 1e-3);
+}
+
+TEST_F(VerificationTest, OwnedShareCountsSharedCells) {
+  EXPECT_DOUBLE_EQ(OwnedShare({1, 2, 3, 4}, {2, 4, 9}), 0.5);
+  EXPECT_DOUBLE_EQ(OwnedShare({}, {2}), 0.0);
+  EXPECT_DOUBLE_EQ(OwnedShare({5}, {}), 0.0);
+  const Verification v = VerifyHypothesis(surface_, views_, world_.world_from_box, options_);
+  EXPECT_DOUBLE_EQ(OwnedShare(v.inlier_cells, v.inlier_cells), 1.0);
+}
+
+TEST_F(VerificationTest, NoViewsOrNoSurfaceScoreZero) {
+  EXPECT_EQ(VerifyHypothesis(surface_, {}, world_.world_from_box, options_).score, 0);
+  EXPECT_EQ(VerifyHypothesis(SurfaceSample(), views_, world_.world_from_box, options_).score, 0);
+}
+
+}  // namespace
+}  // namespace posebench::recognizer
