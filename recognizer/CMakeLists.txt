@@ -6,6 +6,7 @@ add_subdirectory(model_files)
 add_subdirectory(features)
 add_subdirectory(vocabulary)
 add_subdirectory(mog)
+add_subdirectory(verify)
 
 posebench_add_library(recognizer
   SOURCES
@@ -15,6 +16,7 @@ posebench_add_library(recognizer
     posebench_recognizer_vocabulary
     posebench_recognizer_mog
     posebench_recognizer_model_files
+    posebench_recognizer_verify
 )
 
 posebench_add_test(recognizer/recognizer_test SOURCES recognizer_test.cc LIBS posebench::recognizer)

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <iterator>
 #include <numbers>
 #include <numeric>
 
@@ -57,6 +58,12 @@ void RecognizerOptions::Check() const {
   if (max_detections_per_object < 1) throw InputError("max_detections_per_object: must be >= 1");
   if (!(min_score > 0)) throw InputError("--min-score: must be > 0");
   if (!(min_model_votes >= 0)) throw InputError("--min-votes: must be >= 0");
+  verification.Check();
+  if (verify_modes < 1 || verify_modes > 1000)
+    throw InputError("--verify-modes: must be in [1, 1000], got " + std::to_string(verify_modes));
+  if (!(verify_min_mode_score >= 0)) throw InputError("--min-mode-score: must be >= 0");
+  if (!(min_fit > 0 && min_fit <= 1))
+    throw InputError("--min-fit: must be in (0, 1], got " + std::to_string(min_fit));
   if (threads < 0) throw InputError("--threads: must be >= 0");
 }
 
@@ -254,9 +261,17 @@ Pose Recognizer::WorldFromModel(const ObjectModel& model, const Mode& mode) {
   return mode.pose * model.model_from_reference.Inverse();
 }
 
+bool Recognizer::Verifies() const {
+  return options_.verify && !models_.empty() &&
+         std::all_of(models_.begin(), models_.end(),
+                     [](const ObjectModel& m) { return !m.surface.empty(); });
+}
+
 std::vector<Detection> Recognizer::Recognize(const SceneModel& scene,
+                                             std::span<const DepthView> views,
                                              RecognitionStats* stats) const {
   const auto start = std::chrono::steady_clock::now();
+  const bool verify = Verifies() && !views.empty();
   const std::vector<int> candidates = Candidates(scene);
   std::vector<std::vector<Detection>> per_candidate(candidates.size());
   std::vector<CorrelationCost> costs(candidates.size());
@@ -280,26 +295,92 @@ std::vector<Detection> Recognizer::Recognize(const SceneModel& scene,
     std::vector<Detection>& out = per_candidate[std::size_t(c)];
     for (const Mode& mode : modes) {  // best first
       const double score = mode.density / model.alpha;
-      if (score < options_.min_score) break;
       const Pose world_from_model = WorldFromModel(model, mode);
+      if (verify) {
+        // Every mode up to the budget is a hypothesis; ICP may bring near ones together, and the
+        // selection below removes the duplicates.
+        if (score < options_.verify_min_mode_score) break;
+        Detection d{model.obj_id, world_from_model, score, mode.density, score, false, {}};
+        out.push_back(std::move(d));
+        if (int(out.size()) >= options_.verify_modes) break;
+        continue;
+      }
+      if (score < options_.min_score) break;
       const bool same_as_better = std::any_of(out.begin(), out.end(), [&](const Detection& d) {
         return d.world_from_model.TranslationDistanceTo(world_from_model) <
                options_.same_instance_fraction * model.extent_m;
       });
       if (same_as_better) continue;
-      out.push_back({model.obj_id, world_from_model, score, mode.density});
+      out.push_back({model.obj_id, world_from_model, score, mode.density, score, false, {}});
       if (int(out.size()) >= options_.max_detections_per_object) break;
     }
   });
   std::vector<Detection> detections;
-  for (const auto& list : per_candidate)
-    detections.insert(detections.end(), list.begin(), list.end());
+  std::vector<int> model_of;  // index into models_ per detection
+  for (std::size_t c = 0; c < per_candidate.size(); ++c)
+    for (Detection& d : per_candidate[c]) {
+      detections.push_back(std::move(d));
+      model_of.push_back(candidates[c]);
+    }
+  double verification_s = 0;
+  if (verify) {
+    std::vector<double> seconds(detections.size(), 0);
+    ParallelFor(int(detections.size()), options_.threads, [&](int i) {
+      const auto verify_start = std::chrono::steady_clock::now();
+      Detection& d = detections[std::size_t(i)];
+      d.verification = VerifyHypothesis(models_[std::size_t(model_of[std::size_t(i)])].surface,
+                                        views, d.world_from_model, options_.verification);
+      d.world_from_model = d.verification.world_from_model;
+      d.score = d.verification.score;
+      d.verified = true;
+      seconds[std::size_t(i)] =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - verify_start).count();
+    });
+    for (double s : seconds) verification_s += s;
+    // Best fit first (ties: the candidate and mode order above, so the result is deterministic).
+    std::vector<std::size_t> ranked(detections.size());
+    std::iota(ranked.begin(), ranked.end(), 0);
+    std::stable_sort(ranked.begin(), ranked.end(), [&](std::size_t a, std::size_t b) {
+      return detections[a].score > detections[b].score;
+    });
+    std::vector<Detection> kept;
+    std::vector<int> kept_model;
+    std::vector<std::uint64_t> owned;  // image cells explained by the kept detections
+    for (std::size_t i : ranked) {
+      Detection& d = detections[i];
+      if (d.score < options_.min_fit) break;
+      const ObjectModel& model = models_[std::size_t(model_of[i])];
+      int same_object = 0;
+      bool duplicate = false;
+      for (std::size_t k = 0; k < kept.size(); ++k) {
+        if (kept_model[k] != model_of[i]) continue;
+        ++same_object;
+        if (kept[k].world_from_model.TranslationDistanceTo(d.world_from_model) <
+            options_.same_instance_fraction * model.extent_m)
+          duplicate = true;
+      }
+      if (duplicate || same_object >= options_.max_detections_per_object) continue;
+      // Pixels a better detection already explains are not evidence for this one.
+      d.score *= 1.0 - OwnedShare(d.verification.inlier_cells, owned);
+      if (d.score < options_.min_fit) continue;
+      std::vector<std::uint64_t> merged;
+      merged.reserve(owned.size() + d.verification.inlier_cells.size());
+      std::set_union(owned.begin(), owned.end(), d.verification.inlier_cells.begin(),
+                     d.verification.inlier_cells.end(), std::back_inserter(merged));
+      owned = std::move(merged);
+      kept.push_back(std::move(d));
+      kept_model.push_back(model_of[i]);
+    }
+    detections = std::move(kept);
+  }
   std::stable_sort(detections.begin(), detections.end(),
                    [](const Detection& a, const Detection& b) { return a.score > b.score; });
   if (stats) {
     stats->candidates = int(candidates.size());
     stats->cost = CorrelationCost();
     for (const CorrelationCost& cost : costs) stats->cost.Add(cost);
+    stats->verified = verify ? int(model_of.size()) : 0;
+    stats->verification_s = verification_s;
     stats->seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }
@@ -476,6 +557,12 @@ std::string EncodeModel(const ObjectModel& model) {
   out.U64(model.vocabulary_checksum);
   out.F64(model.max_word_ratio);
   out.F64(model.sift_contrast_threshold);
+  out.F64(model.surface.spacing_m);
+  out.U32(std::uint32_t(model.surface.size()));
+  for (std::size_t i = 0; i < model.surface.size(); ++i) {
+    out.F32s(std::span<const float>(model.surface.points_in_model[i].data(), 3));
+    out.F32s(std::span<const float>(model.surface.normals_in_model[i].data(), 3));
+  }
   out.U32(std::uint32_t(model.words.size()));
   for (const PoseMixture& mixture : model.words) {
     out.U32(std::uint32_t(mixture.components().size()));
@@ -515,6 +602,21 @@ ObjectModel LoadObjectModel(const std::filesystem::path& path) {
   model.vocabulary_checksum = in.U64();
   model.max_word_ratio = in.F64();
   model.sift_contrast_threshold = in.F64();
+  model.surface.spacing_m = in.F64();
+  const std::uint32_t surface_points = in.U32();
+  if (surface_points > in.remaining() / 24)
+    throw InputError(path, "corrupt: truncated surface sample");
+  if (surface_points > 0 && !(model.surface.spacing_m > 0 && model.surface.spacing_m < 1))
+    throw InputError(path, "corrupt: implausible surface spacing");
+  for (std::uint32_t i = 0; i < surface_points; ++i) {
+    Eigen::Vector3f p, n;
+    in.F32s(std::span<float>(p.data(), 3));
+    in.F32s(std::span<float>(n.data(), 3));
+    if (!p.allFinite() || !(p.norm() <= kMaxPlausibleDistanceM) || !(std::abs(n.norm() - 1) < 1e-3))
+      throw InputError(path, "corrupt: a surface point is not valid (position or normal)");
+    model.surface.points_in_model.push_back(p);
+    model.surface.normals_in_model.push_back(n);
+  }
   const std::uint32_t words = in.U32();
   if (words == 0 || words > 1000000) throw InputError(path, "corrupt: implausible number of words");
   model.words.assign(words, PoseMixture(model.kind));

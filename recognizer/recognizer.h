@@ -19,6 +19,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -28,12 +29,15 @@
 #include "recognizer/mog/correlation.h"
 #include "recognizer/mog/mixture.h"
 #include "recognizer/mog/modes.h"
+#include "recognizer/verify/surface.h"
+#include "recognizer/verify/verification.h"
 #include "recognizer/vocabulary/vocabulary.h"
 
 namespace posebench::recognizer {
 
 // The version of the object model file; a file of another version is refused.
-inline constexpr std::uint32_t kObjectModelFormatVersion = 1;
+// 2: the surface sample for verification.
+inline constexpr std::uint32_t kObjectModelFormatVersion = 2;
 
 struct RecognizerOptions {
   MixtureKind kind = MixtureKind::kMopg;  // mog6d (seed 000) or mopg (seed 001)
@@ -53,6 +57,17 @@ struct RecognizerOptions {
   // keypoint seen in a single training view is seldom seen again, and it costs correlation time
   // and model size. 1 keeps everything.
   double min_model_votes = 1;
+  // Verification (recognizer/verify, README "Verification"): when the scene's depth views are
+  // given and every model has a surface sample, the best `verify_modes` modes of each candidate
+  // scoring at least `verify_min_mode_score` (density / alpha) are refined by ICP and scored
+  // against the depth; detections are those whose fit (the confirmed share of the predicted
+  // visible surface), less the share of their inliers a better detection already explains,
+  // reaches `min_fit`. min_score is then not used.
+  bool verify = true;
+  VerificationOptions verification;
+  int verify_modes = 8;
+  double verify_min_mode_score = 0.1;
+  double min_fit = 0.5;
   int threads = 0;  // 0 = one per core; never changes the output
   void Check() const;
 };
@@ -79,6 +94,7 @@ struct ObjectModel {
   Pose model_from_reference;       // a translation to the centroid of the observed points
   double extent_m = 0;             // largest side of the observed points' bounding box
   std::vector<PoseMixture> words;  // one per vocabulary word
+  SurfaceSample surface;           // the mesh's surface in the model frame (verification)
   int training_frames = 0;         // frames integrated
   int training_votes = 0;          // keypoints integrated
   // Detection threshold on the score (seed 000 sec. 2.3): alpha = kappa * complexity, kappa
@@ -144,8 +160,13 @@ class SceneModel {
 struct Detection {
   int obj_id = 0;
   Pose world_from_model;
-  double score = 0;    // density at the mode / alpha (>= RecognizerOptions::min_score)
-  double density = 0;  // normalised f_CC at the mode (see Recognizer::Correlate)
+  // Verified: the fit (Verification::score, less the share explained by better detections).
+  // Otherwise density / alpha (>= RecognizerOptions::min_score).
+  double score = 0;
+  double density = 0;     // normalised f_CC at the mode (see Recognizer::Correlate)
+  double mode_score = 0;  // density / alpha
+  bool verified = false;
+  Verification verification;  // when verified (its pose is world_from_model)
 };
 
 // What correlating one model with a scene cost. Seconds are per calling thread (the work of one
@@ -170,6 +191,8 @@ struct CorrelationCost {
 struct RecognitionStats {
   int candidates = 0;    // models with a non-empty mixture in a recently seen word
   CorrelationCost cost;  // summed over candidates (CPU seconds when candidates run in parallel)
+  int verified = 0;          // hypotheses refined and scored
+  double verification_s = 0;  // CPU seconds of it
   double seconds = 0;    // wall time of the whole recognition
 };
 
@@ -189,8 +212,16 @@ class Recognizer {
                               CorrelationCost* cost = nullptr) const;
   // Detections of every candidate whose score passes its threshold, best first; several per
   // object when several modes pass (several instances).
-  std::vector<Detection> Recognize(const SceneModel& scene,
+  // With `views` (the scene's depth images and camera poses, world as in the scene model) and
+  // options().verify, the detections are verified and refined (see RecognizerOptions::verify).
+  std::vector<Detection> Recognize(const SceneModel& scene, std::span<const DepthView> views,
                                    RecognitionStats* stats = nullptr) const;
+  std::vector<Detection> Recognize(const SceneModel& scene,
+                                   RecognitionStats* stats = nullptr) const {
+    return Recognize(scene, {}, stats);
+  }
+  // Whether Recognize verifies when given views: verify is on and every model has a surface.
+  bool Verifies() const;
   // world_from_model of a mode of Correlate (modes are world_from_reference).
   static Pose WorldFromModel(const ObjectModel& model, const Mode& mode);
 

@@ -98,7 +98,19 @@ void AddRecognizeCommand(CLI::App& app, Run& run) {
                             "hypotheses kept per model after the correlation (default 10000)");
   recognize_cmd->add_option(
       "--min-score", recognize->min_score,
-      "report modes scoring at least this times the calibrated threshold (default 1)");
+      "with --no-verify: report modes scoring at least this times the calibrated threshold "
+      "(default 1)");
+  recognize_cmd->add_flag("!--no-verify", recognize->verify,
+                          "no verification against the depth: the seed papers' rule "
+                          "(modes thresholded by --min-score)");
+  recognize_cmd->add_option("--min-fit", recognize->min_fit,
+                            "verified detections: the share of the predicted visible surface the "
+                            "depth must confirm (default 0.5)");
+  recognize_cmd->add_option("--verify-modes", recognize->verify_modes,
+                            "modes of each object refined and verified (default 8)");
+  recognize_cmd->add_option("--min-mode-score", recognize->min_mode_score,
+                            "modes verified score at least this times the calibrated threshold "
+                            "(default 0.1)");
   recognize_cmd
       ->add_option("--objects", recognize->obj_ids, "obj_ids of the models to use (default all)")
       ->delimiter(',');

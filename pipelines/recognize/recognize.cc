@@ -31,6 +31,8 @@ void RecognizeOptions::Check() const {
     throw InputError("--recognize-every: must be 0 (once per scene) or more");
   if (threads < 0) throw InputError("--threads: must be >= 0");
   if (max_hypotheses < 0) throw InputError("--max-hypotheses: must be >= 0 (0 = default)");
+  if (!(min_fit >= 0 && min_fit <= 1)) throw InputError("--min-fit: must be in (0, 1]");
+  if (verify_modes < 0) throw InputError("--verify-modes: must be >= 1");
 }
 
 RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log) {
@@ -53,6 +55,11 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
   recognizer_options.threads = options.threads;
   recognizer_options = recognizer::ApplyModelSettings(set.models, recognizer_options);
   recognizer_options.min_score = options.min_score;
+  recognizer_options.verify = options.verify;
+  if (options.min_fit > 0) recognizer_options.min_fit = options.min_fit;
+  if (options.verify_modes > 0) recognizer_options.verify_modes = options.verify_modes;
+  if (options.min_mode_score >= 0) recognizer_options.verify_min_mode_score = options.min_mode_score;
+  recognizer_options.Check();
   if (options.max_hypotheses > 0)
     recognizer_options.correlation.max_hypotheses = options.max_hypotheses;
   const recognizer::Recognizer recognizer(std::move(set.models), recognizer_options);
@@ -91,6 +98,7 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
     std::vector<recognizer::Detection> latest;
     const bool final_only = options.recognize_every == 0 && !options.single_frame;
     std::vector<Pose> cams_from_world;  // final_only: every image gets the final detections
+    std::vector<recognizer::DepthView> views;  // the scene's depth so far, for verification
     double scene_seconds = 0;
     for (std::size_t i = 0; i < image_ids.size(); ++i) {
       const int im_id = image_ids[i];
@@ -100,6 +108,7 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
       Pose cam_from_world;
       if (options.single_frame) {
         scene_model.emplace(recognizer_options.kind, words, recognizer_options);
+        views.clear();  // world = this camera
       } else {
         cam_from_world = CamFromWorldOrThrow(reader, options.split, scene_id, im_id, frame,
                                              ", or use --single-frame");
@@ -111,12 +120,14 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
       stages.features_s = SecondsSince(image_start);
       const auto integration_start = std::chrono::steady_clock::now();
       scene_model->AddFrame(frame_words, cam_from_world.Inverse());
+      if (recognizer.Verifies())
+        views.push_back({rgbd.depth_m, rgbd.intrinsics, cam_from_world});
       stages.integration_s = SecondsSince(integration_start);
       const bool due = options.single_frame || i + 1 == image_ids.size() ||
                        (!final_only && (i + 1) % std::size_t(options.recognize_every) == 0);
       if (due) {
         recognizer::RecognitionStats stats;
-        latest = recognizer.Recognize(*scene_model, &stats);
+        latest = recognizer.Recognize(*scene_model, views, &stats);
         scene_model->ResetRecentWords();
         recognition_seconds += stats.seconds;
         ++recognitions;

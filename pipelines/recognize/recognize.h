@@ -21,7 +21,13 @@ struct RecognizeOptions {
   bool single_frame = false;   // every frame its own scene (no camera poses needed)
   std::vector<int> scene_ids;  // empty = all scenes of the split
   std::vector<int> obj_ids;    // models to use (empty = every model of the folder)
-  double min_score = 1.0;      // report modes with density / alpha >= this (1 = alpha)
+  double min_score = 1.0;      // without verification: report modes with density / alpha >= this
+  // Verification against the scene's depth (recognizer/README.md "Verification"); off gives the
+  // seed papers' rule (modes thresholded by min_score).
+  bool verify = true;
+  double min_fit = 0;          // verified detections' fit threshold, 0 = the recognizer's default
+  int verify_modes = 0;        // modes verified per object, 0 = the recognizer's default
+  double min_mode_score = -1;  // modes verified need density / alpha >= this, < 0 = default
   int max_hypotheses = 0;      // kept after the correlation of each model, 0 = default
   int threads = 0;
   bool quiet = false;

@@ -212,6 +212,13 @@ TrainSummary RunTrain(const TrainOptions& options, std::ostream* log) {
       progress.Update(done);
     }
     models.push_back(builder.Finish());
+    // The verification's surface, from the dataset's model (BOP: models/ holds every object).
+    const Mesh mesh = reader.ReadModel(obj_id);
+    models.back().surface =
+        recognizer::SampleSurface(mesh, recognizer::DefaultSurfaceSpacingM(mesh.DiameterM()));
+    // The extent from the mesh: the observed points' box also holds the mixed depth pixels of
+    // the mask's border, which lie far behind the object (a 0.1 m can measured 0.6 m).
+    models.back().extent_m = double(mesh.BoundingBox().sizes().maxCoeff());
   }
   progress.Finish();
   summary.seconds = SecondsSince(start);
