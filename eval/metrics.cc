@@ -468,7 +468,8 @@ Json MetricsJson(const Evaluation& state, const EvaluateSummary& s, const Histog
         {"mean_integration_s_per_image", s.stages.mean_integration_s},
         {"mean_recognition_s_per_call", s.stages.mean_recognition_s},
         {"mean_correlation_cpu_s_per_call", s.stages.mean_correlation_cpu_s},
-        {"mean_modes_cpu_s_per_call", s.stages.mean_modes_cpu_s}};
+        {"mean_modes_cpu_s_per_call", s.stages.mean_modes_cpu_s},
+        {"mean_verification_cpu_s_per_call", s.stages.mean_verification_cpu_s}};
   metrics["per_object"] = PerObjectJson(state);
   return metrics;
 }

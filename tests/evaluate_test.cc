@@ -331,6 +331,7 @@ TEST_F(EvaluateTest, StageTimingBesideTheResultsIsReported) {
   stages.back().recognition_s = 0.4;
   stages.back().correlation_cpu_s = 0.5;
   stages.back().modes_cpu_s = 0.2;
+  stages.back().verification_cpu_s = 0.3;
   WriteStageTiming(local_.path() / "timed_stages.json", stages);
   const EvaluateOptions options = Options(csv, "report_timed");
   std::ostringstream out;
@@ -341,6 +342,9 @@ TEST_F(EvaluateTest, StageTimingBesideTheResultsIsReported) {
   EXPECT_NE(out.str().find("correlation per call (CPU s)"), std::string::npos) << out.str();
   const auto metrics = ParseJsonFile(options.out_dir / "metrics.json");
   EXPECT_NEAR(metrics["timing"]["stages"]["mean_modes_cpu_s_per_call"].get<double>(), 0.2, 1e-9);
+  EXPECT_NEAR(metrics["timing"]["stages"]["mean_verification_cpu_s_per_call"].get<double>(), 0.3,
+              1e-9);
+  EXPECT_NE(out.str().find("verification per call (CPU s)"), std::string::npos) << out.str();
 }
 
 TEST_F(EvaluateTest, StageTimingForAnImageNotInTheDatasetIsAnInputError) {

@@ -22,7 +22,9 @@ constexpr std::pair<const char*, double ImageStageTiming::*> kFigures[] = {
     {"recognition_s", &ImageStageTiming::recognition_s},
     {"correlation_cpu_s", &ImageStageTiming::correlation_cpu_s},
     {"modes_cpu_s", &ImageStageTiming::modes_cpu_s},
+    {"verification_cpu_s", &ImageStageTiming::verification_cpu_s},
 };
+constexpr const char* kOptionalFigure = "verification_cpu_s";
 
 std::string FormatSeconds(double seconds) {
   char buffer[32];
@@ -70,13 +72,14 @@ std::vector<ImageStageTiming> ReadStageTiming(const std::filesystem::path& path)
   for (std::size_t i = 0; i < list.ArraySize(); ++i) {
     const JsonField entry = list.At(i);
     entry.CheckKeys({"scene_id", "im_id", "features_s", "integration_s", "recognition_s",
-                     "correlation_cpu_s", "modes_cpu_s"});
+                     "correlation_cpu_s", "modes_cpu_s", "verification_cpu_s"});
     ImageStageTiming image;
     image.scene_id = entry.Get("scene_id").Int();
     image.im_id = entry.Get("im_id").Int();
     if (image.scene_id < 0) entry.Get("scene_id").Fail("must be >= 0");
     if (image.im_id < 0) entry.Get("im_id").Fail("must be >= 0");
     for (const auto& [key, member] : kFigures) {
+      if (std::string_view(key) == kOptionalFigure && !entry.Has(key)) continue;
       const JsonField field = entry.Get(key);
       image.*member = field.Number();
       if (image.*member < 0) field.Fail("must be >= 0 seconds");
@@ -100,6 +103,7 @@ StageTimingSummary SummarizeStageTiming(std::span<const ImageStageTiming> images
       s.mean_recognition_s += image.recognition_s;
       s.mean_correlation_cpu_s += image.correlation_cpu_s;
       s.mean_modes_cpu_s += image.modes_cpu_s;
+      s.mean_verification_cpu_s += image.verification_cpu_s;
     }
   }
   if (s.images > 0) {
@@ -110,6 +114,7 @@ StageTimingSummary SummarizeStageTiming(std::span<const ImageStageTiming> images
     s.mean_recognition_s /= s.recognitions;
     s.mean_correlation_cpu_s /= s.recognitions;
     s.mean_modes_cpu_s /= s.recognitions;
+    s.mean_verification_cpu_s /= s.recognitions;
   }
   return s;
 }

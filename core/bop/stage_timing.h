@@ -11,7 +11,8 @@
 // features_s: keypoints, descriptors and words of the image (wall); integration_s: adding them
 // to the scene model (wall); recognition_s: the recognition run after this image, 0 when none
 // ran (wall); correlation_cpu_s / modes_cpu_s: that recognition's cross-correlation and mode
-// finding, CPU seconds summed over the threads that ran candidates in parallel.
+// finding, CPU seconds summed over the threads that ran candidates in parallel;
+// verification_cpu_s (optional): the refinement and verification of its hypotheses, CPU seconds.
 
 #include <filesystem>
 #include <span>
@@ -27,6 +28,7 @@ struct ImageStageTiming {
   double recognition_s = 0;
   double correlation_cpu_s = 0;
   double modes_cpu_s = 0;
+  double verification_cpu_s = 0;  // optional in the file (0 when absent: nothing verified)
 };
 
 // results.csv -> results_stages.json (any other name gets "_stages.json" appended to its stem).
@@ -48,6 +50,7 @@ struct StageTimingSummary {
   double mean_recognition_s = 0;
   double mean_correlation_cpu_s = 0;
   double mean_modes_cpu_s = 0;
+  double mean_verification_cpu_s = 0;
 };
 StageTimingSummary SummarizeStageTiming(std::span<const ImageStageTiming> images);
 

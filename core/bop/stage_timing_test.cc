@@ -38,9 +38,9 @@ TEST(StageTimingTest, PathSitsBesideTheResults) {
 
 TEST(StageTimingTest, RoundTripAndMeans) {
   TempDir dir;
-  std::vector<ImageStageTiming> written = {{0, 0, 0.25, 0.001, 0, 0, 0},
-                                           {0, 1, 0.75, 0.003, 0.5, 0.6, 0.2},
-                                           {2, 5, 0.5, 0.002, 1.5, 2.0, 0.4}};
+  std::vector<ImageStageTiming> written = {{0, 0, 0.25, 0.001, 0, 0, 0, 0},
+                                           {0, 1, 0.75, 0.003, 0.5, 0.6, 0.2, 0.1},
+                                           {2, 5, 0.5, 0.002, 1.5, 2.0, 0.4, 0.3}};
   const auto path = dir / "r_stages.json";
   WriteStageTiming(path, written);
   const std::vector<ImageStageTiming> read = ReadStageTiming(path);
@@ -50,6 +50,7 @@ TEST(StageTimingTest, RoundTripAndMeans) {
     EXPECT_EQ(read[i].im_id, written[i].im_id);
     EXPECT_NEAR(read[i].features_s, written[i].features_s, 1e-6);
     EXPECT_NEAR(read[i].modes_cpu_s, written[i].modes_cpu_s, 1e-6);
+    EXPECT_NEAR(read[i].verification_cpu_s, written[i].verification_cpu_s, 1e-6);
   }
   const StageTimingSummary s = SummarizeStageTiming(read);
   EXPECT_EQ(s.images, 3);
@@ -59,6 +60,7 @@ TEST(StageTimingTest, RoundTripAndMeans) {
   EXPECT_NEAR(s.mean_recognition_s, 1.0, 1e-6);
   EXPECT_NEAR(s.mean_correlation_cpu_s, 1.3, 1e-6);
   EXPECT_NEAR(s.mean_modes_cpu_s, 0.3, 1e-6);
+  EXPECT_NEAR(s.mean_verification_cpu_s, 0.2, 1e-6);
   // The same figures give the same bytes.
   WriteStageTiming(dir / "again.json", written);
   EXPECT_EQ(::posebench::testing::ReadFile(path),
@@ -69,7 +71,11 @@ TEST(StageTimingTest, BadFilesNameTheKey) {
   TempDir dir;
   const auto path = dir / "bad.json";
   WriteFile(path, FileWith(std::string(kEntry) + "}"));
-  EXPECT_EQ(ReadStageTiming(path).size(), 1u);
+  EXPECT_EQ(ReadStageTiming(path).size(), 1u);  // verification_cpu_s is optional
+  EXPECT_EQ(ReadStageTiming(path)[0].verification_cpu_s, 0);
+  WriteFile(path, FileWith(std::string(kEntry) + ", \"verification_cpu_s\": -1}"));
+  EXPECT_NE(ReadError(path).find("images[0].verification_cpu_s: must be >= 0"), std::string::npos)
+      << ReadError(path);
 
   WriteFile(path, FileWith(std::string(kEntry) + ", \"extra_s\": 1}"));
   EXPECT_NE(ReadError(path).find("images[0].extra_s: unknown key"), std::string::npos)

@@ -134,6 +134,7 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
         stages.recognition_s = stats.seconds;
         stages.correlation_cpu_s = stats.cost.correlation_s;
         stages.modes_cpu_s = stats.cost.modes_s;
+        stages.verification_cpu_s = stats.verification_s;
       }
       stage_rows.push_back(stages);
       const double image_seconds = SecondsSince(image_start);
