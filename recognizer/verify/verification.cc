@@ -27,7 +27,7 @@ struct Visible {
 // one surface cover it; a point is hidden when it lies more than a margin behind its cell's
 // nearest point.
 void VisiblePoints(const SurfaceSample& surface, const DepthView& view, const Pose& cam_from_model,
-                   const VerificationOptions& options, std::vector<Visible>* out,
+                   int max_points, std::vector<Visible>* out,
                    std::vector<float>* zbuffer) {
   out->clear();
   const CameraIntrinsics& k = view.intrinsics;
@@ -36,7 +36,8 @@ void VisiblePoints(const SurfaceSample& surface, const DepthView& view, const Po
   const double z_center = cam_from_model.translation().z();
   if (!(z_center > 0.05)) return;
   const int n = int(surface.size());
-  const int stride = std::max(1, n / std::max(1, 2 * options.max_points_per_view));
+  // About half the surface faces a camera.
+  const int stride = std::max(1, n / std::max(1, 2 * max_points));
   const double spacing_px = surface.spacing_m * stride * std::max(k.fx, k.fy) / z_center;
   const int cell = std::clamp(int(std::ceil(1.5 * spacing_px)), 1, 64);
   const int gw = (k.width_px + cell - 1) / cell, gh = (k.height_px + cell - 1) / cell;
@@ -108,7 +109,7 @@ bool IcpStep(const SurfaceSample& surface, std::span<const DepthView> views, dou
   int pairs = 0;
   for (const DepthView& view : views) {
     const Pose cam_from_model = view.cam_from_world * *world_from_model;
-    VisiblePoints(surface, view, cam_from_model, options, visible, zbuffer);
+    VisiblePoints(surface, view, cam_from_model, options.icp_points_per_view, visible, zbuffer);
     const Pose world_from_cam = view.cam_from_world.Inverse();
     const Eigen::Matrix3d world_r_cam = world_from_cam.RotationMatrix();
     for (const Visible& point : *visible) {
@@ -162,7 +163,8 @@ void VerificationOptions::Check() const {
     throw InputError("verification: ICP iterations must be in [0, 1000]");
   if (!(icp_start_distance_m > 0 && icp_start_distance_m < 1))
     throw InputError("verification: ICP start distance must be in (0, 1) m");
-  if (max_points_per_view < 1) throw InputError("verification: points per view must be >= 1");
+  if (max_points_per_view < 1 || icp_points_per_view < 1)
+    throw InputError("verification: points per view must be >= 1");
   if (min_predicted_points < 1) throw InputError("verification: min points must be >= 1");
 }
 
@@ -199,7 +201,7 @@ Verification VerifyHypothesis(const SurfaceSample& surface, std::span<const Dept
     const DepthView& view = views[f];
     const Pose cam_from_model = view.cam_from_world * result.world_from_model;
     const Eigen::Matrix3d cam_r_model = cam_from_model.RotationMatrix();
-    VisiblePoints(surface, view, cam_from_model, options, &visible, &zbuffer);
+    VisiblePoints(surface, view, cam_from_model, options.max_points_per_view, &visible, &zbuffer);
     const int cells_x = (view.intrinsics.width_px + kCellPx - 1) / kCellPx;
     for (const Visible& point : visible) {
       const float measured = DepthAt(view.depth_m, point.u, point.v);

@@ -42,6 +42,7 @@ struct VerificationOptions {
   double icp_start_distance_m = 0.03;  // correspondence gate of the first step, shrinking to
                                        // the depth tolerance
   int max_points_per_view = 1500;      // the surface is thinned by a stride to at most ~this
+  int icp_points_per_view = 300;       // the same for the ICP steps (the score uses the above)
   int min_predicted_points = 30;       // fewer predicted visible points: score 0 (not seen)
   void Check() const;
 };
