@@ -12,6 +12,7 @@ posebench_add_library(core
     parallel.cc
     util.cc
     output_folder.cc
+    texture.cc
   PUBLIC_LIBS
     Eigen3::Eigen
     opencv_core

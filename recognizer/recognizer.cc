@@ -59,6 +59,9 @@ void RecognizerOptions::Check() const {
   if (!(min_score > 0)) throw InputError("--min-score: must be > 0");
   if (!(min_model_votes >= 0)) throw InputError("--min-votes: must be >= 0");
   verification.Check();
+  prescreen.Check();
+  if (verify_starts < 0 || verify_starts > 10000)
+    throw InputError("--verify-starts: must be in [0, 10000], got " + std::to_string(verify_starts));
   if (verify_modes < 1 || verify_modes > 1000)
     throw InputError("--verify-modes: must be in [1, 1000], got " + std::to_string(verify_modes));
   if (!(verify_min_mode_score >= 0)) throw InputError("--min-mode-score: must be >= 0");
@@ -228,8 +231,21 @@ std::vector<int> Recognizer::Candidates(const SceneModel& scene) const {
   return candidates;
 }
 
+constexpr double kDuplicateRotationRad = 20 * std::numbers::pi / 180;
+
+VerificationOptions PrescreenOptions() {
+  VerificationOptions o;
+  o.icp_iterations = 0;
+  o.max_points_per_view = 100;
+  o.depth_tolerance_m = 0.025;
+  o.max_normal_angle_deg = 60;
+  o.min_predicted_points = 10;
+  return o;
+}
+
 std::vector<Mode> Recognizer::Correlate(const ObjectModel& model, const SceneModel& scene,
-                                        CorrelationCost* cost) const {
+                                        CorrelationCost* cost, std::vector<Pose>* starts,
+                                        int max_starts) const {
   POSEBENCH_CHECK(model.words.size() == scene.words().size());
   if (model.training_frames <= 0 || scene.frames() <= 0) return {};
   const auto start = std::chrono::steady_clock::now();
@@ -246,6 +262,11 @@ std::vector<Mode> Recognizer::Correlate(const ObjectModel& model, const SceneMod
   const auto correlated = std::chrono::steady_clock::now();
   std::vector<Mode> modes;
   if (mixture.size() > 0) modes = FindModes(model.kind, mixture, options_.modes);
+  if (starts) {
+    starts->clear();
+    for (int i : RankedStarts(model.kind, mixture, options_.modes, max_starts))
+      starts->push_back(mixture.mean(i));
+  }
   if (cost) {
     const auto done = std::chrono::steady_clock::now();
     cost->pairs += pair_count;
@@ -291,20 +312,51 @@ std::vector<Detection> Recognizer::Recognize(const SceneModel& scene,
     const int c = order[std::size_t(k)];
     const ObjectModel& model = models_[std::size_t(candidates[std::size_t(c)])];
     if (model.alpha <= 0) return;
-    const std::vector<Mode> modes = Correlate(model, scene, &costs[std::size_t(c)]);
+    std::vector<Pose> starts;
+    const std::vector<Mode> modes = Correlate(model, scene, &costs[std::size_t(c)],
+                                              verify ? &starts : nullptr, options_.verify_starts);
     std::vector<Detection>& out = per_candidate[std::size_t(c)];
+    if (verify) {
+      // Modes (best first, down to verify_min_mode_score), then the unclimbed starts; the
+      // prescreen keeps the best verify_modes of them (ties: that order).
+      std::vector<Detection> hypotheses;
+      for (const Mode& mode : modes) {
+        const double score = mode.density / model.alpha;
+        if (score < options_.verify_min_mode_score) break;
+        hypotheses.push_back(
+            {model.obj_id, WorldFromModel(model, mode), score, mode.density, score, false, {}});
+      }
+      for (const Pose& start : starts)
+        hypotheses.push_back({model.obj_id, start * model.model_from_reference.Inverse(), 0, 0, 0,
+                              false, {}});
+      const auto prescreen_start = std::chrono::steady_clock::now();
+      std::vector<double> prescore(hypotheses.size());
+      for (std::size_t h = 0; h < hypotheses.size(); ++h)
+        prescore[h] = VerifyHypothesis(model.surface, views, hypotheses[h].world_from_model,
+                                       options_.prescreen)
+                          .score;
+      std::vector<std::size_t> ranked(hypotheses.size());
+      std::iota(ranked.begin(), ranked.end(), 0);
+      std::stable_sort(ranked.begin(), ranked.end(),
+                       [&](std::size_t a, std::size_t b) { return prescore[a] > prescore[b]; });
+      for (std::size_t h : ranked) {
+        if (int(out.size()) >= options_.verify_modes || !(prescore[h] > 0)) break;
+        // Near-duplicates (a tenth of the extent, 20 deg) would refine to the same pose.
+        const Pose& pose = hypotheses[h].world_from_model;
+        if (std::any_of(out.begin(), out.end(), [&](const Detection& d) {
+              return d.world_from_model.TranslationDistanceTo(pose) < 0.1 * model.extent_m &&
+                     d.world_from_model.RotationAngleTo(pose) < kDuplicateRotationRad;
+            }))
+          continue;
+        out.push_back(hypotheses[h]);
+      }
+      costs[std::size_t(c)].prescreen_s +=
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - prescreen_start).count();
+      return;
+    }
     for (const Mode& mode : modes) {  // best first
       const double score = mode.density / model.alpha;
       const Pose world_from_model = WorldFromModel(model, mode);
-      if (verify) {
-        // Every mode up to the budget is a hypothesis; ICP may bring near ones together, and the
-        // selection below removes the duplicates.
-        if (score < options_.verify_min_mode_score) break;
-        Detection d{model.obj_id, world_from_model, score, mode.density, score, false, {}};
-        out.push_back(std::move(d));
-        if (int(out.size()) >= options_.verify_modes) break;
-        continue;
-      }
       if (score < options_.min_score) break;
       const bool same_as_better = std::any_of(out.begin(), out.end(), [&](const Detection& d) {
         return d.world_from_model.TranslationDistanceTo(world_from_model) <
@@ -562,6 +614,8 @@ std::string EncodeModel(const ObjectModel& model) {
   for (std::size_t i = 0; i < model.surface.size(); ++i) {
     out.F32s(std::span<const float>(model.surface.points_in_model[i].data(), 3));
     out.F32s(std::span<const float>(model.surface.normals_in_model[i].data(), 3));
+    const cv::Vec3b& color = model.surface.colors_bgr[i];
+    out.U32(std::uint32_t(color[0]) | std::uint32_t(color[1]) << 8 | std::uint32_t(color[2]) << 16);
   }
   out.U32(std::uint32_t(model.words.size()));
   for (const PoseMixture& mixture : model.words) {
@@ -604,7 +658,7 @@ ObjectModel LoadObjectModel(const std::filesystem::path& path) {
   model.sift_contrast_threshold = in.F64();
   model.surface.spacing_m = in.F64();
   const std::uint32_t surface_points = in.U32();
-  if (surface_points > in.remaining() / 24)
+  if (surface_points > in.remaining() / 28)
     throw InputError(path, "corrupt: truncated surface sample");
   if (surface_points > 0 && !(model.surface.spacing_m > 0 && model.surface.spacing_m < 1))
     throw InputError(path, "corrupt: implausible surface spacing");
@@ -612,6 +666,9 @@ ObjectModel LoadObjectModel(const std::filesystem::path& path) {
     Eigen::Vector3f p, n;
     in.F32s(std::span<float>(p.data(), 3));
     in.F32s(std::span<float>(n.data(), 3));
+    const std::uint32_t color = in.U32();
+    if (color > 0xffffff) throw InputError(path, "corrupt: a surface color is not valid");
+    model.surface.colors_bgr.emplace_back(color & 0xff, (color >> 8) & 0xff, (color >> 16) & 0xff);
     if (!p.allFinite() || !(p.norm() <= kMaxPlausibleDistanceM) || !(std::abs(n.norm() - 1) < 1e-3))
       throw InputError(path, "corrupt: a surface point is not valid (position or normal)");
     model.surface.points_in_model.push_back(p);

@@ -39,6 +39,10 @@ namespace posebench::recognizer {
 // 2: the surface sample for verification.
 inline constexpr std::uint32_t kObjectModelFormatVersion = 2;
 
+// The cheap first score of many hypotheses: no ICP, 100 points per view, tolerances loose enough
+// for an unrefined hypothesis (2.5 cm, 60 deg).
+VerificationOptions PrescreenOptions();
+
 struct RecognizerOptions {
   MixtureKind kind = MixtureKind::kMopg;  // mog6d (seed 000) or mopg (seed 001)
   KeypointOptions keypoints;              // SIFT and the 6-DoF lift
@@ -63,8 +67,14 @@ struct RecognizerOptions {
   // against the depth; detections are those whose fit (the confirmed share of the predicted
   // visible surface), less the share of their inliers a better detection already explains,
   // reaches `min_fit`. min_score is then not used.
+  // The hypotheses of a candidate: its modes and the `verify_starts` best start cells of the mode
+  // search, unclimbed (a weak cluster of correct votes is often a cell no climb starts from). All
+  // are scored cheaply (no ICP, `prescreen` tolerances); the best `verify_modes` get the full
+  // refinement and score.
   bool verify = true;
   VerificationOptions verification;
+  VerificationOptions prescreen = PrescreenOptions();
+  int verify_starts = 64;
   int verify_modes = 8;
   double verify_min_mode_score = 0.1;
   double min_fit = 0.5;
@@ -178,12 +188,14 @@ struct CorrelationCost {
   long long hypotheses = 0;       // hypothesis components after pruning
   double correlation_s = 0;       // closed-form cross-correlation and pruning
   double modes_s = 0;             // mode finding
+  double prescreen_s = 0;         // the cheap score of the hypotheses (when verifying)
   void Add(const CorrelationCost& other) {
     pairs += other.pairs;
     evaluated_pairs += other.evaluated_pairs;
     hypotheses += other.hypotheses;
     correlation_s += other.correlation_s;
     modes_s += other.modes_s;
+    prescreen_s += other.prescreen_s;
   }
 };
 
@@ -208,8 +220,11 @@ class Recognizer {
   // normalised density (weights divided by the training frames of the model and the frames of
   // the scene, so scores do not grow with the length of either sequence). Thresholds not applied.
   // `cost`, when given, is added to.
+  // `starts`, when given, receives the world_from_reference of the best `max_starts` start cells
+  // of the mode search (RankedStarts, modes.h), unclimbed: weak clusters the climbs leave.
   std::vector<Mode> Correlate(const ObjectModel& model, const SceneModel& scene,
-                              CorrelationCost* cost = nullptr) const;
+                              CorrelationCost* cost = nullptr, std::vector<Pose>* starts = nullptr,
+                              int max_starts = 0) const;
   // Detections of every candidate whose score passes its threshold, best first; several per
   // object when several modes pass (several instances).
   // With `views` (the scene's depth images and camera poses, world as in the scene model) and

@@ -396,13 +396,9 @@ std::vector<Mode> FindModes(MixtureKind kind, std::span<const PoseGaussian> mixt
   return FindModes(kind, SpanSource(mixture), options);
 }
 
-std::vector<Mode> FindModes(MixtureKind kind, const ModeSource& mixture,
-                            const ModeOptions& options) {
-  options.Check();
+std::vector<int> RankedStarts(MixtureKind kind, const ModeSource& mixture,
+                              const ModeOptions& options, int max_starts) {
   if (mixture.size() == 0) return {};
-  ModeSearch search(kind, mixture, options);
-  const std::vector<Prepared>& prepared = search.prepared();
-
   // Starts: one per cluster. The components that are not negligible by weight are binned by mean
   // translation on a grid of half the neighbourhood; the cells with the largest summed peaks give
   // a start each, at their highest peak. Starting from every centroid (GMmodes) would spend most
@@ -427,10 +423,10 @@ std::vector<Mode> FindModes(MixtureKind kind, const ModeSource& mixture,
   std::vector<Cell> ranked;
   for (int i = 0; i < mixture.size(); ++i) {
     if (mixture.weight(i) < kMinStartWeightFraction * max_weight) continue;
-    const Eigen::Vector3i c = (prepared[i].mean.translation() / cell_m).array().floor().cast<int>();
+    const Eigen::Vector3i c = (mixture.mean(i).translation() / cell_m).array().floor().cast<int>();
     const Eigen::Vector3d rotation_vector = kind == MixtureKind::kMog6d
-                                                ? Eigen::Vector3d(prepared[i].mean_vector.tail<3>())
-                                                : So3Log(prepared[i].mean.rotation());
+                                                ? Eigen::Vector3d(Mog6dVector(mixture.mean(i)).tail<3>())
+                                                : So3Log(mixture.mean(i).rotation());
     const Eigen::Vector3i r = (rotation_vector / kStartRotationCellRad).array().floor().cast<int>();
     const std::uint64_t key = field(c.x(), 16) << 47 | field(c.y(), 16) << 31 |
                               field(c.z(), 16) << 15 | field(r.x(), 5) << 10 |
@@ -438,19 +434,31 @@ std::vector<Mode> FindModes(MixtureKind kind, const ModeSource& mixture,
     const int slot = cell_slot.Insert(key);
     if (slot == int(ranked.size())) ranked.emplace_back();
     Cell& cell = ranked[slot];
-    cell.peak_sum += std::exp(prepared[i].log_coefficient);
-    if (cell.best < 0 || prepared[i].log_coefficient > prepared[cell.best].log_coefficient)
+    cell.peak_sum += std::exp(mixture.log_peak(i));
+    if (cell.best < 0 || mixture.log_peak(i) > mixture.log_peak(cell.best))
       cell.best = i;  // ties keep the lower index (i increases)
   }
   // The best cells; best is unique per cell, so the order is total.
   const auto higher = [](const Cell& a, const Cell& b) {
     return a.peak_sum > b.peak_sum || (a.peak_sum == b.peak_sum && a.best < b.best);
   };
-  const std::size_t kept = std::min(ranked.size(), std::size_t(options.max_starts));
+  const std::size_t kept = std::min(ranked.size(), std::size_t(std::max(0, max_starts)));
   std::partial_sort(ranked.begin(), ranked.begin() + kept, ranked.end(), higher);
   ranked.resize(kept);
   std::vector<int> starts;
   for (const Cell& cell : ranked) starts.push_back(cell.best);
+  return starts;
+
+}
+
+std::vector<Mode> FindModes(MixtureKind kind, const ModeSource& mixture,
+                            const ModeOptions& options) {
+  options.Check();
+  if (mixture.size() == 0) return {};
+  ModeSearch search(kind, mixture, options);
+  const std::vector<Prepared>& prepared = search.prepared();
+
+  const std::vector<int> starts = RankedStarts(kind, mixture, options, options.max_starts);
 
   std::vector<Mode> modes;
   for (int start : starts) {

@@ -55,6 +55,12 @@ class ModeSource {
 // so that bounds built on it stay conservative.
 double MaxEigenvalueSymmetric3(const Eigen::Matrix3d& a);
 
+// The starts of FindModes, best first, at most max_starts: the components that are not negligible
+// by weight binned in 6-D cells (translation cells of neighbourhood_m / 2, rotation cells of 20
+// deg), the cells ranked by summed peak, each giving its component of highest peak (indexes).
+std::vector<int> RankedStarts(MixtureKind kind, const ModeSource& mixture,
+                              const ModeOptions& options, int max_starts);
+
 // Modes of sum_m w_m N(.; mu_m, S_m) sorted by decreasing density; saddles/minima (Hessian not
 // negative definite) rejected; duplicates merged. Deterministic and single-threaded.
 std::vector<Mode> FindModes(MixtureKind kind, const ModeSource& mixture,

@@ -6,6 +6,7 @@
 #include <unordered_map>
 
 #include "core/error.h"
+#include "core/texture.h"
 
 namespace posebench::recognizer {
 
@@ -18,6 +19,8 @@ SurfaceSample SampleSurface(const Mesh& mesh, double spacing_m) {
   struct Best {
     Eigen::Vector3f point, normal;
     float distance2;
+    std::size_t triangle;
+    float u, v;         // barycentric coordinates of b and c
     std::size_t order;  // first voxel visit: the output order does not depend on the hash map
   };
   std::unordered_map<std::uint64_t, Best> voxels;
@@ -31,7 +34,8 @@ SurfaceSample SampleSurface(const Mesh& mesh, double spacing_m) {
     return bits(cell.x()) | (bits(cell.y()) << 21) | (bits(cell.z()) << 42);
   };
   std::size_t visits = 0;
-  for (const auto& t : mesh.triangles) {
+  for (std::size_t ti = 0; ti < mesh.triangles.size(); ++ti) {
+    const auto& t = mesh.triangles[ti];
     const Eigen::Vector3f& a = mesh.positions_m[t[0]];
     const Eigen::Vector3f& b = mesh.positions_m[t[1]];
     const Eigen::Vector3f& c = mesh.positions_m[t[2]];
@@ -49,13 +53,16 @@ SurfaceSample SampleSurface(const Mesh& mesh, double spacing_m) {
         Eigen::Vector3f center;
         const std::uint64_t key = key_of(p, &center);
         const float d2 = (p - center).squaredNorm();
-        auto [it, inserted] = voxels.try_emplace(key, Best{p, normal, d2, visits});
+        auto [it, inserted] = voxels.try_emplace(key, Best{p, normal, d2, ti, u, v, visits});
         if (inserted) {
           ++visits;
         } else if (d2 < it->second.distance2) {
           it->second.point = p;
           it->second.normal = normal;
           it->second.distance2 = d2;
+          it->second.triangle = ti;
+          it->second.u = u;
+          it->second.v = v;
         }
       }
     }
@@ -69,9 +76,14 @@ SurfaceSample SampleSurface(const Mesh& mesh, double spacing_m) {
   sample.spacing_m = spacing_m;
   sample.points_in_model.reserve(ordered.size());
   sample.normals_in_model.reserve(ordered.size());
+  sample.colors_bgr.reserve(ordered.size());
   for (const Best* best : ordered) {
     sample.points_in_model.push_back(best->point);
     sample.normals_in_model.push_back(best->normal);
+    const cv::Vec3f bgr = BaseColorBgr(mesh, best->triangle, 1 - best->u - best->v, best->u, best->v);
+    cv::Vec3b color;
+    for (int c = 0; c < 3; ++c) color[c] = cv::saturate_cast<unsigned char>(255.0f * bgr[c]);
+    sample.colors_bgr.push_back(color);
   }
   return sample;
 }

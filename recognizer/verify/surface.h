@@ -5,6 +5,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <opencv2/core.hpp>
 
 #include "core/mesh.h"
 
@@ -14,6 +15,7 @@ struct SurfaceSample {
   double spacing_m = 0;                           // side of the thinning voxel
   std::vector<Eigen::Vector3f> points_in_model;   // on the surface
   std::vector<Eigen::Vector3f> normals_in_model;  // unit, outward (the triangle's)
+  std::vector<cv::Vec3b> colors_bgr;              // the base color there (core/texture.h)
   bool empty() const { return points_in_model.empty(); }
   std::size_t size() const { return points_in_model.size(); }
 };
@@ -24,7 +26,8 @@ double DefaultSurfaceSpacingM(double diameter_m);
 
 // Deterministic: every triangle is sampled on a barycentric grid finer than spacing_m / 2, and each
 // voxel of side spacing_m keeps the sample nearest its center (with its triangle's normal, exact on
-// flat faces; no averaging across edges). Degenerate triangles are skipped.
+// flat faces; no averaging across edges) and its base color, unlit. Degenerate triangles are
+// skipped.
 SurfaceSample SampleSurface(const Mesh& mesh, double spacing_m);
 
 }  // namespace posebench::recognizer

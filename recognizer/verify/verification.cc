@@ -92,6 +92,29 @@ bool MeasuredNormal(const DepthView& view, int u, int v, Eigen::Vector3d* normal
   return true;
 }
 
+// Whether a model color and a measured one agree in chromaticity (VerificationOptions).
+bool ChromaAgrees(const cv::Vec3b& model, const cv::Vec3b& measured, double tolerance) {
+  constexpr int kMinSum = 60;
+  const int sum_model = model[0] + model[1] + model[2];
+  const int sum_measured = measured[0] + measured[1] + measured[2];
+  if (sum_model < kMinSum || sum_measured < kMinSum) return true;
+  double difference = 0;
+  for (int c = 0; c < 3; ++c)
+    difference += std::abs(double(model[c]) / sum_model - double(measured[c]) / sum_measured);
+  return difference <= tolerance;
+}
+
+bool ColorAgrees(const DepthView& view, int u, int v, const cv::Vec3b& model, double tolerance) {
+  const cv::Mat& color = view.color_bgr;
+  for (int dv = -1; dv <= 1; ++dv)
+    for (int du = -1; du <= 1; ++du) {
+      const int x = u + du, y = v + dv;
+      if (x < 0 || y < 0 || x >= color.cols || y >= color.rows) continue;
+      if (ChromaAgrees(model, color.at<cv::Vec3b>(y, x), tolerance)) return true;
+    }
+  return false;
+}
+
 // One Gauss-Newton step of point-to-plane ICP over every view, with projective data association
 // (a model point is paired with the measured point at its pixel). The increment is a rotation
 // about the model's current centroid and a translation, both in the world frame. False when too
@@ -166,6 +189,8 @@ void VerificationOptions::Check() const {
   if (max_points_per_view < 1 || icp_points_per_view < 1)
     throw InputError("verification: points per view must be >= 1");
   if (min_predicted_points < 1) throw InputError("verification: min points must be >= 1");
+  if (!(max_chroma_difference >= 0 && max_chroma_difference <= 2))
+    throw InputError("verification: chroma difference must be in [0, 2]");
 }
 
 double DepthToleranceM(const VerificationOptions& options, double z_m) {
@@ -203,6 +228,9 @@ Verification VerifyHypothesis(const SurfaceSample& surface, std::span<const Dept
     const Eigen::Matrix3d cam_r_model = cam_from_model.RotationMatrix();
     VisiblePoints(surface, view, cam_from_model, options.max_points_per_view, &visible, &zbuffer);
     const int cells_x = (view.intrinsics.width_px + kCellPx - 1) / kCellPx;
+    const bool check_color = options.max_chroma_difference > 0 && !view.color_bgr.empty() &&
+                             view.color_bgr.type() == CV_8UC3 &&
+                             surface.colors_bgr.size() == surface.size();
     for (const Visible& point : visible) {
       const float measured = DepthAt(view.depth_m, point.u, point.v);
       if (!HasDepth(measured)) continue;
@@ -221,6 +249,12 @@ Verification VerifyHypothesis(const SurfaceSample& surface, std::span<const Dept
                 cos_normal;
         if (!agrees) {
           ++c.normal_mismatches;
+          continue;
+        }
+        if (check_color && !ColorAgrees(view, point.u, point.v,
+                                        surface.colors_bgr[std::size_t(point.index)],
+                                        options.max_chroma_difference)) {
+          ++c.color_mismatches;
           continue;
         }
         ++c.inliers;

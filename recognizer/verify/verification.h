@@ -10,7 +10,8 @@
 //  - a violation: the measured surface lies behind the predicted one (free space where the object
 //    would be);
 //  - occluded: the measured surface lies in front (something hides it);
-//  - a normal mismatch: the depth agrees, the surface orientation does not.
+//  - a normal mismatch: the depth agrees, the surface orientation does not;
+//  - a color mismatch: depth and orientation agree, the color does not.
 // The score is the inliers' share of all those points, summed over frames: the share of the
 // predicted visible surface that the measurements confirm.
 
@@ -28,7 +29,8 @@ namespace posebench::recognizer {
 
 // One measured depth image of the scene and where its camera was.
 struct DepthView {
-  cv::Mat depth_m;  // CV_32F, kNoDepth = no return
+  cv::Mat depth_m;    // CV_32F, kNoDepth = no return
+  cv::Mat color_bgr;  // CV_8UC3 or empty (no color check)
   CameraIntrinsics intrinsics;
   Pose cam_from_world;
 };
@@ -38,6 +40,10 @@ struct VerificationOptions {
   // depth quantization of a structured-light or stereo sensor grows so).
   double depth_tolerance_m = 0.01;
   double max_normal_angle_deg = 45;  // inliers: measured and model normal within this angle
+  // Inliers: the model's base color and one of the 3 x 3 measured pixels around the point agree
+  // in chromaticity (b, g, r) / (b + g + r) within this L1 distance, which shading by white
+  // light does not change; pixels too dark to tell (sum < 60 of 765) agree. 0 = no color check.
+  double max_chroma_difference = 0.15;
   int icp_iterations = 12;           // point-to-plane steps (0 = no refinement)
   double icp_start_distance_m = 0.03;  // correspondence gate of the first step, shrinking to
                                        // the depth tolerance
@@ -49,7 +55,7 @@ struct VerificationOptions {
 
 struct VerificationCounts {
   int predicted = 0;  // visible points with a measured depth
-  int inliers = 0, violations = 0, occluded = 0, normal_mismatches = 0;
+  int inliers = 0, violations = 0, occluded = 0, normal_mismatches = 0, color_mismatches = 0;
 };
 
 struct Verification {
