@@ -268,8 +268,7 @@ TableRows SummaryRows(const Evaluation& state, const EvaluateSummary& s) {
          Fixed(s.stages.mean_recognition_s)});
     rows.push_back({"  correlation per call (CPU s)", Fixed(s.stages.mean_correlation_cpu_s)});
     rows.push_back({"  mode finding per call (CPU s)", Fixed(s.stages.mean_modes_cpu_s)});
-    rows.push_back(
-        {"  verification per call (CPU s)", Fixed(s.stages.mean_verification_cpu_s)});
+    rows.push_back({"  verification per call (CPU s)", Fixed(s.stages.mean_verification_cpu_s)});
   }
   rows.insert(rows.end(),
               {

@@ -61,7 +61,8 @@ void RecognizerOptions::Check() const {
   verification.Check();
   prescreen.Check();
   if (verify_starts < 0 || verify_starts > 10000)
-    throw InputError("--verify-starts: must be in [0, 10000], got " + std::to_string(verify_starts));
+    throw InputError("--verify-starts: must be in [0, 10000], got " +
+                     std::to_string(verify_starts));
   if (verify_modes < 1 || verify_modes > 1000)
     throw InputError("--verify-modes: must be in [1, 1000], got " + std::to_string(verify_modes));
   if (!(verify_min_mode_score >= 0)) throw InputError("--min-mode-score: must be >= 0");
@@ -327,8 +328,8 @@ std::vector<Detection> Recognizer::Recognize(const SceneModel& scene,
             {model.obj_id, WorldFromModel(model, mode), score, mode.density, score, false, {}});
       }
       for (const Pose& start : starts)
-        hypotheses.push_back({model.obj_id, start * model.model_from_reference.Inverse(), 0, 0, 0,
-                              false, {}});
+        hypotheses.push_back(
+            {model.obj_id, start * model.model_from_reference.Inverse(), 0, 0, 0, false, {}});
       const auto prescreen_start = std::chrono::steady_clock::now();
       std::vector<double> prescore(hypotheses.size());
       for (std::size_t h = 0; h < hypotheses.size(); ++h)

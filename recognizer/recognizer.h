@@ -203,9 +203,9 @@ struct CorrelationCost {
 struct RecognitionStats {
   int candidates = 0;    // models with a non-empty mixture in a recently seen word
   CorrelationCost cost;  // summed over candidates (CPU seconds when candidates run in parallel)
-  int verified = 0;          // hypotheses refined and scored
+  int verified = 0;      // hypotheses refined and scored
   double verification_s = 0;  // CPU seconds of it
-  double seconds = 0;    // wall time of the whole recognition
+  double seconds = 0;         // wall time of the whole recognition
 };
 
 class Recognizer {

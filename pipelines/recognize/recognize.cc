@@ -1,9 +1,6 @@
 #include "pipelines/recognize/recognize.h"
 
 #include <algorithm>
-#include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <chrono>
 #include <cstdint>
 #include <map>
@@ -61,8 +58,8 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
   recognizer_options.verify = options.verify;
   if (options.min_fit > 0) recognizer_options.min_fit = options.min_fit;
   if (options.verify_modes > 0) recognizer_options.verify_modes = options.verify_modes;
-  if (options.min_mode_score >= 0) recognizer_options.verify_min_mode_score = options.min_mode_score;
-  if (const char* e = std::getenv("PB_STARTS")) recognizer_options.modes.max_starts = std::atoi(e);  // TEMP
+  if (options.min_mode_score >= 0)
+    recognizer_options.verify_min_mode_score = options.min_mode_score;
   recognizer_options.Check();
   if (options.max_hypotheses > 0)
     recognizer_options.correlation.max_hypotheses = options.max_hypotheses;
@@ -93,8 +90,7 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
   std::int64_t done = 0;
   double recognition_seconds = 0;
   int recognitions = 0;
-  const bool debug_votes = std::getenv("POSEBENCH_DEBUG_VOTES") != nullptr;  // TEMP
-  const BopFrameParts parts{true, true, debug_votes};
+  const BopFrameParts parts{true, true, false};
   for (int scene_id : scene_ids) {
     const BopScene& scene = scenes.at(scene_id);
     const std::vector<int> image_ids = scene.ImageIds();
@@ -102,7 +98,7 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
     std::optional<recognizer::SceneModel> scene_model;
     std::vector<recognizer::Detection> latest;
     const bool final_only = options.recognize_every == 0 && !options.single_frame;
-    std::vector<Pose> cams_from_world;  // final_only: every image gets the final detections
+    std::vector<Pose> cams_from_world;         // final_only: every image gets the final detections
     std::vector<recognizer::DepthView> views;  // the scene's depth so far, for verification
     double scene_seconds = 0;
     for (std::size_t i = 0; i < image_ids.size(); ++i) {
@@ -123,31 +119,6 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
       const FrameWords frame_words =
           recognizer::DescribeFrame(rgbd, set.vocabulary, recognizer_options);
       stages.features_s = SecondsSince(image_start);
-      if (debug_votes) {
-        for (std::size_t g = 0; g < frame.gt.size() && g < frame.masks_visib.size(); ++g) {
-          const cv::Mat& mask = frame.masks_visib[g];
-          const auto* model = [&]() -> const ObjectModel* {
-            for (const ObjectModel& m : recognizer.models()) if (m.obj_id == frame.gt[g].obj_id) return &m;
-            return nullptr; }();
-          if (!model) continue;
-          int in_mask = 0, with_word = 0, correct = 0;
-          for (std::size_t k = 0; k < frame_words.features.keypoints.size(); ++k) {
-            const auto& kp = frame_words.features.keypoints[k];
-            const int u = int(std::lround(kp.pixel.x())), v = int(std::lround(kp.pixel.y()));
-            if (u < 0 || v < 0 || u >= mask.cols || v >= mask.rows || !mask.at<unsigned char>(v, u)) continue;
-            ++in_mask;
-            const int w = frame_words.words[k];
-            if (w < 0 || model->words[std::size_t(w)].empty()) continue;
-            ++with_word;
-            for (const auto& c : model->words[std::size_t(w)].components()) {
-              const Pose cam_from_model = kp.cam_from_keypoint * c.mean.Inverse() * model->model_from_reference.Inverse();
-              if (cam_from_model.TranslationDistanceTo(frame.gt[g].cam_from_model) < 0.02 &&
-                  cam_from_model.RotationAngleTo(frame.gt[g].cam_from_model) < 15 * 3.14159 / 180) { ++correct; break; }
-            }
-          }
-          std::fprintf(stderr, "VOTES %d %d %zu %d %d %d %d\n", scene_id, im_id, g, frame.gt[g].obj_id, in_mask, with_word, correct);
-        }
-      }
       const auto integration_start = std::chrono::steady_clock::now();
       scene_model->AddFrame(frame_words, cam_from_world.Inverse());
       if (recognizer.Verifies())

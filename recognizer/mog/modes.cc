@@ -424,9 +424,9 @@ std::vector<int> RankedStarts(MixtureKind kind, const ModeSource& mixture,
   for (int i = 0; i < mixture.size(); ++i) {
     if (mixture.weight(i) < kMinStartWeightFraction * max_weight) continue;
     const Eigen::Vector3i c = (mixture.mean(i).translation() / cell_m).array().floor().cast<int>();
-    const Eigen::Vector3d rotation_vector = kind == MixtureKind::kMog6d
-                                                ? Eigen::Vector3d(Mog6dVector(mixture.mean(i)).tail<3>())
-                                                : So3Log(mixture.mean(i).rotation());
+    const Eigen::Vector3d rotation_vector =
+        kind == MixtureKind::kMog6d ? Eigen::Vector3d(Mog6dVector(mixture.mean(i)).tail<3>())
+                                    : So3Log(mixture.mean(i).rotation());
     const Eigen::Vector3i r = (rotation_vector / kStartRotationCellRad).array().floor().cast<int>();
     const std::uint64_t key = field(c.x(), 16) << 47 | field(c.y(), 16) << 31 |
                               field(c.z(), 16) << 15 | field(r.x(), 5) << 10 |
@@ -448,7 +448,6 @@ std::vector<int> RankedStarts(MixtureKind kind, const ModeSource& mixture,
   std::vector<int> starts;
   for (const Cell& cell : ranked) starts.push_back(cell.best);
   return starts;
-
 }
 
 std::vector<Mode> FindModes(MixtureKind kind, const ModeSource& mixture,

@@ -48,7 +48,8 @@ SurfaceSample SampleSurface(const Mesh& mesh, double spacing_m) {
     // Centroids of the n^2 sub-triangles pointing like the triangle (n (n + 1) / 2 of them).
     for (int i = 0; i < n; ++i) {
       for (int j = 0; i + j < n; ++j) {
-        const float u = (float(i) + 1.0f / 3.0f) / float(n), v = (float(j) + 1.0f / 3.0f) / float(n);
+        const float u = (float(i) + 1.0f / 3.0f) / float(n),
+                    v = (float(j) + 1.0f / 3.0f) / float(n);
         const Eigen::Vector3f p = a + u * (b - a) + v * (c - a);
         Eigen::Vector3f center;
         const std::uint64_t key = key_of(p, &center);
@@ -80,7 +81,8 @@ SurfaceSample SampleSurface(const Mesh& mesh, double spacing_m) {
   for (const Best* best : ordered) {
     sample.points_in_model.push_back(best->point);
     sample.normals_in_model.push_back(best->normal);
-    const cv::Vec3f bgr = BaseColorBgr(mesh, best->triangle, 1 - best->u - best->v, best->u, best->v);
+    const cv::Vec3f bgr =
+        BaseColorBgr(mesh, best->triangle, 1 - best->u - best->v, best->u, best->v);
     cv::Vec3b color;
     for (int c = 0; c < 3; ++c) color[c] = cv::saturate_cast<unsigned char>(255.0f * bgr[c]);
     sample.colors_bgr.push_back(color);

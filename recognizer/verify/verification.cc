@@ -17,9 +17,9 @@ constexpr int kCellPx = 4;  // competition cells
 
 // A surface point seen in a view.
 struct Visible {
-  int index;      // into the surface
-  int u, v;       // nearest pixel
-  float z;        // predicted depth
+  int index;  // into the surface
+  int u, v;   // nearest pixel
+  float z;    // predicted depth
 };
 
 // Front-facing surface points inside the image that no nearer surface point hides. The coarse
@@ -27,8 +27,7 @@ struct Visible {
 // one surface cover it; a point is hidden when it lies more than a margin behind its cell's
 // nearest point.
 void VisiblePoints(const SurfaceSample& surface, const DepthView& view, const Pose& cam_from_model,
-                   int max_points, std::vector<Visible>* out,
-                   std::vector<float>* zbuffer) {
+                   int max_points, std::vector<Visible>* out, std::vector<float>* zbuffer) {
   out->clear();
   const CameraIntrinsics& k = view.intrinsics;
   const Eigen::Matrix3f r = cam_from_model.RotationMatrix().cast<float>();
@@ -138,13 +137,16 @@ bool IcpStep(const SurfaceSample& surface, std::span<const DepthView> views, dou
     for (const Visible& point : *visible) {
       const float measured = DepthAt(view.depth_m, point.u, point.v);
       if (!HasDepth(measured)) continue;
-      const Eigen::Vector3d p_cam = cam_from_model * surface.points_in_model[std::size_t(point.index)].cast<double>();
-      const Eigen::Vector3d q_cam = view.intrinsics.Unproject({double(point.u), double(point.v)}, measured);
+      const Eigen::Vector3d p_cam =
+          cam_from_model * surface.points_in_model[std::size_t(point.index)].cast<double>();
+      const Eigen::Vector3d q_cam =
+          view.intrinsics.Unproject({double(point.u), double(point.v)}, measured);
       if ((p_cam - q_cam).norm() > gate_m) continue;
       Eigen::Vector3d n_cam;
       if (!MeasuredNormal(view, point.u, point.v, &n_cam)) continue;
       const Eigen::Vector3d model_n_cam =
-          cam_from_model.RotationMatrix() * surface.normals_in_model[std::size_t(point.index)].cast<double>();
+          cam_from_model.RotationMatrix() *
+          surface.normals_in_model[std::size_t(point.index)].cast<double>();
       if (n_cam.dot(model_n_cam) < cos_normal) continue;
       const Eigen::Vector3d p = world_from_cam * p_cam, q = world_from_cam * q_cam;
       const Eigen::Vector3d n = world_r_cam * n_cam;
@@ -204,12 +206,13 @@ Verification VerifyHypothesis(const SurfaceSample& surface, std::span<const Dept
   if (surface.empty() || views.empty()) return result;
   std::vector<Visible> visible;
   std::vector<float> zbuffer;
-  const double z_ref = std::max(
-      1.0, (views.front().cam_from_world * world_from_model).translation().z());
+  const double z_ref =
+      std::max(1.0, (views.front().cam_from_world * world_from_model).translation().z());
   const double final_gate = 2.0 * DepthToleranceM(options, z_ref);
   for (int i = 0; i < options.icp_iterations; ++i) {
     // The gate shrinks geometrically from the start distance to twice the tolerance.
-    const double fraction = options.icp_iterations > 1 ? double(i) / (options.icp_iterations - 1) : 1;
+    const double fraction =
+        options.icp_iterations > 1 ? double(i) / (options.icp_iterations - 1) : 1;
     const double gate = std::max(final_gate, options.icp_start_distance_m *
                                                  std::pow(final_gate / options.icp_start_distance_m,
                                                           std::min(1.0, 1.5 * fraction)));
@@ -245,21 +248,23 @@ Verification VerifyHypothesis(const SurfaceSample& surface, std::span<const Dept
         Eigen::Vector3d n_cam;
         const bool agrees =
             !MeasuredNormal(view, point.u, point.v, &n_cam) ||
-            n_cam.dot(cam_r_model * surface.normals_in_model[std::size_t(point.index)].cast<double>()) >=
+            n_cam.dot(cam_r_model *
+                      surface.normals_in_model[std::size_t(point.index)].cast<double>()) >=
                 cos_normal;
         if (!agrees) {
           ++c.normal_mismatches;
           continue;
         }
-        if (check_color && !ColorAgrees(view, point.u, point.v,
-                                        surface.colors_bgr[std::size_t(point.index)],
-                                        options.max_chroma_difference)) {
+        if (check_color &&
+            !ColorAgrees(view, point.u, point.v, surface.colors_bgr[std::size_t(point.index)],
+                         options.max_chroma_difference)) {
           ++c.color_mismatches;
           continue;
         }
         ++c.inliers;
-        result.inlier_cells.push_back((std::uint64_t(f) << 40) |
-                                      std::uint64_t((point.v / kCellPx) * cells_x + point.u / kCellPx));
+        result.inlier_cells.push_back(
+            (std::uint64_t(f) << 40) |
+            std::uint64_t((point.v / kCellPx) * cells_x + point.u / kCellPx));
       }
     }
   }
@@ -274,7 +279,8 @@ Verification VerifyHypothesis(const SurfaceSample& surface, std::span<const Dept
   return result;
 }
 
-double OwnedShare(const std::vector<std::uint64_t>& cells, const std::vector<std::uint64_t>& owned) {
+double OwnedShare(const std::vector<std::uint64_t>& cells,
+                  const std::vector<std::uint64_t>& owned) {
   if (cells.empty()) return 0;
   std::size_t shared = 0;
   auto o = owned.begin();

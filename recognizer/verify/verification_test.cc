@@ -73,8 +73,8 @@ DepthView Render(const World& world, const Pose& world_from_cam) {
       if (dir.z() < 0) best = -origin.z() / dir.z();  // the table
       auto try_box = [&](const Pose& world_from_b, const Eigen::Vector3d& size) {
         const Pose b_from_world = world_from_b.Inverse();
-        const auto t = HitBox(b_from_world * origin, b_from_world.RotationMatrix() * dir,
-                              0.5 * size);
+        const auto t =
+            HitBox(b_from_world * origin, b_from_world.RotationMatrix() * dir, 0.5 * size);
         if (t && *t > 0) best = std::min(best, *t);
       };
       try_box(world.world_from_box, world.box_size);
@@ -142,9 +142,9 @@ TEST_F(VerificationTest, TrueHypothesisScoresHighAndStays) {
 }
 
 TEST_F(VerificationTest, IcpPullsAPerturbedHypothesisIn) {
-  const Pose perturbed = Pose(So3Exp(Eigen::Vector3d(0.05, -0.08, 0.1)),
-                              Eigen::Vector3d(0.012, -0.009, 0.006)) *
-                         world_.world_from_box;
+  const Pose perturbed =
+      Pose(So3Exp(Eigen::Vector3d(0.05, -0.08, 0.1)), Eigen::Vector3d(0.012, -0.009, 0.006)) *
+      world_.world_from_box;
   VerificationOptions no_icp = options_;
   no_icp.icp_iterations = 0;
   const Verification before = VerifyHypothesis(surface_, views_, perturbed, no_icp);
@@ -157,8 +157,8 @@ TEST_F(VerificationTest, IcpPullsAPerturbedHypothesisIn) {
 
 TEST_F(VerificationTest, FloatingHypothesisViolatesFreeSpace) {
   // 15 cm above the box, in the air: the cameras see the table through it.
-  const Pose floating =
-      Pose(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.25, 0.2, 0.12)) * world_.world_from_box;
+  const Pose floating = Pose(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.25, 0.2, 0.12)) *
+                        world_.world_from_box;
   const Verification v = VerifyHypothesis(surface_, views_, floating, options_);
   EXPECT_LT(v.score, 0.1);
   EXPECT_GT(v.violation_share, 0.5);
