@@ -60,6 +60,7 @@ void RecognizerOptions::Check() const {
   if (!(min_model_votes >= 0)) throw InputError("--min-votes: must be >= 0");
   verification.Check();
   prescreen.Check();
+  if (prescreen_views < 1) throw InputError("prescreen_views: must be >= 1");
   if (verify_starts < 0 || verify_starts > 10000)
     throw InputError("--verify-starts: must be in [0, 10000], got " +
                      std::to_string(verify_starts));
@@ -295,6 +296,11 @@ std::vector<Detection> Recognizer::Recognize(const SceneModel& scene,
   const auto start = std::chrono::steady_clock::now();
   const bool verify = Verifies() && !views.empty();
   const std::vector<int> candidates = Candidates(scene);
+  std::vector<DepthView> prescreen_views;
+  if (verify) {
+    const std::size_t n = views.size(), k = std::min(n, std::size_t(options_.prescreen_views));
+    for (std::size_t i = 0; i < k; ++i) prescreen_views.push_back(views[i * n / k]);
+  }
   std::vector<std::vector<Detection>> per_candidate(candidates.size());
   std::vector<CorrelationCost> costs(candidates.size());
   // The costliest candidates first (by component pairs), so that the threads finish together;
@@ -333,8 +339,8 @@ std::vector<Detection> Recognizer::Recognize(const SceneModel& scene,
       const auto prescreen_start = std::chrono::steady_clock::now();
       std::vector<double> prescore(hypotheses.size());
       for (std::size_t h = 0; h < hypotheses.size(); ++h)
-        prescore[h] = VerifyHypothesis(model.surface, views, hypotheses[h].world_from_model,
-                                       options_.prescreen)
+        prescore[h] = VerifyHypothesis(model.surface, prescreen_views,
+                                       hypotheses[h].world_from_model, options_.prescreen)
                           .score;
       std::vector<std::size_t> ranked(hypotheses.size());
       std::iota(ranked.begin(), ranked.end(), 0);

@@ -74,7 +74,8 @@ struct RecognizerOptions {
   bool verify = true;
   VerificationOptions verification;
   VerificationOptions prescreen = PrescreenOptions();
-  int verify_starts = 64;
+  int prescreen_views = 4;  // the prescreen looks at this many of the views, spread evenly
+  int verify_starts = 1024;
   int verify_modes = 8;
   double verify_min_mode_score = 0.1;
   double min_fit = 0.5;

@@ -108,6 +108,9 @@ void AddRecognizeCommand(CLI::App& app, Run& run) {
                             "depth must confirm (default 0.5)");
   recognize_cmd->add_option("--verify-modes", recognize->verify_modes,
                             "modes of each object refined and verified (default 8)");
+  recognize_cmd->add_option("--verify-starts", recognize->verify_starts,
+                            "unclimbed start cells of the mode search prescreened per object "
+                            "(default 1024)");
   recognize_cmd->add_option("--min-mode-score", recognize->min_mode_score,
                             "modes verified score at least this times the calibrated threshold "
                             "(default 0.1)");

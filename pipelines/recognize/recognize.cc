@@ -58,6 +58,7 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
   recognizer_options.verify = options.verify;
   if (options.min_fit > 0) recognizer_options.min_fit = options.min_fit;
   if (options.verify_modes > 0) recognizer_options.verify_modes = options.verify_modes;
+  if (options.verify_starts >= 0) recognizer_options.verify_starts = options.verify_starts;
   if (options.min_mode_score >= 0)
     recognizer_options.verify_min_mode_score = options.min_mode_score;
   recognizer_options.Check();
