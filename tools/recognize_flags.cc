@@ -5,6 +5,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "core/error.h"
 #include "pipelines/recognize/compare.h"
 #include "pipelines/recognize/recognize.h"
 #include "pipelines/recognize/train.h"
@@ -51,13 +52,20 @@ void AddTrainCommand(CLI::App& app, Run& run) {
   train_cmd->add_option("--split", train->split, "split of the training sequences (default train)");
   train_cmd->add_flag("--use-noisy-poses", train->use_noisy_poses,
                       "camera poses from the perturbed trajectory in posebench.json");
-  train_cmd->add_option("--word-ratio", train->word_ratio,
-                        "vote only when the nearest word is at most this times the second's "
-                        "distance (default 0.8: 20 % closer)");
+  const auto preset = std::make_shared<std::string>("default");
+  train_cmd->add_option(
+      "--preset", *preset,
+      "default (every keypoint votes, components of a single vote dropped: the "
+      "best measured) or paper (seed 000's rule: --word-ratio 0.8 --min-votes 1)");
+  auto* word_ratio = train_cmd->add_option(
+      "--word-ratio", train->word_ratio,
+      "vote only when the nearest word is at most this times the second's distance (default 1: "
+      "every keypoint votes; seed 000: 0.8, 20 % closer)");
   train_cmd->add_option("--sift-contrast", train->sift_contrast_threshold,
                         "SIFT contrast threshold (default 0.04)");
-  train_cmd->add_option("--min-votes", train->min_votes,
-                        "drop model components of fewer votes (default 1: keep all)");
+  auto* min_votes = train_cmd->add_option(
+      "--min-votes", train->min_votes,
+      "drop model components of fewer votes (default 2; 1 keeps all, as seed 000)");
   train_cmd->add_option("--calibration-every", train->calibration_every,
                         "hold out one frame in N to calibrate the thresholds (default 9)");
   train_cmd->add_option("--calibration-views", train->calibration_views,
@@ -68,8 +76,15 @@ void AddTrainCommand(CLI::App& app, Run& run) {
                         "threads, 0 = one per core; output is the same for any value");
   train_cmd->add_flag("--overwrite", train->overwrite, "replace the models in a non-empty folder");
   train_cmd->add_flag("--quiet", train->quiet, "no progress bar");
-  train_cmd->callback([&run, train] {
-    run = [train] {
+  train_cmd->callback([&run, train, preset, word_ratio, min_votes] {
+    const bool explicit_ratio = word_ratio->count() > 0, explicit_votes = min_votes->count() > 0;
+    run = [train, preset, explicit_ratio, explicit_votes] {
+      if (*preset == "paper") {
+        if (!explicit_ratio) train->word_ratio = 0.8;
+        if (!explicit_votes) train->min_votes = 1;
+      } else if (*preset != "default") {
+        throw posebench::InputError("--preset: must be default or paper, got '" + *preset + "'");
+      }
       posebench::pipelines::RunTrain(*train, &std::cout);
       return 0;
     };
@@ -100,6 +115,10 @@ void AddRecognizeCommand(CLI::App& app, Run& run) {
       "--min-score", recognize->min_score,
       "with --no-verify: report modes scoring at least this times the calibrated threshold "
       "(default 1)");
+  const auto recognize_preset = std::make_shared<std::string>("default");
+  recognize_cmd->add_option("--preset", *recognize_preset,
+                            "default (verified detections) or paper (seed 000's rule: modes "
+                            "thresholded by --min-score, as --no-verify)");
   recognize_cmd->add_flag("!--no-verify", recognize->verify,
                           "no verification against the depth: the seed papers' rule "
                           "(modes thresholded by --min-score)");
@@ -119,8 +138,13 @@ void AddRecognizeCommand(CLI::App& app, Run& run) {
       ->delimiter(',');
   recognize_cmd->add_option("--threads", recognize->threads, "threads, 0 = one per core");
   recognize_cmd->add_flag("--quiet", recognize->quiet, "no progress bar");
-  recognize_cmd->callback([&run, recognize] {
-    run = [recognize] {
+  recognize_cmd->callback([&run, recognize, recognize_preset] {
+    run = [recognize, recognize_preset] {
+      if (*recognize_preset == "paper")
+        recognize->verify = false;
+      else if (*recognize_preset != "default")
+        throw posebench::InputError("--preset: must be default or paper, got '" +
+                                    *recognize_preset + "'");
       posebench::pipelines::RunRecognize(*recognize, &std::cout);
       return 0;
     };

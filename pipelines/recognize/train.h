@@ -18,9 +18,11 @@ struct TrainOptions {
   std::filesystem::path vocabulary;  // empty = DefaultVocabularyPath()
   std::string split = "train";       // the split holding the training sequences
   bool use_noisy_poses = false;      // camera poses from posebench.json's perturbed trajectory
-  double word_ratio = 0.8;           // a keypoint votes when its nearest word is d1 <= ratio * d2
+  // The defaults are the best measured settings (recognizer/README.md); `--preset paper` gives
+  // seed 000's rule (word ratio 0.8, every component kept).
+  double word_ratio = 1.0;  // a keypoint votes when its nearest word is d1 <= ratio * d2
   double sift_contrast_threshold = 0.04;  // SIFT's contrast threshold (OpenCV default 0.04)
-  double min_votes = 1;                   // components of fewer votes are dropped from the models
+  double min_votes = 2;                   // components of fewer votes are dropped from the models
   int calibration_every = 9;              // one frame in this many is held out to calibrate alpha
   int calibration_views = 4;              // held-out frames (consecutive) per calibration scene
   std::vector<int> obj_ids;               // objects to train (empty = all of models_info.json)

@@ -504,6 +504,8 @@ RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
                    {{"recognize_every", t.recognize_every},
                     {"single_frame", t.single_frame},
                     {"min_score", t.min_score},
+                    {"verify", t.verify},
+                    {"min_fit", t.min_fit},
                     {"debug_oracle", suite.debug_oracle}},
                    {&models, &test_data}, {"results.csv"}, [&](const fs::path& tmp) {
                      if (suite.debug_oracle) {
@@ -517,6 +519,8 @@ RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
                      recognize.recognize_every = t.recognize_every;
                      recognize.single_frame = t.single_frame;
                      recognize.min_score = t.min_score;
+                     recognize.verify = t.verify;
+                     recognize.min_fit = t.min_fit;
                      recognize.threads = options.threads;
                      recognize.quiet = options.quiet;
                      RunRecognize(recognize, log_ptr);

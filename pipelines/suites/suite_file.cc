@@ -219,7 +219,7 @@ Suite LoadSuite(const fs::path& path, std::ostream& notes) {
   if (root.Has("test")) {
     const JsonField t = root.Get("test");
     t.CheckKeys({"scene_file", "scenes", "seed", "recognize_every", "single_frame", "min_score",
-                 "vsd", "overlays"});
+                 "verify", "min_fit", "vsd", "overlays"});
     TestSection test;
     const JsonField scene_file = t.Get("scene_file");
     test.scene_file = Canonical(suite_dir / scene_file.String());
@@ -229,6 +229,11 @@ Suite LoadSuite(const fs::path& path, std::ostream& notes) {
     if (t.Has("scenes")) test.scenes = PositiveInt(t.Get("scenes"), 100000);
     if (t.Has("seed")) test.seed = Seed(t.Get("seed"));
     if (t.Has("min_score")) test.min_score = PositiveNumber(t.Get("min_score"));
+    test.verify = t.BoolOr("verify", true);
+    if (t.Has("min_fit")) {
+      test.min_fit = PositiveNumber(t.Get("min_fit"));
+      if (test.min_fit > 1) t.Get("min_fit").Fail("must be in (0, 1]");
+    }
     if (t.Has("recognize_every")) {
       test.recognize_every = t.Get("recognize_every").Int();
       if (test.recognize_every < 0)

@@ -25,9 +25,9 @@ struct TurntableSection {
 
 struct RecognizerSection {
   std::string method = "mopg";
-  double word_ratio = 0.8;
+  double word_ratio = 1.0;  // the defaults of posebench train
   double sift_contrast = 0.04;
-  double min_votes = 1;  // posebench train --min-votes
+  double min_votes = 2;  // posebench train --min-votes
   int calibration_every = 9;
 };
 
@@ -36,7 +36,9 @@ struct TestSection {
   int scenes = 1;
   std::optional<std::uint64_t> seed;  // none = the scene file's
   int recognize_every = 0;
-  double min_score = 1.0;  // posebench recognize --min-score
+  double min_score = 1.0;  // posebench recognize --min-score (used with verify false)
+  bool verify = true;      // posebench recognize --no-verify when false
+  double min_fit = 0;      // posebench recognize --min-fit, 0 = its default
   bool single_frame = false;
   bool vsd = true;
   int overlays = 6;
