@@ -251,7 +251,9 @@ std::vector<Mode> Recognizer::Correlate(const ObjectModel& model, const SceneMod
   POSEBENCH_CHECK(model.words.size() == scene.words().size());
   if (model.training_frames <= 0 || scene.frames() <= 0) return {};
   const auto start = std::chrono::steady_clock::now();
-  const double weight_scale = 1.0 / (double(model.training_frames) * double(scene.frames()));
+  const double frames_per_pose =
+      double(model.training_frames) / double(std::max(1, model.training_poses));
+  const double weight_scale = 1.0 / (frames_per_pose * double(scene.frames()));
   HypothesisCollector collector(model.kind, options_.correlation);
   for (std::size_t w = 0; w < model.words.size(); ++w) {
     const PoseMixture& model_words = model.words[w];
@@ -611,6 +613,7 @@ std::string EncodeModel(const ObjectModel& model) {
   for (int i = 0; i < 3; ++i) out.F64(model.model_from_reference.translation()(i));
   out.F64(model.extent_m);
   out.I32(model.training_frames);
+  out.I32(model.training_poses);
   out.I32(model.training_votes);
   out.F64(model.alpha);
   out.U64(model.vocabulary_checksum);
@@ -658,6 +661,9 @@ ObjectModel LoadObjectModel(const std::filesystem::path& path) {
   model.model_from_reference = Pose(Eigen::Quaterniond::Identity(), c);
   model.extent_m = in.F64();
   model.training_frames = in.I32();
+  model.training_poses = in.I32();
+  if (model.training_poses < 1 || model.training_poses > model.training_frames + 1)
+    throw InputError(path, "corrupt: implausible number of training poses");
   model.training_votes = in.I32();
   model.alpha = in.F64();
   model.vocabulary_checksum = in.U64();

@@ -107,6 +107,9 @@ struct ObjectModel {
   std::vector<PoseMixture> words;  // one per vocabulary word
   SurfaceSample surface;           // the mesh's surface in the model frame (verification)
   int training_frames = 0;         // frames integrated
+  // Distinct poses the object was trained in (resting poses, placements; 1 when unknown). Weights
+  // are normalised per pose (Correlate), so adding poses does not dilute the others' scores.
+  int training_poses = 1;
   int training_votes = 0;          // keypoints integrated
   // Detection threshold on the score (seed 000 sec. 2.3): alpha = kappa * complexity, kappa
   // calibrated on training data (CalibrateThresholds). 0 = not calibrated: nothing is detected.
@@ -218,8 +221,9 @@ class Recognizer {
   // The candidates (seed 000 sec. 2.3): models with a non-empty mixture for a recent word.
   std::vector<int> Candidates(const SceneModel& scene) const;  // indexes into models()
   // Modes of the cross-correlation of one model with the scene, best first, with their
-  // normalised density (weights divided by the training frames of the model and the frames of
-  // the scene, so scores do not grow with the length of either sequence). Thresholds not applied.
+  // normalised density (weights divided by the model's training frames per pose and the frames of
+  // the scene, so scores do not grow with the length of either sequence nor shrink with the
+  // number of poses trained). Thresholds not applied.
   // `cost`, when given, is added to.
   // `starts`, when given, receives the world_from_reference of the best `max_starts` start cells
   // of the mode search (RankedStarts, modes.h), unclimbed: weak clusters the climbs leave.

@@ -65,3 +65,6 @@ set_tests_properties(tests/fuzz PROPERTIES TIMEOUT ${timeout}
   ENVIRONMENT "POSEBENCH_SOURCE_DIR=${PROJECT_SOURCE_DIR};POSEBENCH_BINARY_DIR=${PROJECT_BINARY_DIR}")
 posebench_add_test(tests/fuzz_mutator_test SOURCES fuzz/mutator_test.cc fuzz/mutator.cc
   LIBS nlohmann_json::nlohmann_json)
+posebench_add_test(tests/pose_training_test SOURCES pose_training_test.cc
+  LIBS posebench::core_bop TIMEOUT 600)
+add_dependencies(tests_pose_training_test posebench)

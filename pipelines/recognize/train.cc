@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <map>
+#include <set>
 
 #include <nlohmann/json.hpp>
 
@@ -70,6 +71,25 @@ std::map<int, std::vector<Pose>> ReadPerturbedTrajectories(const BopReader& read
   return out;
 }
 
+// posebench.json's pose of each turntable scene ("placement/rest"); empty when the dataset is not
+// a posebench turntable (every object then counts as trained in one pose).
+std::map<int, std::string> ReadScenePoses(const BopReader& reader) {
+  std::map<int, std::string> out;
+  const std::string text = reader.ReadPosebenchJson();
+  if (text.empty()) return out;
+  const json document = json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (!document.is_object() || !document.contains("trajectories") ||
+      !document["trajectories"].is_object())
+    return out;
+  for (const auto& [key, value] : document["trajectories"].items()) {
+    if (!value.is_object()) continue;
+    std::string pose = value.contains("placement") ? value["placement"].dump() : "";
+    if (value.contains("rest")) pose += "/" + value["rest"].dump();
+    out[std::atoi(key.c_str())] = pose;
+  }
+  return out;
+}
+
 std::string ObjectName(const std::map<int, BopModelSource>& sources, int obj_id) {
   const auto source = sources.find(obj_id);
   if (source != sources.end() && !source->second.source.empty())
@@ -119,6 +139,7 @@ TrainSummary RunTrain(const TrainOptions& options, std::ostream* log) {
     throw InputError(reader.root() / options.split, "no scenes in split '" + options.split + "'");
   std::vector<int> obj_ids = options.obj_ids.empty() ? reader.ObjectIds() : options.obj_ids;
   const std::map<int, BopModelSource> sources = reader.ReadModelSources();
+  const std::map<int, std::string> scene_poses = ReadScenePoses(reader);
   std::map<int, std::vector<Pose>> perturbed;
   if (options.use_noisy_poses) perturbed = ReadPerturbedTrajectories(reader);
 
@@ -212,6 +233,12 @@ TrainSummary RunTrain(const TrainOptions& options, std::ostream* log) {
       progress.Update(done);
     }
     models.push_back(builder.Finish());
+    std::set<std::string> poses;
+    for (const ObjectFrame& ref : frames) {
+      const auto pose = scene_poses.find(ref.scene_id);
+      poses.insert(pose == scene_poses.end() ? std::string() : pose->second);
+    }
+    models.back().training_poses = std::max<int>(1, int(poses.size()));
     // The verification's surface, from the dataset's model (BOP: models/ holds every object).
     const Mesh mesh = reader.ReadModel(obj_id);
     models.back().surface =
@@ -260,6 +287,7 @@ TrainSummary RunTrain(const TrainOptions& options, std::ostream* log) {
     manifest["objects"].push_back({{"obj_id", model.obj_id},
                                    {"name", model.name},
                                    {"frames", model.training_frames},
+                                   {"poses", model.training_poses},
                                    {"votes", model.training_votes},
                                    {"components", model.ComponentCount()},
                                    {"words", model.NonEmptyWords()},
