@@ -110,7 +110,7 @@ struct ObjectModel {
   // Distinct poses the object was trained in (resting poses, placements; 1 when unknown). Weights
   // are normalised per pose (Correlate), so adding poses does not dilute the others' scores.
   int training_poses = 1;
-  int training_votes = 0;          // keypoints integrated
+  int training_votes = 0;  // keypoints integrated
   // Detection threshold on the score (seed 000 sec. 2.3): alpha = kappa * complexity, kappa
   // calibrated on training data (CalibrateThresholds). 0 = not calibrated: nothing is detected.
   double alpha = 0;
