@@ -238,7 +238,7 @@ constexpr double kDuplicateRotationRad = 20 * std::numbers::pi / 180;
 VerificationOptions PrescreenOptions() {
   VerificationOptions o;
   o.icp_iterations = 0;
-  o.max_points_per_view = 100;
+  o.max_points_per_view = 50;
   o.depth_tolerance_m = 0.025;
   o.max_normal_angle_deg = 60;
   o.min_predicted_points = 10;

@@ -39,7 +39,7 @@ namespace posebench::recognizer {
 // 2: the surface sample for verification.
 inline constexpr std::uint32_t kObjectModelFormatVersion = 2;
 
-// The cheap first score of many hypotheses: no ICP, 100 points per view, tolerances loose enough
+// The cheap first score of many hypotheses: no ICP, 50 points per view, tolerances loose enough
 // for an unrefined hypothesis (2.5 cm, 60 deg).
 VerificationOptions PrescreenOptions();
 

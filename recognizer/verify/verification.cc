@@ -17,9 +17,10 @@ constexpr int kCellPx = 4;  // competition cells
 
 // A surface point seen in a view.
 struct Visible {
-  int index;  // into the surface
-  int u, v;   // nearest pixel
-  float z;    // predicted depth
+  int index;   // into the surface
+  int u, v;    // nearest pixel
+  float z;     // predicted depth
+  float x, y;  // the projection, pixels
 };
 
 // Front-facing surface points inside the image that no nearer surface point hides. The coarse
@@ -37,33 +38,57 @@ void VisiblePoints(const SurfaceSample& surface, const DepthView& view, const Po
   const int n = int(surface.size());
   // About half the surface faces a camera.
   const int stride = std::max(1, n / std::max(1, 2 * max_points));
-  const double spacing_px = surface.spacing_m * stride * std::max(k.fx, k.fy) / z_center;
-  const int cell = std::clamp(int(std::ceil(1.5 * spacing_px)), 1, 64);
-  const int gw = (k.width_px + cell - 1) / cell, gh = (k.height_px + cell - 1) / cell;
-  zbuffer->assign(std::size_t(gw) * std::size_t(gh), std::numeric_limits<float>::infinity());
-  std::vector<Visible> front;
-  front.reserve(std::size_t(n / stride + 1));
+  int u_min = k.width_px, v_min = k.height_px, u_max = -1, v_max = -1;
   for (int i = 0; i < n; i += stride) {
     const Eigen::Vector3f p = r * surface.points_in_model[std::size_t(i)] + t;
     if (!(p.z() > 0.05f)) continue;
     const Eigen::Vector3f normal = r * surface.normals_in_model[std::size_t(i)];
     if (normal.dot(p) >= 0) continue;  // back face
     const double x = k.fx * p.x() / p.z() + k.cx, y = k.fy * p.y() / p.z() + k.cy;
+    if (!(x > -0.5 && y > -0.5 && x < k.width_px - 0.5 && y < k.height_px - 0.5)) continue;
     const int u = int(std::lround(x)), v = int(std::lround(y));
-    if (u < 0 || v < 0 || u >= k.width_px || v >= k.height_px) continue;
-    front.push_back({i, u, v, p.z()});
-    float& z = (*zbuffer)[std::size_t(v / cell) * std::size_t(gw) + std::size_t(u / cell)];
-    z = std::min(z, p.z());
+    out->push_back({i, u, v, p.z(), float(x), float(y)});
+    u_min = std::min(u_min, u);
+    u_max = std::max(u_max, u);
+    v_min = std::min(v_min, v);
+    v_max = std::max(v_max, v);
   }
+  if (out->empty()) return;
+  // The z-buffer covers the points' bounding box only (it is cleared for every hypothesis).
+  const double spacing_px = surface.spacing_m * stride * std::max(k.fx, k.fy) / z_center;
+  const int cell = std::clamp(int(std::ceil(1.5 * spacing_px)), 1, 64);
+  const int gw = (u_max - u_min) / cell + 1, gh = (v_max - v_min) / cell + 1;
+  zbuffer->assign(std::size_t(gw) * std::size_t(gh), std::numeric_limits<float>::infinity());
+  auto slot = [&](const Visible& point) -> float& {
+    return (*zbuffer)[std::size_t((point.v - v_min) / cell) * std::size_t(gw) +
+                      std::size_t((point.u - u_min) / cell)];
+  };
+  for (const Visible& point : *out) slot(point) = std::min(slot(point), point.z);
   const float margin = float(std::max(2.0 * surface.spacing_m * stride, 0.01));
-  for (const Visible& point : front)
-    if (point.z <=
-        (*zbuffer)[std::size_t(point.v / cell) * std::size_t(gw) + std::size_t(point.u / cell)] +
-            margin)
-      out->push_back(point);
+  std::size_t kept = 0;
+  for (const Visible& point : *out)
+    if (point.z <= slot(point) + margin) (*out)[kept++] = point;
+  out->resize(kept);
 }
 
 float DepthAt(const cv::Mat& depth_m, int u, int v) { return depth_m.at<float>(v, u); }
+
+// The measured depth at a subpixel position, bilinear between the four pixel centers around it
+// when all four have depth within `jump` of each other; else the nearest pixel's. ICP pairs a
+// model point with the measured surface where it projects: at the nearest pixel's center instead,
+// the pair is up to half a pixel apart along the surface, which a wrong measured normal near an
+// edge turns into a residual (a half-hidden box slid 2.5 mm along its one visible face).
+float DepthBilinear(const cv::Mat& depth_m, float x, float y, int u, int v) {
+  const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
+  if (x0 < 0 || y0 < 0 || x0 + 1 >= depth_m.cols || y0 + 1 >= depth_m.rows)
+    return DepthAt(depth_m, u, v);
+  const float d00 = DepthAt(depth_m, x0, y0), d10 = DepthAt(depth_m, x0 + 1, y0);
+  const float d01 = DepthAt(depth_m, x0, y0 + 1), d11 = DepthAt(depth_m, x0 + 1, y0 + 1);
+  const float lo = std::min({d00, d10, d01, d11}), hi = std::max({d00, d10, d01, d11});
+  if (!HasDepth(lo) || hi - lo > 0.01f * std::max(1.0f, hi * hi)) return DepthAt(depth_m, u, v);
+  const float ax = x - float(x0), ay = y - float(y0);
+  return (1 - ay) * ((1 - ax) * d00 + ax * d10) + ay * ((1 - ax) * d01 + ax * d11);
+}
 
 // The measured surface's normal at a pixel (camera frame, toward the camera), from the points two
 // pixels left, right, above and below; false at a depth step or a hole.
@@ -135,12 +160,12 @@ bool IcpStep(const SurfaceSample& surface, std::span<const DepthView> views, dou
     const Pose world_from_cam = view.cam_from_world.Inverse();
     const Eigen::Matrix3d world_r_cam = world_from_cam.RotationMatrix();
     for (const Visible& point : *visible) {
-      const float measured = DepthAt(view.depth_m, point.u, point.v);
+      const float measured = DepthBilinear(view.depth_m, point.x, point.y, point.u, point.v);
       if (!HasDepth(measured)) continue;
       const Eigen::Vector3d p_cam =
           cam_from_model * surface.points_in_model[std::size_t(point.index)].cast<double>();
       const Eigen::Vector3d q_cam =
-          view.intrinsics.Unproject({double(point.u), double(point.v)}, measured);
+          view.intrinsics.Unproject({double(point.x), double(point.y)}, measured);
       if ((p_cam - q_cam).norm() > gate_m) continue;
       Eigen::Vector3d n_cam;
       if (!MeasuredNormal(view, point.u, point.v, &n_cam)) continue;
@@ -163,8 +188,10 @@ bool IcpStep(const SurfaceSample& surface, std::span<const DepthView> views, dou
     }
   }
   if (pairs < 12) return false;
-  // A little damping: a single flat face leaves directions unconstrained.
-  h.diagonal().array() += 1e-6 * std::max(h.trace() / 6.0, 1e-12);
+  // Damping (Levenberg): directions the visible faces leave unconstrained (a single view of two
+  // faces cannot fix a slide along their common edge) stay where they are instead of following
+  // sub-millimetre residuals; 1e-6 let a half-hidden box slide 2.5 mm from its true pose.
+  h.diagonal().array() += 1e-3 * std::max(h.trace() / 6.0, 1e-12);
   const Vector6d step = -h.ldlt().solve(g);
   if (!step.allFinite()) return false;
   Eigen::Vector3d translation = step.head<3>(), rotation = step.tail<3>();

@@ -44,11 +44,11 @@ struct VerificationOptions {
   // in chromaticity (b, g, r) / (b + g + r) within this L1 distance, which shading by white
   // light does not change; pixels too dark to tell (sum < 60 of 765) agree. 0 = no color check.
   double max_chroma_difference = 0.15;
-  int icp_iterations = 12;             // point-to-plane steps (0 = no refinement)
+  int icp_iterations = 8;              // point-to-plane steps (0 = no refinement)
   double icp_start_distance_m = 0.03;  // correspondence gate of the first step, shrinking to
                                        // the depth tolerance
-  int max_points_per_view = 1500;      // the surface is thinned by a stride to at most ~this
-  int icp_points_per_view = 300;       // the same for the ICP steps (the score uses the above)
+  int max_points_per_view = 800;       // the surface is thinned by a stride to at most ~this
+  int icp_points_per_view = 150;       // the same for the ICP steps (the score uses the above)
   int min_predicted_points = 30;       // fewer predicted visible points: score 0 (not seen)
   void Check() const;
 };
