@@ -7,6 +7,7 @@
 #include <iterator>
 #include <numbers>
 #include <numeric>
+#include <optional>
 
 #include "core/error.h"
 #include "core/parallel.h"
@@ -61,6 +62,7 @@ void RecognizerOptions::Check() const {
   verification.Check();
   prescreen.Check();
   if (prescreen_views < 1) throw InputError("prescreen_views: must be >= 1");
+  if (axis_turns < 0 || axis_turns > 360) throw InputError("axis_turns: must be in [0, 360]");
   if (verify_starts < 0 || verify_starts > 10000)
     throw InputError("--verify-starts: must be in [0, 10000], got " +
                      std::to_string(verify_starts));
@@ -215,6 +217,7 @@ Recognizer::Recognizer(std::vector<ObjectModel> models, RecognizerOptions option
       throw InputError("object model " + std::to_string(model.obj_id) + " is a " +
                        std::string(MixtureKindName(model.kind)) + " model, the recognizer runs " +
                        std::string(MixtureKindName(options_.kind)));
+    axes_.push_back(PrincipalAxes(model.surface));
   }
 }
 
@@ -389,8 +392,29 @@ std::vector<Detection> Recognizer::Recognize(const SceneModel& scene,
     ParallelFor(int(detections.size()), options_.threads, [&](int i) {
       const auto verify_start = std::chrono::steady_clock::now();
       Detection& d = detections[std::size_t(i)];
-      d.verification = VerifyHypothesis(models_[std::size_t(model_of[std::size_t(i)])].surface,
-                                        views, d.world_from_model, options_.verification);
+      const std::size_t m = std::size_t(model_of[std::size_t(i)]);
+      const SurfaceSample& surface = models_[m].surface;
+      d.verification = VerifyHypothesis(surface, views, d.world_from_model, options_.verification);
+      if (options_.axis_turns > 1 && d.verification.score > 0) {
+        const Pose& refined = d.verification.world_from_model;
+        double best_prescore = VerifyHypothesis(surface, views, refined, options_.prescreen).score;
+        std::optional<Pose> best_turn;
+        for (int axis = 0; axis < 3; ++axis)
+          for (int k = 1; k < options_.axis_turns; ++k) {
+            const Pose turned = TurnAboutAxis(refined, axes_[m], axis,
+                                              2 * std::numbers::pi * k / options_.axis_turns);
+            const double prescore =
+                VerifyHypothesis(surface, views, turned, options_.prescreen).score;
+            if (prescore > best_prescore) {
+              best_prescore = prescore;
+              best_turn = turned;
+            }
+          }
+        if (best_turn) {
+          Verification turned = VerifyHypothesis(surface, views, *best_turn, options_.verification);
+          if (turned.score > d.verification.score) d.verification = std::move(turned);
+        }
+      }
       d.world_from_model = d.verification.world_from_model;
       d.score = d.verification.score;
       d.verified = true;

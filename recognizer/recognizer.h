@@ -76,6 +76,11 @@ struct RecognizerOptions {
   VerificationOptions prescreen = PrescreenOptions();
   int prescreen_views = 4;  // the prescreen looks at this many of the views, spread evenly
   int verify_starts = 1024;
+  // After its refinement, a hypothesis is also tried turned about each principal axis of the
+  // object in steps of 360 / axis_turns deg (prescreen score, over every view), and the best turn
+  // refined and kept when its fit is higher: geometry cannot tell the rotation of a can or a box
+  // about its axes, the color can. 0 = off.
+  int axis_turns = 12;
   int verify_modes = 8;
   double verify_min_mode_score = 0.1;
   double min_fit = 0.5;
@@ -247,6 +252,7 @@ class Recognizer {
 
  private:
   std::vector<ObjectModel> models_;
+  std::vector<SurfaceAxes> axes_;  // one per model
   RecognizerOptions options_;
 };
 

@@ -5,6 +5,7 @@
 #include <limits>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 
 #include "core/error.h"
 #include "core/rgbd_frame.h"
@@ -220,6 +221,32 @@ void VerificationOptions::Check() const {
   if (min_predicted_points < 1) throw InputError("verification: min points must be >= 1");
   if (!(max_chroma_difference >= 0 && max_chroma_difference <= 2))
     throw InputError("verification: chroma difference must be in [0, 2]");
+}
+
+SurfaceAxes PrincipalAxes(const SurfaceSample& surface) {
+  SurfaceAxes out;
+  if (surface.empty()) return out;
+  for (const auto& p : surface.points_in_model) out.centroid_in_model += p.cast<double>();
+  out.centroid_in_model /= double(surface.size());
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (const auto& p : surface.points_in_model) {
+    const Eigen::Vector3d d = p.cast<double>() - out.centroid_in_model;
+    scatter += d * d.transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter);
+  if (eig.info() != Eigen::Success) return out;
+  // Eigen sorts increasing; columns by decreasing spread, right-handed.
+  out.axes_in_model.col(0) = eig.eigenvectors().col(2);
+  out.axes_in_model.col(1) = eig.eigenvectors().col(1);
+  out.axes_in_model.col(2) = out.axes_in_model.col(0).cross(out.axes_in_model.col(1));
+  return out;
+}
+
+Pose TurnAboutAxis(const Pose& world_from_model, const SurfaceAxes& axes, int axis,
+                   double angle_rad) {
+  const Eigen::Quaterniond turn(Eigen::AngleAxisd(angle_rad, axes.axes_in_model.col(axis)));
+  const Eigen::Vector3d& c = axes.centroid_in_model;
+  return world_from_model * Pose(turn, c - turn * c);
 }
 
 double DepthToleranceM(const VerificationOptions& options, double z_m) {

@@ -43,7 +43,7 @@ struct VerificationOptions {
   // Inliers: the model's base color and one of the 3 x 3 measured pixels around the point agree
   // in chromaticity (b, g, r) / (b + g + r) within this L1 distance, which shading by white
   // light does not change; pixels too dark to tell (sum < 60 of 765) agree. 0 = no color check.
-  double max_chroma_difference = 0.15;
+  double max_chroma_difference = 0.06;
   int icp_iterations = 8;              // point-to-plane steps (0 = no refinement)
   double icp_start_distance_m = 0.03;  // correspondence gate of the first step, shrinking to
                                        // the depth tolerance
@@ -68,6 +68,18 @@ struct Verification {
   // this hypothesis explains, for the competition between overlapping detections.
   std::vector<std::uint64_t> inlier_cells;
 };
+
+// The surface's centroid and principal axes (model frame; columns, by decreasing spread).
+struct SurfaceAxes {
+  Eigen::Vector3d centroid_in_model = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d axes_in_model = Eigen::Matrix3d::Identity();
+};
+SurfaceAxes PrincipalAxes(const SurfaceSample& surface);
+
+// The hypothesis turned by `angle_rad` about a principal axis through the centroid (model frame):
+// world_from_model * turn.
+Pose TurnAboutAxis(const Pose& world_from_model, const SurfaceAxes& axes, int axis,
+                   double angle_rad);
 
 // The depth tolerance at depth z_m.
 double DepthToleranceM(const VerificationOptions& options, double z_m);
