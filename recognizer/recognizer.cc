@@ -666,6 +666,41 @@ std::size_t ObjectModel::FileBytes() const {
   return EncodeModel(*this).size() + 10 + 4 + std::strlen(kModelKind) + 4 + 8 + 8;
 }
 
+int LimitModelBytes(ObjectModel* model, std::size_t max_bytes) {
+  POSEBENCH_CHECK(model != nullptr);
+  const std::size_t bytes = model->FileBytes();
+  if (max_bytes == 0 || bytes <= max_bytes) return 0;
+  // PutGaussian: weight, quaternion, translation (f64), the upper triangle of the covariance (f32).
+  constexpr std::size_t kComponentBytes = 8 + 4 * 8 + 3 * 8 + 21 * 4;
+  const std::size_t excess = bytes - max_bytes;
+  struct Entry {
+    double weight;
+    std::size_t word, index;
+  };
+  std::vector<Entry> entries;
+  for (std::size_t w = 0; w < model->words.size(); ++w)
+    for (std::size_t i = 0; i < model->words[w].components().size(); ++i)
+      entries.push_back({model->words[w].components()[i].weight, w, i});
+  const std::size_t drop =
+      std::min(entries.size(), (excess + kComponentBytes - 1) / kComponentBytes);
+  std::stable_sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) {
+    if (a.weight != b.weight) return a.weight < b.weight;
+    if (a.word != b.word) return a.word > b.word;
+    return a.index > b.index;
+  });
+  std::vector<std::vector<char>> dropped(model->words.size());
+  for (std::size_t w = 0; w < model->words.size(); ++w)
+    dropped[w].assign(model->words[w].components().size(), 0);
+  for (std::size_t k = 0; k < drop; ++k) dropped[entries[k].word][entries[k].index] = 1;
+  for (std::size_t w = 0; w < model->words.size(); ++w) {
+    std::vector<PoseGaussian> kept;
+    for (std::size_t i = 0; i < model->words[w].components().size(); ++i)
+      if (!dropped[w][i]) kept.push_back(model->words[w].components()[i]);
+    model->words[w].SetComponents(std::move(kept));
+  }
+  return int(drop);
+}
+
 void SaveObjectModel(const ObjectModel& model, const std::filesystem::path& path) {
   WriteBinaryFile(path, kModelKind, kObjectModelFormatVersion, EncodeModel(model));
 }

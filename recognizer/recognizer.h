@@ -292,6 +292,11 @@ CalibrationSummary CalibrateThresholds(std::vector<ObjectModel>* models,
 RecognizerOptions ApplyModelSettings(const std::vector<ObjectModel>& models,
                                      RecognizerOptions options);
 
+// Drops the components of fewest votes (ties: the later word, the later component) until the
+// model's file fits in max_bytes; 0 = no limit. Returns how many were dropped. A model whose
+// surface and headers alone exceed the budget keeps no component.
+int LimitModelBytes(ObjectModel* model, std::size_t max_bytes);
+
 // Object model files: one per object, `obj_{obj_id:06d}.pbmodel` in a models folder, with the
 // vocabulary beside them as `vocabulary.pbvocab`.
 void SaveObjectModel(const ObjectModel& model, const std::filesystem::path& path);

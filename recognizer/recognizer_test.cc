@@ -247,6 +247,49 @@ TEST_P(RecognizerTest, ModelFilesRoundTripAndRefuseDamage) {
   EXPECT_THROW(LoadObjectModel(dir / "v.pbvocab"), InputError);
 }
 
+TEST_P(RecognizerTest, SurfaceRoundTripsAndSizeLimitDropsTheFewestVotes) {
+  TempDir dir;
+  ObjectModel model = models_[0];
+  model.training_poses = 3;
+  for (int i = 0; i < 50; ++i) {
+    model.surface.points_in_model.emplace_back(0.001f * float(i), 0.02f, -0.01f);
+    model.surface.normals_in_model.push_back(Eigen::Vector3f(1, float(i), 2).normalized());
+    model.surface.colors_bgr.emplace_back(i, 2 * i, 255 - i);
+  }
+  model.surface.spacing_m = 0.005;
+  const auto path = ObjectModelPath(dir.path(), 1);
+  SaveObjectModel(model, path);
+  EXPECT_EQ(model.FileBytes(), std::filesystem::file_size(path));
+  const ObjectModel loaded = LoadObjectModel(path);
+  EXPECT_EQ(loaded.training_poses, 3);
+  EXPECT_EQ(loaded.surface.spacing_m, 0.005);
+  ASSERT_EQ(loaded.surface.size(), 50u);
+  for (std::size_t i = 0; i < 50; ++i) {
+    EXPECT_EQ(loaded.surface.points_in_model[i], model.surface.points_in_model[i]);
+    EXPECT_EQ(loaded.surface.normals_in_model[i], model.surface.normals_in_model[i]);
+    EXPECT_EQ(loaded.surface.colors_bgr[i], model.surface.colors_bgr[i]);
+  }
+
+  ObjectModel limited = model;
+  EXPECT_EQ(LimitModelBytes(&limited, 0), 0);
+  EXPECT_EQ(LimitModelBytes(&limited, model.FileBytes()), 0);
+  const std::size_t budget = model.FileBytes() / 2;
+  const int dropped = LimitModelBytes(&limited, budget);
+  EXPECT_GT(dropped, 0);
+  EXPECT_LE(limited.FileBytes(), budget);
+  EXPECT_EQ(limited.ComponentCount(), model.ComponentCount() - dropped);
+  double lightest_kept = 1e300;
+  for (const PoseMixture& mixture : limited.words)
+    for (const PoseGaussian& g : mixture.components())
+      lightest_kept = std::min(lightest_kept, g.weight);
+  // Every dropped component weighed at most the lightest kept one.
+  std::vector<double> all;
+  for (const PoseMixture& mixture : model.words)
+    for (const PoseGaussian& g : mixture.components()) all.push_back(g.weight);
+  std::sort(all.begin(), all.end());
+  EXPECT_LE(all[std::size_t(dropped) - 1], lightest_kept);
+}
+
 TEST_P(RecognizerTest, ModelSetsAreChecked) {
   TempDir dir;
   EXPECT_THROW(LoadModelSet(dir.path()), InputError);  // no models

@@ -66,6 +66,9 @@ void AddTrainCommand(CLI::App& app, Run& run) {
   auto* min_votes = train_cmd->add_option(
       "--min-votes", train->min_votes,
       "drop model components of fewer votes (default 2; 1 keeps all, as seed 000)");
+  train_cmd->add_option("--max-model-kib", train->max_model_kib,
+                        "then drop the components of fewest votes until a model file fits "
+                        "(default 1024; 0 = no limit)");
   train_cmd->add_option("--calibration-every", train->calibration_every,
                         "hold out one frame in N to calibrate the thresholds (default 9)");
   train_cmd->add_option("--calibration-views", train->calibration_views,

@@ -112,6 +112,7 @@ void TrainOptions::Check() const {
   if (calibration_every < 2) throw InputError("--calibration-every: must be at least 2");
   if (calibration_views < 1) throw InputError("--calibration-views: must be at least 1");
   if (threads < 0) throw InputError("--threads: must be >= 0");
+  if (max_model_kib < 0) throw InputError("--max-model-kib: must be >= 0 (0 = no limit)");
 }
 
 TrainSummary RunTrain(const TrainOptions& options, std::ostream* log) {
@@ -158,6 +159,7 @@ TrainSummary RunTrain(const TrainOptions& options, std::ostream* log) {
   ProgressBar progress(total_frames, "frames", options.quiet);
   std::int64_t done = 0;
   std::vector<ObjectModel> models;
+  std::vector<int> dropped_for_size;  // per model: components dropped to fit max_model_kib
   std::vector<CalibrationScene> calibration;
   const int threads = ResolveThreadCount(options.threads);
   for (std::size_t o = 0; o < obj_ids.size(); ++o) {
@@ -246,6 +248,8 @@ TrainSummary RunTrain(const TrainOptions& options, std::ostream* log) {
     // The extent from the mesh: the observed points' box also holds the mixed depth pixels of
     // the mask's border, which lie far behind the object (a 0.1 m can measured 0.6 m).
     models.back().extent_m = double(mesh.BoundingBox().sizes().maxCoeff());
+    dropped_for_size.push_back(recognizer::LimitModelBytes(
+        &models.back(), std::size_t(std::max(0, options.max_model_kib)) * 1024));
   }
   progress.Finish();
   summary.seconds = SecondsSince(start);
@@ -267,6 +271,7 @@ TrainSummary RunTrain(const TrainOptions& options, std::ostream* log) {
                    {"word_ratio", options.word_ratio},
                    {"sift_contrast", options.sift_contrast_threshold},
                    {"min_votes", options.min_votes},
+                   {"max_model_kib", options.max_model_kib},
                    {"vocabulary", vocabulary_path.string()},
                    {"vocabulary_provenance", vocabulary.provenance()},
                    {"kappa", calibrated.kappa},
@@ -280,7 +285,8 @@ TrainSummary RunTrain(const TrainOptions& options, std::ostream* log) {
                      {"train_true_positive_rate", calibrated.train_true_positive_rate},
                      {"train_false_positive_rate", calibrated.train_false_positive_rate}}},
                    {"objects", json::array()}};
-  for (const ObjectModel& model : models) {
+  for (std::size_t m = 0; m < models.size(); ++m) {
+    const ObjectModel& model = models[m];
     const fs::path model_path = recognizer::ObjectModelPath(options.out_dir, model.obj_id);
     recognizer::SaveObjectModel(model, model_path);
     const std::size_t bytes = fs::file_size(model_path);  // the file just written, not re-encoded
@@ -292,6 +298,7 @@ TrainSummary RunTrain(const TrainOptions& options, std::ostream* log) {
                                    {"components", model.ComponentCount()},
                                    {"words", model.NonEmptyWords()},
                                    {"alpha", model.alpha},
+                                   {"dropped_for_size", dropped_for_size[m]},
                                    {"bytes", bytes}});
     if (log)
       *log << "obj " << model.obj_id << " " << model.name << ": " << model.training_frames

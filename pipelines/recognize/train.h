@@ -23,6 +23,7 @@ struct TrainOptions {
   double word_ratio = 1.0;  // a keypoint votes when its nearest word is d1 <= ratio * d2
   double sift_contrast_threshold = 0.04;  // SIFT's contrast threshold (OpenCV default 0.04)
   double min_votes = 2;                   // components of fewer votes are dropped from the models
+  int max_model_kib = 1024;               // then the fewest-vote ones until a file fits (0 = any)
   int calibration_every = 9;              // one frame in this many is held out to calibrate alpha
   int calibration_views = 4;              // held-out frames (consecutive) per calibration scene
   std::vector<int> obj_ids;               // objects to train (empty = all of models_info.json)
