@@ -175,6 +175,11 @@ void AddTurntableCommand(CLI::App& app, Run& run, const std::string& command_lin
       ->add_option("--mesh", turntable.mesh_paths, "mesh file (repeat for several objects)")
       ->required();
   turntable_cmd
+      ->add_option("--obj-id", turntable.obj_ids,
+                   "BOP obj_id of each mesh, in --mesh order (default 1, 2, ...), e.g. the ids "
+                   "of your dataset's models so that trained models report them")
+      ->delimiter(',');
+  turntable_cmd
       ->add_option("--out", turntable.out_dir,
                    "output BOP dataset folder (must be empty unless --overwrite or --resume)")
       ->required();

@@ -14,6 +14,7 @@
 #include <mutex>
 #include <numbers>
 #include <random>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -162,6 +163,18 @@ bool CheckOutputFolder(const fs::path& out_dir, bool overwrite, bool resume) {
 
 void TurntableOptions::Check() const {
   if (mesh_paths.empty()) throw InputError("--mesh: at least one mesh file is required");
+  if (!obj_ids.empty()) {
+    if (obj_ids.size() != mesh_paths.size())
+      throw InputError("--obj-id: give one per --mesh (" + std::to_string(mesh_paths.size()) +
+                       " meshes, " + std::to_string(obj_ids.size()) + " ids)");
+    std::set<int> seen;
+    for (int id : obj_ids) {
+      if (id < 1 || id > 999999)
+        throw InputError("--obj-id: must be in 1..999999 (BOP obj_id), got " + std::to_string(id));
+      if (!seen.insert(id).second)
+        throw InputError("--obj-id: " + std::to_string(id) + " is given twice");
+    }
+  }
   internal::CheckMeshScale(mesh_scale);
   if (elevations_deg.empty()) throw InputError("--elevations: at least one elevation is required");
   for (double elevation_deg : elevations_deg)
@@ -380,6 +393,7 @@ json SettingsJson(const TurntableOptions& o) {
                    {"write-clouds", o.write_clouds}};
   // Only when not the default, so that datasets written before placements existed resume.
   if (o.placements != std::vector<std::string>{"upright"}) settings["placements"] = o.placements;
+  if (!o.obj_ids.empty()) settings["obj-id"] = o.obj_ids;  // likewise
   // The search decides which rests are recorded; only with "resting", so that other datasets
   // keep their bytes.
   if (std::find(o.placements.begin(), o.placements.end(), "resting") != o.placements.end()) {
@@ -526,7 +540,7 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
 
   std::vector<Pose> model_from_source;
   for (size_t k = 0; k < objects.size(); ++k)
-    model_from_source.push_back(writer.WriteModel(int(k) + 1, *objects[k].mesh));
+    model_from_source.push_back(writer.WriteModel(options.ObjId(k), *objects[k].mesh));
 
   // Scene ids and trajectories, all decided up front from the options.
   struct SceneInfo {
@@ -565,7 +579,7 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
         perturbed.push_back(PoseJson(s.trajectories.perturbed_cam_from_world[i]));
       }
       const Placement& placement = objects[s.object_index].placements[s.placement_index];
-      json entry = {{"obj_id", s.object_index + 1},
+      json entry = {{"obj_id", options.ObjId(std::size_t(s.object_index))},
                     {"elevation_deg", s.elevation_deg},
                     {"placement", placement.name},
                     {"frames", frames_done[s.scene_id]},
@@ -657,7 +671,8 @@ TurntableSummary RunTurntable(const TurntableOptions& options, std::ostream* log
               cam_from_world * placement.turntable_from_source * model_from_source[k].Inverse();
           scene_writer.AddFrame(
               MakeBopFrame(rendered, i, cam_from_world,
-                           {{worlds[i % 2]->object_instance, s.object_index + 1, cam_from_model}}));
+                           {{worlds[i % 2]->object_instance,
+                             options.ObjId(std::size_t(s.object_index)), cam_from_model}}));
           if (options.write_clouds) {
             WriteFileAtomically(scene_writer.SceneDir() / "cloud" / (Id06(i) + ".pcd"),
                                 EncodePcd(rendered.frame, rendered.normals_in_cam));

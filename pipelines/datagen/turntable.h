@@ -40,7 +40,11 @@
 namespace posebench::pipelines {
 
 struct TurntableOptions {
-  std::vector<std::filesystem::path> mesh_paths;      // the objects, one set of sequences each
+  // The obj_id of mesh k.
+  int ObjId(std::size_t k) const { return obj_ids.empty() ? int(k) + 1 : obj_ids[k]; }
+  std::vector<std::filesystem::path> mesh_paths;  // the objects, one set of sequences each
+  // BOP obj_id of each mesh (a user's dataset's ids); empty = 1, 2, ... in mesh order.
+  std::vector<int> obj_ids;
   double mesh_scale = 1.0;                            // meters per mesh unit, > 0
   std::filesystem::path out_dir;                      // the BOP dataset root
   std::vector<double> elevations_deg = {30, 45, 60};  // camera heights, degrees in (0, 90)

@@ -658,5 +658,33 @@ TEST(ProgressTest, LineShowsCountRateAndEta) {
   EXPECT_EQ(out.str().back(), '\n');
 }
 
+TEST(TurntableTest, GivenObjIdsNameTheModelsAndTheGroundTruth) {
+  TempDir dir;
+  TurntableOptions options = SmallOptions(dir / "out");
+  options.mesh_paths = {BoxMesh(), BoxMesh()};
+  options.obj_ids = {17, 4};
+  options.elevations_deg = {30};
+  options.frames_per_rev = 2;
+  RunTurntable(options, nullptr);
+  const BopReader reader(options.out_dir);
+  EXPECT_EQ(reader.ObjectIds(), (std::vector<int>{4, 17}));
+  std::vector<int> scene_objects;
+  for (int scene_id : reader.SceneIds("train")) {
+    const BopScene scene = reader.ReadScene("train", scene_id);
+    scene_objects.push_back(scene.gt.at(0).at(0).obj_id);
+  }
+  EXPECT_EQ(scene_objects, (std::vector<int>{17, 4}));  // scenes in mesh order
+
+  TurntableOptions bad = SmallOptions(dir / "bad");
+  bad.obj_ids = {1, 2};
+  EXPECT_NE(InputErrorOf(bad).find("--obj-id: give one per --mesh (1 meshes, 2 ids)"),
+            std::string::npos);
+  bad.mesh_paths = {BoxMesh(), BoxMesh()};
+  bad.obj_ids = {3, 3};
+  EXPECT_NE(InputErrorOf(bad).find("--obj-id: 3 is given twice"), std::string::npos);
+  bad.obj_ids = {0, 3};
+  EXPECT_NE(InputErrorOf(bad).find("--obj-id: must be in 1..999999"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace posebench::pipelines
