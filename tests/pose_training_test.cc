@@ -1,7 +1,8 @@
 // Issue 20: training more poses of the objects never loses an object that fewer poses found.
 // The demo scene's five objects, trained upright only and then upright and lying on their side,
 // recognized with default flags in two arrangements of demo.json (8 cameras each); every instance
-// found by the upright models must also be found by the larger ones.
+// found by the upright models must also be found by the larger ones. Also: the same detections on
+// one thread as on two.
 #include <filesystem>
 #include <map>
 #include <set>
@@ -80,6 +81,21 @@ TEST(PoseTrainingTest, MorePosesNeverLoseAnObject) {
                      ShellQuoted(dir / "test") + " --out " + ShellQuoted(csv));
     ASSERT_EQ(recognize.exit_code, 0) << recognize.err;
     found[name] = Found(dir / "test", csv);
+    if (std::string(name) == "both") {
+      // Verified recognition is the same on one thread (the time column aside).
+      const fs::path one = dir / "both_one_thread.csv";
+      ASSERT_EQ(RunPosebench("recognize --quiet --threads 1 --models " + ShellQuoted(models) +
+                             " --data " + ShellQuoted(dir / "test") + " --out " + ShellQuoted(one))
+                    .exit_code,
+                0);
+      const std::vector<BopResult> a = ReadBopResults(csv), b = ReadBopResults(one);
+      ASSERT_EQ(a.size(), b.size());
+      for (std::size_t i = 0; i < a.size(); ++i) {
+        EXPECT_EQ(a[i].obj_id, b[i].obj_id);
+        EXPECT_EQ(a[i].score, b[i].score);
+        EXPECT_EQ(a[i].cam_from_model.ToMatrix(), b[i].cam_from_model.ToMatrix());
+      }
+    }
   }
   std::cout << "instances found: upright " << found["upright"].size() << ", upright and side "
             << found["both"].size() << "\n";
