@@ -215,6 +215,22 @@ TEST_F(RecognizerCliTest, BadInputsAreOneLineErrors) {
                        " --vocabulary " + testing::ShellQuoted(dir / "bad.pbvocab") + " --out " +
                        testing::ShellQuoted(dir / "mbad"),
                    "bad.pbvocab");
+  // Presets and verification settings out of range.
+  ExpectInputError("train --data " + testing::ShellQuoted(Dir() / "train") +
+                       " --preset fancy --out " + testing::ShellQuoted(dir / "mp"),
+                   "--preset: must be default or paper");
+  EXPECT_FALSE(fs::exists(dir / "mp"));
+  for (const auto& [flag, needle] : std::vector<std::pair<std::string, std::string>>{
+           {"--min-fit 0", "--min-fit: must be in (0, 1]"},
+           {"--min-fit 1.5", "--min-fit: must be in (0, 1]"},
+           {"--verify-starts -3", "--verify-starts: must be >= 0"},
+           {"--min-mode-score -0.5", "--min-mode-score: must be >= 0"},
+           {"--preset fancy", "--preset: must be default or paper"}})
+    ExpectInputError("recognize --quiet --models " + testing::ShellQuoted(Dir() / "models_mopg") +
+                         " --data " + testing::ShellQuoted(Dir() / "second") + " --split train " +
+                         flag + " --out " + testing::ShellQuoted(dir / "bad_flags.csv"),
+                     needle);
+  EXPECT_FALSE(fs::exists(dir / "bad_flags.csv"));
   // Unknown method, and a non-empty output folder.
   ExpectInputError("train --data " + testing::ShellQuoted(Dir() / "train") +
                        " --method sift --out " + testing::ShellQuoted(dir / "m"),

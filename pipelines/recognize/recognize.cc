@@ -11,6 +11,7 @@
 #include "core/bop/stage_timing.h"
 #include "core/error.h"
 #include "core/progress.h"
+#include "core/util.h"
 #include "pipelines/recognize/dataset_frames.h"
 #include "recognizer/recognizer.h"
 
@@ -31,8 +32,12 @@ void RecognizeOptions::Check() const {
     throw InputError("--recognize-every: must be 0 (once per scene) or more");
   if (threads < 0) throw InputError("--threads: must be >= 0");
   if (max_hypotheses < 0) throw InputError("--max-hypotheses: must be >= 0 (0 = default)");
-  if (!(min_fit >= 0 && min_fit <= 1)) throw InputError("--min-fit: must be in (0, 1]");
-  if (verify_modes < 0) throw InputError("--verify-modes: must be >= 1");
+  if (!(min_fit < 0 || (min_fit > 0 && min_fit <= 1)))
+    throw InputError("--min-fit: must be in (0, 1], got " + FormatNumber(min_fit));
+  if (verify_modes < 0) throw InputError("--verify-modes: must be >= 1 (0 = default)");
+  if (verify_starts < -1) throw InputError("--verify-starts: must be >= 0");
+  if (min_mode_score < 0 && min_mode_score != -1)
+    throw InputError("--min-mode-score: must be >= 0, got " + FormatNumber(min_mode_score));
 }
 
 RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log) {
@@ -56,7 +61,7 @@ RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log
   recognizer_options = recognizer::ApplyModelSettings(set.models, recognizer_options);
   recognizer_options.min_score = options.min_score;
   recognizer_options.verify = options.verify;
-  if (options.min_fit > 0) recognizer_options.min_fit = options.min_fit;
+  if (options.min_fit >= 0) recognizer_options.min_fit = options.min_fit;
   if (options.verify_modes > 0) recognizer_options.verify_modes = options.verify_modes;
   if (options.verify_starts >= 0) recognizer_options.verify_starts = options.verify_starts;
   if (options.min_mode_score >= 0)

@@ -25,7 +25,7 @@ struct RecognizeOptions {
   // Verification against the scene's depth (recognizer/README.md "Verification"); off gives the
   // seed papers' rule (modes thresholded by min_score).
   bool verify = true;
-  double min_fit = 0;          // verified detections' fit threshold, 0 = the recognizer's default
+  double min_fit = -1;         // verified detections' fit threshold, < 0 = the recognizer's default
   int verify_modes = 0;        // modes verified per object, 0 = the recognizer's default
   int verify_starts = -1;      // unclimbed start cells prescreened per object, < 0 = default
   double min_mode_score = -1;  // modes verified need density / alpha >= this, < 0 = default

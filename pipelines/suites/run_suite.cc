@@ -520,7 +520,7 @@ RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
                      recognize.single_frame = t.single_frame;
                      recognize.min_score = t.min_score;
                      recognize.verify = t.verify;
-                     recognize.min_fit = t.min_fit;
+                     if (t.min_fit > 0) recognize.min_fit = t.min_fit;
                      recognize.threads = options.threads;
                      recognize.quiet = options.quiet;
                      RunRecognize(recognize, log_ptr);
