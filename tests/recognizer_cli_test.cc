@@ -179,8 +179,10 @@ TEST_F(RecognizerCliTest, BenchRecognizePrintsBothSetsAndTheirRatio) {
                                  testing::ShellQuoted(Dir() / "second"));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("6 scene models"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("verified against the depth"), std::string::npos) << r.out;
   EXPECT_TRUE(std::regex_search(r.out, std::regex(R"(against all 3 models: [0-9.]+ ms per call)")))
       << r.out;
+  EXPECT_TRUE(std::regex_search(r.out, std::regex(R"([0-9.]+ ms verification CPU)"))) << r.out;
   EXPECT_TRUE(std::regex_search(r.out, std::regex(R"(baseline, the first 1 models: [0-9.]+ ms)")))
       << r.out;
   EXPECT_TRUE(

@@ -45,11 +45,14 @@ int RunRecognizeBenchmark(const RecognizeBenchmarkOptions& options, std::ostream
   if (scene_ids.empty())
     throw InputError(reader.root() / options.split, "no scenes in split '" + options.split + "'");
   std::vector<recognizer::SceneModel> scene_models;
+  // The depth views of each scene: recognition verifies against them, as posebench recognize does.
+  std::vector<std::vector<recognizer::DepthView>> scene_views;
   int frames = 0;
   const BopFrameParts parts{true, true, false};
   for (int scene_id : scene_ids) {
     const BopScene scene = reader.ReadScene(options.split, scene_id);
     scene_models.emplace_back(recognizer_options.kind, set.vocabulary.size(), recognizer_options);
+    scene_views.emplace_back();
     for (int im_id : scene.ImageIds()) {
       const BopFrame frame = reader.ReadFrame(options.split, scene, im_id, parts);
       const Pose cam_from_world =
@@ -58,6 +61,7 @@ int RunRecognizeBenchmark(const RecognizeBenchmarkOptions& options, std::ostream
       scene_models.back().AddFrame(
           recognizer::DescribeFrame(rgbd, set.vocabulary, recognizer_options),
           cam_from_world.Inverse());
+      scene_views.back().push_back({rgbd.depth_m, rgbd.color_bgr, rgbd.intrinsics, cam_from_world});
       ++frames;
     }
   }
@@ -67,15 +71,19 @@ int RunRecognizeBenchmark(const RecognizeBenchmarkOptions& options, std::ostream
   struct Timed {
     std::vector<double> seconds;
     recognizer::CorrelationCost cost;  // of the first round, summed over scenes
+    double verification_s = 0;         // of the first round, summed over scenes
   };
   Timed timed_all, timed_baseline;
   for (int round = 0; round < options.repeats; ++round) {
-    for (const recognizer::SceneModel& scene : scene_models) {
+    for (std::size_t k = 0; k < scene_models.size(); ++k) {
       for (auto [recognizer, timed] : {std::pair{&all, &timed_all}, {&baseline, &timed_baseline}}) {
         recognizer::RecognitionStats stats;
-        recognizer->Recognize(scene, &stats);
+        recognizer->Recognize(scene_models[k], scene_views[k], &stats);
         timed->seconds.push_back(stats.seconds);
-        if (round == 0) timed->cost.Add(stats.cost);
+        if (round == 0) {
+          timed->cost.Add(stats.cost);
+          timed->verification_s += stats.verification_s + stats.cost.prescreen_s;
+        }
       }
     }
   }
@@ -88,18 +96,22 @@ int RunRecognizeBenchmark(const RecognizeBenchmarkOptions& options, std::ostream
   out << "recognize benchmark: " << scene_models.size() << " scene models of "
       << options.data_dir.string() << " (" << frames << " frames), " << all_size
       << " models and the first " << subset_size << ", " << threads << " threads, "
-      << options.repeats << " calls per scene and set (medians)\n";
+      << options.repeats << " calls per scene and set (medians), "
+      << (all.Verifies() ? "verified against the depth" : "not verified (models without surface)")
+      << "\n";
   const double scenes = double(scene_models.size());
   for (auto [name, count, timed] : {std::tuple{"against all", all_size, &timed_all},
                                     {"baseline, the first", subset_size, &timed_baseline}}) {
     const recognizer::CorrelationCost& c = timed->cost;
     char line[512];
     std::snprintf(line, sizeof(line),
-                  "%s %d models: %.1f ms per call (per call: %.1f ms correlation and %.1f ms mode "
-                  "finding CPU; %.0f component pairs, %.0f built, %.0f hypotheses)\n",
+                  "%s %d models: %.1f ms per call (per call: %.1f ms correlation, %.1f ms mode "
+                  "finding and %.1f ms verification CPU; %.0f component pairs, %.0f built, %.0f "
+                  "hypotheses)\n",
                   name, count, median_ms(timed->seconds), 1e3 * c.correlation_s / scenes,
-                  1e3 * c.modes_s / scenes, double(c.pairs) / scenes,
-                  double(c.evaluated_pairs) / scenes, double(c.hypotheses) / scenes);
+                  1e3 * c.modes_s / scenes, 1e3 * timed->verification_s / scenes,
+                  double(c.pairs) / scenes, double(c.evaluated_pairs) / scenes,
+                  double(c.hypotheses) / scenes);
     out << line;
   }
   char line[256];
