@@ -140,17 +140,20 @@ bool ColorAgrees(const DepthView& view, int u, int v, const cv::Vec3b& model, do
   return false;
 }
 
+Eigen::Vector3d Centroid(const SurfaceSample& surface) {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (const auto& p : surface.points_in_model) sum += p.cast<double>();
+  return sum / double(surface.size());
+}
+
 // One Gauss-Newton step of point-to-plane ICP over every view, with projective data association
 // (a model point is paired with the measured point at its pixel). The increment is a rotation
 // about the model's current centroid and a translation, both in the world frame. False when too
 // few pairs constrain it.
-bool IcpStep(const SurfaceSample& surface, std::span<const DepthView> views, double gate_m,
-             const VerificationOptions& options, Pose* world_from_model,
-             std::vector<Visible>* visible, std::vector<float>* zbuffer) {
+bool IcpStep(const SurfaceSample& surface, const Eigen::Vector3d& centroid_in_model,
+             std::span<const DepthView> views, double gate_m, const VerificationOptions& options,
+             Pose* world_from_model, std::vector<Visible>* visible, std::vector<float>* zbuffer) {
   const double cos_normal = std::cos(60.0 * kDegToRad);  // looser than the inlier test
-  Eigen::Vector3d centroid_in_model = Eigen::Vector3d::Zero();
-  for (const auto& p : surface.points_in_model) centroid_in_model += p.cast<double>();
-  centroid_in_model /= double(surface.size());
   const Eigen::Vector3d center = *world_from_model * centroid_in_model;
   Matrix6d h = Matrix6d::Zero();
   Vector6d g = Vector6d::Zero();
@@ -226,8 +229,7 @@ void VerificationOptions::Check() const {
 SurfaceAxes PrincipalAxes(const SurfaceSample& surface) {
   SurfaceAxes out;
   if (surface.empty()) return out;
-  for (const auto& p : surface.points_in_model) out.centroid_in_model += p.cast<double>();
-  out.centroid_in_model /= double(surface.size());
+  out.centroid_in_model = Centroid(surface);
   Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
   for (const auto& p : surface.points_in_model) {
     const Eigen::Vector3d d = p.cast<double>() - out.centroid_in_model;
@@ -263,6 +265,8 @@ Verification VerifyHypothesis(const SurfaceSample& surface, std::span<const Dept
   const double z_ref =
       std::max(1.0, (views.front().cam_from_world * world_from_model).translation().z());
   const double final_gate = 2.0 * DepthToleranceM(options, z_ref);
+  const Eigen::Vector3d centroid_in_model =
+      options.icp_iterations > 0 ? Centroid(surface) : Eigen::Vector3d::Zero();
   for (int i = 0; i < options.icp_iterations; ++i) {
     // The gate shrinks geometrically from the start distance to twice the tolerance.
     const double fraction =
@@ -271,7 +275,8 @@ Verification VerifyHypothesis(const SurfaceSample& surface, std::span<const Dept
                                                  std::pow(final_gate / options.icp_start_distance_m,
                                                           std::min(1.0, 1.5 * fraction)));
     Pose refined = result.world_from_model;
-    const bool moved = IcpStep(surface, views, gate, options, &refined, &visible, &zbuffer);
+    const bool moved =
+        IcpStep(surface, centroid_in_model, views, gate, options, &refined, &visible, &zbuffer);
     result.world_from_model = refined;
     ++result.icp_steps;
     if (!moved && gate <= final_gate) break;
