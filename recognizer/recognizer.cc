@@ -217,8 +217,17 @@ Recognizer::Recognizer(std::vector<ObjectModel> models, RecognizerOptions option
       throw InputError("object model " + std::to_string(model.obj_id) + " is a " +
                        std::string(MixtureKindName(model.kind)) + " model, the recognizer runs " +
                        std::string(MixtureKindName(options_.kind)));
-    axes_.push_back(PrincipalAxes(model.surface));
   }
+  for (const ObjectModel& model : models_)  // after models_ is complete: they point into it
+    objects_.push_back(
+        {model.obj_id, &model.surface, PrincipalAxes(model.surface), model.extent_m});
+  selection_.verification = options_.verification;
+  selection_.prescreen = options_.prescreen;
+  selection_.axis_turns = options_.axis_turns;
+  selection_.min_fit = options_.min_fit;
+  selection_.same_instance_fraction = options_.same_instance_fraction;
+  selection_.max_detections_per_object = options_.max_detections_per_object;
+  selection_.threads = options_.threads;
 }
 
 std::vector<int> Recognizer::Candidates(const SceneModel& scene) const {
@@ -234,18 +243,6 @@ std::vector<int> Recognizer::Candidates(const SceneModel& scene) const {
     }
   }
   return candidates;
-}
-
-constexpr double kDuplicateRotationRad = 20 * std::numbers::pi / 180;
-
-VerificationOptions PrescreenOptions() {
-  VerificationOptions o;
-  o.icp_iterations = 0;
-  o.max_points_per_view = 50;
-  o.depth_tolerance_m = 0.025;
-  o.max_normal_angle_deg = 60;
-  o.min_predicted_points = 10;
-  return o;
 }
 
 std::vector<Mode> Recognizer::Correlate(const ObjectModel& model, const SceneModel& scene,
@@ -301,11 +298,8 @@ std::vector<Detection> Recognizer::Recognize(const SceneModel& scene,
   const auto start = std::chrono::steady_clock::now();
   const bool verify = Verifies() && !views.empty();
   const std::vector<int> candidates = Candidates(scene);
-  std::vector<DepthView> prescreen_views;
-  if (verify) {
-    const std::size_t n = views.size(), k = std::min(n, std::size_t(options_.prescreen_views));
-    for (std::size_t i = 0; i < k; ++i) prescreen_views.push_back(views[i * n / k]);
-  }
+  const std::vector<DepthView> prescreen_views =
+      verify ? SpreadViews(views, options_.prescreen_views) : std::vector<DepthView>();
   std::vector<std::vector<Detection>> per_candidate(candidates.size());
   std::vector<CorrelationCost> costs(candidates.size());
   // The costliest candidates first (by component pairs), so that the threads finish together;
@@ -342,26 +336,12 @@ std::vector<Detection> Recognizer::Recognize(const SceneModel& scene,
         hypotheses.push_back(
             {model.obj_id, start * model.model_from_reference.Inverse(), 0, 0, 0, false, {}});
       const auto prescreen_start = std::chrono::steady_clock::now();
-      std::vector<double> prescore(hypotheses.size());
-      for (std::size_t h = 0; h < hypotheses.size(); ++h)
-        prescore[h] = VerifyHypothesis(model.surface, prescreen_views,
-                                       hypotheses[h].world_from_model, options_.prescreen)
-                          .score;
-      std::vector<std::size_t> ranked(hypotheses.size());
-      std::iota(ranked.begin(), ranked.end(), 0);
-      std::stable_sort(ranked.begin(), ranked.end(),
-                       [&](std::size_t a, std::size_t b) { return prescore[a] > prescore[b]; });
-      for (std::size_t h : ranked) {
-        if (int(out.size()) >= options_.verify_modes || !(prescore[h] > 0)) break;
-        // Near-duplicates (a tenth of the extent, 20 deg) would refine to the same pose.
-        const Pose& pose = hypotheses[h].world_from_model;
-        if (std::any_of(out.begin(), out.end(), [&](const Detection& d) {
-              return d.world_from_model.TranslationDistanceTo(pose) < 0.1 * model.extent_m &&
-                     d.world_from_model.RotationAngleTo(pose) < kDuplicateRotationRad;
-            }))
-          continue;
+      std::vector<Pose> poses;
+      for (const Detection& h : hypotheses) poses.push_back(h.world_from_model);
+      for (std::size_t h :
+           PrescreenBest(objects_[std::size_t(candidates[std::size_t(c)])], poses, prescreen_views,
+                         options_.prescreen, options_.verify_modes))
         out.push_back(hypotheses[h]);
-      }
       costs[std::size_t(c)].prescreen_s +=
           std::chrono::duration<double>(std::chrono::steady_clock::now() - prescreen_start).count();
       return;
@@ -388,73 +368,18 @@ std::vector<Detection> Recognizer::Recognize(const SceneModel& scene,
     }
   double verification_s = 0;
   if (verify) {
-    std::vector<double> seconds(detections.size(), 0);
-    ParallelFor(int(detections.size()), options_.threads, [&](int i) {
-      const auto verify_start = std::chrono::steady_clock::now();
-      Detection& d = detections[std::size_t(i)];
-      const std::size_t m = std::size_t(model_of[std::size_t(i)]);
-      const SurfaceSample& surface = models_[m].surface;
-      d.verification = VerifyHypothesis(surface, views, d.world_from_model, options_.verification);
-      if (options_.axis_turns > 1 && d.verification.score > 0) {
-        const Pose& refined = d.verification.world_from_model;
-        double best_prescore = VerifyHypothesis(surface, views, refined, options_.prescreen).score;
-        std::optional<Pose> best_turn;
-        for (int axis = 0; axis < 3; ++axis)
-          for (int k = 1; k < options_.axis_turns; ++k) {
-            const Pose turned = TurnAboutAxis(refined, axes_[m], axis,
-                                              2 * std::numbers::pi * k / options_.axis_turns);
-            const double prescore =
-                VerifyHypothesis(surface, views, turned, options_.prescreen).score;
-            if (prescore > best_prescore) {
-              best_prescore = prescore;
-              best_turn = turned;
-            }
-          }
-        if (best_turn) {
-          Verification turned = VerifyHypothesis(surface, views, *best_turn, options_.verification);
-          if (turned.score > d.verification.score) d.verification = std::move(turned);
-        }
-      }
-      d.world_from_model = d.verification.world_from_model;
-      d.score = d.verification.score;
-      d.verified = true;
-      seconds[std::size_t(i)] =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - verify_start).count();
-    });
-    for (double s : seconds) verification_s += s;
-    // Best fit first (ties: the candidate and mode order above, so the result is deterministic).
-    std::vector<std::size_t> ranked(detections.size());
-    std::iota(ranked.begin(), ranked.end(), 0);
-    std::stable_sort(ranked.begin(), ranked.end(), [&](std::size_t a, std::size_t b) {
-      return detections[a].score > detections[b].score;
-    });
+    std::vector<Hypothesis> hypotheses;
+    for (std::size_t i = 0; i < detections.size(); ++i)
+      hypotheses.push_back({model_of[i], detections[i].world_from_model});
     std::vector<Detection> kept;
-    std::vector<int> kept_model;
-    std::vector<std::uint64_t> owned;  // image cells explained by the kept detections
-    for (std::size_t i : ranked) {
-      Detection& d = detections[i];
-      if (d.score < options_.min_fit) break;
-      const ObjectModel& model = models_[std::size_t(model_of[i])];
-      int same_object = 0;
-      bool duplicate = false;
-      for (std::size_t k = 0; k < kept.size(); ++k) {
-        if (kept_model[k] != model_of[i]) continue;
-        ++same_object;
-        if (kept[k].world_from_model.TranslationDistanceTo(d.world_from_model) <
-            options_.same_instance_fraction * model.extent_m)
-          duplicate = true;
-      }
-      if (duplicate || same_object >= options_.max_detections_per_object) continue;
-      // Pixels a better detection already explains are not evidence for this one.
-      d.score *= 1.0 - OwnedShare(d.verification.inlier_cells, owned);
-      if (d.score < options_.min_fit) continue;
-      std::vector<std::uint64_t> merged;
-      merged.reserve(owned.size() + d.verification.inlier_cells.size());
-      std::set_union(owned.begin(), owned.end(), d.verification.inlier_cells.begin(),
-                     d.verification.inlier_cells.end(), std::back_inserter(merged));
-      owned = std::move(merged);
+    for (SelectedDetection& s :
+         VerifyAndSelect(objects_, hypotheses, views, selection_, &verification_s)) {
+      Detection d = std::move(detections[s.hypothesis]);
+      d.world_from_model = s.verification.world_from_model;
+      d.score = s.score;
+      d.verified = true;
+      d.verification = std::move(s.verification);
       kept.push_back(std::move(d));
-      kept_model.push_back(model_of[i]);
     }
     detections = std::move(kept);
   }

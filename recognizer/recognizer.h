@@ -29,6 +29,7 @@
 #include "recognizer/mog/correlation.h"
 #include "recognizer/mog/mixture.h"
 #include "recognizer/mog/modes.h"
+#include "recognizer/verify/selection.h"
 #include "recognizer/verify/surface.h"
 #include "recognizer/verify/verification.h"
 #include "recognizer/vocabulary/vocabulary.h"
@@ -38,10 +39,6 @@ namespace posebench::recognizer {
 // The version of the object model file; a file of another version is refused.
 // 2: the surface sample for verification.
 inline constexpr std::uint32_t kObjectModelFormatVersion = 2;
-
-// The cheap first score of many hypotheses: no ICP, 50 points per view, tolerances loose enough
-// for an unrefined hypothesis (2.5 cm, 60 deg).
-VerificationOptions PrescreenOptions();
 
 struct RecognizerOptions {
   MixtureKind kind = MixtureKind::kMopg;  // mog6d (seed 000) or mopg (seed 001)
@@ -220,6 +217,11 @@ struct RecognitionStats {
 class Recognizer {
  public:
   Recognizer(std::vector<ObjectModel> models, RecognizerOptions options);
+  // Not copyable: objects_ points into models_ (a move keeps the vector's storage).
+  Recognizer(const Recognizer&) = delete;
+  Recognizer& operator=(const Recognizer&) = delete;
+  Recognizer(Recognizer&&) = default;
+  Recognizer& operator=(Recognizer&&) = default;
   const std::vector<ObjectModel>& models() const { return models_; }
   const RecognizerOptions& options() const { return options_; }
 
@@ -252,8 +254,9 @@ class Recognizer {
 
  private:
   std::vector<ObjectModel> models_;
-  std::vector<SurfaceAxes> axes_;  // one per model
   RecognizerOptions options_;
+  std::vector<VerifiedObject> objects_;  // one per model, pointing into models_
+  SelectionOptions selection_;           // options_'s verification settings
 };
 
 // Held-out training views of one object for threshold calibration, integrated into one scene

@@ -4,6 +4,7 @@ posebench_add_library(recognizer_verify
   SOURCES
     surface.cc
     verification.cc
+    selection.cc
   PUBLIC_LIBS
     posebench::core
 )
