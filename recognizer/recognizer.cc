@@ -568,14 +568,7 @@ std::string EncodeModel(const ObjectModel& model) {
   out.U64(model.vocabulary_checksum);
   out.F64(model.max_word_ratio);
   out.F64(model.sift_contrast_threshold);
-  out.F64(model.surface.spacing_m);
-  out.U32(std::uint32_t(model.surface.size()));
-  for (std::size_t i = 0; i < model.surface.size(); ++i) {
-    out.F32s(std::span<const float>(model.surface.points_in_model[i].data(), 3));
-    out.F32s(std::span<const float>(model.surface.normals_in_model[i].data(), 3));
-    const cv::Vec3b& color = model.surface.colors_bgr[i];
-    out.U32(std::uint32_t(color[0]) | std::uint32_t(color[1]) << 8 | std::uint32_t(color[2]) << 16);
-  }
+  WriteSurface(model.surface, out);
   out.U32(std::uint32_t(model.words.size()));
   for (const PoseMixture& mixture : model.words) {
     out.U32(std::uint32_t(mixture.components().size()));
@@ -653,24 +646,7 @@ ObjectModel LoadObjectModel(const std::filesystem::path& path) {
   model.vocabulary_checksum = in.U64();
   model.max_word_ratio = in.F64();
   model.sift_contrast_threshold = in.F64();
-  model.surface.spacing_m = in.F64();
-  const std::uint32_t surface_points = in.U32();
-  if (surface_points > in.remaining() / 28)
-    throw InputError(path, "corrupt: truncated surface sample");
-  if (surface_points > 0 && !(model.surface.spacing_m > 0 && model.surface.spacing_m < 1))
-    throw InputError(path, "corrupt: implausible surface spacing");
-  for (std::uint32_t i = 0; i < surface_points; ++i) {
-    Eigen::Vector3f p, n;
-    in.F32s(std::span<float>(p.data(), 3));
-    in.F32s(std::span<float>(n.data(), 3));
-    const std::uint32_t color = in.U32();
-    if (color > 0xffffff) throw InputError(path, "corrupt: a surface color is not valid");
-    model.surface.colors_bgr.emplace_back(color & 0xff, (color >> 8) & 0xff, (color >> 16) & 0xff);
-    if (!p.allFinite() || !(p.norm() <= kMaxPlausibleDistanceM) || !(std::abs(n.norm() - 1) < 1e-3))
-      throw InputError(path, "corrupt: a surface point is not valid (position or normal)");
-    model.surface.points_in_model.push_back(p);
-    model.surface.normals_in_model.push_back(n);
-  }
+  model.surface = ReadSurface(in);
   const std::uint32_t words = in.U32();
   if (words == 0 || words > 1000000) throw InputError(path, "corrupt: implausible number of words");
   model.words.assign(words, PoseMixture(model.kind));

@@ -3,9 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
+#include <span>
 #include <unordered_map>
 
 #include "core/error.h"
+#include "core/pose.h"
 #include "core/texture.h"
 
 namespace posebench::recognizer {
@@ -88,6 +91,40 @@ SurfaceSample SampleSurface(const Mesh& mesh, double spacing_m) {
     sample.colors_bgr.push_back(color);
   }
   return sample;
+}
+
+void WriteSurface(const SurfaceSample& surface, BinaryWriter& out) {
+  out.F64(surface.spacing_m);
+  out.U32(std::uint32_t(surface.size()));
+  for (std::size_t i = 0; i < surface.size(); ++i) {
+    out.F32s(std::span<const float>(surface.points_in_model[i].data(), 3));
+    out.F32s(std::span<const float>(surface.normals_in_model[i].data(), 3));
+    const cv::Vec3b& color = surface.colors_bgr[i];
+    out.U32(std::uint32_t(color[0]) | std::uint32_t(color[1]) << 8 | std::uint32_t(color[2]) << 16);
+  }
+}
+
+SurfaceSample ReadSurface(BinaryReader& in) {
+  const std::filesystem::path& path = in.path();
+  SurfaceSample surface;
+  surface.spacing_m = in.F64();
+  const std::uint32_t points = in.U32();
+  if (points > in.remaining() / 28) throw InputError(path, "corrupt: truncated surface sample");
+  if (points > 0 && !(surface.spacing_m > 0 && surface.spacing_m < 1))
+    throw InputError(path, "corrupt: implausible surface spacing");
+  for (std::uint32_t i = 0; i < points; ++i) {
+    Eigen::Vector3f p, n;
+    in.F32s(std::span<float>(p.data(), 3));
+    in.F32s(std::span<float>(n.data(), 3));
+    const std::uint32_t color = in.U32();
+    if (color > 0xffffff) throw InputError(path, "corrupt: a surface color is not valid");
+    if (!p.allFinite() || !(p.norm() <= kMaxPlausibleDistanceM) || !(std::abs(n.norm() - 1) < 1e-3))
+      throw InputError(path, "corrupt: a surface point is not valid (position or normal)");
+    surface.colors_bgr.emplace_back(color & 0xff, (color >> 8) & 0xff, (color >> 16) & 0xff);
+    surface.points_in_model.push_back(p);
+    surface.normals_in_model.push_back(n);
+  }
+  return surface;
 }
 
 }  // namespace posebench::recognizer

@@ -8,6 +8,7 @@
 #include <opencv2/core.hpp>
 
 #include "core/mesh.h"
+#include "recognizer/model_files/binary_io.h"
 
 namespace posebench::recognizer {
 
@@ -29,5 +30,11 @@ double DefaultSurfaceSpacingM(double diameter_m);
 // flat faces; no averaging across edges) and its base color, unlit. Degenerate triangles are
 // skipped.
 SurfaceSample SampleSurface(const Mesh& mesh, double spacing_m);
+
+// The sample in a model file's payload: spacing (f64), count (u32), then per point its position
+// and normal (3 f32 each) and color (u32 0x00RRGGBB as b | g << 8 | r << 16): 28 bytes a point.
+void WriteSurface(const SurfaceSample& surface, BinaryWriter& out);
+// Throws InputError(the reader's path, "corrupt: ...") for an implausible sample.
+SurfaceSample ReadSurface(BinaryReader& in);
 
 }  // namespace posebench::recognizer
