@@ -21,6 +21,7 @@ posebench_add_library(pipelines
     recognize/dataset_frames.cc
     recognize/train.cc
     recognize/recognize.cc
+    recognize/methods.cc
     recognize/compare.cc
     recognize/vocab.cc
     evaluate/evaluate.cc
@@ -39,6 +40,7 @@ posebench_add_library(pipelines
     posebench::core_bop
     posebench::sim
     posebench::recognizer
+    posebench::recognizer_ppf
     posebench::eval
   PRIVATE_LIBS
     nlohmann_json::nlohmann_json

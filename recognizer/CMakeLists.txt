@@ -11,6 +11,7 @@ add_subdirectory(verify)
 posebench_add_library(recognizer
   SOURCES
     recognizer.cc
+    mog_method.cc
   PUBLIC_LIBS
     posebench_recognizer_features
     posebench_recognizer_vocabulary
@@ -18,5 +19,8 @@ posebench_add_library(recognizer
     posebench_recognizer_model_files
     posebench_recognizer_verify
 )
+
+# Point pair features: a second method behind recognizer/method.h (uses this library).
+add_subdirectory(ppf)
 
 posebench_add_test(recognizer/recognizer_test SOURCES recognizer_test.cc LIBS posebench::recognizer)

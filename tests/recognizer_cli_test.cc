@@ -172,6 +172,50 @@ TEST_F(RecognizerCliTest, RecognizeFindsEachObjectInItsSequenceAndEvaluateScores
   EXPECT_FALSE(metrics.empty());
 }
 
+// The point-pair-feature method through the same commands: trained from the dataset's meshes
+// alone, it finds each turntable object from its depth, and its folder refuses MoG-only flags.
+TEST_F(RecognizerCliTest, PpfTrainsFromMeshesAndRecognizesThroughTheSameCommands) {
+  const fs::path models = Dir() / "models_ppf";
+  CommandResult r =
+      RunPosebench("train --quiet --method ppf --data " + testing::ShellQuoted(Dir() / "train") +
+                   " --out " + testing::ShellQuoted(models));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json manifest = nlohmann::json::parse(testing::ReadFile(models / "models.json"));
+  EXPECT_EQ(manifest["method"], "ppf");
+  ASSERT_EQ(manifest["objects"].size(), 3u);
+  for (int obj_id = 1; obj_id <= 3; ++obj_id)
+    EXPECT_TRUE(fs::exists(models / ("obj_" + Id06(obj_id) + ".ppfmodel")));
+  const fs::path csv = Dir() / "ppf.csv";
+  r = RunPosebench("recognize --quiet --split train --scenes 1,3,5 --models " +
+                   testing::ShellQuoted(models) + " --data " +
+                   testing::ShellQuoted(Dir() / "second") + " --out " + testing::ShellQuoted(csv));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("ppf models"), std::string::npos) << r.out;
+  const std::vector<BopResult> rows = ReadBopResults(csv);
+  for (int scene_id : {1, 3, 5}) {
+    const BopResult* best = nullptr;
+    for (const auto& row : rows)
+      if (row.scene_id == scene_id && row.im_id == 0 && (!best || row.score > best->score))
+        best = &row;
+    ASSERT_NE(best, nullptr) << "no ppf detection in scene " << scene_id;
+    EXPECT_EQ(best->obj_id, (scene_id - 1) / 2 + 1) << "scene " << scene_id;
+  }
+  for (const auto& [flag, needle] : std::vector<std::pair<std::string, std::string>>{
+           {"--verify-starts 10", "--verify-starts: not a setting of ppf"},
+           {"--no-verify", "--no-verify: ppf detections are always verified"},
+           {"--ppf-frames -2", "--ppf-frames: must be >= 1"}})
+    ExpectInputError("recognize --quiet --models " + testing::ShellQuoted(models) + " --data " +
+                         testing::ShellQuoted(Dir() / "second") + " --split train " + flag +
+                         " --out " + testing::ShellQuoted(Dir() / "bad_ppf.csv"),
+                     needle);
+  ExpectInputError("recognize --quiet --models " + testing::ShellQuoted(Dir() / "models_mopg") +
+                       " --data " + testing::ShellQuoted(Dir() / "second") +
+                       " --split train --ppf-frames 2 --out " +
+                       testing::ShellQuoted(Dir() / "bad_ppf.csv"),
+                   "--ppf-frames: a setting of ppf models only");
+  EXPECT_FALSE(fs::exists(Dir() / "bad_ppf.csv"));
+}
+
 // The benchmark prints both model sets' times and their ratio; it asserts no time.
 TEST_F(RecognizerCliTest, BenchRecognizePrintsBothSetsAndTheirRatio) {
   CommandResult r = RunPosebench("bench recognize --split train --subset 1 --repeats 1 --models " +
@@ -202,7 +246,7 @@ TEST_F(RecognizerCliTest, BadInputsAreOneLineErrors) {
   ExpectInputError("recognize --models " + testing::ShellQuoted(dir / "empty") + " --data " +
                        testing::ShellQuoted(Dir() / "second") + " --out " +
                        testing::ShellQuoted(dir / "r.csv"),
-                   "no object models");
+                   "models.json: missing");
   // A vocabulary whose descriptor size does not match SIFT's.
   cv::Mat words(8, 64, CV_32F);
   cv::randu(words, 0, 1);

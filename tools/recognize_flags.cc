@@ -46,7 +46,9 @@ void AddTrainCommand(CLI::App& app, Run& run) {
       ->add_option("--out", train->out_dir,
                    "models folder to write (must be empty unless --overwrite)")
       ->required();
-  train_cmd->add_option("--method", train->method, "mog6d (seed 000) or mopg (seed 001, default)");
+  train_cmd->add_option("--method", train->method,
+                        "mopg (seed 001, default), mog6d (seed 000) or ppf (point pair features, "
+                        "from the dataset's meshes)");
   train_cmd->add_option("--vocabulary", train->vocabulary,
                         "vocabulary file (default: the shipped one)");
   train_cmd->add_option("--split", train->split, "split of the training sequences (default train)");
@@ -139,6 +141,9 @@ void AddRecognizeCommand(CLI::App& app, Run& run) {
   recognize_cmd
       ->add_option("--objects", recognize->obj_ids, "obj_ids of the models to use (default all)")
       ->delimiter(',');
+  recognize_cmd->add_option("--ppf-frames", recognize->ppf_frames,
+                            "ppf models: frames of a scene that vote, spread evenly (default 4; "
+                            "every frame verifies)");
   recognize_cmd->add_option("--threads", recognize->threads, "threads, 0 = one per core");
   recognize_cmd->add_flag("--quiet", recognize->quiet, "no progress bar");
   recognize_cmd->callback([&run, recognize, recognize_preset] {

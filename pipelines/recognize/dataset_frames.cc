@@ -4,6 +4,7 @@
 #include <cstdlib>
 
 #include "core/error.h"
+#include "core/output_folder.h"
 #include "core/util.h"
 
 namespace posebench::pipelines {
@@ -68,6 +69,19 @@ const RgbdFrame& RecognizerInput(const BopReader& reader, const std::string& spl
   if (frame.rgbd.color_bgr.empty())
     throw InputError(scene_dir / "rgb" / name, "missing: the recognizer needs color images");
   return frame.rgbd;
+}
+
+std::string ObjectName(const std::map<int, BopModelSource>& sources, int obj_id) {
+  const auto source = sources.find(obj_id);
+  if (source != sources.end() && !source->second.source.empty())
+    return fs::path(source->second.source).stem().string();
+  return "obj_" + Id06(obj_id);
+}
+
+void CheckModelsFolder(const fs::path& out_dir, bool overwrite) {
+  if (out_dir.empty()) throw InputError("--out: no models folder given");
+  if (::posebench::CheckOutputFolder(out_dir) && !overwrite)
+    throw InputError(out_dir, "is not empty (use --overwrite to replace the models in it)");
 }
 
 }  // namespace internal

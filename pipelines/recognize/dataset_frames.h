@@ -48,5 +48,11 @@ std::map<int, BopScene> ReadScenes(const BopReader& reader, const std::string& s
 const RgbdFrame& RecognizerInput(const BopReader& reader, const std::string& split,
                                  const BopFrame& frame, int scene_id);
 
+// The object's name: its source mesh's stem (models_info's posebench source), else obj_NNNNNN.
+std::string ObjectName(const std::map<int, BopModelSource>& sources, int obj_id);
+
+// A models folder to write: given, and empty unless overwrite (else InputError naming it).
+void CheckModelsFolder(const std::filesystem::path& out_dir, bool overwrite);
+
 }  // namespace internal
 }  // namespace posebench::pipelines

@@ -1,6 +1,8 @@
 #pragma once
 // `posebench recognize`: the trained objects detected and localized in every scene of a BOP
-// dataset, written as a BOP results CSV (and its stage timing).
+// dataset, written as a BOP results CSV (and its stage timing), by the method of the models folder
+// (pipelines/recognize/methods.h). The flags of the verification (min_fit, verify_modes) apply to
+// every method; those marked "MoG" are settings of mopg/mog6d only, "ppf" of ppf only.
 
 #include <filesystem>
 #include <ostream>
@@ -30,6 +32,7 @@ struct RecognizeOptions {
   int verify_starts = -1;      // unclimbed start cells prescreened per object, < 0 = default
   double min_mode_score = -1;  // modes verified need density / alpha >= this, < 0 = default
   int max_hypotheses = 0;      // kept after the correlation of each model, 0 = default
+  int ppf_frames = 0;          // ppf: frames of a scene that vote (spread evenly), 0 = default
   int threads = 0;
   bool quiet = false;
   void Check() const;

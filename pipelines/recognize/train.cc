@@ -19,14 +19,17 @@
 #include "core/progress.h"
 #include "core/util.h"
 #include "pipelines/recognize/dataset_frames.h"
+#include "pipelines/recognize/methods.h"
 #include "recognizer/recognizer.h"
 
 namespace posebench::pipelines {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
+using internal::CheckModelsFolder;
 using internal::Format;
 using internal::FramesOfObject;
 using internal::ObjectFrame;
+using internal::ObjectName;
 using internal::ReadScenes;
 using internal::RecognizerInput;
 using internal::SecondsSince;
@@ -36,8 +39,6 @@ using recognizer::ObjectModel;
 using recognizer::RecognizerOptions;
 
 namespace {
-
-std::string SceneKey(int scene_id) { return Id06(scene_id); }
 
 // posebench.json's perturbed trajectories: cam_from_world per (scene, image).
 std::map<int, std::vector<Pose>> ReadPerturbedTrajectories(const BopReader& reader) {
@@ -90,25 +91,15 @@ std::map<int, std::string> ReadScenePoses(const BopReader& reader) {
   return out;
 }
 
-std::string ObjectName(const std::map<int, BopModelSource>& sources, int obj_id) {
-  const auto source = sources.find(obj_id);
-  if (source != sources.end() && !source->second.source.empty())
-    return fs::path(source->second.source).stem().string();
-  return "obj_" + SceneKey(obj_id);
-}
-
-void CheckOutputFolder(const fs::path& out_dir, bool overwrite) {
-  if (out_dir.empty()) throw InputError("--out: no models folder given");
-  if (::posebench::CheckOutputFolder(out_dir) && !overwrite)
-    throw InputError(out_dir, "is not empty (use --overwrite to replace the models in it)");
-}
-
 }  // namespace
 
 void TrainOptions::Check() const {
   if (data_dir.empty()) throw InputError("--data: no dataset given");
-  if (!recognizer::ParseMixtureKind(method))
-    throw InputError("--method: must be mog6d or mopg, got '" + method + "'");
+  if (!IsMethodName(method)) {
+    std::string names;
+    for (const std::string& name : MethodNames()) names += (names.empty() ? "" : ", ") + name;
+    throw InputError("--method: must be one of " + names + ", got '" + method + "'");
+  }
   if (calibration_every < 2) throw InputError("--calibration-every: must be at least 2");
   if (calibration_views < 1) throw InputError("--calibration-views: must be at least 1");
   if (threads < 0) throw InputError("--threads: must be >= 0");
@@ -117,7 +108,8 @@ void TrainOptions::Check() const {
 
 TrainSummary RunTrain(const TrainOptions& options, std::ostream* log) {
   options.Check();
-  CheckOutputFolder(options.out_dir, options.overwrite);
+  if (options.method == "ppf") return internal::RunTrainPpf(options, log);
+  CheckModelsFolder(options.out_dir, options.overwrite);
   const BopReader reader(options.data_dir);
   const fs::path vocabulary_path =
       options.vocabulary.empty() ? DefaultVocabularyPath() : options.vocabulary;

@@ -49,7 +49,8 @@ std::vector<DepthView> SpreadViews(std::span<const DepthView> views, int prescre
 std::vector<std::size_t> PrescreenBest(const VerifiedObject& object,
                                        std::span<const Pose> world_from_model,
                                        std::span<const DepthView> views,
-                                       const VerificationOptions& prescreen, int keep) {
+                                       const VerificationOptions& prescreen, int keep,
+                                       int max_per_place, double place_fraction) {
   std::vector<double> prescore(world_from_model.size());
   for (std::size_t h = 0; h < world_from_model.size(); ++h)
     prescore[h] = VerifyHypothesis(*object.surface, views, world_from_model[h], prescreen).score;
@@ -65,6 +66,11 @@ std::vector<std::size_t> PrescreenBest(const VerifiedObject& object,
           return world_from_model[k].TranslationDistanceTo(pose) < 0.1 * object.extent_m &&
                  world_from_model[k].RotationAngleTo(pose) < kDuplicateRotationRad;
         }))
+      continue;
+    if (max_per_place > 0 && std::count_if(out.begin(), out.end(), [&](std::size_t k) {
+                               return world_from_model[k].TranslationDistanceTo(pose) <
+                                      place_fraction * object.extent_m;
+                             }) >= max_per_place)
       continue;
     out.push_back(h);
   }

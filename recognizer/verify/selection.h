@@ -50,11 +50,14 @@ std::vector<DepthView> SpreadViews(std::span<const DepthView> views, int prescre
 
 // Indexes of the best `keep` hypotheses (poses of one object) by prescreen score on `views`, best
 // first (ties: the given order), skipping near-duplicates of a kept one (a tenth of the extent and
-// 20 deg: they would refine to the same pose) and scores of 0.
+// 20 deg: they would refine to the same pose) and scores of 0. With max_per_place > 0, at most
+// that many are kept within place_fraction of the extent of each other (one place, one instance):
+// the slots then spread over the scene instead of going to variants of one wrong place.
 std::vector<std::size_t> PrescreenBest(const VerifiedObject& object,
                                        std::span<const Pose> world_from_model,
                                        std::span<const DepthView> views,
-                                       const VerificationOptions& prescreen, int keep);
+                                       const VerificationOptions& prescreen, int keep,
+                                       int max_per_place = 0, double place_fraction = 0.5);
 
 struct Hypothesis {
   int object = 0;  // index into the objects

@@ -1,0 +1,55 @@
+#pragma once
+// The one interface every recognition method implements (issue 21), so that the jobs, suites and
+// reports never branch on the method. A method holds its trained models; a scene is a session fed
+// its frames in order (with camera poses, or one frame with the identity for single-frame
+// recognition) and asked for detections whenever the caller wants them (once per scene, or online
+// every N frames). Inputs are RgbdFrames and poses: nothing simulator-specific.
+//
+// Methods: "mopg" / "mog6d" (recognizer.h, seeds 000/001) and "ppf" (ppf/ppf.h). Models are made
+// and loaded by the train and recognize jobs (pipelines/recognize/methods.h).
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/pose.h"
+#include "core/rgbd_frame.h"
+#include "recognizer/recognizer.h"  // Detection
+
+namespace posebench::recognizer {
+
+// Where one frame's and one recognition's time went (zero where a method has no such stage).
+struct FrameSeconds {
+  double features_s = 0;     // describing the frame (keypoints, normals), wall
+  double integration_s = 0;  // adding it to the scene's state, wall
+};
+struct RecognitionSeconds {
+  double seconds = 0;             // the Recognize call, wall
+  double correlation_cpu_s = 0;   // hypothesis generation (MoG: cross-correlation; PPF: voting)
+  double modes_cpu_s = 0;         // MoG: mode finding
+  double verification_cpu_s = 0;  // prescreen, refinement and scoring
+};
+
+class SceneSession {
+ public:
+  virtual ~SceneSession() = default;
+  // The next frame of the scene. cam_from_world places it in the scene's world frame.
+  virtual void AddFrame(const RgbdFrame& frame, const Pose& cam_from_world,
+                        FrameSeconds* seconds) = 0;
+  // The detections given every frame so far, best first, poses world_from_model.
+  virtual std::vector<Detection> Recognize(RecognitionSeconds* seconds) = 0;
+};
+
+class Method {
+ public:
+  virtual ~Method() = default;
+  virtual std::string name() const = 0;
+  virtual int model_count() const = 0;
+  virtual std::unique_ptr<SceneSession> NewScene() const = 0;
+};
+
+// The MoG recognizer behind the interface (its outputs unchanged).
+std::unique_ptr<Method> MakeMogMethod(Vocabulary vocabulary, std::vector<ObjectModel> models,
+                                      RecognizerOptions options);
+
+}  // namespace posebench::recognizer
