@@ -6,7 +6,7 @@
 #   recognize/   train, recognize, compare-models, vocab (and dataset_frames: what they share)
 #   evaluate/    posebench evaluate (metrics.json, plots, overlays, report.html)
 #   suites/      posebench run SUITE.json (suite_file: reading it) and its pass/fail gate
-#   benchmarks/  posebench bench load|render|settle|scene|recognize
+#   benchmarks/  posebench bench load|render|settle|scene|recognize|ppf
 #   inspect/     mesh-info, preview
 posebench_add_library(pipelines
   SOURCES
@@ -22,6 +22,7 @@ posebench_add_library(pipelines
     recognize/train.cc
     recognize/recognize.cc
     recognize/methods.cc
+    recognize/external.cc
     recognize/compare.cc
     recognize/vocab.cc
     evaluate/evaluate.cc
@@ -32,6 +33,7 @@ posebench_add_library(pipelines
     benchmarks/settle_benchmark.cc
     benchmarks/scene_benchmark.cc
     benchmarks/recognize_benchmark.cc
+    benchmarks/ppf_benchmark.cc
     inspect/mesh_info.cc
     inspect/preview.cc
   PUBLIC_LIBS
@@ -48,6 +50,7 @@ posebench_add_library(pipelines
     opencv_core
     opencv_imgproc
     opencv_imgcodecs
+    opencv_surface_matching
     Threads::Threads
 )
 # Build facts go only into the two sources that print or use them.

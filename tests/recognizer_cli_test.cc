@@ -216,6 +216,80 @@ TEST_F(RecognizerCliTest, PpfTrainsFromMeshesAndRecognizesThroughTheSameCommands
   EXPECT_FALSE(fs::exists(Dir() / "bad_ppf.csv"));
 }
 
+// bench ppf prints both detectors' figures on the same frames and their time ratio; no time is
+// asserted, the figures are checked for their form and range only.
+TEST_F(RecognizerCliTest, BenchPpfPrintsBothDetectorsAndTheirRatio) {
+  const CommandResult r = RunPosebench("bench ppf --split train --frames 1 --data " +
+                                       testing::ShellQuoted(Dir() / "second"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (const char* method : {"ppf", "opencv"}) {
+    std::smatch m;
+    ASSERT_TRUE(std::regex_search(
+        r.out, m,
+        std::regex(std::string("\\n") + method +
+                   R"( +recall ([0-9.]+) \((\d+) / (\d+)\)  precision ([0-9.]+))")))
+        << r.out;
+    EXPECT_EQ(std::stoi(m[3]), 1) << r.out;  // a turntable frame shows one object
+    EXPECT_LE(std::stod(m[1]), 1.0);
+  }
+  EXPECT_NE(r.out.find("opencv / ppf time per frame:"), std::string::npos) << r.out;
+  ExpectInputError("bench ppf --frames 0 --data " + testing::ShellQuoted(Dir() / "second"),
+                   "--frames: must be >= 1");
+}
+
+// An external program as the recognizer (the BOP challenge's contract): a script that returns the
+// ground truth moved by 2 mm is graded as perfect by the same evaluate, with posebench's time
+// when it gives none; its bad outputs are one-line errors and leave nothing behind.
+TEST_F(RecognizerCliTest, ExternalCommandIsGradedByTheSameHarness) {
+  const std::string script =
+      "python3 " +
+      testing::ShellQuoted(testing::SourceDir() / "tests" / "external" / "gt_recognizer.py") +
+      " {data} {split} {out}";
+  const fs::path csv = Dir() / "external.csv";
+  const std::string common = "recognize --quiet --split train --data " +
+                             testing::ShellQuoted(Dir() / "second") + " --out ";
+  CommandResult r = RunPosebench(common + testing::ShellQuoted(csv) + " --command " +
+                                 testing::ShellQuoted(script));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("external command:"), std::string::npos) << r.out;
+  const std::vector<BopResult> rows = ReadBopResults(csv);
+  ASSERT_EQ(rows.size(), 6u * 24u);  // 3 objects x 2 elevations, 24 frames each
+  for (const BopResult& row : rows) EXPECT_GE(row.time_s, 0);  // filled from the wall time
+  r = RunPosebench("evaluate --quiet --no-vsd --split train --data " +
+                   testing::ShellQuoted(Dir() / "second") + " --results " +
+                   testing::ShellQuoted(csv) + " --out " +
+                   testing::ShellQuoted(Dir() / "external_report"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json metrics =
+      nlohmann::json::parse(testing::ReadFile(Dir() / "external_report" / "metrics.json"));
+  EXPECT_DOUBLE_EQ(metrics["add_detection"]["0.1"]["recall"].get<double>(), 1.0);
+  EXPECT_DOUBLE_EQ(metrics["add_detection"]["0.1"]["precision"].get<double>(), 1.0);
+  // The program's own time is kept.
+  r = RunPosebench(common + testing::ShellQuoted(csv) + " --command " +
+                   testing::ShellQuoted(script + " timed"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(ReadBopResults(csv).front().time_s, 0.25);
+
+  const fs::path bad = Dir() / "external_bad.csv";
+  for (const auto& [mode, needle] :
+       std::vector<std::pair<std::string, std::string>>{{"missing", "wrote no results file"},
+                                                        {"malformed", "line 146"},
+                                                        {"unknown", "obj_id 999 is not in"},
+                                                        {"badimage", "is not in scene"},
+                                                        {"fail", "failed (exit status 3)"}})
+    ExpectInputError(common + testing::ShellQuoted(bad) + " --command " +
+                         testing::ShellQuoted(script + " " + mode),
+                     needle);
+  EXPECT_FALSE(fs::exists(bad));
+  ExpectInputError(common + testing::ShellQuoted(bad) + " --command true --models " +
+                       testing::ShellQuoted(Dir() / "models_mopg"),
+                   "give one of them");
+  // No leftovers of the command's folder beside --out.
+  for (const auto& entry : fs::directory_iterator(Dir()))
+    EXPECT_EQ(entry.path().filename().string().find(".posebench_external_"), std::string::npos)
+        << entry.path();
+}
+
 // The benchmark prints both model sets' times and their ratio; it asserts no time.
 TEST_F(RecognizerCliTest, BenchRecognizePrintsBothSetsAndTheirRatio) {
   CommandResult r = RunPosebench("bench recognize --split train --subset 1 --repeats 1 --models " +

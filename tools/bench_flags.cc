@@ -1,4 +1,4 @@
-// posebench bench load|render|settle|scene|recognize.
+// posebench bench load|render|settle|scene|recognize|ppf.
 
 #include <iostream>
 #include <memory>
@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 
 #include "pipelines/benchmarks/load_benchmark.h"
+#include "pipelines/benchmarks/ppf_benchmark.h"
 #include "pipelines/benchmarks/recognize_benchmark.h"
 #include "pipelines/benchmarks/render_benchmark.h"
 #include "pipelines/benchmarks/scene_benchmark.h"
@@ -98,6 +99,25 @@ void AddBenchCommand(CLI::App& app, Run& run) {
     run = [bench_recognize] {
       return posebench::pipelines::RunRecognizeBenchmark(*bench_recognize, std::cout);
     };
+  });
+
+  const auto bench_ppf = std::make_shared<posebench::pipelines::PpfBenchmarkOptions>();
+  auto* bench_ppf_cmd = bench_cmd->add_subcommand(
+      "ppf",
+      "our point-pair-feature recognizer beside OpenCV's on the same single frames (the objects "
+      "of each frame known): recall, precision, seconds per frame and their ratio");
+  bench_ppf_cmd->add_option("--data", bench_ppf->data_dir, "BOP dataset with models/ and depth")
+      ->required();
+  bench_ppf_cmd->add_option("--split", bench_ppf->split, "split (default test)");
+  bench_ppf_cmd->add_option("--frames", bench_ppf->frames,
+                            "frames, spread evenly over the split (default 4; OpenCV's detector "
+                            "takes about a minute per 640 x 480 frame)");
+  bench_ppf_cmd->add_flag("!--no-opencv", bench_ppf->opencv, "ours only");
+  bench_ppf_cmd->add_option("--min-visib", bench_ppf->min_visib,
+                            "instances less visible are not counted (default 0.1)");
+  bench_ppf_cmd->add_option("--threads", bench_ppf->threads, "threads of ours, 0 = one per core");
+  bench_ppf_cmd->callback([&run, bench_ppf] {
+    run = [bench_ppf] { return posebench::pipelines::RunPpfBenchmark(*bench_ppf, std::cout); };
   });
 }
 

@@ -28,6 +28,7 @@ packages=(
   libembree-dev libbullet-dev libassimp-dev libtinygltf-dev
   nlohmann-json3-dev libcli11-dev libspdlog-dev libtbb-dev
   libgtest-dev libgmock-dev libbenchmark-dev zlib1g-dev libpng-dev
+  python3  # tests/external/gt_recognizer.py, the stand-in external recognizer of the tests
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -101,8 +101,13 @@ void AddRecognizeCommand(CLI::App& app, Run& run) {
   auto* recognize_cmd = app.add_subcommand(
       "recognize",
       "detect and localize the trained objects in every scene of a BOP dataset (BOP results CSV)");
-  recognize_cmd->add_option("--models", recognize->models_dir, "models folder from posebench train")
-      ->required();
+  recognize_cmd->add_option("--models", recognize->models_dir,
+                            "models folder from posebench train (or --command)");
+  recognize_cmd->add_option(
+      "--command", recognize->command,
+      "instead of --models: an external recognizer run under /bin/sh on the dataset, writing a "
+      "BOP results CSV; {data} {split} {out} {threads} are replaced (also POSEBENCH_DATA, "
+      "POSEBENCH_SPLIT, POSEBENCH_OUT, POSEBENCH_THREADS in its environment)");
   recognize_cmd->add_option("--data", recognize->data_dir, "BOP dataset")->required();
   recognize_cmd->add_option("--out", recognize->out_csv, "results CSV to write (BOP format)")
       ->required();

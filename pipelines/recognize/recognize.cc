@@ -13,6 +13,7 @@
 #include "core/progress.h"
 #include "core/util.h"
 #include "pipelines/recognize/dataset_frames.h"
+#include "pipelines/recognize/external.h"
 #include "pipelines/recognize/methods.h"
 #include "recognizer/method.h"
 
@@ -23,7 +24,15 @@ using internal::RecognizerInput;
 using internal::SecondsSince;
 
 void RecognizeOptions::Check() const {
-  if (models_dir.empty()) throw InputError("--models: no models folder given");
+  if (models_dir.empty() && command.empty())
+    throw InputError("--models: no models folder given (or --command for an external program)");
+  if (!models_dir.empty() && !command.empty())
+    throw InputError("--command: runs an external program instead of --models; give one of them");
+  if (!command.empty() &&
+      (single_frame || recognize_every != 0 || !scene_ids.empty() || !obj_ids.empty()))
+    throw InputError(
+        "--command: the external program sees the whole split; --single-frame, "
+        "--recognize-every, --scenes and --objects are settings of posebench's own methods");
   if (data_dir.empty()) throw InputError("--data: no dataset given");
   if (out_csv.empty()) throw InputError("--out: no results file given");
   if (recognize_every < 0)
@@ -41,6 +50,7 @@ void RecognizeOptions::Check() const {
 
 RecognizeSummary RunRecognize(const RecognizeOptions& options, std::ostream* log) {
   options.Check();
+  if (!options.command.empty()) return internal::RunExternalRecognize(options, log);
   const std::unique_ptr<recognizer::Method> method = LoadMethod(options);
   const BopReader reader(options.data_dir);
 

@@ -10,6 +10,7 @@
 #include "core/json_field.h"
 #include "core/pose.h"
 #include "core/util.h"
+#include "pipelines/recognize/methods.h"
 #include "sim/scene/scene_file.h"
 
 namespace posebench::pipelines::internal {
@@ -204,8 +205,7 @@ Suite LoadSuite(const fs::path& path, std::ostream& notes) {
     const JsonField r = root.Get("recognizer");
     r.CheckKeys({"method", "word_ratio", "sift_contrast", "min_votes", "calibration_every"});
     suite.recognizer.method = r.StringOr("method", suite.recognizer.method);
-    if (suite.recognizer.method != "mopg" && suite.recognizer.method != "mog6d")
-      r.Get("method").Fail("must be mopg or mog6d");
+    if (!IsMethodName(suite.recognizer.method)) r.Get("method").Fail("must be mopg, mog6d or ppf");
     suite.recognizer.word_ratio = r.NumberOr("word_ratio", suite.recognizer.word_ratio);
     if (suite.recognizer.word_ratio <= 0 || suite.recognizer.word_ratio > 1)
       r.Get("word_ratio").Fail("must be in (0, 1]");
@@ -265,6 +265,8 @@ Suite LoadSuite(const fs::path& path, std::ostream& notes) {
       compare.max_translation_m = PositiveLength(c.Get("max_translation_m"));
     suite.compare = compare;
   }
+  if (suite.compare && suite.recognizer.method == "ppf")
+    root.Get("compare").Fail("compare-models runs the MoG methods (mopg, mog6d), not ppf");
   if (!suite.test && !suite.compare)
     root.Fail("needs a \"test\" section, a \"compare\" section or both (nothing to gate on)");
 

@@ -636,6 +636,18 @@ std::vector<Detection> PpfRecognizer::Recognize(std::span<const DepthView> views
   return detections;
 }
 
+PpfSceneCloud PrepareSceneCloud(const DepthView& view, const PpfOptions& options) {
+  options.Check();
+  const ScenePoints scene = PrepareScene(view, options);
+  PpfSceneCloud out;
+  out.support_removed = scene.support_in_cam.has_value();
+  for (const pcl::PointNormal& p : scene.cloud->points) {
+    out.points_in_cam.emplace_back(p.x, p.y, p.z);
+    out.normals_in_cam.emplace_back(p.normal_x, p.normal_y, p.normal_z);
+  }
+  return out;
+}
+
 std::vector<PpfModel> LoadPpfModels(const fs::path& models_dir) {
   std::error_code ec;
   if (!fs::is_directory(models_dir, ec))

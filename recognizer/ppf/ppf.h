@@ -128,6 +128,15 @@ class PpfRecognizer {
   std::unique_ptr<Impl> impl_;
 };
 
+// The points PPF votes on, before its voxel sampling: a frame's pixels back-projected, with PCL's
+// integral-image normals (toward the camera), the support plane removed when options.remove_plane
+// and found. Camera frame. For benchmarks that give another detector the same input.
+struct PpfSceneCloud {
+  std::vector<Eigen::Vector3f> points_in_cam, normals_in_cam;
+  bool support_removed = false;
+};
+PpfSceneCloud PrepareSceneCloud(const DepthView& view, const PpfOptions& options);
+
 // Every *.ppfmodel of a folder, sorted by obj_id. Throws InputError when there is none or a file is
 // unreadable, of another version or corrupt.
 std::vector<PpfModel> LoadPpfModels(const std::filesystem::path& models_dir);
