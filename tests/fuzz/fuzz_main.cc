@@ -101,7 +101,7 @@ Format FormatOf(const fs::path& path) {
   if (ext == ".json") return Format::kJson;
   if (ext == ".png") return Format::kPng;
   if (ext == ".csv") return Format::kCsv;
-  if (ext == ".pbmodel" || ext == ".pbvocab") return Format::kPosebenchBinary;
+  if (ext == ".pbmodel" || ext == ".pbvocab" || ext == ".ppfmodel") return Format::kPosebenchBinary;
   if (ext == ".ply")
     return ReadBytes(path).find("format ascii") != std::string::npos ? Format::kPlyAscii
                                                                      : Format::kPlyBinary;
@@ -143,7 +143,8 @@ bool TrainFile(const std::string& f) {
   return f.find("/") == std::string::npos || f.find("train/000001/") == 0;
 }
 bool ModelFile(const std::string& f) {
-  return EndsWith(f, ".pbmodel") || EndsWith(f, ".pbvocab") || EndsWith(f, ".json");
+  return EndsWith(f, ".pbmodel") || EndsWith(f, ".pbvocab") || EndsWith(f, ".ppfmodel") ||
+         EndsWith(f, ".json");
 }
 
 // The indices of the values of numeric flags in args (every flag but --frames-per-rev and
@@ -315,6 +316,15 @@ std::vector<Target> BuildTargets(const fs::path& seeds) {
     targets.push_back({"recognize/dataset", 1.5, {v}, donors});
     v.mutables = FilesOf(seeds / "models", "models", ModelFile);
     targets.push_back({"recognize/models", 2, {v}, {}});
+  }
+  {
+    // The point-pair-feature models (their own binary file) through the same command.
+    Variant v;
+    v.inputs = {{seeds / "scene_data", "data"}, {seeds / "models_ppf", "models"}};
+    v.mutables = FilesOf(seeds / "models_ppf", "models", ModelFile);
+    v.args = {"recognize", "--models", "models",  "--data",    "data",
+              "--out",     "out.csv",  "--quiet", "--threads", "1"};
+    targets.push_back({"recognize/ppf_models", 1, {v}, {}});
   }
   {
     Variant v;

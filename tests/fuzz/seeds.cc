@@ -264,6 +264,9 @@ void MakeSeeds(const fs::path& posebench, const fs::path& source_dir, const fs::
   Run(posebench, dir,
       {"train", "--data", "turntable", "--out", "models", "--quiet", "--threads", "1",
        "--word-ratio", "1", "--calibration-every", "4"});
+  Run(posebench, dir,
+      {"train", "--method", "ppf", "--data", "turntable", "--out", "models_ppf", "--quiet",
+       "--threads", "1"});
   WriteBytes(dir / "tiny_scene.json", kTinyScene);
   WriteBytes(dir / "tiny_suite.json", kTinySuite);
   Run(posebench, dir,
