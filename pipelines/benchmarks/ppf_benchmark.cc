@@ -58,6 +58,7 @@ cv::Mat CloudMat(const std::vector<Eigen::Vector3f>& points,
 
 struct Tally {
   int instances = 0, found = 0, estimates = 0, correct = 0;
+  int found_adds = 0, correct_adds = 0;  // the same with ADD-S for every object
   std::vector<double> frame_seconds;
   double train_seconds = 0;
 };
@@ -70,13 +71,21 @@ struct Object {
 };
 
 // Scores one method's estimates (at most one per object) against a frame's instances.
+// With every_symmetric, ADD-S for every object: a pose flipped onto the same shape counts (what
+// geometry alone can tell; the issue measured OpenCV's detector so).
 void Score(const std::vector<std::pair<int, Pose>>& estimates, const BopFrame& frame,
-           const std::map<int, Object>& objects, double min_visib, Tally* tally) {
+           const std::map<int, Object>& objects, double min_visib, bool every_symmetric,
+           Tally* tally) {
   std::vector<char> taken(frame.gt.size(), 0);
-  for (std::size_t g = 0; g < frame.gt.size(); ++g)
-    if (frame.gt_info.size() <= g || frame.gt_info[g].visib_fract >= min_visib) ++tally->instances;
+  int& found = every_symmetric ? tally->found_adds : tally->found;
+  int& correct = every_symmetric ? tally->correct_adds : tally->correct;
+  if (!every_symmetric) {
+    for (std::size_t g = 0; g < frame.gt.size(); ++g)
+      if (frame.gt_info.size() <= g || frame.gt_info[g].visib_fract >= min_visib)
+        ++tally->instances;
+    tally->estimates += int(estimates.size());
+  }
   for (const auto& [obj_id, cam_from_model] : estimates) {
-    ++tally->estimates;
     const Object& object = objects.at(obj_id);
     double best = 1e30;
     std::size_t best_g = frame.gt.size();
@@ -89,9 +98,8 @@ void Score(const std::vector<std::pair<int, Pose>>& estimates, const BopFrame& f
     }
     if (best_g < frame.gt.size() && best < 0.1 * object.diameter_m) {
       taken[best_g] = 1;
-      ++tally->correct;
-      if (frame.gt_info.size() <= best_g || frame.gt_info[best_g].visib_fract >= min_visib)
-        ++tally->found;
+      ++correct;
+      if (frame.gt_info.size() <= best_g || frame.gt_info[best_g].visib_fract >= min_visib) ++found;
     }
   }
 }
@@ -152,6 +160,9 @@ int RunPpfBenchmark(const PpfBenchmarkOptions& options, std::ostream& out) {
   for (const recognizer::PpfModel& model : models) models_by_id[model.obj_id] = &model;
   const recognizer::PpfRecognizer recognizer(models, ppf);
 
+  const auto cloud_points = [&](const recognizer::DepthView& view) {
+    return recognizer::PrepareSceneCloud(view, ppf).points_in_cam.size();
+  };
   const BopFrameParts parts{true, true, false};
   for (const auto& [scene_id, im_id] : chosen) {
     const BopFrame frame = reader.ReadFrame(options.split, scenes.at(scene_id), im_id, parts);
@@ -174,7 +185,8 @@ int RunPpfBenchmark(const PpfBenchmarkOptions& options, std::ostream& out) {
           best_ours.emplace_back(obj_id, d.world_from_model);
           break;
         }
-    Score(best_ours, frame, objects, options.min_visib, &ours);
+    for (bool every_symmetric : {false, true})
+      Score(best_ours, frame, objects, options.min_visib, every_symmetric, &ours);
 
     if (options.opencv) {
       const recognizer::PpfSceneCloud scene = recognizer::PrepareSceneCloud(views[0], ppf);
@@ -201,8 +213,14 @@ int RunPpfBenchmark(const PpfBenchmarkOptions& options, std::ostream& out) {
                                               Eigen::Vector3d(m(0, 3), m(1, 3), m(2, 3))));
       }
       theirs.frame_seconds.push_back(SecondsSince(start));
-      Score(best_theirs, frame, objects, options.min_visib, &theirs);
+      for (bool every_symmetric : {false, true})
+        Score(best_theirs, frame, objects, options.min_visib, every_symmetric, &theirs);
     }
+    // One line per frame: the bench runs minutes with OpenCV's detector.
+    out << "scene " << scene_id << " image " << im_id << ": " << cloud_points(views[0])
+        << " scene points; ppf " << Format("%.2f", ours.frame_seconds.back()) << " s";
+    if (options.opencv) out << ", opencv " << Format("%.1f", theirs.frame_seconds.back()) << " s";
+    out << std::endl;
   }
 
   const auto print = [&](const char* name, const Tally& t) {
@@ -214,6 +232,11 @@ int RunPpfBenchmark(const PpfBenchmarkOptions& options, std::ostream& out) {
                   t.estimates ? double(t.correct) / t.estimates : 0.0, t.correct, t.estimates,
                   t.train_seconds / double(std::max<std::size_t>(1, objects.size())),
                   Median(t.frame_seconds), t.frame_seconds.size());
+    out << line;
+    std::snprintf(line, sizeof(line),
+                  "%-10s with ADD-S for every object: recall %.3f, precision %.3f\n", "",
+                  t.instances ? double(t.found_adds) / t.instances : 0.0,
+                  t.estimates ? double(t.correct_adds) / t.estimates : 0.0);
     out << line;
   };
   out << "bench ppf: " << chosen.size() << " single frames of " << options.data_dir.string() << ", "
