@@ -28,12 +28,14 @@ run_set() {  # name, mesh flags...
   [ -d "$d/models_ppf" ] || "$bin" train --method ppf --data "$d/train" --out "$d/models_ppf" --quiet > "$d/train_ppf.log"
   for method in mopg ppf; do
     local m=$d/models; [ $method = ppf ] && m=$d/models_ppf
-    "$bin" recognize --models "$m" --data "$d/test" --out "$d/${method}_fused.csv" --quiet > "$d/${method}_fused.log"
-    "$bin" recognize --models "$m" --data "$d/test" --out "$d/${method}_single.csv" --single-frame --quiet > "$d/${method}_single.log"
+    [ -f "$d/${method}_fused.csv" ] || "$bin" recognize --models "$m" --data "$d/test" --out "$d/${method}_fused.csv" --quiet > "$d/${method}_fused.log"
+    [ -f "$d/${method}_single.csv" ] || "$bin" recognize --models "$m" --data "$d/test" --out "$d/${method}_single.csv" --single-frame --quiet > "$d/${method}_single.log"
   done
   for mode in fused single; do
     # The union: every estimate of both methods (an instance either finds counts as found).
-    { cat "$d/mopg_$mode.csv"; tail -n +2 "$d/ppf_$mode.csv"; } > "$d/union_$mode.csv"
+    # Times set to -1: the two methods' times of an image differ, and BOP wants one per image.
+    { cat "$d/mopg_$mode.csv"; tail -n +2 "$d/ppf_$mode.csv"; } |
+      awk -F, 'BEGIN { OFS = "," } NR == 1 { print; next } { $NF = -1; print }' > "$d/union_$mode.csv"
     for method in mopg ppf union; do
       "$bin" evaluate --data "$d/test" --results "$d/${method}_$mode.csv" --out "$d/eval_${method}_$mode" --no-vsd --quiet > /dev/null
     done

@@ -158,7 +158,9 @@ int RunPpfBenchmark(const PpfBenchmarkOptions& options, std::ostream& out) {
   }
   std::map<int, const recognizer::PpfModel*> models_by_id;
   for (const recognizer::PpfModel& model : models) models_by_id[model.obj_id] = &model;
+  const auto tables_start = std::chrono::steady_clock::now();
   const recognizer::PpfRecognizer recognizer(models, ppf);
+  const double tables_s = SecondsSince(tables_start);
 
   const auto cloud_points = [&](const recognizer::DepthView& view) {
     return recognizer::PrepareSceneCloud(view, ppf).points_in_cam.size();
@@ -244,6 +246,8 @@ int RunPpfBenchmark(const PpfBenchmarkOptions& options, std::ostream& out) {
       << "object, ADD(-S) < 0.1 d (instances visible >= " << Format("%.2f", options.min_visib)
       << ")\n";
   print("ppf", ours);
+  out << "           pair tables built (at load) in " << Format("%.2f", tables_s) << " s for "
+      << objects.size() << " objects\n";
   if (options.opencv) {
     print("opencv", theirs);
     const double ratio = Median(ours.frame_seconds) > 0
