@@ -184,6 +184,46 @@ TEST_F(RunSuiteTest, BadSuitesNameTheFileAndKeyPath) {
   EXPECT_FALSE(fs::exists(dir_ / "work" / "train_data"));
 }
 
+// An external recognizer as a suite's method (recognizer.command, run in the suite's folder): the
+// suite trains nothing, runs the program on its test scenes and gates its results like any
+// other. The program is the test script that returns the ground truth moved by 2 mm.
+TEST_F(RunSuiteTest, ExternalCommandIsASuiteMethod) {
+  fs::copy_file(testing::SourceDir() / "tests" / "external" / "gt_recognizer.py",
+                dir_ / "gt_recognizer.py");
+  json suite = TinySuite();
+  suite.erase("compare");
+  suite.erase("debug_oracle");
+  suite["recognizer"] = {{"command", "python3 gt_recognizer.py {data} {split} {out}"}};
+  std::string printed;
+  const RunSuiteSummary summary = Run(suite, &printed);
+  EXPECT_EQ(Redone(summary), (std::vector<std::string>{"test_data", "results", "report"}));
+  ASSERT_TRUE(summary.evaluation.has_value());
+  EXPECT_TRUE(summary.all_passed) << printed;
+  EXPECT_DOUBLE_EQ(summary.evaluation->recall_01, 1.0);
+  EXPECT_FALSE(fs::exists(dir_ / "work" / "models"));
+
+  // A command that fails stops the suite with its one line; a suite mixing a command with
+  // posebench's training settings or compare-models is refused when read.
+  suite["recognizer"]["command"] = "python3 gt_recognizer.py {data} {split} {out} fail";
+  options_.force = true;
+  try {
+    Run(suite);
+    FAIL() << "a failing command passed";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("failed (exit status 3)"), std::string::npos) << e.what();
+  }
+  json mixed = suite;
+  mixed["recognizer"]["method"] = "ppf";
+  EXPECT_NE(SuiteError(mixed).find("recognizer.method: is a setting of posebench's own methods"),
+            std::string::npos)
+      << SuiteError(mixed);
+  json with_compare = TinySuite();
+  with_compare["recognizer"] = {{"command", "true"}};
+  EXPECT_NE(SuiteError(with_compare).find("compare-models runs posebench's MoG methods"),
+            std::string::npos)
+      << SuiteError(with_compare);
+}
+
 // The gate is checked with the "debug_oracle" recognizer (estimates = ground truth), so that it
 // fails only because of the 5 cm offset and not because of the real recognizer's current
 // accuracy on clutter (the regression suite gates that); training, compare-models and the

@@ -77,7 +77,7 @@ RecognizeSummary RunExternalRecognize(const RecognizeOptions& options, std::ostr
       fs::remove_all(dir, ignored);
     }
   } cleanup{work};
-  const fs::path csv = work / "results.csv";
+  const fs::path csv = fs::absolute(work / "results.csv");
   const std::string data = fs::absolute(options.data_dir).string();
   std::string command = options.command;
   command = Replace(command, "{data}", Quoted(data));
@@ -90,7 +90,9 @@ RecognizeSummary RunExternalRecognize(const RecognizeOptions& options, std::ostr
       " POSEBENCH_THREADS=" + std::to_string(ResolveThreadCount(options.threads));
 
   const auto start = std::chrono::steady_clock::now();
-  const int status = std::system((environment + " /bin/sh -c " + Quoted(command)).c_str());
+  const std::string in_dir =
+      options.command_dir.empty() ? "" : "cd " + Quoted(options.command_dir.string()) + " && ";
+  const int status = std::system((in_dir + environment + " /bin/sh -c " + Quoted(command)).c_str());
   const double seconds = SecondsSince(start);
   if (status == -1) throw std::runtime_error("--command: could not be started");
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0)

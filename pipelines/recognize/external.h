@@ -1,6 +1,7 @@
 #pragma once
 // `posebench recognize --command "CMD"`: any program as a recognizer, by the BOP challenge's own
-// contract: it reads a BOP dataset and writes a BOP results CSV. CMD runs under /bin/sh with
+// contract: it reads a BOP dataset and writes a BOP results CSV. CMD runs under /bin/sh (in
+// command_dir when given: a suite's folder) with
 // {data} (the dataset root, absolute), {split}, {out} (the CSV to write) and {threads} replaced
 // (quoted), and the same in POSEBENCH_DATA, POSEBENCH_SPLIT, POSEBENCH_OUT, POSEBENCH_THREADS.
 // Its CSV is checked (the format, known obj_ids, scenes and images of the split, one time per

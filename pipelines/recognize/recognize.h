@@ -15,8 +15,9 @@ struct RecognizeOptions {
   std::filesystem::path models_dir;  // from posebench train
   // Instead of a models folder: an external program run on the dataset (external.h).
   std::string command;
-  std::filesystem::path data_dir;  // a BOP dataset (any split)
-  std::filesystem::path out_csv;   // BOP results CSV
+  std::filesystem::path command_dir;  // where it runs (empty = the current folder)
+  std::filesystem::path data_dir;     // a BOP dataset (any split)
+  std::filesystem::path out_csv;      // BOP results CSV
   std::string split = "test";
   // 0: recognize once, after the last frame of a scene, and report those detections in every
   // image of it (the scene model's best answer). N >= 1: online, after every N frames; each image

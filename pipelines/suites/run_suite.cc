@@ -417,36 +417,41 @@ RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
                 {"suite_section", turntable_section}};
   };
 
-  const StageState train_data = runner.Run(
-      "train_data", turntable_inputs(suite.turntable.seed, 0), {}, {"posebench.json"},
-      [&](const fs::path& tmp) {
-        pipelines::RunTurntable(turntable_options(tmp, suite.turntable.seed, 0), log_ptr);
-      });
+  // An external recognizer (recognizer.command) trains nothing: no turntable, no models.
+  const bool external = !suite.recognizer.command.empty();
+  StageState models;
+  if (!external) {
+    const StageState train_data = runner.Run(
+        "train_data", turntable_inputs(suite.turntable.seed, 0), {}, {"posebench.json"},
+        [&](const fs::path& tmp) {
+          pipelines::RunTurntable(turntable_options(tmp, suite.turntable.seed, 0), log_ptr);
+        });
 
-  const json recognizer_section = suite.raw.value("recognizer", json::object());
-  const StageState models =
-      runner.Run("models",
-                 {{"method", suite.recognizer.method},
-                  {"word_ratio", suite.recognizer.word_ratio},
-                  {"sift_contrast_threshold", suite.recognizer.sift_contrast},
-                  {"min_votes", suite.recognizer.min_votes},
-                  {"calibration_every", suite.recognizer.calibration_every},
-                  {"vocabulary", DefaultVocabularyPath().string()},
-                  {"vocabulary_content", HashText(ReadFileContents(DefaultVocabularyPath()))},
-                  {"suite_section", recognizer_section}},
-                 {&train_data}, {"models.json"}, [&](const fs::path& tmp) {
-                   TrainOptions train;
-                   train.data_dir = train_data.dir;
-                   train.out_dir = tmp;
-                   train.method = suite.recognizer.method;
-                   train.word_ratio = suite.recognizer.word_ratio;
-                   train.sift_contrast_threshold = suite.recognizer.sift_contrast;
-                   train.min_votes = suite.recognizer.min_votes;
-                   train.calibration_every = suite.recognizer.calibration_every;
-                   train.threads = options.threads;
-                   train.quiet = options.quiet;
-                   RunTrain(train, log_ptr);
-                 });
+    const json recognizer_section = suite.raw.value("recognizer", json::object());
+    models =
+        runner.Run("models",
+                   {{"method", suite.recognizer.method},
+                    {"word_ratio", suite.recognizer.word_ratio},
+                    {"sift_contrast_threshold", suite.recognizer.sift_contrast},
+                    {"min_votes", suite.recognizer.min_votes},
+                    {"calibration_every", suite.recognizer.calibration_every},
+                    {"vocabulary", DefaultVocabularyPath().string()},
+                    {"vocabulary_content", HashText(ReadFileContents(DefaultVocabularyPath()))},
+                    {"suite_section", recognizer_section}},
+                   {&train_data}, {"models.json"}, [&](const fs::path& tmp) {
+                     TrainOptions train;
+                     train.data_dir = train_data.dir;
+                     train.out_dir = tmp;
+                     train.method = suite.recognizer.method;
+                     train.word_ratio = suite.recognizer.word_ratio;
+                     train.sift_contrast_threshold = suite.recognizer.sift_contrast;
+                     train.min_votes = suite.recognizer.min_votes;
+                     train.calibration_every = suite.recognizer.calibration_every;
+                     train.threads = options.threads;
+                     train.quiet = options.quiet;
+                     RunTrain(train, log_ptr);
+                   });
+  }
 
   if (suite.compare) {
     const CompareSection& c = *suite.compare;
@@ -502,18 +507,26 @@ RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
     const StageState results =
         runner.Run("results",
                    {{"recognize_every", t.recognize_every},
+                    {"command", suite.recognizer.command},
                     {"single_frame", t.single_frame},
                     {"min_score", t.min_score},
                     {"verify", t.verify},
                     {"min_fit", t.min_fit},
                     {"debug_oracle", suite.debug_oracle}},
-                   {&models, &test_data}, {"results.csv"}, [&](const fs::path& tmp) {
+                   external ? std::vector<const StageState*>{&test_data}
+                            : std::vector<const StageState*>{&models, &test_data},
+                   {"results.csv"}, [&](const fs::path& tmp) {
                      if (suite.debug_oracle) {
                        WriteOracleResults(test_data.dir, tmp / "results.csv");
                        return;
                      }
                      RecognizeOptions recognize;
-                     recognize.models_dir = models.dir;
+                     if (external) {
+                       recognize.command = suite.recognizer.command;
+                       recognize.command_dir = suite.file.parent_path();
+                     } else {
+                       recognize.models_dir = models.dir;
+                     }
                      recognize.data_dir = test_data.dir;
                      recognize.out_csv = tmp / "results.csv";
                      recognize.recognize_every = t.recognize_every;

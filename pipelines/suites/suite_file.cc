@@ -203,7 +203,19 @@ Suite LoadSuite(const fs::path& path, std::ostream& notes) {
 
   if (root.Has("recognizer")) {
     const JsonField r = root.Get("recognizer");
-    r.CheckKeys({"method", "word_ratio", "sift_contrast", "min_votes", "calibration_every"});
+    r.CheckKeys(
+        {"method", "word_ratio", "sift_contrast", "min_votes", "calibration_every", "command"});
+    if (r.Has("command")) {
+      suite.recognizer.command = r.Get("command").String();
+      if (suite.recognizer.command.find_first_not_of(" \t") == std::string::npos)
+        r.Get("command").Fail("must be a command line");
+      for (const char* key :
+           {"method", "word_ratio", "sift_contrast", "min_votes", "calibration_every"})
+        if (r.Has(key))
+          r.Get(key).Fail(
+              "is a setting of posebench's own methods; an external \"command\" "
+              "trains nothing");
+    }
     suite.recognizer.method = r.StringOr("method", suite.recognizer.method);
     if (!IsMethodName(suite.recognizer.method)) r.Get("method").Fail("must be mopg, mog6d or ppf");
     suite.recognizer.word_ratio = r.NumberOr("word_ratio", suite.recognizer.word_ratio);
@@ -265,6 +277,13 @@ Suite LoadSuite(const fs::path& path, std::ostream& notes) {
       compare.max_translation_m = PositiveLength(c.Get("max_translation_m"));
     suite.compare = compare;
   }
+  if (suite.compare && !suite.recognizer.command.empty())
+    root.Get("compare").Fail("compare-models runs posebench's MoG methods, not a \"command\"");
+  if (suite.test && !suite.recognizer.command.empty() &&
+      (suite.test->single_frame || suite.test->recognize_every != 0))
+    root.Get("test").Fail(
+        "single_frame and recognize_every are settings of posebench's own methods; an external "
+        "\"command\" sees the whole split");
   if (suite.compare && suite.recognizer.method == "ppf")
     root.Get("compare").Fail("compare-models runs the MoG methods (mopg, mog6d), not ppf");
   if (!suite.test && !suite.compare)

@@ -25,6 +25,9 @@ struct TurntableSection {
 
 struct RecognizerSection {
   std::string method = "mopg";
+  // An external recognizer (posebench recognize --command), run in the suite's folder: the suite
+  // then trains nothing (its turntable section is not used).
+  std::string command;
   double word_ratio = 1.0;  // the defaults of posebench train
   double sift_contrast = 0.04;
   double min_votes = 2;  // posebench train --min-votes
