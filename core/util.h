@@ -2,6 +2,7 @@
 // Small utilities that every layer uses, each defined once: angle constants, the median, BOP's
 // zero-padded ids and numbers in messages.
 
+#include <chrono>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -24,5 +25,10 @@ std::string Id06(int id);
 
 // A number as a message shows it: six significant digits, the shortest form ("0.03", "1e-320").
 std::string FormatNumber(double value);
+
+// Wall seconds since `start` (steady clock).
+inline double SecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
 
 }  // namespace posebench

@@ -3,16 +3,11 @@
 
 #include <chrono>
 
+#include "core/util.h"
 #include "recognizer/method.h"
 
 namespace posebench::recognizer {
 namespace {
-
-double SecondsSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
-
-class MogMethod;
 
 class MogSession : public SceneSession {
  public:

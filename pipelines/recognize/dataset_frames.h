@@ -12,6 +12,7 @@
 #include "core/bop/bop_dataset.h"
 #include "core/pose.h"
 #include "core/rgbd_frame.h"
+#include "core/util.h"
 
 namespace posebench::pipelines {
 
@@ -20,7 +21,7 @@ std::filesystem::path DefaultVocabularyPath();
 
 namespace internal {
 
-double SecondsSince(std::chrono::steady_clock::time_point start);
+using ::posebench::SecondsSince;  // core/util.h
 
 // `value` printed with a printf format of one number ("%.1f").
 std::string Format(const char* format, double value);

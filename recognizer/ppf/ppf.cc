@@ -33,10 +33,6 @@ namespace {
 constexpr char kPpfModelKind[] = "ppf model";
 constexpr float kPi = std::numbers::pi_v<float>;
 
-double SecondsSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
-
 // The rotation taking `normal` to +x (Drost's T_{m->g} without the translation).
 Eigen::Matrix3f RotationToX(const Eigen::Vector3f& normal) {
   return Eigen::Quaternionf::FromTwoVectors(normal, Eigen::Vector3f::UnitX()).toRotationMatrix();
