@@ -68,6 +68,7 @@ void RecognizerOptions::Check() const {
                      std::to_string(verify_starts));
   if (verify_modes < 1 || verify_modes > 1000)
     throw InputError("--verify-modes: must be in [1, 1000], got " + std::to_string(verify_modes));
+  if (verify_per_place < 0) throw InputError("--verify-per-place: must be >= 0 (0 = no limit)");
   if (!(verify_min_mode_score >= 0)) throw InputError("--min-mode-score: must be >= 0");
   if (!(min_fit > 0 && min_fit <= 1))
     throw InputError("--min-fit: must be in (0, 1], got " + std::to_string(min_fit));
@@ -473,7 +474,8 @@ std::vector<Detection> Recognizer::Recognize(const SceneModel& scene,
       for (const Detection& h : hypotheses) poses.push_back(h.world_from_model);
       for (std::size_t h :
            PrescreenBest(objects_[std::size_t(candidates[std::size_t(c)])], poses, prescreen_views,
-                         options_.prescreen, options_.verify_modes))
+                         options_.prescreen, options_.verify_modes, options_.verify_per_place,
+                         options_.same_instance_fraction))
         out.push_back(hypotheses[h]);
       costs[std::size_t(c)].prescreen_s +=
           std::chrono::duration<double>(std::chrono::steady_clock::now() - prescreen_start).count();

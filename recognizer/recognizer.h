@@ -84,6 +84,10 @@ struct RecognizerOptions {
   // about its axes, the color can. 0 = off.
   int axis_turns = 12;
   int verify_modes = 8;
+  // Of them, at most this many within same_instance_fraction of the extent of each other (one
+  // place, one instance), so that variants of one instance do not take every slot from a second
+  // instance of the object elsewhere. 0 = no limit.
+  int verify_per_place = 3;
   double verify_min_mode_score = 0.1;
   double min_fit = 0.5;
   int threads = 0;  // 0 = one per core; never changes the output

@@ -162,6 +162,9 @@ void AddRecognizeCommand(CLI::App& app, Run& run) {
                             "depth must confirm (default 0.5)");
   recognize_cmd->add_option("--verify-modes", recognize->verify_modes,
                             "modes of each object refined and verified (default 8)");
+  recognize_cmd->add_option("--verify-per-place", recognize->verify_per_place,
+                            "of them, at most this many within half the object's extent of each "
+                            "other, so a second instance gets slots (default 3, ppf 2; 0 = no limit)");
   recognize_cmd->add_option("--verify-starts", recognize->verify_starts,
                             "unclimbed start cells of the mode search prescreened per object "
                             "(default 1024)");

@@ -75,6 +75,7 @@ std::unique_ptr<recognizer::Method> LoadMog(const RecognizeOptions& options) {
   o.verify = options.verify;
   if (options.min_fit >= 0) o.min_fit = options.min_fit;
   if (options.verify_modes > 0) o.verify_modes = options.verify_modes;
+  if (options.verify_per_place >= 0) o.verify_per_place = options.verify_per_place;
   if (options.verify_starts >= 0) o.verify_starts = options.verify_starts;
   if (options.min_mode_score >= 0) o.verify_min_mode_score = options.min_mode_score;
   o.Check();
@@ -107,6 +108,7 @@ std::unique_ptr<recognizer::Method> LoadPpf(const RecognizeOptions& options) {
   o.threads = options.threads;
   if (options.min_fit >= 0) o.selection.min_fit = options.min_fit;
   if (options.verify_modes > 0) o.verify_hypotheses = options.verify_modes;
+  if (options.verify_per_place >= 0) o.hypotheses_per_place = options.verify_per_place;
   if (options.ppf_frames > 0) o.frames = options.ppf_frames;
   // A models folder is trained for one table layout: the recognizer uses it.
   for (const recognizer::PpfModel& model : models)

@@ -46,6 +46,7 @@ void RecognizeOptions::Check() const {
     throw InputError("--min-fit: must be in (0, 1], got " + FormatNumber(min_fit));
   if (verify_modes < 0) throw InputError("--verify-modes: must be >= 1 (0 = default)");
   if (verify_starts < -1) throw InputError("--verify-starts: must be >= 0");
+  if (verify_per_place < -1) throw InputError("--verify-per-place: must be >= 0 (0 = no limit)");
   if (ppf_frames < 0) throw InputError("--ppf-frames: must be >= 1 (0 = default)");
   if (min_mode_score < 0 && min_mode_score != -1)
     throw InputError("--min-mode-score: must be >= 0, got " + FormatNumber(min_mode_score));

@@ -32,6 +32,7 @@ struct RecognizeOptions {
   bool verify = true;
   double min_fit = -1;         // verified detections' fit threshold, < 0 = the recognizer's default
   int verify_modes = 0;        // modes verified per object, 0 = the recognizer's default
+  int verify_per_place = -1;   // of them, at most this many per place (0 = no limit, < 0 = default)
   int verify_starts = -1;      // unclimbed start cells prescreened per object, < 0 = default
   double min_mode_score = -1;  // modes verified need density / alpha >= this, < 0 = default
   int max_hypotheses = 0;      // kept after the correlation of each model, 0 = default

@@ -10,6 +10,7 @@
 #include "core/rgbd_frame.h"
 #include "core/util.h"
 #include "recognizer/verify/box_scene_test_util.h"
+#include "recognizer/verify/selection.h"
 
 namespace posebench::recognizer {
 namespace {
@@ -130,6 +131,35 @@ TEST_F(VerificationTest, OwnedShareCountsSharedCells) {
 TEST_F(VerificationTest, NoViewsOrNoSurfaceScoreZero) {
   EXPECT_EQ(VerifyHypothesis(surface_, {}, world_.world_from_box, options_).score, 0);
   EXPECT_EQ(VerifyHypothesis(SurfaceSample(), views_, world_.world_from_box, options_).score, 0);
+}
+
+// Variants of one instance (the box's symmetric turns, all of them exact) must not take every
+// prescreen slot from a second instance elsewhere, whose hypothesis is a little off.
+TEST(PrescreenBestTest, PerPlaceLimitLeavesSlotsForASecondInstance) {
+  const Eigen::Vector3d size(0.16, 0.08, 0.2);
+  const Pose a(So3Exp(Eigen::Vector3d(0, 0, 0.4)), Eigen::Vector3d(-0.15, 0, 0.1));
+  const Pose b(So3Exp(Eigen::Vector3d(0, 0, -0.3)), Eigen::Vector3d(0.18, 0.05, 0.1));
+  BoxWorld boxes;
+  boxes.boxes.push_back({a, size});
+  boxes.boxes.push_back({b, size});
+  std::vector<DepthView> views;
+  for (double azimuth : {0.0, 120.0, 240.0})
+    views.push_back(RenderBoxes(boxes, LookAt({0, 0, 0.1}, azimuth, 40, 1.0)));
+  const SurfaceSample surface = SampleSurface(BoxMesh(size.cast<float>()), 0.005);
+  const VerifiedObject object{1, &surface, PrincipalAxes(surface), 0.2};
+  std::vector<Pose> hypotheses;
+  for (const Eigen::Vector3d& turn : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0, 0, M_PI),
+                                      Eigen::Vector3d(M_PI, 0, 0), Eigen::Vector3d(0, M_PI, 0)})
+    hypotheses.push_back(a * Pose(So3Exp(turn), Eigen::Vector3d::Zero()));
+  hypotheses.push_back(Pose(b.rotation(), b.translation() + Eigen::Vector3d(0.012, 0, 0)));
+  const VerificationOptions prescreen = PrescreenOptions();
+  const std::vector<std::size_t> unlimited = PrescreenBest(object, hypotheses, views, prescreen, 3);
+  ASSERT_EQ(unlimited.size(), 3u);
+  for (std::size_t h : unlimited) EXPECT_LT(h, 4u) << "the second instance got a slot anyway";
+  const std::vector<std::size_t> limited =
+      PrescreenBest(object, hypotheses, views, prescreen, 3, 2, 0.5);
+  ASSERT_EQ(limited.size(), 3u);
+  EXPECT_EQ(std::count(limited.begin(), limited.end(), 4u), 1);
 }
 
 }  // namespace
