@@ -15,6 +15,7 @@ posebench_add_library(recognizer
   PUBLIC_LIBS
     posebench_recognizer_features
     posebench_recognizer_global
+    posebench_recognizer_shape
     posebench_recognizer_vocabulary
     posebench_recognizer_mog
     posebench_recognizer_model_files

@@ -80,7 +80,8 @@ int FrameWords::VotingKeypoints() const {
 }
 
 int WordCount(const Vocabulary& vocabulary, const RecognizerOptions& options) {
-  return vocabulary.size() + (options.global_features ? options.global.Words() : 0);
+  return vocabulary.size() + (options.global_features ? options.global.Words() : 0) +
+         (options.shape_keypoints ? options.shape.Words() : 0);
 }
 
 FrameWords DescribeFrame(const RgbdFrame& frame, const Vocabulary& vocabulary,
@@ -99,6 +100,16 @@ FrameWords DescribeFrame(const RgbdFrame& frame, const Vocabulary& vocabulary,
         out.features.keypoints.push_back(k);
         out.words.push_back(vocabulary.size() + vote.word);
       }
+    }
+  }
+  if (options.shape_keypoints) {
+    const int first_word =
+        vocabulary.size() + (options.global_features ? options.global.Words() : 0);
+    for (const ShapeKeypoint& s :
+         ExtractShapeKeypoints(frame, options.shape, options.keypoints, mask)) {
+      out.features.keypoints.push_back(s.keypoint);
+      out.words.push_back(first_word + s.word);
+      ++out.features.shape_keypoints;
     }
   }
   return out;
@@ -126,7 +137,8 @@ ObjectModelBuilder::ObjectModelBuilder(int obj_id, std::string name, const Vocab
   model_.name = std::move(name);
   model_.kind = options.kind;
   model_.words.assign(std::size_t(WordCount(vocabulary, options)), PoseMixture(options.kind));
-  model_.global_words = int(model_.words.size()) - vocabulary.size();
+  model_.global_words = options.global_features ? options.global.Words() : 0;
+  model_.shape_words = options.shape_keypoints ? options.shape.Words() : 0;
   model_.vocabulary_checksum = VocabularyChecksum(vocabulary);
   model_.max_word_ratio = options.max_word_ratio;
   model_.sift_contrast_threshold = options.keypoints.sift_contrast_threshold;
@@ -229,7 +241,8 @@ namespace {
 // features).
 bool SameFrontEnd(const ObjectModel& a, const ObjectModel& b) {
   return a.kind == b.kind && a.max_word_ratio == b.max_word_ratio &&
-         a.sift_contrast_threshold == b.sift_contrast_threshold && a.global_words == b.global_words;
+         a.sift_contrast_threshold == b.sift_contrast_threshold &&
+         a.global_words == b.global_words && a.shape_words == b.shape_words;
 }
 }  // namespace
 
@@ -640,6 +653,11 @@ RecognizerOptions ApplyModelSettings(const std::vector<ObjectModel>& models,
     throw InputError("object model " + std::to_string(first.obj_id) + " has " +
                      std::to_string(first.global_words) + " global words, this build makes " +
                      std::to_string(options.global.Words()));
+  options.shape_keypoints = first.shape_words > 0;
+  if (options.shape_keypoints && first.shape_words != options.shape.Words())
+    throw InputError("object model " + std::to_string(first.obj_id) + " has " +
+                     std::to_string(first.shape_words) + " shape words, this build makes " +
+                     std::to_string(options.shape.Words()));
   return options;
 }
 
@@ -824,19 +842,23 @@ ModelSet LoadModelSet(const std::filesystem::path& models_dir) {
     ObjectModel model = LoadObjectModel(file);
     if (model.vocabulary_checksum != checksum)
       throw InputError(file, "made with another vocabulary than " + vocabulary_path.string());
-    // The words beyond the vocabulary's are the global features' (all of them, or none).
-    const int global_words = int(model.words.size()) - set.vocabulary.size();
-    if (global_words != 0 && global_words != GlobalFeatureOptions().Words())
+    // The words beyond the vocabulary's are the global features' and the shape keypoints' (all
+    // of either, or none; the two counts differ, so the sum tells which).
+    const int extra_words = int(model.words.size()) - set.vocabulary.size();
+    const int global = GlobalFeatureOptions().Words(), shape = ShapeKeypointOptions().Words();
+    if (extra_words != 0 && extra_words != global && extra_words != shape &&
+        extra_words != global + shape)
       throw InputError(file, "has " + std::to_string(model.words.size()) +
                                  " words, the vocabulary " + std::to_string(set.vocabulary.size()) +
-                                 (" (+" + std::to_string(GlobalFeatureOptions().Words()) +
-                                  " with global features)"));
-    model.global_words = global_words;
+                                 (" (+" + std::to_string(global) + " with global features, +" +
+                                  std::to_string(shape) + " with shape keypoints)"));
+    model.global_words = extra_words == global || extra_words == global + shape ? global : 0;
+    model.shape_words = extra_words == shape || extra_words == global + shape ? shape : 0;
     // One folder, one front end (ApplyModelSettings): a file that differs is named here.
     if (!set.models.empty() && !SameFrontEnd(model, set.models.front()))
       throw InputError(file,
-                       "trained with other settings (method, word ratio or SIFT contrast "
-                       "threshold) than " +
+                       "trained with other settings (method, word ratio, SIFT contrast "
+                       "threshold, global features or shape keypoints) than " +
                            files.front().string());
     set.models.push_back(std::move(model));
   }

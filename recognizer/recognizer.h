@@ -27,6 +27,7 @@
 #include "core/rgbd_frame.h"
 #include "recognizer/features/global_features.h"
 #include "recognizer/features/keypoints.h"
+#include "recognizer/features/shape_keypoints.h"
 #include "recognizer/mog/correlation.h"
 #include "recognizer/mog/mixture.h"
 #include "recognizer/mog/modes.h"
@@ -50,6 +51,11 @@ struct RecognizerOptions {
   // vote as words of their own (after the vocabulary's) beside the keypoints. Off by default.
   bool global_features = false;
   GlobalFeatureOptions global;
+  // Keypoints from shape (features/shape_keypoints.h): ISS points of the depth with SHOT's frame
+  // vote as words of their own (after the global features') beside the SIFT keypoints. Off by
+  // default (recognizer/README.md, "Shape keypoints": what they cost and bring).
+  bool shape_keypoints = false;
+  ShapeKeypointOptions shape;
   CorrelationOptions correlation;  // pruning of the cross-correlation mixture
   ModeOptions modes;               // mode finding
   // Detections of one object closer than this fraction of its extent to a better one are the same
@@ -123,6 +129,7 @@ struct ObjectModel {
   double extent_m = 0;             // largest side of the observed points' bounding box
   std::vector<PoseMixture> words;  // one per vocabulary word, then one per global word
   int global_words = 0;            // the global features' words (0: off); set by LoadModelSet
+  int shape_words = 0;             // the shape keypoints' words, after those (0: off); likewise
   SurfaceSample surface;           // the mesh's surface in the model frame (verification)
   int training_frames = 0;         // frames integrated
   // Distinct poses the object was trained in (resting poses, placements; 1 when unknown). Weights

@@ -314,6 +314,40 @@ TEST_P(RecognizerTest, ModelSetsAreChecked) {
       << error;
 }
 
+// The words beyond the vocabulary's tell the folder which extra features its models vote with
+// (the global features' 400, the shape keypoints' 128, both, or neither), and recognition follows.
+TEST_P(RecognizerTest, ExtraWordsOfAModelSetSayWhichFeaturesItUses) {
+  for (const auto& [global, shape] :
+       {std::pair(false, true), std::pair(true, true), std::pair(true, false)}) {
+    RecognizerOptions options = options_;
+    options.global_features = global;
+    options.shape_keypoints = shape;
+    ObjectModelBuilder builder(1, "object1", vocabulary_, options);
+    std::mt19937_64 rng = TestRng(7);
+    const Pose cam_from_model = CameraLookingAtObject(rng);
+    builder.AddView(ViewOf(objects_[0], cam_from_model, rng), cam_from_model, {}, {},
+                    CameraIntrinsics::KinectV1());
+    ObjectModel model = builder.Finish();
+    model.alpha = 1;
+    EXPECT_EQ(int(model.words.size()), WordCount(vocabulary_, options));
+    TempDir dir;
+    vocabulary_.Save(VocabularyPathIn(dir.path()));
+    SaveObjectModel(model, ObjectModelPath(dir.path(), 1));
+    const ModelSet set = LoadModelSet(dir.path());
+    ASSERT_EQ(set.models.size(), 1u);
+    EXPECT_EQ(set.models[0].global_words, global ? GlobalFeatureOptions().Words() : 0);
+    EXPECT_EQ(set.models[0].shape_words, shape ? ShapeKeypointOptions().Words() : 0);
+    const RecognizerOptions applied = ApplyModelSettings(set.models, RecognizerOptions());
+    EXPECT_EQ(applied.global_features, global);
+    EXPECT_EQ(applied.shape_keypoints, shape);
+    // One model of each kind in a folder: refused, naming the file.
+    ObjectModel plain = models_[0];
+    plain.obj_id = 2;
+    SaveObjectModel(plain, ObjectModelPath(dir.path(), 2));
+    EXPECT_THROW(LoadModelSet(dir.path()), InputError);
+  }
+}
+
 TEST_P(RecognizerTest, SameInputSameOutputOnAnyThreadCount) {
   std::mt19937_64 rng = TestRng(5);
   SceneModel scene(options_.kind, kWords, options_);

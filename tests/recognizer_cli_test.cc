@@ -319,6 +319,32 @@ TEST_F(RecognizerCliTest, GlobalFeaturesTrainRecognizeAndCompare) {
                    "drop --global-features");
 }
 
+// Keypoints from shape: models trained with them say so in models.json and log their votes,
+// recognize describes scenes the same way (the object of each scene is still found), and ppf
+// refuses the flag.
+TEST_F(RecognizerCliTest, ShapeKeypointsTrainAndRecognize) {
+  TempDir dir;
+  CommandResult r = RunPosebench(
+      "train --calibrate-scenes 0 --quiet --shape-keypoints --objects 1,3 --data " +
+      testing::ShellQuoted(Dir() / "train") + " --out " + testing::ShellQuoted(dir / "shape"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(testing::Contains(r.err + r.out, "from shape)")) << r.err << r.out;
+  const nlohmann::json manifest =
+      nlohmann::json::parse(testing::ReadFile(dir / "shape" / "models.json"));
+  EXPECT_EQ(manifest["shape_keypoints"], true);
+  const fs::path csv = dir / "r.csv";
+  r = RunPosebench("recognize --quiet --split train --scenes 5 --models " +
+                   testing::ShellQuoted(dir / "shape") + " --data " +
+                   testing::ShellQuoted(Dir() / "second") + " --out " + testing::ShellQuoted(csv));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(BestObjId(csv), 3);
+  ExpectInputError("train --method ppf --quiet --shape-keypoints --data " +
+                       testing::ShellQuoted(Dir() / "train") + " --out " +
+                       testing::ShellQuoted(dir / "ppf"),
+                   "--shape-keypoints: a setting of the MoG methods");
+  EXPECT_FALSE(fs::exists(dir / "ppf"));
+}
+
 // The point-pair-feature method through the same commands: trained from the dataset's meshes
 // alone, it finds each turntable object from its depth, and its folder refuses MoG-only flags.
 TEST_F(RecognizerCliTest, PpfTrainsFromMeshesAndRecognizesThroughTheSameCommands) {

@@ -92,6 +92,10 @@ void AddTrainCommand(CLI::App& app, Run& run) {
       "--global-features", train->global_features,
       "seed 001's global features: each object segment's principal extents vote beside the "
       "keypoints (recognizer/README.md)");
+  auto* shape_keypoints = train_cmd->add_flag(
+      "--shape-keypoints", train->shape_keypoints,
+      "keypoints from the depth's shape (ISS points, SHOT frames, shape-index words) vote beside "
+      "the SIFT keypoints (recognizer/README.md, \"Shape keypoints\")");
   train_cmd->add_option("--add-to", train->add_to,
                         "a MoG models folder: train this dataset's objects with its vocabulary, "
                         "settings and threshold scale, and write its models and the new ones to "
@@ -99,11 +103,12 @@ void AddTrainCommand(CLI::App& app, Run& run) {
   train_cmd->add_flag("--overwrite", train->overwrite, "replace the models in a non-empty folder");
   train_cmd->add_flag("--quiet", train->quiet, "no progress bar");
   train_cmd->callback([&run, train, preset, word_ratio, min_votes, method, vocabulary,
-                       preset_option, sift_contrast, max_model_kib, global_features] {
+                       preset_option, sift_contrast, max_model_kib, global_features,
+                       shape_keypoints] {
     const bool explicit_ratio = word_ratio->count() > 0, explicit_votes = min_votes->count() > 0;
     std::string folder_setting;  // a flag --add-to takes from the folder instead
     for (const CLI::Option* o : {method, vocabulary, preset_option, word_ratio, sift_contrast,
-                                 min_votes, max_model_kib, global_features})
+                                 min_votes, max_model_kib, global_features, shape_keypoints})
       if (o->count() > 0 && folder_setting.empty()) folder_setting = o->get_name();
     run = [train, preset, explicit_ratio, explicit_votes, folder_setting] {
       if (!train->add_to.empty() && !folder_setting.empty())
@@ -162,9 +167,10 @@ void AddRecognizeCommand(CLI::App& app, Run& run) {
                             "depth must confirm (default 0.5)");
   recognize_cmd->add_option("--verify-modes", recognize->verify_modes,
                             "modes of each object refined and verified (default 8)");
-  recognize_cmd->add_option("--verify-per-place", recognize->verify_per_place,
-                            "of them, at most this many within half the object's extent of each "
-                            "other, so a second instance gets slots (default 3, ppf 2; 0 = no limit)");
+  recognize_cmd->add_option(
+      "--verify-per-place", recognize->verify_per_place,
+      "of them, at most this many within half the object's extent of each "
+      "other, so a second instance gets slots (default 3, ppf 2; 0 = no limit)");
   recognize_cmd->add_option("--verify-starts", recognize->verify_starts,
                             "unclimbed start cells of the mode search prescreened per object "
                             "(default 1024)");

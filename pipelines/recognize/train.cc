@@ -87,6 +87,11 @@ void TrainOptions::Check() const {
   if (threads < 0) throw InputError("--threads: must be >= 0");
   if (max_model_kib < 0) throw InputError("--max-model-kib: must be >= 0 (0 = no limit)");
   fit_calibration.Check();
+  // ppf models are made from the meshes: a keypoint setting would be ignored, so it is refused.
+  if (method == "ppf" && (global_features || shape_keypoints))
+    throw InputError(std::string(global_features ? "--global-features" : "--shape-keypoints") +
+                     ": a setting of the MoG methods (mopg, mog6d); ppf models come from the "
+                     "meshes");
 }
 
 namespace {
@@ -114,6 +119,7 @@ BaseFolder ReadBaseFolder(TrainOptions* options) {
   options->min_votes = root.Get("min_votes").Number();
   options->max_model_kib = int(root.Get("max_model_kib").Number());
   options->global_features = root.Has("global_features") && root.Get("global_features").Bool();
+  options->shape_keypoints = root.Has("shape_keypoints") && root.Get("shape_keypoints").Bool();
   base.kappa = root.Get("kappa").Number();
   if (!(base.kappa > 0))
     throw InputError(manifest_path, "kappa: the folder's models are not calibrated");
@@ -155,6 +161,7 @@ TrainSummary RunTrain(const TrainOptions& given, std::ostream* log) {
   recognizer_options.keypoints.sift_contrast_threshold = options.sift_contrast_threshold;
   recognizer_options.min_model_votes = options.min_votes;
   recognizer_options.global_features = options.global_features;
+  recognizer_options.shape_keypoints = options.shape_keypoints;
   recognizer_options.threads = options.threads;
   recognizer_options.Check();
 
@@ -251,6 +258,7 @@ TrainSummary RunTrain(const TrainOptions& given, std::ostream* log) {
           const int voting = d.words.VotingKeypoints();
           summary.votes += voting;
           summary.ambiguous += int(f.keypoints.size()) - voting;
+          summary.shape_votes += f.shape_keypoints;
         }
       }
       done += count;
@@ -318,6 +326,7 @@ TrainSummary RunTrain(const TrainOptions& given, std::ostream* log) {
                 {"min_votes", options.min_votes},
                 {"max_model_kib", options.max_model_kib},
                 {"global_features", options.global_features},
+                {"shape_keypoints", options.shape_keypoints},
                 {"vocabulary", vocabulary_path.string()},
                 {"vocabulary_provenance", vocabulary.provenance()},
                 {"kappa", calibrated.kappa},
@@ -380,7 +389,13 @@ TrainSummary RunTrain(const TrainOptions& given, std::ostream* log) {
          << " on depth edges, "
          << Format("%.1f", double(summary.ambiguous) / std::max(1, summary.frames))
          << " ambiguous words; "
-         << Format("%.1f", double(summary.votes) / std::max(1, summary.frames)) << " votes\n";
+         << Format("%.1f", double(summary.votes) / std::max(1, summary.frames)) << " votes"
+         << (summary.shape_votes > 0
+                 ? " (" +
+                       Format("%.1f", double(summary.shape_votes) / std::max(1, summary.frames)) +
+                       " from shape)"
+                 : std::string())
+         << "\n";
   if (log)
     *log << "trained " << summary.objects << " " << options.method << " models from "
          << summary.frames << " frames in " << Format("%.1f", summary.seconds) << " s ("

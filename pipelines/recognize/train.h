@@ -31,6 +31,7 @@ struct TrainOptions {
   double min_votes = 2;                   // components of fewer votes are dropped from the models
   int max_model_kib = 1024;               // then the fewest-vote ones until a file fits (0 = any)
   bool global_features = false;           // seed 001's global features vote beside the keypoints
+  bool shape_keypoints = false;           // keypoints from the depth's shape vote beside them
   int calibration_every = 9;              // one frame in this many is held out to calibrate alpha
   int calibration_views = 4;              // held-out frames (consecutive) per calibration scene
   std::vector<int> obj_ids;               // objects to train (empty = all of models_info.json)
@@ -55,7 +56,8 @@ struct TrainSummary {
   // lift, the ambiguous word assignments, and the votes that remain.
   long long detected = 0, dropped_no_depth = 0, dropped_grazing = 0, dropped_edge = 0;
   long long ambiguous = 0, votes = 0;
-  double seconds = 0;  // wall time of reading, features and integration (not calibration)
+  long long shape_votes = 0;  // of the votes, those of keypoints from shape (--shape-keypoints)
+  double seconds = 0;         // wall time of reading, features and integration (not calibration)
   double calibration_seconds = 0;
   double FramesPerSecond() const { return seconds > 0 ? frames / seconds : 0; }
 };

@@ -512,6 +512,7 @@ RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
         {"calibration_every", r.calibration_every},
         {"calibrate_scenes", r.calibrate_scenes},
         {"calibrate_precision", r.calibrate_precision},
+        {"shape_keypoints", r.shape_keypoints},
         {"vocabulary", DefaultVocabularyPath().string()},
         {"vocabulary_content", HashText(ReadFileContents(DefaultVocabularyPath()))},
         {"suite_section",
@@ -535,6 +536,7 @@ RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
                              train.calibration_every = r.calibration_every;
                              train.fit_calibration.scenes = r.calibrate_scenes;
                              train.fit_calibration.target_precision = r.calibrate_precision;
+                             train.shape_keypoints = r.shape_keypoints;
                              train.threads = options.threads;
                              train.quiet = options.quiet;
                              RunTrain(train, log_ptr);

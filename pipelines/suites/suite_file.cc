@@ -133,8 +133,9 @@ RecognizerSection ParseTraining(const JsonField& r) {
     recognizer.command = r.Get("command").String();
     if (recognizer.command.find_first_not_of(" \t") == std::string::npos)
       r.Get("command").Fail("must be a command line");
-    for (const char* key : {"method", "word_ratio", "sift_contrast", "min_votes",
-                            "calibration_every", "calibrate_scenes", "calibrate_precision"})
+    for (const char* key :
+         {"method", "word_ratio", "sift_contrast", "min_votes", "calibration_every",
+          "calibrate_scenes", "calibrate_precision", "shape_keypoints"})
       if (r.Has(key))
         r.Get(key).Fail(
             "is a setting of posebench's own methods; an external \"command\" "
@@ -158,6 +159,9 @@ RecognizerSection ParseTraining(const JsonField& r) {
     recognizer.calibrate_precision = PositiveNumber(r.Get("calibrate_precision"));
     if (recognizer.calibrate_precision > 1) r.Get("calibrate_precision").Fail("must be in (0, 1]");
   }
+  recognizer.shape_keypoints = r.BoolOr("shape_keypoints", false);
+  if (recognizer.shape_keypoints && recognizer.method == "ppf")
+    r.Get("shape_keypoints").Fail("is a setting of the MoG methods (mopg, mog6d), not ppf");
   return recognizer;
 }
 
@@ -391,8 +395,8 @@ Suite LoadSuite(const fs::path& path, std::ostream& notes) {
       const JsonField entry = list.At(k);
       entry.CheckKeys({"name", "method", "command", "word_ratio", "sift_contrast", "min_votes",
                        "calibration_every", "calibrate_scenes", "calibrate_precision",
-                       "recognize_every", "single_frame", "min_score", "verify", "min_fit", "learn",
-                       "thresholds"});
+                       "shape_keypoints", "recognize_every", "single_frame", "min_score", "verify",
+                       "min_fit", "learn", "thresholds"});
       RecognizerSection recognizer = ParseTraining(entry);
       if (entry.Has("name")) {
         recognizer.name = entry.Get("name").String();
@@ -432,7 +436,7 @@ Suite LoadSuite(const fs::path& path, std::ostream& notes) {
     if (root.Has("recognizer")) {
       const JsonField r = root.Get("recognizer");
       r.CheckKeys({"method", "word_ratio", "sift_contrast", "min_votes", "calibration_every",
-                   "calibrate_scenes", "calibrate_precision", "command"});
+                   "calibrate_scenes", "calibrate_precision", "shape_keypoints", "command"});
       recognizer = ParseTraining(r);
     }
     recognizer.recognize = test_settings;

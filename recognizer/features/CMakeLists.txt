@@ -41,3 +41,27 @@ find_library(POSEBENCH_PCL_SEARCH_LIBRARY pcl_search REQUIRED)
 posebench_add_test(recognizer/normal_accuracy_test SOURCES normal_accuracy_test.cc
   LIBS posebench::recognizer_features pcl_common ${POSEBENCH_PCL_FEATURES_LIBRARY}
     ${POSEBENCH_PCL_SEARCH_LIBRARY})
+
+# Shape keypoints (issue 20 item 3): PCL's ISS detector and SHOT frame on the depth, words from
+# the local shape. The libraries are found directly, as above.
+find_library(POSEBENCH_PCL_KEYPOINTS_LIBRARY pcl_keypoints REQUIRED)
+find_library(POSEBENCH_PCL_FILTERS_LIBRARY pcl_filters REQUIRED)
+find_library(POSEBENCH_PCL_KDTREE_LIBRARY pcl_kdtree REQUIRED)
+find_library(POSEBENCH_FLANN_CPP_LIBRARY flann_cpp REQUIRED)
+posebench_add_library(recognizer_shape
+  SOURCES
+    shape_keypoints.cc
+  PUBLIC_LIBS
+    posebench::recognizer_features
+  PRIVATE_LIBS
+    posebench::recognizer_global
+    pcl_common
+    ${POSEBENCH_PCL_KEYPOINTS_LIBRARY}
+    ${POSEBENCH_PCL_FEATURES_LIBRARY}
+    ${POSEBENCH_PCL_FILTERS_LIBRARY}
+    ${POSEBENCH_PCL_SEARCH_LIBRARY}
+    ${POSEBENCH_PCL_KDTREE_LIBRARY}
+    ${POSEBENCH_FLANN_CPP_LIBRARY}
+)
+posebench_add_test(recognizer/shape_keypoints_test SOURCES shape_keypoints_test.cc
+  LIBS posebench::recognizer_shape)

@@ -9,60 +9,20 @@
 
 #include "core/camera.h"
 #include "core/error.h"
+#include "recognizer/features/table_scene_test_util.h"
 
 namespace posebench::recognizer {
 namespace {
 
-// Depth of a table plane (z = 0 in the world, camera looking down at 45 deg from 0.8 m) with a
-// box of size (sx, sy, sz) standing on it at the origin, ray cast analytically.
+// A box of size (sx, sy, sz) standing on the table at the origin.
 RgbdFrame TableWithBox(const Eigen::Vector3d& size_m, const Pose& cam_from_world) {
-  RgbdFrame frame;
-  frame.intrinsics = CameraIntrinsics::KinectV1();
-  const int w = frame.intrinsics.width_px, h = frame.intrinsics.height_px;
-  frame.depth_m = cv::Mat(h, w, CV_32F, cv::Scalar(0));
-  const Pose world_from_cam = cam_from_world.Inverse();
-  const Eigen::Vector3d origin = world_from_cam.translation();
-  const Eigen::Vector3d lo(-size_m.x() / 2, -size_m.y() / 2, 0),
-      hi(size_m.x() / 2, size_m.y() / 2, size_m.z());
-  for (int v = 0; v < h; ++v) {
-    for (int u = 0; u < w; ++u) {
-      const Eigen::Vector3d ray_cam = frame.intrinsics.Unproject(Eigen::Vector2d(u, v), 1.0);
-      const Eigen::Vector3d dir = world_from_cam.RotationMatrix() * ray_cam;  // z_cam = 1
-      double t_hit = 1e30;
-      // The box (slabs), then the table.
-      double t0 = 0, t1 = 1e30;
-      bool inside = true;
-      for (int a = 0; a < 3 && inside; ++a) {
-        if (std::abs(dir(a)) < 1e-12) {
-          inside = origin(a) >= lo(a) && origin(a) <= hi(a);
-          continue;
-        }
-        double ta = (lo(a) - origin(a)) / dir(a), tb = (hi(a) - origin(a)) / dir(a);
-        if (ta > tb) std::swap(ta, tb);
-        t0 = std::max(t0, ta), t1 = std::min(t1, tb);
-        inside = t0 <= t1;
-      }
-      if (inside && t0 > 0) t_hit = t0;
-      if (dir.z() < 0) {
-        const double t_table = -origin.z() / dir.z();
-        const Eigen::Vector3d p = origin + t_table * dir;
-        if (std::abs(p.x()) < 0.5 && std::abs(p.y()) < 0.5) t_hit = std::min(t_hit, t_table);
-      }
-      if (t_hit < 1e29) frame.depth_m.at<float>(v, u) = float(t_hit);  // z_cam = t (unit z)
-    }
-  }
-  return frame;
+  return RenderTable({{TableSolid::kBox, size_m,
+                       Pose(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, size_m.z() / 2))}},
+                     cam_from_world);
 }
 
 Pose LookingDownAt45(double azimuth_rad) {
-  const Eigen::Vector3d eye(0.8 * std::cos(azimuth_rad) * std::cos(M_PI / 4),
-                            0.8 * std::sin(azimuth_rad) * std::cos(M_PI / 4),
-                            0.8 * std::sin(M_PI / 4));
-  const Eigen::Vector3d z = (Eigen::Vector3d(0, 0, 0.05) - eye).normalized();
-  const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
-  Eigen::Matrix3d world_r_cam;
-  world_r_cam << x, z.cross(x), z;
-  return Pose(world_r_cam, eye).Inverse();
+  return CamLookingAt(Eigen::Vector3d(0, 0, 0.05), 0.8, azimuth_rad, M_PI / 4);
 }
 
 TEST(GlobalFeaturesTest, ABoxOnATableIsOneSegmentWithItsExtents) {

@@ -74,6 +74,8 @@ struct FrameFeatures {
   cv::Mat descriptors;  // CV_32F, one row per keypoint, kSiftDescriptorSize columns
   // SIFT keypoints found, and why some were dropped (detected = kept + the three drops).
   int detected = 0, dropped_no_depth = 0, dropped_grazing = 0, dropped_edge = 0;
+  // Keypoints from shape appended after the SIFT ones (features/shape_keypoints.h; 0 when off).
+  int shape_keypoints = 0;
 };
 
 // SIFT on the color image (inside mask when given: CV_8U, nonzero = object, frame-sized), each
