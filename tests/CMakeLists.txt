@@ -75,3 +75,6 @@ posebench_add_test(tests/fuzz_mutator_test SOURCES fuzz/mutator_test.cc fuzz/mut
 posebench_add_test(tests/pose_training_test SOURCES pose_training_test.cc
   LIBS posebench::core_bop TIMEOUT 600)
 add_dependencies(tests_pose_training_test posebench)
+# Texture filtering as a SIFT recognizer sees it (issue 18 item 1).
+posebench_add_test(tests/texture_filter_test SOURCES texture_filter_test.cc
+  LIBS posebench::sim opencv_features2d opencv_imgproc)

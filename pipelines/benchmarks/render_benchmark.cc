@@ -147,12 +147,14 @@ int RunRenderBenchmark(const RenderBenchmarkOptions& options, std::ostream& out)
   with_objects.compute_object_renders = true;
   RenderOptions every_ray = frame_options;
   every_ray.trace_every_projector_ray = true;
+  RenderOptions bilinear = frame_options;
+  bilinear.mipmaps = false;
 
   using Clock = std::chrono::steady_clock;
   const auto seconds = [](Clock::time_point a, Clock::time_point b) {
     return std::chrono::duration<double>(b - a).count();
   };
-  enum { kBare, kIdeal, kNoProjector, kKinect, kEveryRay, kWithObjects, kNumPasses };
+  enum { kBare, kIdeal, kNoProjector, kKinect, kEveryRay, kWithObjects, kBilinear, kNumPasses };
   std::vector<std::vector<double>> times(kNumPasses);
   // Per pass and round: the round's median frame time, for ratios to the bare pass of the same
   // round.
@@ -182,6 +184,7 @@ int RunRenderBenchmark(const RenderBenchmarkOptions& options, std::ostream& out)
           scene.world.Render(scene.world_from_cam, intrinsics, sensor,
                              pass == kWithObjects ? with_objects
                              : pass == kEveryRay  ? every_ray
+                             : pass == kBilinear  ? bilinear
                                                   : frame_options,
                              options.seed, frame_index, frames[pass]);
         }
@@ -212,7 +215,8 @@ int RunRenderBenchmark(const RenderBenchmarkOptions& options, std::ostream& out)
   const char* names[kNumPasses] = {
       "bare depth-only packet pass      ", "full frame, ideal sensor         ",
       "full frame, no projector rays    ", "full frame, kinect_v1 as shipped ",
-      "kinect_v1, a ray per facing hit  ", "kinect_v1 + object renders       "};
+      "kinect_v1, a ray per facing hit  ", "kinect_v1 + object renders       ",
+      "kinect_v1, textures not mipmapped"};
   for (int pass = 0; pass < kNumPasses; ++pass)
     out << names[pass] << Format("%8.1f fps  %7.2f ms/frame", fps[pass], 1000.0 / fps[pass])
         << "\n";
@@ -225,6 +229,8 @@ int RunRenderBenchmark(const RenderBenchmarkOptions& options, std::ostream& out)
       << "\n";
   out << "ratio full/bare, a ray per facing hit: " << Format("%.2f", ratio[kEveryRay]) << "\n";
   out << "ratio full/bare, with object renders:  " << Format("%.2f", ratio[kWithObjects]) << "\n";
+  out << "ratio full/bare, textures not mipmapped: " << Format("%.2f", ratio[kBilinear])
+      << " (the mipmaps cost the difference to kinect_v1 as shipped)\n";
   return 0;
 }
 

@@ -540,6 +540,9 @@ class RenderWorld::Impl {
     }
     s.ambient = static_cast<float>(options.ambient);
     s.background_bgr = options.background_bgr;
+    s.mipmaps = options.mipmaps;
+    s.log2_pixel_at_unit_depth =
+        static_cast<float>(-0.5 * std::log2(intrinsics.fx * intrinsics.fy));
     s.projector_rays = sensor.NeedsProjectorRays();
     s.projector_in_cam = sensor.ProjectorInCam().cast<float>();
     s.projector_in_world = (world_from_cam * sensor.ProjectorInCam()).cast<float>();

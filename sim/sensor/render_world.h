@@ -38,8 +38,12 @@ std::vector<Light> DefaultLights();
 struct RenderOptions {
   int threads = 0;  // worker threads; 0 = one per core (std::thread::hardware_concurrency)
   std::vector<Light> lights = DefaultLights();  // directional lights for Lambertian shading
-  double ambient = 0.3;                // light every surface gets whatever its orientation, >= 0
-  cv::Vec3b background_bgr{0, 0, 0};   // color of pixels where no surface is hit, 8-bit BGR
+  double ambient = 0.3;               // light every surface gets whatever its orientation, >= 0
+  cv::Vec3b background_bgr{0, 0, 0};  // color of pixels where no surface is hit, 8-bit BGR
+  // Textures are looked up mipmapped (trilinear, the level from the pixel's footprint on the
+  // surface), as a camera's pixel integrates its texels; false gives the bilinear lookup of the
+  // full texture (before 2026-12-21), which aliases when texels are smaller than pixels.
+  bool mipmaps = true;
   bool compute_object_renders = true;  // fill RenderedFrame::objects (each object alone)
   // For a sensor with a projector: trace an occlusion ray from the projector to every hit that
   // faces it, instead of first proving from the frame's depth that it sees the hit and tracing

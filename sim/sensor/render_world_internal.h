@@ -64,6 +64,8 @@ inline std::array<Eigen::Vector3d, 8> BoxCornersInCam(const Pose& cam_from_objec
 struct MaterialRecord {
   cv::Vec3f factor_bgr;                  // base_color_factor's RGB, reordered
   const cv::Mat* texture_bgr = nullptr;  // null when untextured (or the mesh has no UVs)
+  // Its mipmap chain (MipChain, shading.h): level 0 shares *texture_bgr's pixels.
+  std::vector<cv::Mat> mips;
 };
 
 // What shading needs of one triangle, its corners' attributes included, in one cache line: a
@@ -71,8 +73,13 @@ struct MaterialRecord {
 struct alignas(64) ShadingTriangle {
   float normal[3][3];  // [corner][axis], in the object frame
   float uv[3][2];      // [corner][u, v]
-  std::uint32_t material = 0;
+  std::uint16_t material = 0;
+  // log2 of the texels of its material's texture per meter of its surface (the square root of
+  // the texel area over the metric area), in 1/256 steps: the mip level of a hit is this plus
+  // log2 of the pixel's footprint on the surface (meters). kNoTexelDensity when it has no UV area.
+  std::int16_t log2_texels_per_m_q8 = 0;
 };
+inline constexpr std::int16_t kNoTexelDensity = INT16_MIN;
 static_assert(sizeof(ShadingTriangle) == 64);
 
 // What shading needs of a mesh.
@@ -128,6 +135,10 @@ struct ShadingSetup {
   std::vector<float> light_intensity;
   float ambient = 0;
   cv::Vec3b background_bgr;
+  // Mipmapped (trilinear) texture lookups, the level from the pixel's footprint: log2 of a
+  // pixel's width at unit depth (sqrt(1 / (fx fy))), to which log2 depth and the slant add.
+  bool mipmaps = true;
+  float log2_pixel_at_unit_depth = 0;
   bool projector_rays = false;
   Eigen::Vector3f projector_in_cam;
   Eigen::Vector3f projector_in_world;

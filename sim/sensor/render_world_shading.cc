@@ -19,6 +19,13 @@
 namespace posebench::sim::internal {
 namespace {
 
+// Half a level sharper than the footprint: trilinear filtering blurs over a box of boxes and a
+// tent, wider than the pixel's own box. Measured against 16-sample renders (render_world_test
+// MipmapsMatchASupersampledReference, mean |RGB| difference, DN, bias 0 / -0.5 / -1): a label
+// texture 8.3 / 5.3 / 4.7, the table texture 1.6 / 0.8 / 0.9, a checker 3.0 / 3.0 / 10.0
+// (aliasing returns), against 17.0, 2.9 and 82.2 without mipmaps.
+constexpr float kMipLevelBias = -0.5f;
+
 // n pixels' normals from three arrays into one x y z row; 4 pixels by 4 with SSE shuffles.
 inline void InterleaveNormals(const float* x, const float* y, const float* z, int n, float* out) {
   int i = 0;
@@ -82,12 +89,31 @@ MeshShading MakeMeshShading(std::shared_ptr<const Mesh> mesh_ptr) {
   record.triangles.resize(mesh.triangles.size());
   for (size_t i = 0; i < mesh.triangles.size(); ++i) {
     ShadingTriangle& t = record.triangles[i];
-    t.material = mesh.triangle_materials[i];
+    POSEBENCH_CHECK(mesh.triangle_materials[i] <= 0xffffu) << "more than 65536 materials";
+    t.material = static_cast<std::uint16_t>(mesh.triangle_materials[i]);
     for (int corner = 0; corner < 3; ++corner) {
       const std::uint32_t v = mesh.triangles[i][corner];
       for (int c = 0; c < 3; ++c) t.normal[corner][c] = mesh.normals[v][c];
       t.uv[corner][0] = mesh.uvs.empty() ? 0.0f : mesh.uvs[v].x();
       t.uv[corner][1] = mesh.uvs.empty() ? 0.0f : mesh.uvs[v].y();
+    }
+    // Texels per meter: sqrt(texel area / metric area) of the triangle.
+    t.log2_texels_per_m_q8 = kNoTexelDensity;
+    const Material& material = mesh.materials[t.material];
+    if (!mesh.uvs.empty() && !material.base_color_bgr.empty()) {
+      const std::array<std::uint32_t, 3>& c = mesh.triangles[i];
+      const Eigen::Vector3d p0 = mesh.positions_m[c[0]].cast<double>();
+      const double area_m2 = 0.5 * (mesh.positions_m[c[1]].cast<double>() - p0)
+                                       .cross(mesh.positions_m[c[2]].cast<double>() - p0)
+                                       .norm();
+      const Eigen::Vector2d e1 = (mesh.uvs[c[1]] - mesh.uvs[c[0]]).cast<double>(),
+                            e2 = (mesh.uvs[c[2]] - mesh.uvs[c[0]]).cast<double>();
+      const double texel_area = 0.5 * std::abs(e1.x() * e2.y() - e1.y() * e2.x()) *
+                                material.base_color_bgr.cols * material.base_color_bgr.rows;
+      if (area_m2 > 0 && texel_area > 0) {
+        const double q8 = std::round(256 * 0.5 * std::log2(texel_area / area_m2));
+        t.log2_texels_per_m_q8 = static_cast<std::int16_t>(std::clamp(q8, -32000.0, 32000.0));
+      }
     }
   }
   for (const Material& material : mesh.materials) {
@@ -98,6 +124,7 @@ MeshShading MakeMeshShading(std::shared_ptr<const Mesh> mesh_ptr) {
       POSEBENCH_CHECK(material.base_color_bgr.type() == CV_8UC3)
           << "material '" << material.name << "': textures must be CV_8UC3";
       m.texture_bgr = &material.base_color_bgr;
+      m.mips = MipChain(material.base_color_bgr);
     }
     record.materials.push_back(m);
   }
@@ -197,9 +224,28 @@ void ShadeStrip(const PixelGrid& f, const std::vector<FrameObject>& frame_object
       const MaterialRecord& material = m.materials[t.material];
       cv::Vec3f base = material.factor_bgr;
       if (material.texture_bgr != nullptr) {
-        const cv::Vec3f texel = SampleBilinearRepeat(
-            *material.texture_bgr, w * t.uv[0][0] + u * t.uv[1][0] + v * t.uv[2][0],
-            w * t.uv[0][1] + u * t.uv[1][1] + v * t.uv[2][1]);
+        const float tex_u = w * t.uv[0][0] + u * t.uv[1][0] + v * t.uv[2][0],
+                    tex_v = w * t.uv[0][1] + u * t.uv[1][1] + v * t.uv[2][1];
+        cv::Vec3f texel;
+        if (s.mipmaps && t.log2_texels_per_m_q8 != kNoTexelDensity) {
+          // The pixel's footprint on the surface: its width at this depth, stretched by the
+          // slant along one axis; the geometric mean of the two axes sets the level (isotropic
+          // filtering: sharper than the longer axis would, less aliased than the shorter).
+          const float g_length2 = g_x[i] * g_x[i] + g_y[i] * g_y[i] + g_z[i] * g_z[i];
+          const float d_length2 = dir_x[i] * dir_x[i] + dir_y[i] * dir_y[i] + 1.0f;
+          const float g_dot_d = g_x[i] * dir_x[i] + g_y[i] * dir_y[i] + g_z[i];
+          const float cos_slant = std::max(
+              std::abs(g_dot_d) / std::sqrt(std::max(g_length2 * d_length2, 1e-30f)), 0.05f);
+          // Distance along the ray (z times the ray's length) over the cosine, square-rooted.
+          const float log2_footprint_m = s.log2_pixel_at_unit_depth + std::log2(z_hit[i]) +
+                                         0.5f * std::log2(d_length2) - 0.5f * std::log2(cos_slant) +
+                                         kMipLevelBias;
+          const float level =
+              static_cast<float>(t.log2_texels_per_m_q8) * (1.0f / 256) + log2_footprint_m;
+          texel = SampleTrilinearRepeat(material.mips, tex_u, tex_v, level);
+        } else {
+          texel = SampleBilinearRepeat(*material.texture_bgr, tex_u, tex_v);
+        }
         base = base.mul(texel);
       } else if (m.vertex_colors) {
         const std::array<std::uint32_t, 3>& corner = m.mesh->triangles[prim[i]];

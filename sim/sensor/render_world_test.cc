@@ -5,11 +5,14 @@
 #include <memory>
 #include <numbers>
 
+#include <opencv2/imgproc.hpp>
+
 #include "core/error.h"
 #include "sim/scene/camera_rig.h"
 #include "sim/sensor/render_world.h"
 #include "sim/sensor/sensor_model.h"
 #include "sim/shapes/primitives.h"
+#include "sim/shapes/procedural_objects.h"
 #include "sim/shapes/textures.h"
 #include "tests/support/test_support.h"
 
@@ -290,6 +293,71 @@ TEST(RayCasterTest, TextureIsBilinearWithRepeatWrap) {
     else
       expected = 200 * (2 - x);  // between texel 1 and texel 0 wrapped to the right
     EXPECT_NEAR(r.color_exact_bgr.at<cv::Vec3b>(240, u)[1], expected, 1.0) << "u = " << u;
+  }
+}
+
+// A pixel integrates the texels it sees: with mipmaps, a finely textured quad at 1.5 m comes close
+// to a 16-samples-per-pixel render (4 x 4 the resolution, box-filtered down); the bilinear lookup
+// of the full texture aliases (issue 18 item 1; the figures print).
+TEST(RayCasterTest, MipmapsMatchASupersampledReference) {
+  const CameraIntrinsics k = CameraIntrinsics::KinectV1();
+  CameraIntrinsics k4 = k;  // 4 x 4 subpixels per pixel, pixel (x, y) over 4x..4x+3, 4y..4y+3
+  k4.width_px *= 4;
+  k4.height_px *= 4;
+  k4.fx *= 4;
+  k4.fy *= 4;
+  k4.cx = 4 * k.cx + 1.5;
+  k4.cy = 4 * k.cy + 1.5;
+  // Each texture with the most its mean difference may reach (DN): the issue's 2 DN holds for the
+  // table's grain; sharp print keeps 5 DN (trilinear filtering is wider than a pixel's box; see
+  // kMipLevelBias), against 17 without mipmaps.
+  struct Case {
+    const char* name;
+    cv::Mat texture;
+    double max_dn;
+  };
+  for (const Case& c :
+       {Case{"label texture of procedural object 0",
+             MakeObjectMesh(MakeObjectSpec(0, 0), 1024).materials[0].base_color_bgr, 6.0},
+        Case{"table texture", MakeTableTexture(3, {90, 140, 200}, 1024), 2.0},
+        Case{"checker of 4-texel cells",
+             MakeCheckerTexture(1024, 256, {20, 20, 20}, {230, 230, 230}), 4.0}}) {
+    const char* name = c.name;
+    const cv::Mat& texture = c.texture;
+    RenderWorld world;
+    // 0.3 m square at 1.5 m, tilted 50 deg about its x axis: about 10 texels per pixel.
+    const Pose pose =
+        FacingCamera(1.5) * Pose(Eigen::Quaterniond(Eigen::AngleAxisd(50 * std::numbers::pi / 180,
+                                                                      Eigen::Vector3d::UnitX())),
+                                 Eigen::Vector3d::Zero());
+    world.AddObject(world.AddMesh(std::make_shared<const Mesh>(MakeQuadMesh(0.3f, 0.3f, texture))),
+                    pose);
+    world.Commit();
+    RenderOptions options = UnlitOptions();
+    options.compute_object_renders = false;
+    const RenderedFrame mip = Render(world, Pose(), k, IdealSensor(), options, 1, 0);
+    options.mipmaps = false;
+    const RenderedFrame bilinear = Render(world, Pose(), k, IdealSensor(), options, 1, 0);
+    const RenderedFrame fine = Render(world, Pose(), k4, IdealSensor(), options, 1, 0);
+    cv::Mat reference;
+    cv::resize(fine.color_exact_bgr, reference, cv::Size(k.width_px, k.height_px), 0, 0,
+               cv::INTER_AREA);
+    // Inside the quad, a pixel away from its border (where coverage, not texture, differs).
+    cv::Mat inside = mip.instance_ids == 1;
+    cv::erode(inside, inside, cv::Mat());
+    ASSERT_GT(cv::countNonZero(inside), 2000);
+    auto mean_abs = [&](const cv::Mat& image) {
+      cv::Mat diff;
+      cv::absdiff(image, reference, diff);
+      const cv::Scalar per_channel = cv::mean(diff, inside);
+      return (per_channel[0] + per_channel[1] + per_channel[2]) / 3;
+    };
+    const double mip_dn = mean_abs(mip.color_exact_bgr),
+                 bilinear_dn = mean_abs(bilinear.color_exact_bgr);
+    std::printf("%s at 1.5 m: mean |RGB - 16 spp reference| %.2f DN mipmapped, %.2f DN bilinear\n",
+                name, mip_dn, bilinear_dn);
+    EXPECT_LE(mip_dn, c.max_dn) << name;
+    EXPECT_GT(bilinear_dn, 2 * mip_dn) << name << ": the test would not see aliasing";
   }
 }
 
