@@ -21,6 +21,7 @@ posebench_add_library(core
     nlohmann_json::nlohmann_json
   PRIVATE_LIBS
     nlohmann_json::nlohmann_json
+    opencv_imgproc
 )
 
 posebench_add_test(core/pose_test SOURCES pose_test.cc LIBS posebench::core)

@@ -4,6 +4,8 @@
 
 #include <cmath>
 #include <cstdint>
+#include <optional>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -49,5 +51,41 @@ inline cv::Vec3f SampleBilinearRepeat(const cv::Mat& texture_bgr, float u, float
 // The base color (BGR in [0, 1]) of a mesh at barycentric (w, u, v) of a triangle, as the
 // renderer shades it: the material's factor times its texture, or times the vertex colors.
 cv::Vec3f BaseColorBgr(const Mesh& mesh, std::size_t triangle, float w, float u, float v);
+
+// The mipmap chain of a CV_8UC3 texture: level 0 is the texture itself (shared, not copied), each
+// next level half the size (rounded up) by area averaging (OpenCV's INTER_AREA, a box filter),
+// down to 1 x 1.
+std::vector<cv::Mat> MipChain(const cv::Mat& texture_bgr);
+
+// Trilinear lookup (bilinear in the two levels around `level`, blended; repeat wrap) at glTF UV;
+// BGR in [0, 1]. Level <= 0 is the plain bilinear lookup of the texture (magnification).
+inline cv::Vec3f SampleTrilinearRepeat(const std::vector<cv::Mat>& mips, float u, float v,
+                                       float level) {
+  const int last = static_cast<int>(mips.size()) - 1;
+  if (!(level > 0) || last == 0) return SampleBilinearRepeat(mips[0], u, v);
+  if (level >= static_cast<float>(last)) return SampleBilinearRepeat(mips[last], u, v);
+  const int fine = static_cast<int>(level);
+  const float t = level - static_cast<float>(fine);
+  const cv::Vec3f a = SampleBilinearRepeat(mips[fine], u, v);
+  if (t == 0) return a;
+  return a * (1 - t) + SampleBilinearRepeat(mips[fine + 1], u, v) * t;
+}
+
+// log2 of the texels of a triangle's base-color texture per meter of its surface: the square root
+// of its texel area over its metric area. Nullopt without a texture, UVs or area. The mip level
+// of a footprint of f meters on it is this plus log2(f).
+std::optional<double> Log2TexelsPerMeter(const Mesh& mesh, std::size_t triangle);
+
+// BaseColorBgr averaged over a footprint of the surface (a width in meters, as a camera pixel
+// sees it): the textures' mipmaps at the footprint's level. Holds the mesh's mip chains.
+class BaseColorSampler {
+ public:
+  explicit BaseColorSampler(const Mesh& mesh);  // the mesh outlives the sampler
+  cv::Vec3f At(std::size_t triangle, float w, float u, float v, double footprint_m) const;
+
+ private:
+  const Mesh* mesh_;
+  std::vector<std::vector<cv::Mat>> mips_;  // per material; empty when untextured
+};
 
 }  // namespace posebench

@@ -76,6 +76,7 @@ SurfaceSample SampleSurface(const Mesh& mesh, double spacing_m) {
   for (const auto& entry : voxels) ordered.push_back(&entry.second);
   std::sort(ordered.begin(), ordered.end(),
             [](const Best* x, const Best* y) { return x->order < y->order; });
+  const BaseColorSampler colors(mesh);
   SurfaceSample sample;
   sample.spacing_m = spacing_m;
   sample.points_in_model.reserve(ordered.size());
@@ -85,7 +86,7 @@ SurfaceSample SampleSurface(const Mesh& mesh, double spacing_m) {
     sample.points_in_model.push_back(best->point);
     sample.normals_in_model.push_back(best->normal);
     const cv::Vec3f bgr =
-        BaseColorBgr(mesh, best->triangle, 1 - best->u - best->v, best->u, best->v);
+        colors.At(best->triangle, 1 - best->u - best->v, best->u, best->v, kSurfaceColorFootprintM);
     cv::Vec3b color;
     for (int c = 0; c < 3; ++c) color[c] = cv::saturate_cast<unsigned char>(255.0f * bgr[c]);
     sample.colors_bgr.push_back(color);

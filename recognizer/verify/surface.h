@@ -25,10 +25,16 @@ struct SurfaceSample {
 // box gets 6 mm, about 3 500 points, 80 KiB in the model file).
 double DefaultSurfaceSpacingM(double diameter_m);
 
+// The width of surface a sample's color averages (the texture's mipmaps, core/texture.h): about
+// what a camera pixel covers at 1.3 m (f = 525 px). The renderer averages a pixel's footprint the
+// same way, so a model point and the pixel it lands on show the same mean of the print; a texel
+// picked at a point would differ from it wherever the print has contrast.
+inline constexpr double kSurfaceColorFootprintM = 0.0025;
+
 // Deterministic: every triangle is sampled on a barycentric grid finer than spacing_m / 2, and each
 // voxel of side spacing_m keeps the sample nearest its center (with its triangle's normal, exact on
-// flat faces; no averaging across edges) and its base color, unlit. Degenerate triangles are
-// skipped.
+// flat faces; no averaging across edges) and its base color, unlit, averaged over
+// kSurfaceColorFootprintM. Degenerate triangles are skipped.
 SurfaceSample SampleSurface(const Mesh& mesh, double spacing_m);
 
 // The sample in a model file's payload: spacing (f64), count (u32), then per point its position

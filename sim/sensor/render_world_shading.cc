@@ -8,12 +8,14 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <optional>
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
 
 #include "core/error.h"
 #include "core/rgbd_frame.h"
+#include "core/texture.h"
 #include "sim/sensor/shading.h"
 
 namespace posebench::sim::internal {
@@ -97,23 +99,11 @@ MeshShading MakeMeshShading(std::shared_ptr<const Mesh> mesh_ptr) {
       t.uv[corner][0] = mesh.uvs.empty() ? 0.0f : mesh.uvs[v].x();
       t.uv[corner][1] = mesh.uvs.empty() ? 0.0f : mesh.uvs[v].y();
     }
-    // Texels per meter: sqrt(texel area / metric area) of the triangle.
+    // Texels per meter (core/texture.h), in 1/256 steps.
     t.log2_texels_per_m_q8 = kNoTexelDensity;
-    const Material& material = mesh.materials[t.material];
-    if (!mesh.uvs.empty() && !material.base_color_bgr.empty()) {
-      const std::array<std::uint32_t, 3>& c = mesh.triangles[i];
-      const Eigen::Vector3d p0 = mesh.positions_m[c[0]].cast<double>();
-      const double area_m2 = 0.5 * (mesh.positions_m[c[1]].cast<double>() - p0)
-                                       .cross(mesh.positions_m[c[2]].cast<double>() - p0)
-                                       .norm();
-      const Eigen::Vector2d e1 = (mesh.uvs[c[1]] - mesh.uvs[c[0]]).cast<double>(),
-                            e2 = (mesh.uvs[c[2]] - mesh.uvs[c[0]]).cast<double>();
-      const double texel_area = 0.5 * std::abs(e1.x() * e2.y() - e1.y() * e2.x()) *
-                                material.base_color_bgr.cols * material.base_color_bgr.rows;
-      if (area_m2 > 0 && texel_area > 0) {
-        const double q8 = std::round(256 * 0.5 * std::log2(texel_area / area_m2));
-        t.log2_texels_per_m_q8 = static_cast<std::int16_t>(std::clamp(q8, -32000.0, 32000.0));
-      }
+    if (const std::optional<double> log2_density = Log2TexelsPerMeter(mesh, i)) {
+      const double q8 = std::round(256 * *log2_density);
+      t.log2_texels_per_m_q8 = static_cast<std::int16_t>(std::clamp(q8, -32000.0, 32000.0));
     }
   }
   for (const Material& material : mesh.materials) {
