@@ -49,6 +49,7 @@ inline std::string HtmlHead(const std::string& title) {
          "td,th{border:1px solid #ccc;padding:3px 10px;text-align:left}\n"
          "th{background:#f0f0f0} td.num{text-align:right;font-family:monospace}\n"
          ".ok{color:#1a7f1a;font-weight:bold} .bad{color:#c0201a;font-weight:bold}\n"
+         ".missed{color:#e07800;font-weight:bold}\n"
          ".plots img{max-width:640px;margin:4px;border:1px solid #ddd}\n"
          ".overlay{display:inline-block;vertical-align:top;margin:6px}\n"
          ".overlay img{max-width:640px;border:1px solid #ddd}\n"

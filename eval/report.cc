@@ -29,12 +29,21 @@ const char* const kPlotTransHist = "translation_error_hist.png";
 const char* const kPlotVisib = "recall_vs_visib.png";
 const char* const kPlotPr = "precision_recall.png";
 
-// The overlay of one image: each estimate's silhouette at its estimated pose, filled half
-// transparent and outlined, green when correct (ADD(-S) < 0.1 d) and red when not; the
-// ground-truth silhouettes are outlined thin in white for reference.
+// What an overlay draws: a silhouette (the model rendered at a pose) as an outline in a color
+// with a label.
+struct OverlayShape {
+  cv::Mat depth_m;
+  cv::Scalar color;
+  int thickness = 2;
+  std::string label;  // empty: no label
+};
+const cv::Scalar kCorrectColor(60, 200, 40), kWrongColor(40, 40, 230), kMissedColor(0, 170, 255);
+
+// The overlay of one image: outlines only, so the RGB stays visible under them; the ground truth
+// thin in white, then the shapes in order (the last on top). Labels go above their shape, or
+// further down where an earlier label already stands, so none overlaps another.
 cv::Mat DrawOverlay(const cv::Mat& color_bgr, const std::vector<cv::Mat>& gt_depths,
-                    const std::vector<std::pair<cv::Mat, bool>>& est_depths_correct,
-                    const std::vector<std::string>& labels) {
+                    const std::vector<OverlayShape>& shapes) {
   cv::Mat canvas = color_bgr.clone();
   for (const cv::Mat& depth : gt_depths) {
     std::vector<std::vector<cv::Point>> contours;
@@ -42,23 +51,33 @@ cv::Mat DrawOverlay(const cv::Mat& color_bgr, const std::vector<cv::Mat>& gt_dep
     cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
     cv::drawContours(canvas, contours, -1, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
   }
-  for (size_t i = 0; i < est_depths_correct.size(); ++i) {
-    const auto& [depth, correct] = est_depths_correct[i];
-    const cv::Scalar color = correct ? cv::Scalar(60, 200, 40) : cv::Scalar(40, 40, 230);
-    const cv::Mat mask = depth > kNoDepth;
+  std::vector<cv::Rect> placed;
+  for (const OverlayShape& shape : shapes) {
+    const cv::Mat mask = shape.depth_m > kNoDepth;
     if (cv::countNonZero(mask) == 0) continue;
-    cv::Mat tinted;
-    // A light tint keeps the image readable under the silhouette; the outline carries the color.
-    cv::addWeighted(canvas, 0.72, cv::Mat(canvas.size(), canvas.type(), color), 0.28, 0, tinted);
-    tinted.copyTo(canvas, mask);
     std::vector<std::vector<cv::Point>> contours;
     cv::findContours(mask.clone(), contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
-    cv::drawContours(canvas, contours, -1, color, 2, cv::LINE_AA);
+    cv::drawContours(canvas, contours, -1, shape.color, shape.thickness, cv::LINE_AA);
+    if (shape.label.empty()) continue;
     const cv::Rect box = cv::boundingRect(mask);
-    const cv::Point origin(std::max(2, box.x), std::max(14, box.y - 4));
-    cv::putText(canvas, labels[i], origin, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 3,
+    int baseline = 0;
+    const cv::Size text =
+        cv::getTextSize(shape.label, cv::FONT_HERSHEY_SIMPLEX, 0.45, 1, &baseline);
+    cv::Rect rect(std::clamp(box.x, 2, std::max(2, canvas.cols - text.width - 2)),
+                  std::max(2, box.y - text.height - 6), text.width, text.height + baseline);
+    for (int tries = 0; tries < 40; ++tries) {
+      const bool overlaps = std::any_of(placed.begin(), placed.end(),
+                                        [&](const cv::Rect& r) { return (r & rect).area() > 0; });
+      if (!overlaps) break;
+      rect.y += text.height + baseline + 2;
+      if (rect.y + rect.height > canvas.rows - 2) rect.y = 2;
+    }
+    placed.push_back(rect);
+    const cv::Point origin(rect.x, rect.y + text.height);
+    cv::putText(canvas, shape.label, origin, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 3,
                 cv::LINE_AA);
-    cv::putText(canvas, labels[i], origin, cv::FONT_HERSHEY_SIMPLEX, 0.45, color, 1, cv::LINE_AA);
+    cv::putText(canvas, shape.label, origin, cv::FONT_HERSHEY_SIMPLEX, 0.45, shape.color, 1,
+                cv::LINE_AA);
   }
   return canvas;
 }
@@ -132,24 +151,50 @@ void AddPlots(const Evaluation& state, const Histogram& rot_hist, const Histogra
 struct OverlayInfo {
   std::string file;  // relative to REPORT_DIR
   ImageKey key;
-  std::vector<std::string> rows;  // HTML table rows of its estimates
+  int missed = 0, wrong = 0;      // valid instances missed, estimates matching none
+  std::vector<std::string> rows;  // HTML table rows: its estimates, then its missed instances
 };
 
-// Overlays of images spread evenly over those with estimates (or, without any, with ground truth).
+std::string NameOf(const ReportOptions& options, int obj_id) {
+  const auto it = options.object_names.find(obj_id);
+  return it == options.object_names.end() ? "obj " + std::to_string(obj_id) : it->second;
+}
+
+// Overlays of the images that fail most first (missed valid instances plus estimates matching
+// none, ties in image order), then, for the last third of the slots, images spread evenly over
+// the rest (the good ones), so a reader sees both what fails and what works.
 std::vector<OverlayInfo> AddOverlays(const ReportOptions& options, const BopReader& reader,
                                      const Evaluation& state, Files& files) {
   const auto& gts = state.gts;
   const auto& ests = state.ests;
-  std::vector<ImageKey> images;
-  for (const auto& [key, unused] : state.ests_of_image) images.push_back(key);
-  if (images.empty())
-    for (const auto& gt : gts)
-      if (images.empty() || images.back() != ImageKey{gt.scene_id, gt.im_id})
-        images.push_back({gt.scene_id, gt.im_id});
-  const int count = std::min<int>(options.overlay_images, static_cast<int>(images.size()));
+  std::map<ImageKey, int> failures;  // every image with ground truth or estimates
+  for (std::size_t g = 0; g < gts.size(); ++g) {
+    int& f = failures[{gts[g].scene_id, gts[g].im_id}];
+    if (state.IsValid(int(g)) && !state.detected_10[g]) ++f;
+  }
+  for (const auto& [key, indices] : state.ests_of_image) {
+    int& f = failures[key];
+    for (const int e : indices)
+      if (state.gt_of_est_10[std::size_t(e)] < 0) ++f;
+  }
+  std::vector<ImageKey> by_failures;
+  for (const auto& [key, unused] : failures) by_failures.push_back(key);
+  std::stable_sort(
+      by_failures.begin(), by_failures.end(),
+      [&](const ImageKey& a, const ImageKey& b) { return failures.at(a) > failures.at(b); });
+  const int count = std::min<int>(options.overlay_images, static_cast<int>(by_failures.size()));
+  const int worst = count - count / 3;
+  std::vector<ImageKey> images(by_failures.begin(), by_failures.begin() + worst);
+  const std::vector<ImageKey> rest(by_failures.begin() + worst, by_failures.end());
+  std::vector<ImageKey> good;
+  for (const ImageKey& key : rest)
+    if (failures.at(key) == 0) good.push_back(key);
+  const std::vector<ImageKey>& pool = good.empty() ? rest : good;
+  for (int i = 0; i < count - worst && !pool.empty(); ++i)
+    images.push_back(pool[static_cast<std::size_t>(i) * pool.size() / std::size_t(count - worst)]);
+
   std::vector<OverlayInfo> overlays;
-  for (int i = 0; i < count; ++i) {
-    const ImageKey key = images[static_cast<size_t>(i) * images.size() / count];
+  for (const ImageKey& key : images) {
     const auto [scene_id, im_id] = key;
     const CameraIntrinsics K = state.Intrinsics(scene_id, im_id);
     const BopFrame frame = reader.ReadFrame(state.split, state.scenes.at(scene_id), im_id,
@@ -177,7 +222,23 @@ std::vector<OverlayInfo> AddOverlays(const ReportOptions& options, const BopRead
     if (static_cast<int>(shown.size()) > kMaxOverlayEstimates) shown.resize(kMaxOverlayEstimates);
     OverlayInfo info;
     info.key = key;
+    info.missed = 0;
+    info.wrong = 0;
     info.file = "overlays/scene_" + Id06(scene_id) + "_im_" + Id06(im_id) + ".png";
+    std::vector<OverlayShape> shapes;
+    // Missed valid instances first (drawn under the estimates), in a color of their own.
+    for (std::size_t k = 0; k < gt_indices.size(); ++k) {
+      const int g = gt_indices[k];
+      if (!state.IsValid(g) || state.detected_10[std::size_t(g)]) continue;
+      ++info.missed;
+      const std::string name = NameOf(options, gts[g].obj_id);
+      shapes.push_back({gt_depths[k], kMissedColor, 2,
+                        "missed " + name + " (" + Fixed(gts[g].visib_fract, 2) + " visible)"});
+      info.rows.push_back("<tr><td>" + HtmlEscape(name) + "</td><td></td><td></td><td>" +
+                          Fixed(gts[g].visib_fract, 2) +
+                          "</td><td class=\"missed\">missed</td></tr>");
+    }
+    std::vector<std::string> est_rows;
     for (const int e : shown) {
       double best_add = kInf;  // the lowest ADD(-S) / d against an instance of its object
       for (const int g : gt_indices) {
@@ -187,21 +248,22 @@ std::vector<OverlayInfo> AddOverlays(const ReportOptions& options, const BopRead
                               NormalizedError(state.table.pairs[p->second], ErrorType::kAddOrAddS));
       }
       const bool correct = state.gt_of_est_10[e] >= 0;
-      info.rows.push_back("<tr><td>" + std::to_string(ests[e].obj_id) + "</td><td>" +
-                          Fixed(ests[e].score, 3) + "</td><td>" + Fixed(best_add, 3) +
-                          "</td><td class=\"" + (correct ? "ok\">correct" : "bad\">wrong") +
-                          "</td></tr>");
+      if (!correct) ++info.wrong;
+      est_rows.push_back("<tr><td>" + HtmlEscape(NameOf(options, ests[e].obj_id)) + "</td><td>" +
+                         Fixed(ests[e].score, 3) + "</td><td>" + Fixed(best_add, 3) +
+                         "</td><td></td><td class=\"" + (correct ? "ok\">correct" : "bad\">wrong") +
+                         "</td></tr>");
     }
+    info.rows.insert(info.rows.begin(), est_rows.begin(), est_rows.end());
     std::reverse(shown.begin(), shown.end());  // the best-scored drawn last, on top
-    std::vector<std::pair<cv::Mat, bool>> est_depths;
-    std::vector<std::string> labels;
     for (const int e : shown) {
-      est_depths.emplace_back(state.ModelDepthM(ests[e].obj_id, ests[e].cam_from_model, K),
-                              state.gt_of_est_10[e] >= 0);
-      labels.push_back("obj " + std::to_string(ests[e].obj_id) + " " + Fixed(ests[e].score, 2));
+      const bool correct = state.gt_of_est_10[e] >= 0;
+      shapes.push_back({state.ModelDepthM(ests[e].obj_id, ests[e].cam_from_model, K),
+                        correct ? kCorrectColor : kWrongColor, 2,
+                        NameOf(options, ests[e].obj_id) + " " + Fixed(ests[e].score, 2)});
     }
     files.emplace_back(options.out_dir / info.file,
-                       EncodePng(DrawOverlay(base, gt_depths, est_depths, labels)));
+                       EncodePng(DrawOverlay(base, gt_depths, shapes)));
     overlays.push_back(std::move(info));
   }
   return overlays;
@@ -257,8 +319,8 @@ TableRows SummaryRows(const Evaluation& state, const EvaluateSummary& s) {
 }
 
 // report.html: relative links to files of REPORT_DIR only, no scripts, no network.
-std::string ReportHtml(const Evaluation& state, const TableRows& rows, const Json& per_object,
-                       const std::vector<OverlayInfo>& overlays) {
+std::string ReportHtml(const ReportOptions& options, const Evaluation& state, const TableRows& rows,
+                       const Json& per_object, const std::vector<OverlayInfo>& overlays) {
   std::ostringstream html;
   html << HtmlHead("posebench evaluation") << "<h1>posebench evaluation</h1>\n"
        << "<p>Dataset <code>" << HtmlEscape(state.data_dir.string()) << "</code>, split <code>"
@@ -268,7 +330,7 @@ std::string ReportHtml(const Evaluation& state, const TableRows& rows, const Jso
        << "<h2>Summary</h2>\n<table><tr><th>figure</th><th>value</th></tr>\n";
   for (const auto& [name, value] : rows)
     html << "<tr><td>" << HtmlEscape(name) << "</td><td class=\"num\">" << value << "</td></tr>\n";
-  html << "</table>\n<h2>Per object</h2>\n<table><tr><th>obj_id</th><th>gt (valid)</th>"
+  html << "</table>\n<h2>Per object</h2>\n<table><tr><th>object</th><th>gt (valid)</th>"
        << "<th>estimates</th><th>AR_VSD</th><th>AR_MSSD</th><th>AR_MSPD</th>"
        << "<th>ADD(-S) 0.1d P</th><th>R</th><th>F1</th><th>recognition</th>"
        << "<th>median re (deg)</th><th>median te (mm)</th></tr>\n";
@@ -278,7 +340,8 @@ std::string ReportHtml(const Evaluation& state, const TableRows& rows, const Jso
            "</td>";
   };
   for (const auto& [obj_id, o] : per_object.items()) {
-    html << "<tr><td>" << obj_id << "</td><td class=\"num\">" << o["gt_instances"].dump() << " ("
+    html << "<tr><td>" << HtmlEscape(NameOf(options, std::stoi(obj_id))) << " (" << obj_id
+         << ")</td><td class=\"num\">" << o["gt_instances"].dump() << " ("
          << o["valid_gt_instances"].dump() << ")</td>" << cell(o["estimates"], 0)
          << cell(o["ar_vsd"]) << cell(o["ar_mssd"]) << cell(o["ar_mspd"])
          << cell(o["add_0.1"]["precision"]) << cell(o["add_0.1"]["recall"])
@@ -288,14 +351,19 @@ std::string ReportHtml(const Evaluation& state, const TableRows& rows, const Jso
   html << "</table>\n<h2>Plots</h2>\n<div class=\"plots\">\n";
   for (const char* plot : {kPlotPr, kPlotVisib, kPlotConfusion, kPlotRotHist, kPlotTransHist})
     html << "<img src=\"" << plot << "\" alt=\"" << plot << "\">\n";
-  html
-      << "</div>\n<h2>Overlays</h2>\n<p>Each estimate's model rendered at its estimated pose: "
-      << "<span class=\"ok\">green</span> when correct (ADD(-S) &lt; 0.1 d), "
-      << "<span class=\"bad\">red</span> when not; thin white outlines are the ground truth.</p>\n";
+  html << "</div>\n<h2>Overlays</h2>\n<p>The images with the most failures first (missed "
+       << "instances and wrong estimates), then a few where nothing failed. Outlines of each "
+       << "estimate's model at its estimated pose: <span class=\"ok\">green</span> when correct "
+       << "(ADD(-S) &lt; 0.1 d), <span class=\"bad\">red</span> when not; "
+       << "<span class=\"missed\">orange</span>: a valid instance no estimate found, at its true "
+       << "pose; thin white: every ground-truth instance. A method that recognizes a scene once "
+       << "(over all its views) gives every image of the scene the same estimates.</p>\n";
   for (const OverlayInfo& info : overlays) {
     html << "<div class=\"overlay\"><p>scene " << info.key.first << ", image " << info.key.second
-         << "</p><img src=\"" << info.file << "\" alt=\"" << info.file << "\">\n"
-         << "<table><tr><th>obj_id</th><th>score</th><th>ADD(-S)/d</th><th></th></tr>\n";
+         << ": " << info.missed << " missed, " << info.wrong << " wrong</p><img src=\"" << info.file
+         << "\" alt=\"" << info.file << "\">\n"
+         << "<table><tr><th>object</th><th>score</th><th>ADD(-S)/d</th><th>visible</th>"
+         << "<th></th></tr>\n";
     for (const std::string& row : info.rows) html << row << "\n";
     html << "</table></div>\n";
   }
@@ -318,7 +386,7 @@ TableRows WriteReport(const BopReader& reader, const Evaluation& evaluation,
   const TableRows rows = SummaryRows(evaluation, summary);
   files.emplace_back(options.out_dir / "metrics.json", metrics.dump(2) + "\n");
   files.emplace_back(options.out_dir / "report.html",
-                     ReportHtml(evaluation, rows, metrics["per_object"], overlays));
+                     ReportHtml(options, evaluation, rows, metrics["per_object"], overlays));
   WriteFilesAtomically(files);
   return rows;
 }

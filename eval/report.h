@@ -5,6 +5,7 @@
 // through the BopReader, renders come from the Evaluation's callback: no sim/ here.
 
 #include <filesystem>
+#include <map>
 #include <string>
 #include <utility>
 #include <vector>
@@ -18,8 +19,9 @@ namespace posebench::eval {
 using TableRows = std::vector<std::pair<std::string, std::string>>;
 
 struct ReportOptions {
-  std::filesystem::path out_dir;  // REPORT_DIR, created
-  int overlay_images = 6;         // frames with overlays in report.html, >= 0
+  std::filesystem::path out_dir;            // REPORT_DIR, created
+  int overlay_images = 6;                   // frames with overlays in report.html, >= 0
+  std::map<int, std::string> object_names;  // obj_id -> name; missing ids show as "obj N"
 };
 
 // Encodes every file of the report in memory first and then writes them (temporaries, then

@@ -267,6 +267,32 @@ TEST_F(EvaluateTest, SameInputsGiveIdenticalFilesOnAnyThreadCount) {
   EXPECT_GE(compared, 9);
 }
 
+// The overlays show failures first: the image whose instances were missed comes before the one
+// where everything was found, its missed instances are in its table by name, with their visible
+// share, and the objects are named after their source meshes.
+TEST_F(EvaluateTest, OverlaysShowTheFailingImageFirstWithItsMissedInstances) {
+  std::vector<BopResult> results = GroundTruthResults();
+  std::erase_if(results, [](const BopResult& r) { return r.im_id == 1; });  // image 1: all missed
+  EvaluateOptions options = Options(WriteResults(results, "half.csv"), "report");
+  options.overlay_images = 2;
+  std::ostringstream out;
+  RunEvaluate(options, out);
+  const std::string html = ::posebench::testing::ReadFile(options.out_dir / "report.html");
+  const std::size_t failing = html.find("scene 1, image 1: 2 missed, 0 wrong");
+  const std::size_t passing = html.find("scene 1, image 0: 0 missed, 0 wrong");
+  ASSERT_NE(failing, std::string::npos) << html;
+  ASSERT_NE(passing, std::string::npos) << html;
+  EXPECT_LT(failing, passing);
+  const std::string failing_table = html.substr(failing, passing - failing);
+  int missed_rows = 0;
+  for (std::size_t at = failing_table.find("class=\"missed\">missed"); at != std::string::npos;
+       at = failing_table.find("class=\"missed\">missed", at + 1))
+    ++missed_rows;
+  EXPECT_EQ(missed_rows, 2) << failing_table;
+  EXPECT_NE(failing_table.find("obj_02_can"), std::string::npos) << failing_table;
+  EXPECT_NE(html.find("<td>obj_01_box (1)</td>"), std::string::npos);
+}
+
 TEST_F(EvaluateTest, NoEstimatesScoreZeroAndStillWriteTheReport) {
   const EvaluateOptions options = Options(WriteResults({}, "empty.csv"), "report");
   std::ostringstream out;

@@ -18,6 +18,7 @@
 #include "eval/peers.h"
 #include "eval/pose_error.h"
 #include "eval/report.h"
+#include "pipelines/recognize/dataset_frames.h"
 #include "sim/sensor/render_world.h"
 
 namespace posebench::pipelines {
@@ -152,9 +153,15 @@ EvaluateSummary RunEvaluate(const EvaluateOptions& options, std::ostream& out) {
   };
   ev::Grade(reader, {.vsd = options.vsd, .quiet = options.quiet}, evaluation);
   const EvaluateSummary summary = ev::Summarize(evaluation);
-  const ev::TableRows rows =
-      ev::WriteReport(reader, evaluation, summary,
-                      {.out_dir = options.out_dir, .overlay_images = options.overlay_images});
+  // Objects by name (the stem of each model's source file, posebench.json), as train names them.
+  std::map<int, std::string> names;
+  const std::map<int, BopModelSource> sources = reader.ReadModelSources();
+  for (const int obj_id : evaluation.obj_ids)
+    if (sources.count(obj_id)) names[obj_id] = internal::ObjectName(sources, obj_id);
+  const ev::TableRows rows = ev::WriteReport(reader, evaluation, summary,
+                                             {.out_dir = options.out_dir,
+                                              .overlay_images = options.overlay_images,
+                                              .object_names = names});
 
   size_t name_width = 0;
   for (const auto& [name, value] : rows) name_width = std::max(name_width, name.size());
