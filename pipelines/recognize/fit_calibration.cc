@@ -257,12 +257,23 @@ std::optional<double> CalibratedMinFit(const fs::path& models_dir, bool single_f
 
 namespace internal {
 
+double PrecisionLowerBound(double precision, int estimates) {
+  if (estimates <= 0) return 0;
+  // Wilson's score interval, one standard deviation (z = 1).
+  const double n = estimates, p = precision, z2 = 1.0;
+  return (p + z2 / (2 * n) - std::sqrt(p * (1 - p) / n + z2 / (4 * n * n))) / (1 + z2 / n);
+}
+
 FitThreshold ChooseFitThreshold(const std::vector<ScoredPoint>& points, double target_precision,
                                 double floor_fit) {
   FitThreshold out;
   int best = -1;
   for (int i = 0; i < int(points.size()); ++i) {
-    if (points[i].precision < target_precision) continue;
+    // The estimates kept at this point's score (the curve has one point per estimate).
+    const int kept = int(std::count_if(points.begin(), points.end(), [&](const ScoredPoint& q) {
+      return q.score >= points[i].score;
+    }));
+    if (PrecisionLowerBound(points[i].precision, kept) < target_precision) continue;
     if (best < 0 || points[i].recall > points[best].recall + 1e-12 ||
         (std::abs(points[i].recall - points[best].recall) <= 1e-12 &&
          points[i].score > points[best].score))

@@ -47,10 +47,16 @@ struct FitThreshold {
   double min_fit = -1;  // < 0: no point reaches the target precision
   double precision = 0, recall = 0;
 };
-// The threshold that keeps the most instances at the target precision: among the points at or
-// above it, the one of the highest recall (ties: the higher score); the threshold sits halfway
-// between its score and the next lower one (at least floor_fit), so that a fit a little lower at
-// test time still counts.
+// The threshold that keeps the most instances at the target precision: among the points whose
+// precision is above it with some confidence (PrecisionLowerBound of the estimates kept there:
+// a few calibration scenes give a precision measured on a few hundred estimates at most, and a
+// threshold chosen right at the target missed it in the test scenes, YCB single frames 0.887),
+// the one of the highest recall (ties: the higher score); the threshold sits halfway between its
+// score and the next lower one (at least floor_fit), so that a fit a little lower at test time
+// still counts.
+// The lower end of Wilson's score interval (one standard deviation) of a precision measured on
+// `estimates` estimates.
+double PrecisionLowerBound(double precision, int estimates);
 FitThreshold ChooseFitThreshold(const std::vector<ScoredPoint>& points, double target_precision,
                                 double floor_fit);
 }  // namespace internal

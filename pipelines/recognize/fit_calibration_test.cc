@@ -19,24 +19,41 @@ namespace {
 
 namespace fs = std::filesystem;
 using internal::ChooseFitThreshold;
+using internal::PrecisionLowerBound;
 using internal::ScoredPoint;
 
+TEST(FitCalibration, PrecisionLowerBoundShrinksWithFewEstimates) {
+  EXPECT_NEAR(PrecisionLowerBound(1.0, 9), 0.9, 1e-12);  // n / (n + 1) for a clean record
+  EXPECT_LT(PrecisionLowerBound(0.9, 200), 0.9);         // right at the target: not enough
+  EXPECT_GT(PrecisionLowerBound(0.95, 400), 0.93);
+  EXPECT_EQ(PrecisionLowerBound(1.0, 0), 0);
+}
+
 TEST(FitCalibration, KeepsTheMostInstancesAtTheTargetPrecision) {
-  // Scores falling: two true detections, a false one, a true one, a false one.
-  const std::vector<ScoredPoint> points = {
-      {0.9, 1.0, 0.2}, {0.8, 1.0, 0.4}, {0.6, 0.667, 0.4}, {0.55, 0.75, 0.6}, {0.4, 0.6, 0.6}};
-  // At 0.75 the fourth point: halfway to the next lower score.
-  auto chosen = ChooseFitThreshold(points, 0.75, 0.25);
-  EXPECT_DOUBLE_EQ(chosen.min_fit, 0.475);
-  EXPECT_DOUBLE_EQ(chosen.recall, 0.6);
-  // At 0.9 the second: the false detection at 0.6 stays out.
-  chosen = ChooseFitThreshold(points, 0.9, 0.25);
-  EXPECT_DOUBLE_EQ(chosen.min_fit, 0.7);
-  EXPECT_DOUBLE_EQ(chosen.precision, 1.0);
+  // 100 estimates, scores falling by 0.005 from 0.995: the first 50 true, then one false in
+  // every 10 (precision 0.95 at the last); 100 instances in all, so recall = true / 100.
+  std::vector<ScoredPoint> points;
+  int tp = 0;
+  for (int i = 0; i < 100; ++i) {
+    if (i < 50 || i % 10 != 9) ++tp;
+    points.push_back({0.995 - 0.005 * i, double(tp) / (i + 1), tp / 100.0});
+  }
+  // At 0.9 the last true detection (the 99th estimate, score 0.505; the false 100th is left
+  // out), the threshold halfway down to the next score.
+  auto chosen = ChooseFitThreshold(points, 0.9, 0.25);
+  EXPECT_DOUBLE_EQ(chosen.recall, 0.95);
+  EXPECT_NEAR(chosen.min_fit, 0.5025, 1e-9);
+  // At 0.94 the last points' precision (0.96 on 99) is not sure enough: an earlier one.
+  chosen = ChooseFitThreshold(points, 0.94, 0.25);
+  EXPECT_LT(chosen.recall, 0.95);
+  EXPECT_GE(PrecisionLowerBound(chosen.precision,
+                                int(std::lround(chosen.recall * 100 / chosen.precision))),
+            0.94);
+  EXPECT_GT(chosen.min_fit, 0.51);
   // Nothing reaches it: no threshold.
   EXPECT_LT(ChooseFitThreshold(points, 1.01, 0.25).min_fit, 0);
-  // The lowest point chosen: the threshold stops at the floor.
-  EXPECT_DOUBLE_EQ(ChooseFitThreshold({{0.3, 1.0, 1.0}}, 0.9, 0.25).min_fit, 0.275);
+  // A single estimate is never sure enough for 0.9.
+  EXPECT_LT(ChooseFitThreshold({{0.3, 1.0, 1.0}}, 0.9, 0.25).min_fit, 0);
 }
 
 TEST(FitCalibration, TrainRecordsItAndRecognizeUsesIt) {
