@@ -6,17 +6,30 @@
 
 namespace posebench {
 
-cv::Vec3f BaseColorBgr(const Mesh& mesh, std::size_t triangle, float w, float u, float v) {
-  const auto& corner = mesh.triangles[triangle];
-  const std::size_t material_index =
+namespace {
+
+// The material of a triangle (the last one for an index beyond the list, the first without
+// triangle materials).
+std::size_t MaterialIndexOf(const Mesh& mesh, std::size_t triangle) {
+  const std::size_t index =
       triangle < mesh.triangle_materials.size() ? mesh.triangle_materials[triangle] : 0;
-  const Material& material = mesh.materials[std::min(material_index, mesh.materials.size() - 1)];
+  return std::min(index, mesh.materials.size() - 1);
+}
+
+// The material's factor times its texture as `sample(material index, u, v)` looks it up, or
+// times the vertex colors.
+template <typename Sample>
+cv::Vec3f BaseColorWith(const Mesh& mesh, std::size_t triangle, float w, float u, float v,
+                        const Sample& sample) {
+  const auto& corner = mesh.triangles[triangle];
+  const std::size_t m = MaterialIndexOf(mesh, triangle);
+  const Material& material = mesh.materials[m];
   const Eigen::Vector4f& f = material.base_color_factor;
   cv::Vec3f base(f.z(), f.y(), f.x());
   if (!material.base_color_bgr.empty() && !mesh.uvs.empty()) {
     const Eigen::Vector2f uv =
         w * mesh.uvs[corner[0]] + u * mesh.uvs[corner[1]] + v * mesh.uvs[corner[2]];
-    base = base.mul(SampleBilinearRepeat(material.base_color_bgr, uv.x(), uv.y()));
+    base = base.mul(sample(m, uv.x(), uv.y()));
   } else if (!mesh.vertex_colors.empty()) {
     const Eigen::Vector3f rgb = w * mesh.vertex_colors[corner[0]] +
                                 u * mesh.vertex_colors[corner[1]] +
@@ -24,6 +37,14 @@ cv::Vec3f BaseColorBgr(const Mesh& mesh, std::size_t triangle, float w, float u,
     base = base.mul(cv::Vec3f(rgb.z(), rgb.y(), rgb.x()));
   }
   return base;
+}
+
+}  // namespace
+
+cv::Vec3f BaseColorBgr(const Mesh& mesh, std::size_t triangle, float w, float u, float v) {
+  return BaseColorWith(mesh, triangle, w, u, v, [&](std::size_t m, float tex_u, float tex_v) {
+    return SampleBilinearRepeat(mesh.materials[m].base_color_bgr, tex_u, tex_v);
+  });
 }
 
 std::vector<cv::Mat> MipChain(const cv::Mat& texture_bgr) {
@@ -41,9 +62,7 @@ std::vector<cv::Mat> MipChain(const cv::Mat& texture_bgr) {
 
 std::optional<double> Log2TexelsPerMeter(const Mesh& mesh, std::size_t triangle) {
   if (mesh.uvs.empty() || triangle >= mesh.triangles.size()) return std::nullopt;
-  const std::size_t material_index =
-      triangle < mesh.triangle_materials.size() ? mesh.triangle_materials[triangle] : 0;
-  const Material& material = mesh.materials[std::min(material_index, mesh.materials.size() - 1)];
+  const Material& material = mesh.materials[MaterialIndexOf(mesh, triangle)];
   if (material.base_color_bgr.empty()) return std::nullopt;
   const auto& c = mesh.triangles[triangle];
   const Eigen::Vector3d p0 = mesh.positions_m[c[0]].cast<double>();
@@ -68,19 +87,12 @@ BaseColorSampler::BaseColorSampler(const Mesh& mesh) : mesh_(&mesh) {
 
 cv::Vec3f BaseColorSampler::At(std::size_t triangle, float w, float u, float v,
                                double footprint_m) const {
-  const Mesh& mesh = *mesh_;
-  const std::optional<double> density = Log2TexelsPerMeter(mesh, triangle);
-  if (!density || !(footprint_m > 0)) return BaseColorBgr(mesh, triangle, w, u, v);
-  const std::size_t material_index =
-      triangle < mesh.triangle_materials.size() ? mesh.triangle_materials[triangle] : 0;
-  const std::size_t m = std::min(material_index, mesh.materials.size() - 1);
-  const Eigen::Vector4f& f = mesh.materials[m].base_color_factor;
-  const auto& corner = mesh.triangles[triangle];
-  const Eigen::Vector2f uv =
-      w * mesh.uvs[corner[0]] + u * mesh.uvs[corner[1]] + v * mesh.uvs[corner[2]];
-  return cv::Vec3f(f.z(), f.y(), f.x())
-      .mul(SampleTrilinearRepeat(mips_[m], uv.x(), uv.y(),
-                                 static_cast<float>(*density + std::log2(footprint_m))));
+  const std::optional<double> density = Log2TexelsPerMeter(*mesh_, triangle);
+  if (!density || !(footprint_m > 0)) return BaseColorBgr(*mesh_, triangle, w, u, v);
+  const float level = static_cast<float>(*density + std::log2(footprint_m));
+  return BaseColorWith(*mesh_, triangle, w, u, v, [&](std::size_t m, float tex_u, float tex_v) {
+    return SampleTrilinearRepeat(mips_[m], tex_u, tex_v, level);
+  });
 }
 
 }  // namespace posebench

@@ -222,8 +222,6 @@ std::vector<OverlayInfo> AddOverlays(const ReportOptions& options, const BopRead
     if (static_cast<int>(shown.size()) > kMaxOverlayEstimates) shown.resize(kMaxOverlayEstimates);
     OverlayInfo info;
     info.key = key;
-    info.missed = 0;
-    info.wrong = 0;
     info.file = "overlays/scene_" + Id06(scene_id) + "_im_" + Id06(im_id) + ".png";
     std::vector<OverlayShape> shapes;
     // Missed valid instances first (drawn under the estimates), in a color of their own.
