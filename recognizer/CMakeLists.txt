@@ -26,5 +26,7 @@ posebench_add_library(recognizer
 add_subdirectory(ppf)
 # Seed 002 (Tang et al.): a third method behind recognizer/method.h.
 add_subdirectory(tang)
+# Seed 003 (Liu et al.): a fourth method behind recognizer/method.h.
+add_subdirectory(liu)
 
 posebench_add_test(recognizer/recognizer_test SOURCES recognizer_test.cc LIBS posebench::recognizer)

@@ -1,0 +1,68 @@
+#pragma once
+// The stacked point feature encoder of seed 003 for recognition: the Eigen forward pass of the
+// layers of encoder_config.h, its initial weights and its file. Training (LibTorch) is
+// encoder_train.h; recognition never loads torch.
+
+#include <cstdint>
+#include <filesystem>
+#include <span>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "recognizer/liu/encoder_config.h"
+
+namespace posebench::recognizer {
+
+inline constexpr std::uint32_t kLiuEncoderFormatVersion = 1;
+
+struct LiuEncoder {
+  LiuEncoderConfig config;
+  std::vector<float> weights;  // LiuWeightCount(config) floats, the layout of encoder_config.h
+};
+
+// Widths positive, the weight count right: throws CheckError otherwise.
+void CheckLiuEncoder(const LiuEncoder& encoder);
+
+// The initial weights, as torch's Linear draws them (weights and biases uniform in
+// +-1/sqrt(fan_in)) but from our own seeded generator: the same network on any torch version.
+LiuEncoder InitialLiuEncoder(const LiuEncoderConfig& config, std::uint64_t seed);
+
+// The encoder's layers as Eigen matrices, for many forward passes.
+class LiuNetwork {
+ public:
+  explicit LiuNetwork(const LiuEncoder& encoder);
+  const LiuEncoderConfig& config() const { return config_; }
+
+  // The descriptor of one sphere: `points` holds count x input_features floats (row-major). A
+  // function of the point set: order and duplicates do not change it (max-pools).
+  void Describe(std::span<const float> points, int count, std::span<float> descriptor) const;
+  // The whole autoencoder's output for one sphere (count x input_features), for the tests and the
+  // training report.
+  void Reconstruct(std::span<const float> points, int count, std::span<float> output) const;
+
+ private:
+  struct Layer {
+    Eigen::MatrixXf points_t;  // W_p^T: cols_points x rows
+    Eigen::MatrixXf pooled_t;  // W_s^T: cols_pooled x rows (empty for the first layer)
+    Eigen::RowVectorXf bias;
+    bool relu_and_pool = true;
+  };
+  // Runs layers [0, layer_count); returns the last layer's point outputs (and its pool).
+  void Forward(std::span<const float> points, int count, int layer_count, Eigen::MatrixXf* out,
+               Eigen::RowVectorXf* pooled) const;
+
+  LiuEncoderConfig config_;
+  std::vector<Layer> layers_;
+};
+
+// Mean squared reconstruction error over spheres (count x points_per_sphere x input_features).
+double LiuReconstructionMse(const LiuNetwork& network, std::span<const float> spheres,
+                            int points_per_sphere);
+
+// The file: binary container kind "liu encoder" (model_files/binary_io.h). Load checks the
+// config and the weight count and throws InputError naming the path.
+void SaveLiuEncoder(const LiuEncoder& encoder, const std::filesystem::path& path);
+LiuEncoder LoadLiuEncoder(const std::filesystem::path& path);
+
+}  // namespace posebench::recognizer
