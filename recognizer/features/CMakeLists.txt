@@ -9,13 +9,15 @@ posebench_add_library(recognizer_features
     opencv_imgproc
 )
 
-# Seed 001's global features (segment extents as words) and the support plane (PCL's RANSAC) they
-# share with ppf.
+# Seed 001's global features (segment extents as words), the support plane (PCL's RANSAC) they
+# share with ppf, and the organized cloud with PCL's integral-image normals (ppf, liu).
 find_library(POSEBENCH_PCL_SEGMENTATION_LIBRARY pcl_segmentation REQUIRED)
 find_library(POSEBENCH_PCL_SAMPLE_CONSENSUS_LIBRARY pcl_sample_consensus REQUIRED)
+find_library(POSEBENCH_PCL_FEATURES_LIBRARY pcl_features REQUIRED)
 posebench_add_library(recognizer_global
   SOURCES
     global_features.cc
+    organized_cloud.cc
     support_plane.cc
   PUBLIC_LIBS
     posebench::core
@@ -25,6 +27,7 @@ posebench_add_library(recognizer_global
     pcl_common
     ${POSEBENCH_PCL_SEGMENTATION_LIBRARY}
     ${POSEBENCH_PCL_SAMPLE_CONSENSUS_LIBRARY}
+    ${POSEBENCH_PCL_FEATURES_LIBRARY}
 )
 posebench_add_test(recognizer/global_features_test SOURCES global_features_test.cc
   LIBS posebench::recognizer_global)
@@ -33,10 +36,10 @@ posebench_add_test(recognizer/keypoints_test SOURCES keypoints_test.cc
   LIBS posebench::recognizer_features)
 
 # The normal-estimation measurement compares our per-keypoint plane fit with PCL's integral-image
-# normals, so only this test links pcl_features (the library itself does not use PCL). The
-# top-level find_package(PCL ... COMPONENTS common) defines pcl_common; pcl_features is found here
-# directly, because a second find_package(PCL) would redefine the imported pcl_common target.
-find_library(POSEBENCH_PCL_FEATURES_LIBRARY pcl_features REQUIRED)
+# normals, so this test links pcl_features (recognizer_features itself does not use PCL). The
+# top-level find_package(PCL ... COMPONENTS common) defines pcl_common; pcl_features is found
+# directly (above), because a second find_package(PCL) would redefine the imported pcl_common
+# target.
 find_library(POSEBENCH_PCL_SEARCH_LIBRARY pcl_search REQUIRED)
 posebench_add_test(recognizer/normal_accuracy_test SOURCES normal_accuracy_test.cc
   LIBS posebench::recognizer_features pcl_common ${POSEBENCH_PCL_FEATURES_LIBRARY}

@@ -16,6 +16,7 @@ posebench_add_library(recognizer_liu
   SOURCES
     encoder.cc
     encoder_train.cc
+    liu_sampling.cc
   PUBLIC_LIBS
     posebench::recognizer
   PRIVATE_LIBS
@@ -27,4 +28,6 @@ target_compile_definitions(posebench_recognizer_liu
 add_dependencies(posebench_recognizer_liu posebench_liu_torch)
 
 posebench_add_test(recognizer/liu_encoder_test SOURCES encoder_test.cc
+  LIBS posebench::recognizer_liu)
+posebench_add_test(recognizer/liu_sampling_test SOURCES liu_sampling_test.cc
   LIBS posebench::recognizer_liu)

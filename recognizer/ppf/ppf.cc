@@ -10,7 +10,6 @@
 #include <numeric>
 #include <optional>
 
-#include <pcl/features/integral_image_normal.h>
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_cloud.h>
@@ -21,6 +20,7 @@
 #include "core/parallel.h"
 #include "core/rgbd_frame.h"
 #include "core/util.h"
+#include "recognizer/features/organized_cloud.h"
 #include "recognizer/features/support_plane.h"
 #include "recognizer/model_files/binary_io.h"
 
@@ -135,52 +135,18 @@ struct ScenePoints {
 };
 
 ScenePoints PrepareScene(const DepthView& view, const PpfOptions& options) {
-  const cv::Mat& depth = view.depth_m;
-  POSEBENCH_CHECK(depth.type() == CV_32F);
-  pcl::PointCloud<pcl::PointXYZ>::Ptr organized(new pcl::PointCloud<pcl::PointXYZ>);
-  organized->width = std::uint32_t(depth.cols);
-  organized->height = std::uint32_t(depth.rows);
-  organized->is_dense = false;
-  organized->points.resize(std::size_t(depth.cols) * std::size_t(depth.rows));
-  const float nan = std::numeric_limits<float>::quiet_NaN();
-  for (int v = 0; v < depth.rows; ++v)
-    for (int u = 0; u < depth.cols; ++u) {
-      const float z = depth.at<float>(v, u);
-      pcl::PointXYZ& p =
-          organized->points[std::size_t(v) * std::size_t(depth.cols) + std::size_t(u)];
-      if (!HasDepth(z) || z < options.min_depth_m || z > options.max_depth_m) {
-        p.x = p.y = p.z = nan;
-        continue;
-      }
-      const Eigen::Vector3d x = view.intrinsics.Unproject({double(u), double(v)}, z);
-      p.x = float(x.x());
-      p.y = float(x.y());
-      p.z = float(x.z());
-    }
-  pcl::PointCloud<pcl::Normal> normals;
-  pcl::IntegralImageNormalEstimation<pcl::PointXYZ, pcl::Normal> estimation;
-  estimation.setNormalEstimationMethod(estimation.AVERAGE_3D_GRADIENT);
-  estimation.setMaxDepthChangeFactor(0.02f);
-  estimation.setNormalSmoothingSize(10.0f);
-  estimation.setInputCloud(organized);
-  estimation.compute(normals);
-
+  const OrganizedCloud organized = ComputeOrganizedCloud(view.depth_m, view.intrinsics,
+                                                         options.min_depth_m, options.max_depth_m);
   pcl::PointCloud<pcl::PointNormal>::Ptr points(new pcl::PointCloud<pcl::PointNormal>);
-  for (std::size_t i = 0; i < organized->points.size(); ++i) {
-    const pcl::PointXYZ& p = organized->points[i];
-    const pcl::Normal& n = normals.points[i];
-    if (!std::isfinite(p.z) || !std::isfinite(n.normal_x) || !std::isfinite(n.normal_y) ||
-        !std::isfinite(n.normal_z))
-      continue;
+  for (std::size_t i = 0; i < organized.points.size(); ++i) {
+    if (!organized.valid[i]) continue;
     pcl::PointNormal q;
-    q.x = p.x;
-    q.y = p.y;
-    q.z = p.z;
-    Eigen::Vector3f normal(n.normal_x, n.normal_y, n.normal_z);
-    if (normal.dot(Eigen::Vector3f(p.x, p.y, p.z)) > 0) normal = -normal;  // toward the camera
-    q.normal_x = normal.x();
-    q.normal_y = normal.y();
-    q.normal_z = normal.z();
+    q.x = organized.points[i].x();
+    q.y = organized.points[i].y();
+    q.z = organized.points[i].z();
+    q.normal_x = organized.normals[i].x();
+    q.normal_y = organized.normals[i].y();
+    q.normal_z = organized.normals[i].z();
     q.curvature = 0;
     points->points.push_back(q);
   }
