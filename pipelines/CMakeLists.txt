@@ -25,6 +25,7 @@ posebench_add_library(pipelines
     recognize/dataset_frames.cc
     recognize/train.cc
     recognize/train_tang.cc
+    recognize/train_liu.cc
     recognize/recognize.cc
     recognize/methods.cc
     recognize/fit_calibration.cc
@@ -52,6 +53,7 @@ posebench_add_library(pipelines
     posebench::recognizer
     posebench::recognizer_ppf
     posebench::recognizer_tang
+    posebench::recognizer_liu
     posebench::eval
   PRIVATE_LIBS
     nlohmann_json::nlohmann_json

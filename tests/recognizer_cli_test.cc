@@ -504,6 +504,135 @@ TEST_F(RecognizerCliTest, TangTrainsFromViewsAndRecognizesFrameByFrame) {
   EXPECT_FALSE(fs::exists(Dir() / "bad_models"));
 }
 
+// Seed 003 (liu) through the CLI with the tiny encoder: trained from the turntable's views,
+// recognizing single frames of the second turntable; the same bytes on 1 and 2 threads.
+TEST_F(RecognizerCliTest, LiuTrainsAnEncoderAndRecognizesFrameByFrame) {
+  const auto train = [&](const fs::path& out, const std::string& extra) {
+    return RunPosebench(
+        "train --quiet --method liu --liu-config tiny --liu-views 24 "
+        "--liu-epochs 4 --liu-train-spheres 1000 --data " +
+        testing::ShellQuoted(Dir() / "train") + " --out " + testing::ShellQuoted(out) + extra);
+  };
+  const fs::path models = Dir() / "models_liu";
+  CommandResult r = train(models, " --threads 2");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::printf("%s", r.out.c_str());
+  const nlohmann::json manifest = nlohmann::json::parse(testing::ReadFile(models / "models.json"));
+  EXPECT_EQ(manifest["method"], "liu");
+  EXPECT_EQ(manifest["config"], "tiny");
+  ASSERT_EQ(manifest["objects"].size(), 3u);
+  EXPECT_LT(manifest["loss"]["final"].get<double>(),
+            0.8 * manifest["loss"]["initial"].get<double>());
+  for (const auto& object : manifest["objects"]) {
+    EXPECT_EQ(object["views"].get<int>(), 24) << object.dump();
+    EXPECT_GT(object["entries"].get<int>(), 24 * 100) << object.dump();
+    EXPECT_GT(object["search_radius"].get<double>(), 0) << object.dump();
+  }
+  // Training on one thread: the same files, byte for byte.
+  const fs::path one_thread = Dir() / "models_liu_1";
+  ASSERT_EQ(train(one_thread, " --threads 1").exit_code, 0);
+  for (const char* name :
+       {"liu_encoder.pbliu", "obj_000001.liumodel", "obj_000002.liumodel", "obj_000003.liumodel"})
+    EXPECT_EQ(testing::ReadFile(models / name), testing::ReadFile(one_thread / name)) << name;
+
+  const auto recognize = [&](const std::string& extra, const fs::path& csv) {
+    const CommandResult result = RunPosebench(
+        "recognize --quiet --single-frame --split train --models " + testing::ShellQuoted(models) +
+        " --data " + testing::ShellQuoted(Dir() / "second") + " --out " +
+        testing::ShellQuoted(csv) + extra);
+    EXPECT_EQ(result.exit_code, 0) << result.err;
+    return result;
+  };
+  const fs::path csv = Dir() / "liu.csv";
+  r = recognize(" --scenes 1,3,5 --threads 2", csv);
+  EXPECT_NE(r.out.find("liu models"), std::string::npos) << r.out;
+  int images = 0, correct = 0;
+  const std::vector<BopResult> rows = ReadBopResults(csv);
+  for (int scene_id : {1, 3, 5}) {
+    const nlohmann::json gt = nlohmann::json::parse(
+        testing::ReadFile(Dir() / "second" / "train" / Id06(scene_id) / "scene_gt.json"));
+    for (const auto& [im_id, annotations] : gt.items()) {
+      ++images;
+      const BopResult* best = nullptr;
+      for (const auto& row : rows)
+        if (row.scene_id == scene_id && row.im_id == std::stoi(im_id) &&
+            (!best || row.score > best->score))
+          best = &row;
+      if (!best || best->obj_id != annotations[0]["obj_id"].get<int>()) continue;
+      const auto& t = annotations[0]["cam_t_m2c"];  // mm
+      const Eigen::Vector3d truth_m(t[0].get<double>(), t[1].get<double>(), t[2].get<double>());
+      correct += (best->cam_from_model.translation() - 1e-3 * truth_m).norm() < 0.01;
+    }
+  }
+  const double share = double(correct) / images;
+  std::printf("liu, tiny encoder: %.3f of %d single frames right within 1 cm\n", share, images);
+  EXPECT_GE(share, 0.55);  // measured 0.611 (2026-12-22)
+  // One thread: the same rows (scene 1's; the time column aside).
+  const fs::path one = Dir() / "liu_1.csv";
+  recognize(" --scenes 1 --threads 1", one);
+  const auto without_time = [](const fs::path& path) {
+    std::ostringstream text;
+    for (const BopResult& row : ReadBopResults(path))
+      if (row.scene_id == 1)
+        text << row.scene_id << " " << row.im_id << " " << row.obj_id << " " << row.score << " "
+             << row.cam_from_model.ToMatrix() << "\n";
+    return text.str();
+  };
+  EXPECT_EQ(without_time(csv), without_time(one));
+
+  // Refused settings, each one line.
+  for (const auto& [flag, needle] : std::vector<std::pair<std::string, std::string>>{
+           {"--no-verify", "--no-verify: liu detections are always verified"},
+           {"--learn", "--learn: liu models do not learn"},
+           {"--verify-starts 5", "--verify-starts: not a setting of liu"},
+           {"--ppf-frames 2", "--ppf-frames: a setting of ppf models only"},
+           {"--liu-sampling best", "--liu-sampling: must be fps or random, got 'best'"}})
+    ExpectInputError("recognize --quiet --models " + testing::ShellQuoted(models) + " --data " +
+                         testing::ShellQuoted(Dir() / "second") + " --split train " + flag +
+                         " --out " + testing::ShellQuoted(Dir() / "bad_liu.csv"),
+                     needle);
+  ExpectInputError("recognize --quiet --models " + testing::ShellQuoted(Dir() / "models_mopg") +
+                       " --data " + testing::ShellQuoted(Dir() / "second") +
+                       " --split train --liu-keypoints 100 --out " +
+                       testing::ShellQuoted(Dir() / "bad_liu.csv"),
+                   "--liu-keypoints: a setting of liu models only");
+  ExpectInputError("train --quiet --method mopg --liu-config tiny --data " +
+                       testing::ShellQuoted(Dir() / "train") + " --out " +
+                       testing::ShellQuoted(Dir() / "bad_models"),
+                   "--liu-config: a setting of liu models only");
+  ExpectInputError("train --quiet --method liu --liu-config huge --data " +
+                       testing::ShellQuoted(Dir() / "train") + " --out " +
+                       testing::ShellQuoted(Dir() / "bad_models"),
+                   "--liu-config: must be tiny, default or large, got 'huge'");
+  // Training without the torch module: one line naming it, nothing written.
+  ::setenv("POSEBENCH_LIU_TORCH_MODULE", "/nonexistent/libposebench_liu_torch.so", 1);
+  ExpectInputError("train --quiet --method liu --liu-config tiny --liu-views 2 --data " +
+                       testing::ShellQuoted(Dir() / "train") + " --out " +
+                       testing::ShellQuoted(Dir() / "bad_models"),
+                   "/nonexistent/libposebench_liu_torch.so: cannot load the liu training module");
+  ::unsetenv("POSEBENCH_LIU_TORCH_MODULE");
+  // A corrupt model file and a missing encoder name themselves.
+  const fs::path broken = Dir() / "models_liu_broken";
+  fs::create_directories(broken);
+  fs::copy_file(models / "models.json", broken / "models.json");
+  {
+    const std::string bytes = testing::ReadFile(models / "obj_000001.liumodel");
+    std::ofstream(broken / "obj_000001.liumodel", std::ios::binary)
+        << bytes.substr(0, bytes.size() / 3);
+  }
+  ExpectInputError("recognize --quiet --models " + testing::ShellQuoted(broken) + " --data " +
+                       testing::ShellQuoted(Dir() / "second") + " --split train --out " +
+                       testing::ShellQuoted(Dir() / "bad_liu.csv"),
+                   "liu_encoder.pbliu: missing");
+  fs::copy_file(models / "liu_encoder.pbliu", broken / "liu_encoder.pbliu");
+  ExpectInputError("recognize --quiet --models " + testing::ShellQuoted(broken) + " --data " +
+                       testing::ShellQuoted(Dir() / "second") + " --split train --out " +
+                       testing::ShellQuoted(Dir() / "bad_liu.csv"),
+                   "obj_000001.liumodel");
+  EXPECT_FALSE(fs::exists(Dir() / "bad_liu.csv"));
+  EXPECT_FALSE(fs::exists(Dir() / "bad_models"));
+}
+
 // bench ppf prints both detectors' figures on the same frames and their time ratio; no time is
 // asserted, the figures are checked for their form and range only.
 TEST_F(RecognizerCliTest, BenchPpfPrintsBothDetectorsAndTheirRatio) {

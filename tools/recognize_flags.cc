@@ -49,11 +49,33 @@ void AddTrainCommand(CLI::App& app, Run& run) {
   auto* method = train_cmd->add_option(
       "--method", train->method,
       "mopg (seed 001, default), mog6d (seed 000), ppf (point pair features, "
-      "from the dataset's meshes) or tang (seed 002: SIFT on a reconstructed mesh, NBNN, PnP)");
+      "from the dataset's meshes), tang (seed 002: SIFT on a reconstructed mesh, NBNN, PnP) or "
+      "liu (seed 003: a learned sphere descriptor, 6-D voting, ICP)");
   train_cmd->add_option(
       "--tang-geometry", train->tang_geometry,
       "tang: reconstructed (default: the paper's Poisson mesh of the merged "
       "views and its silhouettes) or exact (the dataset's mesh and visible masks)");
+  train_cmd->add_option("--liu-config", train->liu.config,
+                        "liu: the encoder's widths, tiny, default or large (recognizer/README.md)");
+  train_cmd->add_option("--liu-radius-fraction", train->liu.radius_fraction,
+                        "liu: sphere radius as this fraction of the median shortest box edge of "
+                        "the objects (default 1/3, the paper's)");
+  train_cmd->add_option("--liu-views", train->liu.max_views,
+                        "liu: training views per object in the database, spread evenly "
+                        "(default 96)");
+  train_cmd->add_option("--liu-inplane", train->liu.inplane_turns,
+                        "liu: database copies of each sphere turned about the optical axis "
+                        "(default 1)");
+  train_cmd->add_option("--liu-keypoints", train->liu.keypoints_per_view,
+                        "liu: FPS keypoints per training view (default 512, the paper's t_m)");
+  train_cmd->add_option("--liu-points", train->liu.points_per_sphere,
+                        "liu: points per sphere (default 256, the paper's n)");
+  train_cmd->add_option("--liu-train-spheres", train->liu.train_spheres_per_object,
+                        "liu: spheres per object the encoder trains on (default 4000)");
+  train_cmd->add_option("--liu-epochs", train->liu.epochs,
+                        "liu: encoder training epochs (default 10)");
+  train_cmd->add_option("--seed", train->liu.seed,
+                        "liu: seed of the encoder's weights and training order (default 0)");
   auto* vocabulary = train_cmd->add_option("--vocabulary", train->vocabulary,
                                            "vocabulary file (default: the shipped one)");
   train_cmd->add_option("--split", train->split, "split of the training sequences (default train)");
@@ -186,6 +208,14 @@ void AddRecognizeCommand(CLI::App& app, Run& run) {
       ->delimiter(',');
   recognize_cmd->add_option("--ppf-frames", recognize->ppf_frames,
                             "ppf models: frames of a scene that vote, spread evenly (default 4; "
+                            "every frame verifies)");
+  recognize_cmd->add_option("--liu-keypoints", recognize->liu_keypoints,
+                            "liu models: scene keypoints per voting frame (default 4096, the "
+                            "paper's t_s)");
+  recognize_cmd->add_option("--liu-sampling", recognize->liu_sampling,
+                            "liu models: keypoints by fps (default) or random (the paper's RS)");
+  recognize_cmd->add_option("--liu-frames", recognize->liu_frames,
+                            "liu models: frames of a scene that vote, spread evenly (default 4; "
                             "every frame verifies)");
   recognize_cmd->add_flag("--learn", recognize->learn,
                           "MoG models: fold each scene's confirmed detections back into the "

@@ -14,6 +14,7 @@
 #include "core/util.h"
 #include "pipelines/recognize/dataset_frames.h"
 #include "pipelines/recognize/fit_calibration.h"
+#include "recognizer/liu/liu.h"
 #include "recognizer/ppf/ppf.h"
 #include "recognizer/recognizer.h"
 #include "recognizer/tang/tang.h"
@@ -23,7 +24,7 @@ namespace fs = std::filesystem;
 using json = nlohmann::json;
 
 const std::vector<std::string>& MethodNames() {
-  static const std::vector<std::string> names = {"mopg", "mog6d", "ppf", "tang"};
+  static const std::vector<std::string> names = {"mopg", "mog6d", "ppf", "tang", "liu"};
   return names;
 }
 
@@ -66,13 +67,23 @@ std::vector<Model> ChooseModels(std::vector<Model> models, const std::vector<int
   return chosen;
 }
 
+// The liu flags given to another method's folder: refused, naming the flag.
+void RefuseLiuFlags(const RecognizeOptions& options) {
+  if (options.liu_keypoints > 0) throw InputError("--liu-keypoints: a setting of liu models only");
+  if (!options.liu_sampling.empty())
+    throw InputError("--liu-sampling: a setting of liu models only");
+  if (options.liu_frames > 0) throw InputError("--liu-frames: a setting of liu models only");
+}
+
 std::unique_ptr<recognizer::Method> LoadMog(const RecognizeOptions& options) {
+  RefuseLiuFlags(options);
   recognizer::ModelSet set = recognizer::LoadModelSet(options.models_dir);
   set.models = ChooseModels(std::move(set.models), options.obj_ids, options.models_dir);
   return MakeMogMethodFor(std::move(set.vocabulary), std::move(set.models), options);
 }
 
 std::unique_ptr<recognizer::Method> LoadPpf(const RecognizeOptions& options) {
+  RefuseLiuFlags(options);
   std::vector<recognizer::PpfModel> models = ChooseModels(
       recognizer::LoadPpfModels(options.models_dir), options.obj_ids, options.models_dir);
   // The MoG recognizer's own settings have no meaning here: say so rather than ignore them.
@@ -99,6 +110,7 @@ std::unique_ptr<recognizer::Method> LoadPpf(const RecognizeOptions& options) {
 }
 
 std::unique_ptr<recognizer::Method> LoadTang(const RecognizeOptions& options) {
+  RefuseLiuFlags(options);
   std::vector<recognizer::TangModel> models = ChooseModels(
       recognizer::LoadTangModels(options.models_dir), options.obj_ids, options.models_dir);
   // The other methods' settings have no meaning here: say so rather than ignore them.
@@ -125,6 +137,29 @@ std::unique_ptr<recognizer::Method> LoadTang(const RecognizeOptions& options) {
   }
   o.Check();
   return recognizer::MakeTangMethod(std::move(models), o);
+}
+
+std::unique_ptr<recognizer::Method> LoadLiu(const RecognizeOptions& options) {
+  recognizer::LiuModelSet set = recognizer::LoadLiuModels(options.models_dir);
+  set.objects = ChooseModels(std::move(set.objects), options.obj_ids, options.models_dir);
+  // The other methods' settings have no meaning here: say so rather than ignore them.
+  if (!options.verify) throw InputError("--no-verify: liu detections are always verified");
+  if (options.verify_starts >= 0) throw InputError("--verify-starts: not a setting of liu");
+  if (options.min_mode_score >= 0) throw InputError("--min-mode-score: not a setting of liu");
+  if (options.max_hypotheses > 0) throw InputError("--max-hypotheses: not a setting of liu");
+  if (options.min_score != 1.0) throw InputError("--min-score: not a setting of liu");
+  if (options.ppf_frames > 0) throw InputError("--ppf-frames: a setting of ppf models only");
+  if (options.learn) throw InputError("--learn: liu models do not learn (mopg and mog6d do)");
+  recognizer::LiuOptions o;
+  o.threads = options.threads;
+  if (options.min_fit >= 0) o.selection.min_fit = options.min_fit;
+  if (options.verify_modes > 0) o.verify_hypotheses = options.verify_modes;
+  if (options.verify_per_place >= 0) o.hypotheses_per_place = options.verify_per_place;
+  if (options.liu_keypoints > 0) o.keypoints = options.liu_keypoints;
+  if (!options.liu_sampling.empty()) o.sampling = options.liu_sampling;
+  if (options.liu_frames > 0) o.frames = options.liu_frames;
+  o.Check();
+  return recognizer::MakeLiuMethod(std::move(set), o);
 }
 
 }  // namespace
@@ -172,6 +207,7 @@ std::unique_ptr<recognizer::Method> LoadMethod(const RecognizeOptions& given) {
   const std::string method = MethodOfModels(options.models_dir);
   if (method == "ppf") return LoadPpf(options);
   if (method == "tang") return LoadTang(given);  // (no calibrated fit threshold)
+  if (method == "liu") return LoadLiu(given);    // (the paper's overlap threshold)
   return LoadMog(options);
 }
 

@@ -2,7 +2,8 @@
 // The recognition methods the jobs know, in one place: `train --method NAME` makes a models folder
 // of that method (its models.json names the method and its settings) and `recognize` loads any
 // folder as a recognizer::Method, so that the jobs, suites and reports never branch on the method.
-// mopg / mog6d: recognizer/recognizer.h (seeds 001 / 000); ppf: recognizer/ppf/ppf.h.
+// mopg / mog6d: recognizer/recognizer.h (seeds 001 / 000); ppf: recognizer/ppf/ppf.h; tang:
+// recognizer/tang/tang.h (seed 002); liu: recognizer/liu/liu.h (seed 003).
 
 #include <filesystem>
 #include <memory>
@@ -68,6 +69,8 @@ namespace internal {
 TrainSummary RunTrainPpf(const TrainOptions& options, std::ostream* log);
 // `train --method tang`: one seed-002 model per object from the dataset's views (train_tang.cc).
 TrainSummary RunTrainTang(const TrainOptions& options, std::ostream* log);
+// `train --method liu`: seed 003's encoder and databases from the dataset's views (train_liu.cc).
+TrainSummary RunTrainLiu(const TrainOptions& options, std::ostream* log);
 // recognize --save-models: the models of a learning MoG method as they are now, the vocabulary and
 // models.json of options.models_dir with a "learned" record, in options.learned_models_dir.
 void SaveLearnedModels(const recognizer::Method& method, const RecognizeOptions& options,

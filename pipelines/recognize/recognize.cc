@@ -48,6 +48,8 @@ void RecognizeOptions::Check() const {
   if (verify_starts < -1) throw InputError("--verify-starts: must be >= 0");
   if (verify_per_place < -1) throw InputError("--verify-per-place: must be >= 0 (0 = no limit)");
   if (ppf_frames < 0) throw InputError("--ppf-frames: must be >= 1 (0 = default)");
+  if (liu_keypoints < 0) throw InputError("--liu-keypoints: must be >= 1 (0 = default)");
+  if (liu_frames < 0) throw InputError("--liu-frames: must be >= 1 (0 = default)");
   if (min_mode_score < 0 && min_mode_score != -1)
     throw InputError("--min-mode-score: must be >= 0, got " + FormatNumber(min_mode_score));
   if (!learn && (learn_min_fit >= 0 || !learned_models_dir.empty()))

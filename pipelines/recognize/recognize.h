@@ -37,6 +37,11 @@ struct RecognizeOptions {
   double min_mode_score = -1;  // modes verified need density / alpha >= this, < 0 = default
   int max_hypotheses = 0;      // kept after the correlation of each model, 0 = default
   int ppf_frames = 0;          // ppf: frames of a scene that vote (spread evenly), 0 = default
+  // liu: scene keypoints per voting frame (0 = default 4096), their sampling ("" = fps, or
+  // random), voting frames of a scene (0 = default 4).
+  int liu_keypoints = 0;
+  std::string liu_sampling;
+  int liu_frames = 0;
   // MoG: incremental learning (recognizer::Recognizer::Learn): after each scene's last
   // recognition, its verified detections fitting at least learn_min_fit (< 0: the default 0.7)
   // are folded into the models, which the next scenes use (scenes run in the given order).

@@ -72,6 +72,21 @@ FitCalibrationOptions WithThreads(const TrainOptions& options) {
   return out;
 }
 
+// The first --liu-* flag whose setting differs from the default, or nullptr.
+const char* LiuSettingsGiven(const recognizer::LiuTrainOptions& liu) {
+  const recognizer::LiuTrainOptions d;
+  if (liu.config != d.config) return "--liu-config";
+  if (liu.radius_fraction != d.radius_fraction) return "--liu-radius-fraction";
+  if (liu.max_views != d.max_views) return "--liu-views";
+  if (liu.inplane_turns != d.inplane_turns) return "--liu-inplane";
+  if (liu.epochs != d.epochs) return "--liu-epochs";
+  if (liu.keypoints_per_view != d.keypoints_per_view) return "--liu-keypoints";
+  if (liu.points_per_sphere != d.points_per_sphere) return "--liu-points";
+  if (liu.train_spheres_per_object != d.train_spheres_per_object) return "--liu-train-spheres";
+  if (liu.seed != d.seed) return "--seed";
+  return nullptr;
+}
+
 }  // namespace
 
 void TrainOptions::Check() const {
@@ -91,6 +106,14 @@ void TrainOptions::Check() const {
                      "'");
   if (method != "tang" && tang_geometry != "reconstructed")
     throw InputError("--tang-geometry: a setting of tang models only");
+  if (method != "liu" && LiuSettingsGiven(liu))
+    throw InputError(LiuSettingsGiven(liu) + std::string(": a setting of liu models only"));
+  if (method == "liu" && (global_features || shape_keypoints))
+    throw InputError(std::string(global_features ? "--global-features" : "--shape-keypoints") +
+                     ": a setting of the MoG methods (mopg, mog6d)");
+  if (method == "liu" && !add_to.empty())
+    throw InputError("--add-to: liu models share one encoder (train them to a new folder)");
+  if (method == "liu") liu.Check();
   if (method == "tang" && (global_features || shape_keypoints))
     throw InputError(std::string(global_features ? "--global-features" : "--shape-keypoints") +
                      ": a setting of the MoG methods (mopg, mog6d)");
@@ -119,6 +142,10 @@ BaseFolder ReadBaseFolder(TrainOptions* options) {
   const std::string method = MethodOfModels(dir);
   if (method == "ppf")
     throw InputError(dir, "--add-to: a ppf folder (ppf models are made from meshes: train them)");
+  if (method == "liu")
+    throw InputError(dir,
+                     "--add-to: a liu folder (its objects share one encoder: train them to a "
+                     "new folder)");
   if (method == "tang")
     throw InputError(dir,
                      "--add-to: a tang folder (tang models do not take new objects: train "
@@ -270,6 +297,7 @@ MogTraining TrainMogModels(const std::vector<MogTrainingObject>& objects,
 TrainSummary RunTrain(const TrainOptions& given, std::ostream* log) {
   given.Check();
   if (given.method == "tang") return internal::RunTrainTang(given, log);
+  if (given.method == "liu") return internal::RunTrainLiu(given, log);
   if (given.method == "ppf" && given.add_to.empty()) {
     const TrainSummary summary = internal::RunTrainPpf(given, log);
     CalibrateFitInClutter(given.data_dir, given.out_dir, WithThreads(given), log);

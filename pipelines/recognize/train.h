@@ -15,6 +15,7 @@
 #include "core/rgbd_frame.h"
 #include "pipelines/recognize/dataset_frames.h"  // DefaultVocabularyPath
 #include "pipelines/recognize/fit_calibration.h"
+#include "recognizer/liu/liu.h"
 #include "recognizer/method.h"
 #include "recognizer/recognizer.h"
 
@@ -56,6 +57,8 @@ struct TrainOptions {
   // tang: "reconstructed" (the paper's Poisson mesh of the merged views) or "exact" (the
   // dataset's mesh and visible masks).
   std::string tang_geometry = "reconstructed";
+  // liu: the encoder, sampling and database settings (recognizer/liu/liu.h; --liu-* flags).
+  recognizer::LiuTrainOptions liu;
   bool overwrite = false;  // allow a non-empty out_dir
   bool quiet = false;      // no progress bar
   void Check() const;

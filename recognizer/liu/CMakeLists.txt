@@ -16,10 +16,13 @@ posebench_add_library(recognizer_liu
   SOURCES
     encoder.cc
     encoder_train.cc
+    liu.cc
     liu_sampling.cc
+    liu_train.cc
   PUBLIC_LIBS
     posebench::recognizer
   PRIVATE_LIBS
+    opencv_flann
     ${CMAKE_DL_LIBS}
 )
 target_compile_definitions(posebench_recognizer_liu

@@ -11,8 +11,6 @@
 namespace posebench::recognizer {
 namespace {
 
-constexpr char kLiuEncoderKind[] = "liu encoder";
-
 bool ConfigValid(const LiuEncoderConfig& c) {
   const auto ok = [](int v) { return v > 0 && v <= 4096; };
   return ok(c.input_features) && ok(c.widths[0]) && ok(c.widths[1]) && ok(c.widths[2]) &&
@@ -130,37 +128,34 @@ double LiuReconstructionMse(const LiuNetwork& network, std::span<const float> sp
   return sum / static_cast<double>(spheres.size());
 }
 
-void SaveLiuEncoder(const LiuEncoder& encoder, const std::filesystem::path& path) {
+void WriteLiuEncoder(const LiuEncoder& encoder, BinaryWriter& out) {
   CheckLiuEncoder(encoder);
-  BinaryWriter out;
   out.I32(encoder.config.input_features);
   for (const int w : encoder.config.widths) out.I32(w);
   out.I32(encoder.config.descriptor);
   out.U64(encoder.weights.size());
   out.F32s(encoder.weights);
-  WriteBinaryFile(path, kLiuEncoderKind, kLiuEncoderFormatVersion, out.bytes());
 }
 
-LiuEncoder LoadLiuEncoder(const std::filesystem::path& path) {
-  const std::string payload = ReadBinaryFile(path, kLiuEncoderKind, kLiuEncoderFormatVersion);
-  BinaryReader in(payload, path);
+LiuEncoder ReadLiuEncoder(BinaryReader& in) {
+  const std::filesystem::path& path = in.path();
   LiuEncoder encoder;
   encoder.config.input_features = in.I32();
   for (int& w : encoder.config.widths) w = in.I32();
   encoder.config.descriptor = in.I32();
   if (!ConfigValid(encoder.config)) {
-    throw InputError(path, "corrupt: layer widths outside 1..4096");
+    throw InputError(path, "corrupt: encoder layer widths outside 1..4096");
   }
   const std::uint64_t count = in.U64();
   if (count != static_cast<std::uint64_t>(LiuWeightCount(encoder.config))) {
-    throw InputError(path, "corrupt: " + std::to_string(count) + " weights, its widths need " +
+    throw InputError(path, "corrupt: " + std::to_string(count) +
+                               " encoder weights, its widths need " +
                                std::to_string(LiuWeightCount(encoder.config)));
   }
   encoder.weights.resize(count);
   in.F32s(encoder.weights);
-  in.ExpectEnd();
   for (const float w : encoder.weights) {
-    if (!std::isfinite(w)) throw InputError(path, "corrupt: a weight is not finite");
+    if (!std::isfinite(w)) throw InputError(path, "corrupt: an encoder weight is not finite");
   }
   return encoder;
 }

@@ -11,10 +11,9 @@
 #include <Eigen/Core>
 
 #include "recognizer/liu/encoder_config.h"
+#include "recognizer/model_files/binary_io.h"
 
 namespace posebench::recognizer {
-
-inline constexpr std::uint32_t kLiuEncoderFormatVersion = 1;
 
 struct LiuEncoder {
   LiuEncoderConfig config;
@@ -60,9 +59,11 @@ class LiuNetwork {
 double LiuReconstructionMse(const LiuNetwork& network, std::span<const float> spheres,
                             int points_per_sphere);
 
-// The file: binary container kind "liu encoder" (model_files/binary_io.h). Load checks the
-// config and the weight count and throws InputError naming the path.
-void SaveLiuEncoder(const LiuEncoder& encoder, const std::filesystem::path& path);
-LiuEncoder LoadLiuEncoder(const std::filesystem::path& path);
+// The encoder in a file's payload (model_files/binary_io.h; the models folder's
+// liu_encoder.pbliu, liu.h): the widths (5 i32), the weight count (u64), the weights (f32). Read
+// checks the widths, the count and that every weight is finite, and throws InputError(the
+// reader's path, "corrupt: ...").
+void WriteLiuEncoder(const LiuEncoder& encoder, BinaryWriter& out);
+LiuEncoder ReadLiuEncoder(BinaryReader& in);
 
 }  // namespace posebench::recognizer

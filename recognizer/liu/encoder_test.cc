@@ -148,8 +148,21 @@ TEST(LiuEncoderFileTest, RoundTripAndBadFiles) {
   fs::create_directories(dir);
   const LiuEncoder encoder = InitialLiuEncoder(Tiny(), 5);
   const fs::path path = dir / "liu_encoder.pbliu";
-  SaveLiuEncoder(encoder, path);
-  const LiuEncoder loaded = LoadLiuEncoder(path);
+  // As a models folder stores it: the encoder's payload in the binary container.
+  const auto save = [](const LiuEncoder& e, const fs::path& p) {
+    BinaryWriter out;
+    WriteLiuEncoder(e, out);
+    WriteBinaryFile(p, "liu encoder", 1, out.bytes());
+  };
+  const auto load = [](const fs::path& p) {
+    const std::string payload = ReadBinaryFile(p, "liu encoder", 1);
+    BinaryReader in(payload, p);
+    LiuEncoder e = ReadLiuEncoder(in);
+    in.ExpectEnd();
+    return e;
+  };
+  save(encoder, path);
+  const LiuEncoder loaded = load(path);
   EXPECT_EQ(loaded.weights, encoder.weights);
   EXPECT_EQ(loaded.config.descriptor, encoder.config.descriptor);
 
@@ -162,9 +175,9 @@ TEST(LiuEncoderFileTest, RoundTripAndBadFiles) {
     std::ofstream(dir / name, std::ios::binary) << content;
     return dir / name;
   };
-  const auto message = [](const fs::path& p) {
+  const auto message = [&](const fs::path& p) {
     try {
-      LoadLiuEncoder(p);
+      load(p);
     } catch (const InputError& e) {
       return std::string(e.what());
     }
@@ -178,7 +191,19 @@ TEST(LiuEncoderFileTest, RoundTripAndBadFiles) {
   const std::string corrupt = message(write("corrupt.pbliu", flipped));
   EXPECT_NE(corrupt.find("corrupt"), std::string::npos) << corrupt;
   EXPECT_NE(message(dir / "missing.pbliu").find("missing.pbliu"), std::string::npos);
-  for (const std::string& m : {truncated, corrupt}) EXPECT_EQ(m.find('\n'), std::string::npos);
+  // Implausible widths inside an intact container.
+  LiuEncoder wide = encoder;
+  wide.config.widths[1] = 5000;
+  BinaryWriter out;
+  out.I32(9);
+  for (const int w : wide.config.widths) out.I32(w);
+  out.I32(16);
+  out.U64(0);
+  WriteBinaryFile(dir / "wide.pbliu", "liu encoder", 1, out.bytes());
+  const std::string widths = message(dir / "wide.pbliu");
+  EXPECT_NE(widths.find("wide.pbliu: corrupt: encoder layer widths"), std::string::npos) << widths;
+  for (const std::string& m : {truncated, corrupt, widths})
+    EXPECT_EQ(m.find('\n'), std::string::npos);
 }
 
 // Training needs the torch module of this build.

@@ -6,6 +6,8 @@
 #include <numeric>
 #include <random>
 
+#include <Eigen/Geometry>
+
 #include "core/error.h"
 #include "core/random.h"
 
@@ -146,17 +148,20 @@ int AppendSphereFeatures(const OrganizedCloud& cloud, const cv::Mat& color_bgr,
   return static_cast<int>(chosen.size());
 }
 
-void RotateAboutOpticalAxis(std::span<float> features, double angle_rad) {
+void RotateSphereFeatures(std::span<float> features, const Eigen::Matrix3f& rotation) {
   POSEBENCH_CHECK(features.size() % kLiuPointFeatures == 0);
-  const float c = static_cast<float>(std::cos(angle_rad)),
-              s = static_cast<float>(std::sin(angle_rad));
   for (std::size_t i = 0; i < features.size(); i += kLiuPointFeatures) {
     for (const std::size_t k : {std::size_t{0}, std::size_t{6}}) {
-      const float x = features[i + k], y = features[i + k + 1];
-      features[i + k] = c * x - s * y;
-      features[i + k + 1] = s * x + c * y;
+      Eigen::Map<Eigen::Vector3f> v(&features[i + k]);
+      v = rotation * Eigen::Vector3f(v);
     }
   }
+}
+
+void RotateAboutOpticalAxis(std::span<float> features, double angle_rad) {
+  RotateSphereFeatures(features,
+                       Eigen::AngleAxisf(static_cast<float>(angle_rad), Eigen::Vector3f::UnitZ())
+                           .toRotationMatrix());
 }
 
 }  // namespace posebench::recognizer

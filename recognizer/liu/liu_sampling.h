@@ -47,6 +47,9 @@ int AppendSphereFeatures(const OrganizedCloud& cloud, const cv::Mat& color_bgr,
                          std::span<const int> pixels, int center, float radius_m, int n, bool fill,
                          std::uint64_t seed, std::vector<float>* out);
 
+// Rotates features (count x kLiuPointFeatures): positions and normals turn, colors stay.
+void RotateSphereFeatures(std::span<float> features, const Eigen::Matrix3f& rotation);
+
 // Rotates features (count x kLiuPointFeatures) by angle_rad about the camera's optical axis: what
 // the view of a camera turned about its axis gives; positions and normals turn, colors stay.
 void RotateAboutOpticalAxis(std::span<float> features, double angle_rad);
