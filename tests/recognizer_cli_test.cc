@@ -509,7 +509,7 @@ TEST_F(RecognizerCliTest, TangTrainsFromViewsAndRecognizesFrameByFrame) {
 TEST_F(RecognizerCliTest, LiuTrainsAnEncoderAndRecognizesFrameByFrame) {
   const auto train = [&](const fs::path& out, const std::string& extra) {
     return RunPosebench(
-        "train --quiet --method liu --liu-config tiny --liu-views 24 "
+        "train --quiet --calibrate-scenes 0 --method liu --liu-config tiny --liu-views 24 "
         "--liu-epochs 4 --liu-train-spheres 1000 --data " +
         testing::ShellQuoted(Dir() / "train") + " --out " + testing::ShellQuoted(out) + extra);
   };

@@ -81,10 +81,11 @@ void AddTrainCommand(CLI::App& app, Run& run) {
   train_cmd->add_option("--split", train->split, "split of the training sequences (default train)");
   train_cmd->add_flag("--use-noisy-poses", train->use_noisy_poses,
                       "camera poses from the perturbed trajectory in posebench.json");
-  train_cmd->add_option("--calibrate-scenes", train->fit_calibration.scenes,
-                        "clutter scenes of the training meshes rendered to calibrate the "
-                        "verification's fit threshold, fused and single frame (default 2 for "
-                        "mopg and mog6d, 0 for ppf; 0 = none: recognize uses 0.5)");
+  train_cmd->add_option(
+      "--calibrate-scenes", train->fit_calibration.scenes,
+      "clutter scenes of the training meshes rendered to calibrate the "
+      "verification's fit threshold, fused and single frame (default 2 for "
+      "mopg, mog6d and liu, 0 for ppf; 0 = none: recognize uses 0.5, liu the paper's 0.8)");
   train_cmd->add_option("--calibrate-precision", train->fit_calibration.target_precision,
                         "precision (ADD(-S) < 0.1 d) the calibrated threshold keeps in those "
                         "scenes (default 0.9)");

@@ -18,7 +18,7 @@ namespace posebench::pipelines {
 struct FitCalibrationOptions {
   static constexpr int kDefaultScenes = 2;
   // Arrangements of the training meshes; 0 = no calibration; < 0 = the method's default
-  // (kDefaultScenes for mopg and mog6d, 0 for ppf, whose single frames are slow to recognize:
+  // (kDefaultScenes for mopg, mog6d and liu, 0 for ppf, whose single frames are slow to recognize:
   // calibrating would take it far past its 2 s of training per object).
   int scenes = -1;
   std::uint64_t seed = 0;         // of their drops (derived from the training seed by train)

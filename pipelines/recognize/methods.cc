@@ -207,7 +207,7 @@ std::unique_ptr<recognizer::Method> LoadMethod(const RecognizeOptions& given) {
   const std::string method = MethodOfModels(options.models_dir);
   if (method == "ppf") return LoadPpf(options);
   if (method == "tang") return LoadTang(given);  // (no calibrated fit threshold)
-  if (method == "liu") return LoadLiu(given);    // (the paper's overlap threshold)
+  if (method == "liu") return LoadLiu(options);
   return LoadMog(options);
 }
 

@@ -297,7 +297,11 @@ MogTraining TrainMogModels(const std::vector<MogTrainingObject>& objects,
 TrainSummary RunTrain(const TrainOptions& given, std::ostream* log) {
   given.Check();
   if (given.method == "tang") return internal::RunTrainTang(given, log);
-  if (given.method == "liu") return internal::RunTrainLiu(given, log);
+  if (given.method == "liu") {
+    const TrainSummary summary = internal::RunTrainLiu(given, log);
+    CalibrateFitInClutter(given.data_dir, given.out_dir, WithThreads(given), log);
+    return summary;
+  }
   if (given.method == "ppf" && given.add_to.empty()) {
     const TrainSummary summary = internal::RunTrainPpf(given, log);
     CalibrateFitInClutter(given.data_dir, given.out_dir, WithThreads(given), log);

@@ -93,8 +93,8 @@ struct PosebenchLiuTrainRequest {
   // In: the initial weights (LiuWeightCount floats, layout above). Out: the trained weights.
   float* weights;
   std::int64_t weight_count;
-  // Out: the mean loss of each epoch (epochs floats), then the loss over all spheres after the
-  // last step (one float): epochs + 1 floats.
+  // Out: the loss over all spheres before training, the mean batch loss of each epoch, then the
+  // loss over all spheres after the last step: epochs + 2 floats.
   float* losses;
   // Out: a one-line reason when the call returns nonzero.
   char* error;

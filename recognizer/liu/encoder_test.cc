@@ -245,6 +245,9 @@ TEST(LiuEncoderTrainTest, LossFallsAndTheSameSeedGivesTheSameBytes) {
   // The Eigen forward pass (recognition) equals torch's (training) on the trained network.
   const double eigen_mse = LiuReconstructionMse(LiuNetwork(a.encoder), spheres, points);
   EXPECT_NEAR(eigen_mse, a.final_loss, 1e-5 * (1.0 + a.final_loss));
+  const double eigen_initial =
+      LiuReconstructionMse(LiuNetwork(InitialLiuEncoder(Tiny(), 21)), spheres, points);
+  EXPECT_NEAR(eigen_initial, a.initial_loss, 1e-5 * (1.0 + a.initial_loss));
 
   // Another seed: other weights.
   options.seed = 22;

@@ -56,8 +56,6 @@ LiuEncoderTrainResult TrainLiuEncoder(const LiuEncoderConfig& config,
 
   LiuEncoderTrainResult result;
   result.encoder = InitialLiuEncoder(config, options.seed);
-  result.initial_loss = static_cast<float>(
-      LiuReconstructionMse(LiuNetwork(result.encoder), spheres, points_per_sphere));
 
   // Each epoch's order, a Fisher-Yates shuffle from the seed (core/random.h's UniformInt).
   std::vector<std::int64_t> order(static_cast<std::size_t>(count) *
@@ -71,7 +69,7 @@ LiuEncoderTrainResult TrainLiuEncoder(const LiuEncoderConfig& config,
     }
   }
 
-  std::vector<float> losses(static_cast<std::size_t>(options.epochs) + 1);
+  std::vector<float> losses(static_cast<std::size_t>(options.epochs) + 2);
   char error[512] = {};
   PosebenchLiuTrainRequest request{};
   request.abi_version = kLiuTrainAbiVersion;
@@ -95,7 +93,8 @@ LiuEncoderTrainResult TrainLiuEncoder(const LiuEncoderConfig& config,
   if (LoadTrainFunction()(&request) != 0) {
     throw std::runtime_error(error[0] != '\0' ? error : "liu torch module failed");
   }
-  result.epoch_loss.assign(losses.begin(), losses.end() - 1);
+  result.initial_loss = losses.front();
+  result.epoch_loss.assign(losses.begin() + 1, losses.end() - 1);
   result.final_loss = losses.back();
   return result;
 }

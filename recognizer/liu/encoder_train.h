@@ -23,8 +23,8 @@ struct LiuEncoderTrainOptions {
 struct LiuEncoderTrainResult {
   LiuEncoder encoder;
   std::vector<float> epoch_loss;  // mean batch loss of each epoch
-  float initial_loss = 0.0f;      // over all spheres, before training (Eigen forward)
-  float final_loss = 0.0f;        // over all spheres, after the last step (torch forward)
+  float initial_loss = 0.0f;      // over all spheres, before training
+  float final_loss = 0.0f;        // over all spheres, after the last step
 };
 
 // spheres: count x points_per_sphere x config.input_features floats, normalized features. The

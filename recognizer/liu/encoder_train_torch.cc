@@ -61,6 +61,20 @@ torch::Tensor Reconstruct(const std::vector<Layer>& layers, const torch::Tensor&
   return out;
 }
 
+// The mean squared error over all spheres, in batches (one pass over every sphere at once would
+// take gigabytes).
+float MeanLoss(const std::vector<Layer>& layers, const torch::Tensor& spheres) {
+  torch::NoGradGuard guard;
+  const std::int64_t count = spheres.size(0);
+  double sum = 0.0;
+  for (std::int64_t start = 0; start < count; start += 256) {
+    const std::int64_t n = std::min<std::int64_t>(256, count - start);
+    const torch::Tensor x = spheres.narrow(0, start, n);
+    sum += torch::mse_loss(Reconstruct(layers, x), x, at::Reduction::Sum).item<double>();
+  }
+  return static_cast<float>(sum / static_cast<double>(spheres.numel()));
+}
+
 void SetError(PosebenchLiuTrainRequest* r, const std::string& message) {
   if (r->error == nullptr || r->error_size <= 0) return;
   std::snprintf(r->error, static_cast<std::size_t>(r->error_size), "%s", message.c_str());
@@ -117,6 +131,7 @@ int Train(PosebenchLiuTrainRequest* r) {
   const torch::Tensor spheres =
       torch::from_blob(const_cast<float*>(r->spheres),
                        {r->sphere_count, r->points_per_sphere, r->input_features}, torch::kFloat32);
+  r->losses[0] = MeanLoss(layers, spheres);
   torch::optim::Adam optimizer(parameters, torch::optim::AdamOptions(r->learning_rate));
   for (int epoch = 0; epoch < r->epochs; ++epoch) {
     const std::int64_t* order = r->order + static_cast<std::int64_t>(epoch) * r->sphere_count;
@@ -134,12 +149,9 @@ int Train(PosebenchLiuTrainRequest* r) {
       loss_sum += loss.item<double>();
       ++batches;
     }
-    r->losses[epoch] = static_cast<float>(loss_sum / static_cast<double>(batches));
+    r->losses[epoch + 1] = static_cast<float>(loss_sum / static_cast<double>(batches));
   }
-  {
-    torch::NoGradGuard guard;
-    r->losses[r->epochs] = torch::mse_loss(Reconstruct(layers, spheres), spheres).item<float>();
-  }
+  r->losses[r->epochs + 1] = MeanLoss(layers, spheres);
   float* out = r->weights;
   for (const Layer& layer : layers) {
     const torch::Tensor weight = layer.weight.detach().contiguous();
