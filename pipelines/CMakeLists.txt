@@ -6,7 +6,7 @@
 #   recognize/   train, recognize, compare-models, vocab (and dataset_frames: what they share)
 #   evaluate/    posebench evaluate (metrics.json, plots, overlays, report.html)
 #   suites/      posebench run SUITE.json (suite_file: reading it) and its pass/fail gate
-#   benchmarks/  posebench bench load|render|settle|scene|recognize|ppf
+#   benchmarks/  posebench bench load|render|settle|scene|recognize|ppf|liu
 #   inspect/     mesh-info, preview
 posebench_add_library(pipelines
   SOURCES
@@ -43,6 +43,7 @@ posebench_add_library(pipelines
     benchmarks/scene_benchmark.cc
     benchmarks/recognize_benchmark.cc
     benchmarks/ppf_benchmark.cc
+    benchmarks/liu_benchmark.cc
     inspect/mesh_info.cc
     inspect/preview.cc
   PUBLIC_LIBS

@@ -5,9 +5,9 @@
 // recognition) and asked for detections whenever the caller wants them (once per scene, or online
 // every N frames). Inputs are RgbdFrames and poses: nothing simulator-specific.
 //
-// Methods: "mopg" / "mog6d" (recognizer.h, seeds 000/001), "ppf" (ppf/ppf.h) and "tang" (seed 002,
-// tang/tang.h). Models are made
-// and loaded by the train and recognize jobs (pipelines/recognize/methods.h).
+// Methods: "mopg" / "mog6d" (recognizer.h, seeds 000/001), "ppf" (ppf/ppf.h), "tang" (seed 002,
+// tang/tang.h) and "liu" (seed 003, liu/liu.h). Models are made and loaded by the train and
+// recognize jobs (pipelines/recognize/methods.h).
 
 #include <memory>
 #include <optional>

@@ -354,6 +354,19 @@ TEST_F(RunSuiteTest, BadRecognizerListsNameTheEntry) {
   suite["recognizers"] =
       json::parse(R"([{"method": "mopg"}, {"method": "tang", "tang_geometry": "exact"}])");
   EXPECT_EQ(SuiteError(suite), "");
+  suite["recognizers"] = json::parse(R"([{"method": "ppf", "liu_radius_fraction": 0.5}])");
+  EXPECT_NE(SuiteError(suite).find(
+                file + ": recognizers[0].liu_radius_fraction: is a setting of liu, not ppf"),
+            std::string::npos)
+      << SuiteError(suite);
+  suite["recognizers"] = json::parse(R"([{"method": "liu", "liu_radius_fraction": 0}])");
+  EXPECT_NE(
+      SuiteError(suite).find(file + ": recognizers[0].liu_radius_fraction: must be in (0, 4]"),
+      std::string::npos)
+      << SuiteError(suite);
+  suite["recognizers"] =
+      json::parse(R"([{"method": "mopg"}, {"method": "liu", "liu_radius_fraction": 0.1667}])");
+  EXPECT_EQ(SuiteError(suite), "");
   // A mopg and a ppf with compare-models: compare runs for mopg only (its thresholds too).
   suite["recognizers"] = json::parse(R"([{"method": "mopg"}, {"method": "ppf"}])");
   EXPECT_EQ(SuiteError(suite), "");

@@ -5,6 +5,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "pipelines/benchmarks/liu_benchmark.h"
 #include "pipelines/benchmarks/load_benchmark.h"
 #include "pipelines/benchmarks/ppf_benchmark.h"
 #include "pipelines/benchmarks/recognize_benchmark.h"
@@ -99,6 +100,21 @@ void AddBenchCommand(CLI::App& app, Run& run) {
     run = [bench_recognize] {
       return posebench::pipelines::RunRecognizeBenchmark(*bench_recognize, std::cout);
     };
+  });
+
+  const auto bench_liu = std::make_shared<posebench::pipelines::LiuBenchmarkOptions>();
+  auto* bench_liu_cmd = bench_cmd->add_subcommand(
+      "liu",
+      "seed 003's recognition time stage by stage on single frames, beside the paper's Tab. 5 "
+      "(774.5 ms a frame)");
+  bench_liu_cmd->add_option("--models", bench_liu->models_dir, "liu models folder")->required();
+  bench_liu_cmd->add_option("--data", bench_liu->data_dir, "BOP dataset with depth")->required();
+  bench_liu_cmd->add_option("--split", bench_liu->split, "split (default test)");
+  bench_liu_cmd->add_option("--frames", bench_liu->frames,
+                            "frames, spread evenly over the split (default 8)");
+  bench_liu_cmd->add_option("--threads", bench_liu->threads, "threads, 0 = one per core");
+  bench_liu_cmd->callback([&run, bench_liu] {
+    run = [bench_liu] { return posebench::pipelines::RunLiuBenchmark(*bench_liu, std::cout); };
   });
 
   const auto bench_ppf = std::make_shared<posebench::pipelines::PpfBenchmarkOptions>();

@@ -511,9 +511,11 @@ RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
         {"vocabulary_content", HashText(ReadFileContents(DefaultVocabularyPath()))},
         {"suite_section",
          suite.side_by_side ? json(nullptr) : suite.raw.value("recognizer", json::object())}};
-    // (Only tang's record has its geometry, so the other methods' stamps stay as they were.)
+    // (Only tang's record has its geometry and liu's its radius, so the other methods' stamps
+    // stay as they were.)
     json keyed = inputs;
     if (r.method == "tang") keyed["tang_geometry"] = r.tang_geometry;
+    if (r.method == "liu") keyed["liu_radius_fraction"] = r.liu_radius_fraction;
     training_keys[k] = keyed.dump();
     const auto same = std::find(training_keys.begin(), training_keys.begin() + k, training_keys[k]);
     if (same != training_keys.begin() + k) {
@@ -535,6 +537,7 @@ RunSuiteSummary RunSuite(const RunSuiteOptions& options, std::ostream& out) {
                              train.fit_calibration.target_precision = r.calibrate_precision;
                              train.shape_keypoints = r.shape_keypoints;
                              train.tang_geometry = r.tang_geometry;
+                             train.liu.radius_fraction = r.liu_radius_fraction;
                              train.threads = options.threads;
                              train.quiet = options.quiet;
                              RunTrain(train, log_ptr);

@@ -133,16 +133,17 @@ RecognizerSection ParseTraining(const JsonField& r) {
     recognizer.command = r.Get("command").String();
     if (recognizer.command.find_first_not_of(" \t") == std::string::npos)
       r.Get("command").Fail("must be a command line");
-    for (const char* key :
-         {"method", "word_ratio", "sift_contrast", "min_votes", "calibration_every",
-          "calibrate_scenes", "calibrate_precision", "shape_keypoints", "tang_geometry"})
+    for (const char* key : {"method", "word_ratio", "sift_contrast", "min_votes",
+                            "calibration_every", "calibrate_scenes", "calibrate_precision",
+                            "shape_keypoints", "tang_geometry", "liu_radius_fraction"})
       if (r.Has(key))
         r.Get(key).Fail(
             "is a setting of posebench's own methods; an external \"command\" "
             "trains nothing");
   }
   recognizer.method = r.StringOr("method", recognizer.method);
-  if (!IsMethodName(recognizer.method)) r.Get("method").Fail("must be mopg, mog6d, ppf or tang");
+  if (!IsMethodName(recognizer.method))
+    r.Get("method").Fail("must be mopg, mog6d, ppf, tang or liu");
   recognizer.word_ratio = r.NumberOr("word_ratio", recognizer.word_ratio);
   if (recognizer.word_ratio <= 0 || recognizer.word_ratio > 1)
     r.Get("word_ratio").Fail("must be in (0, 1]");
@@ -167,6 +168,13 @@ RecognizerSection ParseTraining(const JsonField& r) {
       geometry.Fail("is a setting of tang, not " + recognizer.method);
     if (recognizer.tang_geometry != "reconstructed" && recognizer.tang_geometry != "exact")
       geometry.Fail("must be reconstructed or exact, got '" + recognizer.tang_geometry + "'");
+  }
+  if (r.Has("liu_radius_fraction")) {
+    const JsonField fraction = r.Get("liu_radius_fraction");
+    recognizer.liu_radius_fraction = fraction.Number();
+    if (recognizer.method != "liu") fraction.Fail("is a setting of liu, not " + recognizer.method);
+    if (!(recognizer.liu_radius_fraction > 0 && recognizer.liu_radius_fraction <= 4))
+      fraction.Fail("must be in (0, 4]");
   }
   if (recognizer.shape_keypoints && recognizer.method != "mopg" && recognizer.method != "mog6d")
     r.Get("shape_keypoints")
@@ -407,8 +415,8 @@ Suite LoadSuite(const fs::path& path, std::ostream& notes) {
       const JsonField entry = list.At(k);
       entry.CheckKeys({"name", "method", "command", "word_ratio", "sift_contrast", "min_votes",
                        "calibration_every", "calibrate_scenes", "calibrate_precision",
-                       "shape_keypoints", "tang_geometry", "recognize_every", "single_frame",
-                       "min_score", "verify", "min_fit", "learn", "thresholds"});
+                       "shape_keypoints", "tang_geometry", "liu_radius_fraction", "recognize_every",
+                       "single_frame", "min_score", "verify", "min_fit", "learn", "thresholds"});
       RecognizerSection recognizer = ParseTraining(entry);
       if (entry.Has("name")) {
         recognizer.name = entry.Get("name").String();
@@ -449,7 +457,7 @@ Suite LoadSuite(const fs::path& path, std::ostream& notes) {
       const JsonField r = root.Get("recognizer");
       r.CheckKeys({"method", "word_ratio", "sift_contrast", "min_votes", "calibration_every",
                    "calibrate_scenes", "calibrate_precision", "shape_keypoints", "tang_geometry",
-                   "command"});
+                   "liu_radius_fraction", "command"});
       recognizer = ParseTraining(r);
     }
     recognizer.recognize = test_settings;

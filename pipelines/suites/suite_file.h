@@ -59,6 +59,7 @@ struct RecognizerSection {
   double calibrate_precision = 0.9;  // posebench train --calibrate-precision
   bool shape_keypoints = false;      // posebench train --shape-keypoints (MoG methods)
   std::string tang_geometry = "reconstructed";  // posebench train --tang-geometry (tang)
+  double liu_radius_fraction = 1.0 / 3;         // posebench train --liu-radius-fraction (liu)
   RecognizeSettings recognize;                  // the test section's, overridden by the entry's
   std::vector<Threshold> thresholds;            // the suite's, or the entry's own
   // Whether posebench trains it (not a command) and whether compare-models runs it (MoG).

@@ -110,17 +110,21 @@ struct LiuRecognizer::Impl {
   // One voting frame: its spheres' votes for every object (world frame).
   void VoteFrame(const DepthView& view, std::uint64_t seed, std::vector<std::vector<Vote>>* votes,
                  LiuStats* stats) const {
-    const auto start = std::chrono::steady_clock::now();
+    auto start = std::chrono::steady_clock::now();
     const LiuSampling& sampling = models.sampling;
     const OrganizedCloud cloud = ComputeOrganizedCloud(view.depth_m, view.intrinsics,
                                                        sampling.min_depth_m, sampling.max_depth_m);
     const cv::Mat keep = Keep(cloud);
+    stats->cloud_s += SecondsSince(start);
+    start = std::chrono::steady_clock::now();
     const LiuViewSpheres spheres =
         CutViewSpheres(cloud, view.color_bgr, view.intrinsics, keep, sampling, options.keypoints,
                        options.sampling, false, seed);
     const int count = int(spheres.keypoints.size());
     stats->keypoints += count;
+    stats->sampling_s += SecondsSince(start);
     if (count == 0) return;
+    start = std::chrono::steady_clock::now();
     std::vector<std::size_t> begin(std::size_t(count) + 1, 0);
     for (int i = 0; i < count; ++i)
       begin[std::size_t(i) + 1] =
@@ -136,14 +140,16 @@ struct LiuRecognizer::Impl {
             spheres.counts[std::size_t(i)],
             std::span<float>(descriptors.ptr<float>(i), std::size_t(d)));
     });
-    stats->features_s += SecondsSince(start);
+    stats->encoder_s += SecondsSince(start);
 
     const auto voting_start = std::chrono::steady_clock::now();
+    std::vector<double> task_s(models.objects.size(), 0);
     const Pose world_from_cam = view.cam_from_world.Inverse();
     const Eigen::Quaternionf world_from_cam_q(world_from_cam.RotationMatrix().cast<float>());
     const std::size_t objects_count = models.objects.size();
     std::vector<std::vector<Vote>> frame_votes(objects_count);
     ParallelFor(int(objects_count), options.threads, [&](int m) {
+      const auto task_start = std::chrono::steady_clock::now();
       const LiuObject& object = models.objects[std::size_t(m)];
       const int k = std::min(options.neighbors, object.descriptors.rows);
       cv::Mat nearest(count, k, CV_32S), distance2(count, k, CV_32F);
@@ -166,12 +172,14 @@ struct LiuRecognizer::Impl {
                          (world_from_cam_q * cam_from_model).normalized(), std::exp(-distance)});
         }
       }
+      task_s[std::size_t(m)] = SecondsSince(task_start);
     });
     for (std::size_t m = 0; m < objects_count; ++m) {
       stats->votes += (long long)frame_votes[m].size();
       (*votes)[m].insert((*votes)[m].end(), frame_votes[m].begin(), frame_votes[m].end());
     }
-    stats->voting_cpu_s += SecondsSince(voting_start);
+    stats->search_s += SecondsSince(voting_start);
+    stats->voting_cpu_s += std::accumulate(task_s.begin(), task_s.end(), 0.0);
   }
 
   // The candidate poses of one object: its votes summed in 6-D cells, the cells above the tau
@@ -264,16 +272,27 @@ std::vector<Detection> LiuRecognizer::Recognize(std::span<const DepthView> views
   for (std::size_t f = 0; f < voting.size(); ++f)
     impl_->VoteFrame(voting[f], DeriveSeed(options.seed, 0x6b6579ULL, f), &votes, &total);
 
-  const auto verification_start = std::chrono::steady_clock::now();
+  auto stage_start = std::chrono::steady_clock::now();
   std::vector<std::vector<Pose>> poses(models);
   std::vector<std::vector<std::size_t>> chosen(models);
   std::vector<int> cells(models, 0);
+  std::vector<double> cells_s(models, 0), prescreen_s(models, 0);
   ParallelFor(int(models), options.threads, [&](int mi) {
     const std::size_t m = std::size_t(mi);
+    const auto task_start = std::chrono::steady_clock::now();
     poses[m] = impl_->Candidates(m, votes[m], &cells[m]);
+    cells_s[m] = SecondsSince(task_start);
+  });
+  total.cells_s = SecondsSince(stage_start);
+  total.voting_cpu_s += std::accumulate(cells_s.begin(), cells_s.end(), 0.0);
+  stage_start = std::chrono::steady_clock::now();
+  ParallelFor(int(models), options.threads, [&](int mi) {
+    const std::size_t m = std::size_t(mi);
+    const auto task_start = std::chrono::steady_clock::now();
     chosen[m] =
         PrescreenBest(impl_->objects[m], poses[m], prescreen_views, options.selection.prescreen,
                       options.verify_hypotheses, options.hypotheses_per_place);
+    prescreen_s[m] = SecondsSince(task_start);
   });
   std::vector<Hypothesis> hypotheses;
   for (std::size_t m = 0; m < models; ++m) {
@@ -284,7 +303,9 @@ std::vector<Detection> LiuRecognizer::Recognize(std::span<const DepthView> views
   SelectionOptions selection = options.selection;
   selection.threads = options.threads;
   std::vector<Detection> detections;
-  for (SelectedDetection& s : VerifyAndSelect(impl_->objects, hypotheses, views, selection)) {
+  double refinement_cpu_s = 0;
+  for (SelectedDetection& s :
+       VerifyAndSelect(impl_->objects, hypotheses, views, selection, &refinement_cpu_s)) {
     const Hypothesis& h = hypotheses[s.hypothesis];
     Detection d;
     d.obj_id = impl_->models.objects[std::size_t(h.object)].obj_id;
@@ -295,7 +316,9 @@ std::vector<Detection> LiuRecognizer::Recognize(std::span<const DepthView> views
     detections.push_back(std::move(d));
   }
   total.verified = int(hypotheses.size());
-  total.verification_cpu_s = SecondsSince(verification_start);
+  total.verification_s = SecondsSince(stage_start);
+  total.verification_cpu_s =
+      refinement_cpu_s + std::accumulate(prescreen_s.begin(), prescreen_s.end(), 0.0);
   total.seconds = SecondsSince(start);
   if (stats) *stats = total;
   return detections;

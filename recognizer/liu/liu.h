@@ -146,11 +146,20 @@ struct LiuOptions {
   void Check() const;
 };
 
+// Where a Recognize call's time went (the paper's Tab. 5 stages), wall seconds unless CPU.
 struct LiuStats {
   int keypoints = 0;
   long long votes = 0;
   int cells = 0, candidates = 0, verified = 0;
-  double seconds = 0, features_s = 0, voting_cpu_s = 0, verification_cpu_s = 0;
+  double seconds = 0;             // the whole call
+  double cloud_s = 0;             // normals and the support plane
+  double sampling_s = 0;          // FPS keypoints, spheres and their features
+  double encoder_s = 0;           // the descriptors
+  double search_s = 0;            // nearest entries and votes
+  double cells_s = 0;             // 6-D cells, tau, candidate poses
+  double verification_s = 0;      // prescreen, ICP, fit, selection
+  double voting_cpu_s = 0;        // search and cells, CPU (summed over threads)
+  double verification_cpu_s = 0;  // prescreen and refinement, CPU
 };
 
 class LiuRecognizer {

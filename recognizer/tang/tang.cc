@@ -71,16 +71,6 @@ Pose PoseFromRvecTvec(const cv::Mat& rvec, const cv::Mat& tvec) {
   return Pose(r, Eigen::Vector3d(tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2)));
 }
 
-void RvecTvecFromPose(const Pose& pose, cv::Mat* rvec, cv::Mat* tvec) {
-  cv::Mat rotation(3, 3, CV_64F);
-  const Eigen::Matrix3d r = pose.RotationMatrix();
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) rotation.at<double>(i, j) = r(i, j);
-  cv::Rodrigues(rotation, *rvec);
-  *tvec = (cv::Mat_<double>(3, 1) << pose.translation().x(), pose.translation().y(),
-           pose.translation().z());
-}
-
 cv::Mat CameraMatrix(const CameraIntrinsics& k) {
   return (cv::Mat_<double>(3, 3) << k.fx, 0, k.cx, 0, k.fy, k.cy, 0, 0, 1);
 }

@@ -106,7 +106,9 @@ TEST(TangGeometryTest, HueHistogramSoftBinsCircularlyAndNormalizes) {
   double norm2 = 0;
   for (int i = 0; i < kHueHistogramSize; ++i) {
     norm2 += h[i] * h[i];
-    if (i != 0 && i != 24) EXPECT_EQ(h[i], 0) << i;
+    if (i != 0 && i != 24) {
+      EXPECT_EQ(h[i], 0) << i;
+    }
   }
   EXPECT_NEAR(norm2, 1, 1e-5);
   // Gray has no hue (the low-saturation bin), a fully saturated colour the high one.

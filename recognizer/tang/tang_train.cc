@@ -218,8 +218,9 @@ void PoissonMesh(const pcl::PointCloud<pcl::PointXYZRGBNormal>& cloud, const Tan
   for (const auto& p : points) vertices->emplace_back(p.x, p.y, p.z);
   for (const pcl::Vertices& polygon : polygons) {
     if (polygon.vertices.size() != 3) continue;
-    const std::array<std::uint32_t, 3> t{polygon.vertices[0], polygon.vertices[1],
-                                         polygon.vertices[2]};
+    const std::array<std::uint32_t, 3> t{std::uint32_t(polygon.vertices[0]),
+                                         std::uint32_t(polygon.vertices[1]),
+                                         std::uint32_t(polygon.vertices[2])};
     if (t[0] >= points.size() || t[1] >= points.size() || t[2] >= points.size()) continue;
     if (near[t[0]] && near[t[1]] && near[t[2]]) triangles->push_back(t);
   }
