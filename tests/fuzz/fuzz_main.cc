@@ -101,7 +101,8 @@ Format FormatOf(const fs::path& path) {
   if (ext == ".json") return Format::kJson;
   if (ext == ".png") return Format::kPng;
   if (ext == ".csv") return Format::kCsv;
-  if (ext == ".pbmodel" || ext == ".pbvocab" || ext == ".ppfmodel" || ext == ".tangmodel")
+  if (ext == ".pbmodel" || ext == ".pbvocab" || ext == ".ppfmodel" || ext == ".tangmodel" ||
+      ext == ".liumodel" || ext == ".pbliu")
     return Format::kPosebenchBinary;
   if (ext == ".ply")
     return ReadBytes(path).find("format ascii") != std::string::npos ? Format::kPlyAscii
@@ -145,7 +146,8 @@ bool TrainFile(const std::string& f) {
 }
 bool ModelFile(const std::string& f) {
   return EndsWith(f, ".pbmodel") || EndsWith(f, ".pbvocab") || EndsWith(f, ".ppfmodel") ||
-         EndsWith(f, ".tangmodel") || EndsWith(f, ".json");
+         EndsWith(f, ".tangmodel") || EndsWith(f, ".liumodel") || EndsWith(f, ".pbliu") ||
+         EndsWith(f, ".json");
 }
 
 // The indices of the values of numeric flags in args (every flag but --frames-per-rev and
@@ -339,6 +341,15 @@ std::vector<Target> BuildTargets(const fs::path& seeds) {
     v.args = {"recognize", "--models", "models",  "--data",    "data",
               "--out",     "out.csv",  "--quiet", "--threads", "1"};
     targets.push_back({"recognize/tang_models", 1, {v}, {}});
+  }
+  {
+    // Seed 003's models (the encoder with its sampling, and each object's database).
+    Variant v;
+    v.inputs = {{seeds / "scene_data", "data"}, {seeds / "models_liu", "models"}};
+    v.mutables = FilesOf(seeds / "models_liu", "models", ModelFile);
+    v.args = {"recognize", "--models", "models",  "--data",    "data",
+              "--out",     "out.csv",  "--quiet", "--threads", "1"};
+    targets.push_back({"recognize/liu_models", 1, {v}, {}});
   }
   {
     Variant v;

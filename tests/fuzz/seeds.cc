@@ -284,6 +284,29 @@ void MakeSeeds(const fs::path& posebench, const fs::path& source_dir, const fs::
   Run(posebench, dir,
       {"train", "--method", "tang", "--data", "turntable", "--out", "models_tang", "--quiet",
        "--threads", "1"});
+  Run(posebench, dir,
+      {"train",
+       "--method",
+       "liu",
+       "--liu-config",
+       "tiny",
+       "--liu-views",
+       "4",
+       "--liu-epochs",
+       "1",
+       "--liu-train-spheres",
+       "200",
+       "--liu-keypoints",
+       "64",
+       "--data",
+       "turntable",
+       "--out",
+       "models_liu",
+       "--quiet",
+       "--threads",
+       "1",
+       "--calibrate-scenes",
+       "0"});
   WriteBytes(dir / "tiny_scene.json", kTinyScene);
   WriteBytes(dir / "tiny_suite.json", kTinySuite);
   WriteBytes(dir / "tiny_peers_suite.json", kTinyPeersSuite);
