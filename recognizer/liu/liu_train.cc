@@ -121,7 +121,8 @@ struct ObjectSpheres {
   std::vector<int> counts;
   std::vector<Eigen::Quaternionf> ray_from_model;
   std::vector<Eigen::Vector3f> center_offset_in_ray;
-  void Append(const LiuViewSpheres& v, const Pose& cam_from_model,
+  std::vector<std::size_t> view;  // per sphere, the index of its view
+  void Append(const LiuViewSpheres& v, std::size_t view_index, const Pose& cam_from_model,
               const Eigen::Vector3f& center_in_model) {
     const Eigen::Quaternionf cam_from_model_q(cam_from_model.RotationMatrix().cast<float>());
     const Eigen::Vector3f center_in_cam =
@@ -130,6 +131,7 @@ struct ObjectSpheres {
     for (std::size_t k = 0; k < v.keypoints.size(); ++k) {
       begin.push_back(offset);
       counts.push_back(v.counts[k]);
+      view.push_back(view_index);
       offset += std::size_t(v.counts[k]) * kLiuPointFeatures;
       ray_from_model.push_back((v.ray_from_cam[k] * cam_from_model_q).normalized());
       center_offset_in_ray.push_back(v.ray_from_cam[k] * (center_in_cam - v.keypoints_in_cam[k]));
@@ -157,7 +159,8 @@ ObjectSpheres ViewSpheres(const LiuTrainObject& object, std::span<const std::siz
     poses[std::size_t(i)] = view.cam_from_model;
   });
   ObjectSpheres out;
-  for (std::size_t i = 0; i < views.size(); ++i) out.Append(per_view[i], poses[i], center_in_model);
+  for (std::size_t i = 0; i < views.size(); ++i)
+    out.Append(per_view[i], views[i], poses[i], center_in_model);
   return out;
 }
 
@@ -214,6 +217,7 @@ LiuModelSet TrainLiuModels(std::span<const LiuTrainObject> objects, const LiuTra
   // The spheres of every object's database views and of its held-out views.
   const auto spheres_start = std::chrono::steady_clock::now();
   std::vector<ObjectSpheres> database(objects.size()), held_out(objects.size());
+  std::vector<char> held_out_from_database(objects.size(), 0);
   for (std::size_t o = 0; o < objects.size(); ++o) {
     const LiuTrainObject& object = objects[o];
     LiuObject model;
@@ -234,10 +238,13 @@ LiuModelSet TrainLiuModels(std::span<const LiuTrainObject> objects, const LiuTra
     if (database[o].counts.empty())
       throw InputError("liu: obj_id " + std::to_string(object.obj_id) +
                        " has no depth inside its masks in any training view");
-    // Held out for the search radius: up to 8 of the other views, spread evenly.
+    // Held out for the search radius: up to 8 of the other views, spread evenly; when every view
+    // is in the database, 8 of them, each searched without its own view's entries.
+    held_out_from_database[o] = others.empty();
+    const std::vector<std::size_t>& pool = others.empty() ? chosen : others;
     std::vector<std::size_t> held, unused;
-    SpreadIndices(others.size(), 8, &held, &unused);
-    for (std::size_t& h : held) h = others[h];
+    SpreadIndices(pool.size(), 8, &held, &unused);
+    for (std::size_t& h : held) h = pool[h];
     held_out[o] = ViewSpheres(object, held, set.sampling, 64, model.center_in_model,
                               options.seed + 1, options.threads);
     set.objects.push_back(std::move(model));
@@ -308,11 +315,22 @@ LiuModelSet TrainLiuModels(std::span<const LiuTrainObject> objects, const LiuTra
                        std::span<float>(queries.ptr<float>(int(i)), std::size_t(d)));
     const ScopedOpenCvRng rng(DeriveSeed(options.seed, 0x11a0ULL, std::uint64_t(model.obj_id)));
     cv::flann::Index index(model.descriptors, cv::flann::KDTreeIndexParams(4));
-    cv::Mat nearest(queries.rows, 1, CV_32S), distance2(queries.rows, 1, CV_32F);
-    index.knnSearch(queries, nearest, distance2, 1, cv::flann::SearchParams(128));
+    // The nearest entry of another view (a held-out view has none of its own in the database;
+    // a database view's own entries are skipped among 64).
+    const bool own_views = held_out_from_database[o];
+    const int k = std::min(own_views ? 64 : 1, model.descriptors.rows);
+    cv::Mat nearest(queries.rows, k, CV_32S), distance2(queries.rows, k, CV_32F);
+    index.knnSearch(queries, nearest, distance2, k, cv::flann::SearchParams(128));
     std::vector<float> distances;
     for (int i = 0; i < queries.rows; ++i)
-      distances.push_back(std::sqrt(std::max(0.0f, distance2.at<float>(i))));
+      for (int j = 0; j < k; ++j) {
+        const int e = nearest.at<int>(i, j);
+        if (e < 0 || e >= model.descriptors.rows) continue;
+        if (s.view[std::size_t(e) / std::size_t(options.inplane_turns)] == h.view[std::size_t(i)])
+          continue;
+        distances.push_back(std::sqrt(std::max(0.0f, distance2.at<float>(i, j))));
+        break;
+      }
     model.search_radius = float(Quantile(distances, options.radius_quantile));
   }
   st.database_s = SecondsSince(database_start);
