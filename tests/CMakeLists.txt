@@ -51,12 +51,16 @@ add_test(NAME tests/report_in_browser
 set_tests_properties(tests/report_in_browser PROPERTIES FIXTURES_REQUIRED regression_pages
   SKIP_RETURN_CODE 77 TIMEOUT 300)
 # The user's path as a gate (issues 20, 21): scans the project did not make, in random resting
-# poses, found by mopg and ppf side by side (fused and single frame), each against its thresholds.
+# poses, found by mopg, ppf, tang and liu side by side (fused and single frame), each against its
+# thresholds.
 # Skipped (exit 77) when ../shared/meshes is not beside the project root.
 add_test(NAME tests/peers_suite
   COMMAND bash -c "if [ -d \"$1/../shared/meshes\" ]; then exec \"$2\" run \"$1/scenes/peers_suite.json\" --work \"$3/peers_work\" --quiet --force; else echo 'skipped: ../shared/meshes not found beside the project root'; exit 77; fi"
           bash ${PROJECT_SOURCE_DIR} $<TARGET_FILE:posebench> ${PROJECT_BINARY_DIR})
-set_tests_properties(tests/peers_suite PROPERTIES TIMEOUT ${timeout} SKIP_RETURN_CODE 77)
+# With tang and liu it takes 464 s alone on 2 cores and over 600 s beside the other tests (liu's
+# training 170 s of it; measured 2026-12-22), hence its own limit.
+math(EXPR peers_timeout "1200 * ${POSEBENCH_TIMEOUT_SCALE}")
+set_tests_properties(tests/peers_suite PROPERTIES TIMEOUT ${peers_timeout} SKIP_RETURN_CODE 77)
 
 # The layout's include edges (README.md, "Layout"): the check on the tree, and the check's own test.
 add_test(NAME tools/check_layers COMMAND bash ${PROJECT_SOURCE_DIR}/tools/check_layers.sh ${PROJECT_SOURCE_DIR})
