@@ -86,6 +86,40 @@ int BestObjId(const fs::path& csv) {
   return best ? best->obj_id : -1;
 }
 
+// The share of the images of scenes 1, 3 and 5 of `data`'s train split (one object each) whose
+// best-scoring row in `csv` names the right object within 1 cm.
+double CorrectShare(const fs::path& csv, const fs::path& data) {
+  int images = 0, correct = 0;
+  const std::vector<BopResult> rows = ReadBopResults(csv);
+  for (int scene_id : {1, 3, 5}) {
+    const nlohmann::json gt =
+        nlohmann::json::parse(testing::ReadFile(data / "train" / Id06(scene_id) / "scene_gt.json"));
+    for (const auto& [im_id, annotations] : gt.items()) {
+      ++images;
+      const BopResult* best = nullptr;
+      for (const auto& row : rows)
+        if (row.scene_id == scene_id && row.im_id == std::stoi(im_id) &&
+            (!best || row.score > best->score))
+          best = &row;
+      if (!best || best->obj_id != annotations[0]["obj_id"].get<int>()) continue;
+      const auto& t = annotations[0]["cam_t_m2c"];  // mm
+      const Eigen::Vector3d truth_m(t[0].get<double>(), t[1].get<double>(), t[2].get<double>());
+      correct += (best->cam_from_model.translation() - 1e-3 * truth_m).norm() < 0.01;
+    }
+  }
+  return double(correct) / images;
+}
+
+// A results file's rows without the time column (of one scene when scene_id > 0), to compare runs.
+std::string RowsWithoutTime(const fs::path& csv, int scene_id = 0) {
+  std::ostringstream text;
+  for (const BopResult& row : ReadBopResults(csv))
+    if (scene_id <= 0 || row.scene_id == scene_id)
+      text << row.scene_id << " " << row.im_id << " " << row.obj_id << " " << row.score << " "
+           << row.cam_from_model.ToMatrix() << "\n";
+  return text.str();
+}
+
 struct CompareFigures {
   int correct = -1, trials = -1;
   double median_translation_mm = -1, median_rotation_deg = -1;
@@ -419,45 +453,16 @@ TEST_F(RecognizerCliTest, TangTrainsFromViewsAndRecognizesFrameByFrame) {
     EXPECT_EQ(result.exit_code, 0) << result.err;
     return result;
   };
-  const auto correct_share = [&](const fs::path& csv) {
-    int images = 0, correct = 0;
-    const std::vector<BopResult> rows = ReadBopResults(csv);
-    for (int scene_id : {1, 3, 5}) {
-      const nlohmann::json gt = nlohmann::json::parse(
-          testing::ReadFile(Dir() / "second" / "train" / Id06(scene_id) / "scene_gt.json"));
-      for (const auto& [im_id, annotations] : gt.items()) {
-        ++images;
-        const BopResult* best = nullptr;
-        for (const auto& row : rows)
-          if (row.scene_id == scene_id && row.im_id == std::stoi(im_id) &&
-              (!best || row.score > best->score))
-            best = &row;
-        if (!best || best->obj_id != annotations[0]["obj_id"].get<int>()) continue;
-        const auto& t = annotations[0]["cam_t_m2c"];  // mm
-        const Eigen::Vector3d truth_m(t[0].get<double>(), t[1].get<double>(), t[2].get<double>());
-        correct += (best->cam_from_model.translation() - 1e-3 * truth_m).norm() < 0.01;
-      }
-    }
-    return double(correct) / images;
-  };
   const fs::path csv = Dir() / "tang.csv";
   r = recognize(models, " --threads 2", csv);
   EXPECT_NE(r.out.find("tang models"), std::string::npos) << r.out;
-  const double share = correct_share(csv);
+  const double share = CorrectShare(csv, Dir() / "second");
   std::printf("tang, reconstructed mesh: %.3f of 72 single frames right within 1 cm\n", share);
   EXPECT_GE(share, 0.9);
   // The same rows on one thread (the time column aside).
   const fs::path one = Dir() / "tang_1.csv";
   recognize(models, " --threads 1", one);
-  const auto without_time = [](const fs::path& path) {
-    const std::vector<BopResult> rows = ReadBopResults(path);
-    std::ostringstream text;
-    for (const BopResult& row : rows)
-      text << row.scene_id << " " << row.im_id << " " << row.obj_id << " " << row.score << " "
-           << row.cam_from_model.ToMatrix() << "\n";
-    return text.str();
-  };
-  EXPECT_EQ(without_time(csv), without_time(one));
+  EXPECT_EQ(RowsWithoutTime(csv), RowsWithoutTime(one));
   // The dataset's mesh and masks instead of the reconstruction.
   const fs::path exact = Dir() / "models_tang_exact";
   r = RunPosebench("train --quiet --method tang --tang-geometry exact --data " +
@@ -465,7 +470,7 @@ TEST_F(RecognizerCliTest, TangTrainsFromViewsAndRecognizesFrameByFrame) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const fs::path exact_csv = Dir() / "tang_exact.csv";
   recognize(exact, "", exact_csv);
-  const double exact_share = correct_share(exact_csv);
+  const double exact_share = CorrectShare(exact_csv, Dir() / "second");
   std::printf("tang, exact mesh and masks: %.3f of 72 single frames right within 1 cm\n",
               exact_share);
   EXPECT_GE(exact_share, 0.9);
@@ -546,39 +551,13 @@ TEST_F(RecognizerCliTest, LiuTrainsAnEncoderAndRecognizesFrameByFrame) {
   const fs::path csv = Dir() / "liu.csv";
   r = recognize(" --scenes 1,3,5 --threads 2", csv);
   EXPECT_NE(r.out.find("liu models"), std::string::npos) << r.out;
-  int images = 0, correct = 0;
-  const std::vector<BopResult> rows = ReadBopResults(csv);
-  for (int scene_id : {1, 3, 5}) {
-    const nlohmann::json gt = nlohmann::json::parse(
-        testing::ReadFile(Dir() / "second" / "train" / Id06(scene_id) / "scene_gt.json"));
-    for (const auto& [im_id, annotations] : gt.items()) {
-      ++images;
-      const BopResult* best = nullptr;
-      for (const auto& row : rows)
-        if (row.scene_id == scene_id && row.im_id == std::stoi(im_id) &&
-            (!best || row.score > best->score))
-          best = &row;
-      if (!best || best->obj_id != annotations[0]["obj_id"].get<int>()) continue;
-      const auto& t = annotations[0]["cam_t_m2c"];  // mm
-      const Eigen::Vector3d truth_m(t[0].get<double>(), t[1].get<double>(), t[2].get<double>());
-      correct += (best->cam_from_model.translation() - 1e-3 * truth_m).norm() < 0.01;
-    }
-  }
-  const double share = double(correct) / images;
-  std::printf("liu, tiny encoder: %.3f of %d single frames right within 1 cm\n", share, images);
+  const double share = CorrectShare(csv, Dir() / "second");
+  std::printf("liu, tiny encoder: %.3f of 72 single frames right within 1 cm\n", share);
   EXPECT_GE(share, 0.55);  // measured 0.611 (2026-12-22)
   // One thread: the same rows (scene 1's; the time column aside).
   const fs::path one = Dir() / "liu_1.csv";
   recognize(" --scenes 1 --threads 1", one);
-  const auto without_time = [](const fs::path& path) {
-    std::ostringstream text;
-    for (const BopResult& row : ReadBopResults(path))
-      if (row.scene_id == 1)
-        text << row.scene_id << " " << row.im_id << " " << row.obj_id << " " << row.score << " "
-             << row.cam_from_model.ToMatrix() << "\n";
-    return text.str();
-  };
-  EXPECT_EQ(without_time(csv), without_time(one));
+  EXPECT_EQ(RowsWithoutTime(csv, 1), RowsWithoutTime(one, 1));
 
   // Refused settings, each one line.
   for (const auto& [flag, needle] : std::vector<std::pair<std::string, std::string>>{
